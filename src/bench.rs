@@ -1,0 +1,177 @@
+//! `hoopsim bench`: element-steps per second of the CPU backend on straight cables.
+//!
+//! A benchmark, not a test: each case runs a pretensioned straight cable, pinned at both
+//! ends and plucked, for at least `--seconds` of wall time after a warm-up, and reports
+//! element-steps per second. Cases run one after another in one process, so ratios
+//! between them are measured side by side.
+
+use crate::error::HoopError;
+use crate::solver::run::{Overrides, Prepared};
+use std::time::Instant;
+
+/// Options of `hoopsim bench`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct BenchArgs {
+    /// Element counts of the straight cables.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![64usize, 1024, 16384])]
+    pub elements: Vec<usize>,
+    /// Thread counts to measure.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![1usize, 2])]
+    pub threads: Vec<usize>,
+    /// Precisions to measure (f64, f32).
+    #[arg(long, value_delimiter = ',', default_values_t = vec!["f64".to_string(), "f32".to_string()])]
+    pub precision: Vec<String>,
+    /// Bending settings to measure (on, off).
+    #[arg(long, value_delimiter = ',', default_values_t = vec!["on".to_string(), "off".to_string()])]
+    pub bending: Vec<String>,
+    /// Mass option (consistent or lumped).
+    #[arg(long, default_value = "consistent")]
+    pub mass: String,
+    /// Minimum wall time per case [s].
+    #[arg(long, default_value_t = 1.0)]
+    pub seconds: f64,
+}
+
+/// Scenario text of a plucked straight cable with `n` elements.
+pub fn straight_cable_scenario(
+    n: usize,
+    bending: bool,
+    precision: &str,
+    mass: &str,
+    threads: usize,
+) -> String {
+    format!(
+        r#"
+[simulation]
+duration = 1e9
+precision = "{precision}"
+mass = "{mass}"
+threads = {threads}
+
+[output]
+positions_interval = 0
+
+[[material]]
+name = "cable"
+EA = 1.0e4
+EI = 1.0e-2
+rhoA = 0.02
+damping_axial = 1e-4
+
+[[group]]
+name = "line"
+material = "cable"
+bending = {bending}
+
+[[cable]]
+name = "c"
+group = "line"
+points = [[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]]
+elements = {n}
+pretension = 10.0
+
+[[perturbation]]
+cable = "c"
+mode = 1
+amplitude = [0.0, 0.0, 0.01]
+
+[[pin]]
+cable = "c"
+at = 0.0
+
+[[pin]]
+cable = "c"
+at = 1.0
+"#
+    )
+}
+
+/// One measured case.
+#[derive(Clone, Debug)]
+pub struct BenchResult {
+    /// Elements.
+    pub elements: usize,
+    /// Threads.
+    pub threads: usize,
+    /// "f64" or "f32".
+    pub precision: String,
+    /// Bending on.
+    pub bending: bool,
+    /// Substeps timed.
+    pub steps: u64,
+    /// Wall seconds timed.
+    pub wall: f64,
+}
+
+impl BenchResult {
+    /// Element-steps per second.
+    pub fn rate(&self) -> f64 {
+        self.elements as f64 * self.steps as f64 / self.wall
+    }
+}
+
+/// Measures one case.
+pub fn bench_case(
+    n: usize,
+    bending: bool,
+    precision: &str,
+    mass: &str,
+    threads: usize,
+    seconds: f64,
+) -> Result<BenchResult, HoopError> {
+    let text = straight_cable_scenario(n, bending, precision, mass, threads);
+    let prep = Prepared::from_text(&text, &Overrides::default())?;
+    let mut backend = prep.cpu_backend()?;
+    let warm = (200_000 / n.max(1)).max(10) as u64;
+    backend
+        .advance(warm)
+        .map_err(|d| HoopError::Backend(d.reason))?;
+    let mut steps = 0u64;
+    let batch = (2_000_000 / n.max(1)).clamp(10, 100_000) as u64;
+    let start = Instant::now();
+    while start.elapsed().as_secs_f64() < seconds {
+        backend
+            .advance(batch)
+            .map_err(|d| HoopError::Backend(d.reason))?;
+        steps += batch;
+    }
+    let wall = start.elapsed().as_secs_f64();
+    Ok(BenchResult {
+        elements: n,
+        threads,
+        precision: precision.to_string(),
+        bending,
+        steps,
+        wall,
+    })
+}
+
+/// Runs every requested case and prints a table.
+pub fn run_bench(args: &BenchArgs) -> Result<Vec<BenchResult>, HoopError> {
+    println!(
+        "{:>8} {:>8} {:>5} {:>8} {:>14} {:>12}",
+        "elements", "bending", "prec", "threads", "elem-steps/s", "us/step"
+    );
+    let mut all = Vec::new();
+    for &n in &args.elements {
+        for b in &args.bending {
+            let bending = b == "on";
+            for p in &args.precision {
+                for &t in &args.threads {
+                    let r = bench_case(n, bending, p, &args.mass, t, args.seconds)?;
+                    println!(
+                        "{:>8} {:>8} {:>5} {:>8} {:>14.4e} {:>12.3}",
+                        n,
+                        b,
+                        p,
+                        t,
+                        r.rate(),
+                        r.wall / r.steps as f64 * 1e6
+                    );
+                    all.push(r);
+                }
+            }
+        }
+    }
+    Ok(all)
+}

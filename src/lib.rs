@@ -1,0 +1,14 @@
+//! hoopsim: deployment dynamics of hoop-truss mesh reflector antennas.
+//!
+//! The cable net is a network of 3D gradient-deficient ANCF cable elements integrated by
+//! an explicit penalty-constraint scheme; the physics follows Jiang & Bai (2020) as
+//! corrected in the project's model notes (see README, "Model assumptions").
+#![warn(missing_docs)]
+
+pub mod bench;
+pub mod error;
+pub mod net;
+pub mod record;
+pub mod report;
+pub mod scenario;
+pub mod solver;

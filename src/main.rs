@@ -1,0 +1,188 @@
+//! hoopsim command line: a thin client of the library.
+
+use clap::{Parser, Subcommand, ValueEnum};
+use hoopsim::error::{EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_OK, HoopError};
+use hoopsim::solver::run::{Outcome, Overrides, Prepared, execute};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// Deployment dynamics of hoop-truss mesh reflector antennas (ANCF cable net).
+#[derive(Parser)]
+#[command(name = "hoopsim", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// Net backends the CLI can select.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum BackendChoice {
+    /// The CPU reference integrator.
+    Cpu,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scenario and record it to MCAP.
+    Run {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Recording path (default: out/<scenario name>.mcap).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Stop at this simulated time [s] instead of simulation.duration.
+        #[arg(long)]
+        until: Option<f64>,
+        /// Time step [s] instead of the scenario's (refused above the stable bound).
+        #[arg(long)]
+        dt: Option<f64>,
+        /// Accept a dt above the stable bound.
+        #[arg(long)]
+        force_dt: bool,
+        /// Net backend.
+        #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
+        backend: BackendChoice,
+        /// Worker threads (0 = all cores) instead of simulation.threads.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Do not record.
+        #[arg(long)]
+        no_record: bool,
+    },
+    /// Validate a scenario and print counts, mass, step and cost without running it.
+    Check {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Time step to check [s].
+        #[arg(long)]
+        dt: Option<f64>,
+        /// Simulated span to check [s].
+        #[arg(long)]
+        until: Option<f64>,
+        /// Accept a dt above the stable bound.
+        #[arg(long)]
+        force_dt: bool,
+    },
+    /// Measure element-steps per second on straight cables.
+    Bench(hoopsim::bench::BenchArgs),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let code = match run(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+    };
+    std::process::exit(code);
+}
+
+fn run(cli: Cli) -> Result<i32, HoopError> {
+    match cli.command {
+        Command::Run {
+            scenario,
+            out,
+            until,
+            dt,
+            force_dt,
+            backend: _,
+            threads,
+            no_record,
+        } => {
+            let ov = Overrides {
+                until,
+                dt,
+                force_dt,
+                threads,
+            };
+            let prep = Prepared::from_file(&scenario, &ov)?;
+            let out = if no_record {
+                None
+            } else {
+                Some(out.unwrap_or_else(|| {
+                    let stem = scenario
+                        .file_stem()
+                        .map_or("run".into(), |s| s.to_string_lossy().to_string());
+                    PathBuf::from("out").join(format!("{stem}.mcap"))
+                }))
+            };
+            if let Some(dir) = out
+                .as_ref()
+                .and_then(|p| p.parent())
+                .filter(|d| !d.as_os_str().is_empty())
+            {
+                std::fs::create_dir_all(dir).map_err(|source| HoopError::Io {
+                    context: format!("cannot create {}", dir.display()),
+                    source,
+                })?;
+            }
+            let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
+            let mut backend = prep.cpu_backend()?;
+            eprintln!(
+                "hoopsim: {} elements, dt = {:.4e} s ({} steps), backend {}",
+                prep.model.elements.len(),
+                prep.dt,
+                prep.steps,
+                backend.describe()
+            );
+            let s = execute(&prep, backend.as_mut(), out.as_deref(), &INTERRUPTED, true)?;
+            println!("simulated time      {:.6} s", s.sim_time);
+            println!("wall time           {:.3} s", s.wall);
+            println!("real-time factor    {:.4}", s.sim_time / s.wall.max(1e-12));
+            println!("element-steps/s     {:.3e}", s.element_steps_per_second());
+            println!("backend             {}", s.backend);
+            println!(
+                "energy residual     {:.3e} J (scale {:.3e} J)",
+                s.energy_residual, s.energy_scale
+            );
+            if let Some(p) = &s.output {
+                println!(
+                    "recording           {} ({} bytes)",
+                    p.display(),
+                    s.output_bytes
+                );
+            }
+            Ok(match s.outcome {
+                Outcome::Completed => EXIT_OK,
+                Outcome::Interrupted => {
+                    eprintln!(
+                        "interrupted at t = {:.6} s; recording finalised",
+                        s.sim_time
+                    );
+                    EXIT_INTERRUPTED
+                }
+                Outcome::Diverged(d) => {
+                    eprintln!(
+                        "error: simulation diverged at t = {:.6e} s (step {}): {}",
+                        d.time, d.step, d.reason
+                    );
+                    EXIT_DIVERGED
+                }
+            })
+        }
+        Command::Check {
+            scenario,
+            dt,
+            until,
+            force_dt,
+        } => {
+            let ov = Overrides {
+                until,
+                dt,
+                force_dt,
+                threads: None,
+            };
+            let prep = Prepared::from_file(&scenario, &ov)?;
+            print!("{}", hoopsim::report::check_report(&prep));
+            Ok(EXIT_OK)
+        }
+        Command::Bench(args) => {
+            hoopsim::bench::run_bench(&args)?;
+            Ok(EXIT_OK)
+        }
+    }
+}

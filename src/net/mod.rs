@@ -1,0 +1,8 @@
+//! The cable network: element math, the static model built from a scenario, the mass
+//! matrix and the stable time-step bound.
+
+pub mod element;
+pub mod mass;
+pub mod model;
+pub mod real;
+pub mod stable_dt;

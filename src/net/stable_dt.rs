@@ -1,0 +1,154 @@
+//! The stable time-step bound of the explicit scheme (model.md section 4).
+//!
+//! Element eigenvalue theorem: the largest eigenvalue of the assembled M^-1 K is at most
+//! the largest element eigenvalue. For one element, lambda <= lambda_a k_a / (rhoA L0^2)
+//! + lambda_b EI / (rhoA L0^4), with lambda_a, lambda_b the largest generalized eigenvalues
+//! of the unit Hermite element's axial and bending stiffness against its mass (consistent
+//! or lumped), and k_a the axial tangent stiffness at the current strain plus a margin
+//! (Green strain: EA (1 + 3 eps); engineering strain: EA). Penalty springs add
+//! k (M_ff^-1)_ii. Damping shrinks the bound: for symplectic Euler on
+//! x'' + gamma x' + omega^2 x = 0 the step must satisfy
+//! omega^2 h^2 + 2 gamma h - 4 < 0.
+
+use super::element::{GAUSS_W, GAUSS_XI, StrainMeasure, gauss_point_strains};
+use super::mass::MassSolver;
+use super::model::{NetModel, PinMode};
+use crate::scenario::MassKind;
+use nalgebra::{Matrix4, SymmetricEigen};
+
+/// Shape-function derivatives of the unit element (L0 = 1).
+fn unit_derivatives(xi: f64) -> ([f64; 4], [f64; 4], [f64; 4]) {
+    let s = super::element::shape_functions(xi, 1.0);
+    let d1 = [
+        6.0 * xi * xi - 6.0 * xi,
+        1.0 - 4.0 * xi + 3.0 * xi * xi,
+        6.0 * xi - 6.0 * xi * xi,
+        3.0 * xi * xi - 2.0 * xi,
+    ];
+    let d2 = [
+        12.0 * xi - 6.0,
+        6.0 * xi - 4.0,
+        6.0 - 12.0 * xi,
+        6.0 * xi - 2.0,
+    ];
+    (s, d1, d2)
+}
+
+/// Largest generalized eigenvalue of (K, M) for symmetric K and SPD M.
+fn max_generalized_eigenvalue(k: Matrix4<f64>, m: Matrix4<f64>) -> f64 {
+    let l = m.cholesky().expect("element mass is SPD").l();
+    let linv = l.try_inverse().expect("invertible");
+    let a = linv * k * linv.transpose();
+    let a = (a + a.transpose()) * 0.5;
+    SymmetricEigen::new(a).eigenvalues.max()
+}
+
+/// (lambda_axial, lambda_bending) of the unit element for a mass option.
+pub fn unit_element_eigenvalues(kind: MassKind) -> (f64, f64) {
+    let mut m = Matrix4::zeros();
+    let mut ka = Matrix4::zeros();
+    let mut kb = Matrix4::zeros();
+    for (&xi, &w) in GAUSS_XI.iter().zip(GAUSS_W.iter()) {
+        let (s, d1, d2) = unit_derivatives(xi);
+        for i in 0..4 {
+            for j in 0..4 {
+                m[(i, j)] += w * s[i] * s[j];
+                ka[(i, j)] += w * d1[i] * d1[j];
+                kb[(i, j)] += w * d2[i] * d2[j];
+            }
+        }
+    }
+    if kind == MassKind::Lumped {
+        m = Matrix4::from_diagonal(&nalgebra::Vector4::new(0.5, 1.0 / 78.0, 0.5, 1.0 / 78.0));
+    }
+    (
+        max_generalized_eigenvalue(ka, m),
+        max_generalized_eigenvalue(kb, m),
+    )
+}
+
+/// The bound and what sets it.
+#[derive(Clone, Debug)]
+pub struct StableStep {
+    /// Bound on the highest angular frequency [rad/s].
+    pub omega_max: f64,
+    /// Bound on the damping rate gamma at that frequency [1/s].
+    pub gamma: f64,
+    /// Largest stable step [s].
+    pub dt_max: f64,
+    /// What limits it (an element of a group, or a penalty pin).
+    pub limited_by: String,
+}
+
+/// Computes the bound at the slot values `q` (usually the initial state).
+pub fn stable_step<T: super::real::Scalar>(
+    model: &NetModel,
+    q: &[[f64; 3]],
+    mass: &MassSolver<T>,
+    strain_margin: f64,
+) -> StableStep {
+    let (lam_a, lam_b) = unit_element_eigenvalues(model.mass_kind);
+    let mut best = (0.0f64, 0.0f64, String::new());
+    for (ei, e) in model.elements.iter().enumerate() {
+        let g = &model.groups[e.group as usize];
+        let ex = [0, 1, 2, 3].map(|k| q[e.slots[k] as usize]);
+        let strain = gauss_point_strains(&ex, e.l0, g.strain)
+            .iter()
+            .map(|s| s.0)
+            .fold(0.0f64, f64::max)
+            + strain_margin;
+        let ka = match g.strain {
+            StrainMeasure::Green => g.ea * (1.0 + 3.0 * strain),
+            StrainMeasure::Engineering => g.ea,
+        };
+        let w_axial = lam_a * ka / (g.rho_a * e.l0 * e.l0);
+        let w_bend = if g.bending {
+            lam_b * g.ei / (g.rho_a * e.l0.powi(4))
+        } else {
+            0.0
+        };
+        let omega2 = w_axial + w_bend;
+        let gamma = g.beta_axial * w_axial + g.beta_bending * w_bend;
+        if omega2 > best.0 {
+            best = (
+                omega2,
+                gamma,
+                format!("element {ei} (group \"{}\")", g.name),
+            );
+        }
+    }
+    let mut omega2 = best.0;
+    let mut gamma = best.1 + model.mass_damping;
+    let mut limited_by = best.2;
+    let mut pen = (0.0f64, 0.0f64, String::new());
+    for p in &model.pins {
+        if let PinMode::Penalty { stiffness, damping } = p.mode {
+            let c = mass.inverse_diagonal(p.slot, model.n_slots);
+            if stiffness * c > pen.0 {
+                pen = (
+                    stiffness * c,
+                    damping * c,
+                    format!("penalty pin on slot {}", p.slot),
+                );
+            }
+        }
+    }
+    if pen.0 > 0.0 {
+        if pen.0 > omega2 {
+            limited_by = pen.2;
+        }
+        omega2 += pen.0;
+        gamma += pen.1;
+    }
+    let dt_max = if omega2 > 0.0 {
+        (-gamma + (gamma * gamma + 4.0 * omega2).sqrt()) / omega2
+    } else {
+        f64::INFINITY
+    };
+    StableStep {
+        omega_max: omega2.sqrt(),
+        gamma,
+        dt_max,
+        limited_by,
+    }
+}

@@ -1,0 +1,535 @@
+//! Recording of a simulation run into an [MCAP](https://mcap.dev) file.
+//!
+//! One file per run, readable by Foxglove and the `mcap` CLI, so a run can be plotted and
+//! replayed without custom tooling. The output contract:
+//!
+//! - Header, then one metadata record named [`METADATA_NAME`] holding the [`RunMetadata`].
+//! - Every message is JSON (message encoding `"json"`) with a `"jsonschema"` schema whose name
+//!   is the topic with '/' replaced by '.' ("/hoopsim/energy" → "hoopsim.energy").
+//! - Every message carries `"t"`, the simulated time \[s\]; its log_time and publish_time are the
+//!   same instant in nanoseconds ([`sim_time_ns`]), one clock for all topics. Sequence numbers
+//!   count from 0 per channel.
+//! - Fixed topics [`POSITIONS_TOPIC`] and [`EVENTS_TOPIC`] exist from creation; scalar topics
+//!   are added with [`Recorder::add_scalar_topic`].
+//! - Messages go into zstd chunks of about [`CHUNK_SIZE`] uncompressed bytes; `finish` writes
+//!   the summary (statistics, chunk and metadata indexes).
+//! - Numbers are written in shortest round-trip form, so an exact parser (Python's `json`,
+//!   Rust's `str::parse`, serde_json with its `float_roundtrip` feature) gets the very `f64`
+//!   back; serde_json's default parser can be 1 ulp off. A non-finite value is written as
+//!   `null`, and the schemas say so.
+//!
+//! # Killed runs
+//!
+//! [`Recorder::flush`] closes the open chunk and hands every byte to the OS. A file whose run
+//! was killed afterwards has no summary or end magic, but everything up to the last flush reads
+//! linearly:
+//!
+//! ```no_run
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let bytes = std::fs::read("killed-run.mcap")?;
+//! let opts = mcap::read::Options::IgnoreEndMagic.into();
+//! for message in mcap::MessageStream::new_with_options(&bytes, opts)? {
+//!     let Ok(message) = message else { break }; // a chunk cut off after the last flush
+//!     println!("{} at {} ns", message.channel.topic, message.log_time);
+//! }
+//! # Ok(())
+//! # }
+//! ```
+//!
+//! (`mcap recover` from the CLI rebuilds the index of such a file.)
+
+mod mcap_writer;
+
+pub use mcap_writer::{Recorder, TopicId};
+
+use std::path::PathBuf;
+
+/// Topic of net node position snapshots, registered at creation.
+pub const POSITIONS_TOPIC: &str = "/net/positions";
+
+/// Topic of run events, registered at creation (a later change moves it to foxglove.Log).
+pub const EVENTS_TOPIC: &str = "/events";
+
+/// Name of the MCAP metadata record holding the [`RunMetadata`].
+pub const METADATA_NAME: &str = "hoopsim";
+
+/// Target uncompressed chunk size: large enough for zstd to compress well, small enough that
+/// the chunk index stays fine-grained for seeking.
+pub const CHUNK_SIZE: u64 = 1 << 20;
+
+/// Keys of the metadata record filled from the named fields of [`RunMetadata`], in field
+/// order; `extra` may not reuse them.
+pub const RESERVED_METADATA_KEYS: [&str; 5] =
+    ["scenario_path", "scenario_text", "version", "backend", "dt"];
+
+/// Static facts about a run, stored as the MCAP metadata record named "hoopsim", so a
+/// recording can be traced back to (and rerun from) its exact input.
+#[derive(Clone, Debug, Default)]
+pub struct RunMetadata {
+    /// Path of the scenario file as given on the command line.
+    pub scenario_path: String,
+    /// Full text of the scenario file, so the recording stays self-contained.
+    pub scenario_text: String,
+    /// Simulator version that produced the file.
+    pub version: String,
+    /// Compute backend that ran the simulation.
+    pub backend: String,
+    /// Time step \[s\]; stored in shortest round-trip decimal form.
+    pub dt: f64,
+    /// Extra key/value facts (counts, precision, mass option ...), stored in the same metadata
+    /// record. Keys must be distinct and not among [`RESERVED_METADATA_KEYS`].
+    pub extra: Vec<(String, String)>,
+}
+
+/// Severity of a message on [`EVENTS_TOPIC`], so a viewer can filter warnings from chatter.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EventLevel {
+    /// Progress and other normal facts.
+    Info,
+    /// Something suspicious that did not stop the run.
+    Warning,
+    /// A failure, typically the reason the run ended.
+    Error,
+}
+
+impl EventLevel {
+    /// The JSON spelling of the level ("info", "warning", "error").
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Info => "info",
+            Self::Warning => "warning",
+            Self::Error => "error",
+        }
+    }
+}
+
+/// Everything that can go wrong while recording; I/O failures are reported, never panicked on.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// A file operation failed outside the MCAP writer (e.g. creating the file).
+    #[error("recording {}: {what} failed", path.display())]
+    Io {
+        /// The recording file.
+        path: PathBuf,
+        /// What was being done.
+        what: &'static str,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The MCAP writer failed, usually on an I/O error underneath.
+    #[error("recording {}: {what} failed", path.display())]
+    Mcap {
+        /// The recording file.
+        path: PathBuf,
+        /// What was being done.
+        what: String,
+        /// The writer's error.
+        #[source]
+        source: mcap::McapError,
+    },
+    /// `write_scalars` got a different number of values than the topic has fields.
+    #[error("topic {topic}: expected {expected} values, got {got}")]
+    FieldCount {
+        /// The topic written to.
+        topic: String,
+        /// Number of fields registered.
+        expected: usize,
+        /// Number of values given.
+        got: usize,
+    },
+    /// The topic is already registered (two series must not share a channel).
+    #[error("topic {0} is already registered")]
+    DuplicateTopic(String),
+    /// A topic or its fields cannot be recorded as asked.
+    #[error("cannot register topic {topic:?}: {reason}")]
+    InvalidTopic {
+        /// The topic asked for.
+        topic: String,
+        /// Why it was refused.
+        reason: &'static str,
+    },
+    /// A [`TopicId`] that this recorder did not hand out.
+    #[error("{0:?} was not registered with this recorder")]
+    UnknownTopic(TopicId),
+    /// A key of `RunMetadata::extra` repeats a fixed key or another extra key.
+    #[error("metadata key {0:?} is given twice (or is reserved)")]
+    DuplicateMetadataKey(String),
+    /// JSON encoding failed (not expected in practice: only numbers and strings are encoded).
+    #[error("encoding a message as JSON failed")]
+    Json(#[source] serde_json::Error),
+}
+
+/// Simulated time `t_sim` \[s\] as an MCAP timestamp \[ns\]: `(t_sim * 1e9).round()`, with
+/// negative or NaN times clamped to 0 and huge ones saturating, so every topic shares one clock.
+pub fn sim_time_ns(t_sim: f64) -> u64 {
+    if t_sim > 0.0 {
+        (t_sim * 1e9).round() as u64
+    } else {
+        0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::HashMap;
+    use std::path::Path;
+    use std::sync::atomic::{AtomicU32, Ordering};
+
+    use serde_json::Value;
+
+    /// A fresh path under the temp dir, unique per process and call.
+    fn temp_path(name: &str) -> PathBuf {
+        static N: AtomicU32 = AtomicU32::new(0);
+        let n = N.fetch_add(1, Ordering::Relaxed);
+        let pid = std::process::id();
+        std::env::temp_dir().join(format!("hoopsim-record-{name}-{pid}-{n}.mcap"))
+    }
+
+    fn meta() -> RunMetadata {
+        RunMetadata {
+            scenario_path: "scenarios/hoop.toml".into(),
+            scenario_text: "[net]\nrings = 3 # \"quoted\"\n".into(),
+            version: "0.1.0".into(),
+            backend: "cpu".into(),
+            dt: 1e-3,
+            extra: vec![
+                ("nodes".into(), "3".into()),
+                ("precision".into(), "f64".into()),
+            ],
+        }
+    }
+
+    /// Messages of a linear read grouped by topic, stopping at the first error.
+    fn read_linear(bytes: &[u8]) -> HashMap<String, Vec<mcap::Message<'static>>> {
+        let opts = mcap::read::Options::IgnoreEndMagic.into();
+        let mut by_topic: HashMap<String, Vec<_>> = HashMap::new();
+        for message in mcap::MessageStream::new_with_options(bytes, opts).unwrap() {
+            let Ok(message) = message else { break };
+            by_topic
+                .entry(message.channel.topic.clone())
+                .or_default()
+                .push(message);
+        }
+        by_topic
+    }
+
+    fn payload(message: &mcap::Message) -> Value {
+        serde_json::from_slice(&message.data).unwrap()
+    }
+
+    /// The numbers of a payload as written, parsed exactly by `str::parse` (serde_json's default
+    /// float parser can be 1 ulp off); keys are skipped and `null` reads as NaN.
+    fn exact_numbers(message: &mcap::Message) -> Vec<f64> {
+        let text = std::str::from_utf8(&message.data).unwrap();
+        text.split([',', ':', '[', ']', '{', '}'])
+            .filter(|token| !token.is_empty() && !token.starts_with('"'))
+            .map(|token| match token {
+                "null" => f64::NAN,
+                _ => token.parse().unwrap(),
+            })
+            .collect()
+    }
+
+    /// Exact comparison that also tells -0.0 from 0.0.
+    fn assert_same(got: &[f64], expected: &[f64]) {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(got), bits(expected), "{got:?} != {expected:?}");
+    }
+
+    fn energy(i: u64) -> [f64; 2] {
+        [
+            0.1 + i as f64 * std::f64::consts::PI,
+            -1e300 / (i as f64 + 3.0),
+        ]
+    }
+
+    fn node(i: u64, k: u64) -> [f64; 3] {
+        [k as f64 * 0.1, -0.0, 1.0 / (i + k + 3) as f64]
+    }
+
+    #[test]
+    fn round_trip_through_summary_and_stream() {
+        let path = temp_path("roundtrip");
+        let mut rec = Recorder::create(&path, &meta()).unwrap();
+        let e = rec
+            .add_scalar_topic(
+                "/hoopsim/energy",
+                &[
+                    ("kinetic", "kinetic energy [J]"),
+                    ("potential", "potential energy [J]"),
+                ],
+            )
+            .unwrap();
+        let a = rec
+            .add_scalar_topic("/truss/angle", &[("theta", "hinge angle [rad]")])
+            .unwrap();
+        for i in 0..50u64 {
+            let t = i as f64 * 1e-3;
+            rec.write_scalars(e, t, &energy(i)).unwrap();
+            if i % 2 == 0 {
+                rec.write_scalars(a, t, &[5e-324 * i as f64]).unwrap();
+            }
+            if i % 10 == 0 {
+                let nodes: Vec<_> = (0..3).map(|k| node(i, k)).collect();
+                rec.write_positions(t, &nodes).unwrap();
+            }
+            if i == 25 {
+                rec.flush().unwrap(); // a second chunk
+            }
+        }
+        rec.log_event(0.049, EventLevel::Warning, "line \"one\"\nline two")
+            .unwrap();
+        assert!(rec.bytes_written() > 0);
+        rec.finish().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+
+        let summary = mcap::Summary::read(&bytes)
+            .unwrap()
+            .expect("summary section");
+        assert!(summary.chunk_indexes.len() >= 2);
+        assert!(
+            summary
+                .chunk_indexes
+                .iter()
+                .all(|c| c.compression == "zstd")
+        );
+        let stats = summary.stats.as_ref().unwrap();
+        let expected = [
+            ("/hoopsim/energy", 50),
+            ("/truss/angle", 25),
+            (POSITIONS_TOPIC, 5),
+            (EVENTS_TOPIC, 1),
+        ];
+        assert_eq!(summary.channels.len(), expected.len());
+        for (topic, count) in expected {
+            let channel = summary
+                .channels
+                .values()
+                .find(|c| c.topic == topic)
+                .unwrap();
+            let schema = channel.schema.as_ref().expect("schema");
+            assert_eq!(schema.encoding, "jsonschema");
+            assert_eq!(schema.name, topic.replace('/', ".").trim_matches('.'));
+            assert_eq!(channel.message_encoding, "json");
+            assert_eq!(stats.channel_message_counts[&channel.id], count, "{topic}");
+        }
+        assert_eq!(stats.message_count, 81);
+
+        let energy_schema = summary
+            .schemas
+            .values()
+            .find(|s| s.name == "hoopsim.energy");
+        let schema: Value = serde_json::from_slice(&energy_schema.unwrap().data).unwrap();
+        let number = |d: &str| serde_json::json!({"type": ["number", "null"], "description": d});
+        let expected = serde_json::json!({
+            "t": {"type": "number", "description": "simulated time [s]"},
+            "kinetic": number("kinetic energy [J]"),
+            "potential": number("potential energy [J]"),
+        });
+        assert_eq!(schema["properties"], expected);
+        assert_eq!(
+            schema["required"],
+            serde_json::json!(["t", "kinetic", "potential"])
+        );
+
+        let index = summary
+            .metadata_indexes
+            .iter()
+            .find(|m| m.name == METADATA_NAME)
+            .unwrap();
+        let record = mcap::read::metadata(&bytes, index).unwrap();
+        assert_eq!(record.metadata["scenario_text"], meta().scenario_text);
+        assert_eq!(record.metadata["scenario_path"], "scenarios/hoop.toml");
+        assert_eq!(record.metadata["dt"].parse::<f64>().unwrap(), 1e-3);
+        assert_eq!(record.metadata["precision"], "f64");
+        assert_eq!(record.metadata.len(), 7);
+
+        let by_topic = read_linear(&bytes);
+        let total: usize = by_topic.values().map(Vec::len).sum();
+        assert_eq!(total, 81);
+        for (topic, messages) in &by_topic {
+            for (seq, m) in messages.iter().enumerate() {
+                assert_eq!(m.sequence as usize, seq, "{topic}");
+                assert_eq!(m.publish_time, m.log_time);
+                let t = payload(m)["t"].as_f64().unwrap();
+                assert_eq!(m.log_time, sim_time_ns(t), "{topic}");
+            }
+            assert!(messages.windows(2).all(|w| w[0].log_time <= w[1].log_time));
+        }
+        for (i, m) in by_topic["/hoopsim/energy"].iter().enumerate() {
+            let i = i as u64;
+            assert_eq!(m.log_time, i * 1_000_000);
+            let json = payload(m);
+            assert_eq!(json.as_object().unwrap().len(), 3);
+            assert!(json["kinetic"].is_f64() && json["potential"].is_f64());
+            let [kinetic, potential] = energy(i);
+            assert_same(&exact_numbers(m), &[i as f64 * 1e-3, kinetic, potential]);
+        }
+        for (j, m) in by_topic["/truss/angle"].iter().enumerate() {
+            assert_eq!(m.log_time, 2 * j as u64 * 1_000_000);
+            assert!(payload(m)["theta"].is_f64());
+            let i = 2 * j as u64;
+            assert_same(&exact_numbers(m), &[i as f64 * 1e-3, 5e-324 * i as f64]);
+        }
+        for (j, m) in by_topic[POSITIONS_TOPIC].iter().enumerate() {
+            let i = 10 * j as u64;
+            assert_eq!(m.log_time, i * 1_000_000);
+            let json = payload(m);
+            assert_eq!(json["count"], 3);
+            assert_eq!(json["positions"].as_array().unwrap().len(), 9);
+            let mut expected = vec![i as f64 * 1e-3, 3.0];
+            expected.extend((0..3).flat_map(|k| node(i, k)));
+            assert_same(&exact_numbers(m), &expected);
+        }
+        let event = payload(&by_topic[EVENTS_TOPIC][0]);
+        assert_eq!(event["level"], "warning");
+        assert_eq!(event["message"], "line \"one\"\nline two");
+        assert_eq!(by_topic[EVENTS_TOPIC][0].log_time, 49_000_000);
+    }
+
+    /// Counts per topic of a linear read.
+    fn counts(bytes: &[u8]) -> HashMap<String, usize> {
+        read_linear(bytes)
+            .into_iter()
+            .map(|(k, v)| (k, v.len()))
+            .collect()
+    }
+
+    #[test]
+    fn flushed_data_survives_a_kill_and_drop_finishes() {
+        let path = temp_path("flush");
+        let mut rec = Recorder::create(&path, &meta()).unwrap();
+        let e = rec
+            .add_scalar_topic("/energy", &[("total", "total energy [J]")])
+            .unwrap();
+        for i in 0..100 {
+            rec.write_scalars(e, i as f64 * 0.01, &[i as f64]).unwrap();
+        }
+        rec.log_event(0.99, EventLevel::Info, "checkpoint").unwrap();
+        rec.flush().unwrap();
+
+        // The run "dies" here: the file has no summary and no end magic.
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(rec.bytes_written(), bytes.len() as u64);
+        assert!(
+            mcap::MessageStream::new(&bytes)
+                .unwrap()
+                .any(|m| m.is_err())
+        );
+        let seen = counts(&bytes);
+        assert_eq!(seen["/energy"], 100);
+        assert_eq!(seen[EVENTS_TOPIC], 1);
+        let opts = mcap::read::Options::IgnoreEndMagic.into();
+        let strict = mcap::MessageStream::new_with_options(&bytes, opts).unwrap();
+        assert_eq!(strict.collect::<Result<Vec<_>, _>>().unwrap().len(), 101);
+
+        // Messages after the flush sit in an open chunk: a reader still gets the flushed prefix.
+        for i in 100..150 {
+            rec.write_scalars(e, i as f64 * 0.01, &[i as f64]).unwrap();
+        }
+        let bytes = std::fs::read(&path).unwrap();
+        assert!(counts(&bytes)["/energy"] >= 100);
+
+        // Dropping without finish() writes the summary.
+        drop(rec);
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        let summary = mcap::Summary::read(&bytes)
+            .unwrap()
+            .expect("summary after drop");
+        assert_eq!(summary.stats.unwrap().message_count, 151);
+        assert_eq!(counts(&bytes)["/energy"], 150);
+        assert!(mcap::MessageStream::new(&bytes).unwrap().all(|m| m.is_ok()));
+    }
+
+    #[test]
+    fn misuse_is_reported_not_panicked() {
+        let path = temp_path("misuse");
+        let mut rec = Recorder::create(&path, &meta()).unwrap();
+        let e = rec
+            .add_scalar_topic("/e", &[("a", "a [J]"), ("b", "b [J]")])
+            .unwrap();
+        let err = rec.write_scalars(e, 0.0, &[1.0]).unwrap_err();
+        assert_eq!(err.to_string(), "topic /e: expected 2 values, got 1");
+        let dup =
+            |r: Result<TopicId, RecordError>| matches!(r, Err(RecordError::DuplicateTopic(_)));
+        assert!(dup(rec.add_scalar_topic("/e", &[])));
+        assert!(dup(rec.add_scalar_topic(POSITIONS_TOPIC, &[])));
+        let invalid =
+            |r: Result<TopicId, RecordError>| matches!(r, Err(RecordError::InvalidTopic { .. }));
+        assert!(invalid(rec.add_scalar_topic("/x", &[("t", "time")])));
+        assert!(invalid(rec.add_scalar_topic("/x", &[("a", ""), ("a", "")])));
+        assert!(invalid(rec.add_scalar_topic("/x", &[("", "")])));
+        assert!(invalid(rec.add_scalar_topic("//", &[])));
+
+        let other_path = temp_path("misuse-other");
+        let mut other = Recorder::create(&other_path, &meta()).unwrap();
+        let foreign = other
+            .add_scalar_topic("/o", &[("a", ""), ("b", "")])
+            .unwrap();
+        let foreign = rec.write_scalars(foreign, 0.0, &[1.0, 2.0]);
+        assert!(matches!(foreign, Err(RecordError::UnknownTopic(_))));
+        other.finish().unwrap();
+        std::fs::remove_file(&other_path).unwrap();
+
+        // Non-finite values become null; negative times clamp to 0.
+        rec.write_scalars(e, -1.0, &[f64::NAN, f64::NEG_INFINITY])
+            .unwrap();
+        rec.write_positions(0.5, &[[f64::INFINITY, 1.0, 2.0]])
+            .unwrap();
+        rec.finish().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        let by_topic = read_linear(&bytes);
+        let m = &by_topic["/e"][0];
+        assert_eq!(m.log_time, 0);
+        assert_eq!(
+            payload(m),
+            serde_json::json!({"t": -1.0, "a": null, "b": null})
+        );
+        let p = payload(&by_topic[POSITIONS_TOPIC][0]);
+        assert_eq!(p["positions"], serde_json::json!([null, 1.0, 2.0]));
+        assert_eq!(by_topic[POSITIONS_TOPIC][0].log_time, 500_000_000);
+    }
+
+    #[test]
+    fn bad_metadata_and_bad_paths_are_errors() {
+        let path = temp_path("reserved");
+        let mut bad = meta();
+        bad.extra.push(("dt".into(), "2".into()));
+        let err = Recorder::create(&path, &bad).err().unwrap();
+        assert!(matches!(err, RecordError::DuplicateMetadataKey(ref k) if k == "dt"));
+        assert!(!path.exists(), "no file for refused metadata");
+
+        let missing = Path::new("/nonexistent-hoopsim-dir/run.mcap");
+        let err = Recorder::create(missing, &meta()).err().unwrap();
+        assert!(matches!(err, RecordError::Io { .. }));
+        assert!(
+            err.to_string()
+                .contains("/nonexistent-hoopsim-dir/run.mcap"),
+            "{err}"
+        );
+        assert!(std::error::Error::source(&err).is_some());
+    }
+
+    #[test]
+    fn recorder_can_move_to_a_writer_thread() {
+        fn assert_send<T: Send>() {}
+        assert_send::<Recorder>();
+        assert_send::<RecordError>();
+    }
+
+    #[test]
+    fn sim_time_is_rounded_and_clamped() {
+        assert_eq!(sim_time_ns(0.0), 0);
+        assert_eq!(sim_time_ns(1.5), 1_500_000_000);
+        assert_eq!(sim_time_ns(3.0 * 1e-3), 3_000_000);
+        assert_eq!(sim_time_ns(0.1 + 0.2), 300_000_000);
+        assert_eq!(sim_time_ns(-2.0), 0);
+        assert_eq!(sim_time_ns(f64::NAN), 0);
+        assert_eq!(sim_time_ns(f64::INFINITY), u64::MAX);
+    }
+}

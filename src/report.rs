@@ -1,0 +1,47 @@
+//! The `hoopsim check` report: what a scenario will cost before it runs.
+
+use crate::solver::run::Prepared;
+use std::fmt::Write;
+
+/// Counts, mass, step bound, chosen step, steps and memory of a prepared scenario.
+pub fn check_report(p: &Prepared) -> String {
+    let m = &p.model;
+    let mut s = String::new();
+    let _ = writeln!(s, "scenario            {}", p.path);
+    let _ = writeln!(s, "nodes               {}", m.n_nodes);
+    let _ = writeln!(s, "slots (3 DOF each)  {}", m.n_slots);
+    let _ = writeln!(s, "cables              {}", m.cables.len());
+    let _ = writeln!(s, "elements            {}", m.elements.len());
+    for (gi, g) in m.groups.iter().enumerate() {
+        let n = m.elements.iter().filter(|e| e.group as usize == gi).count();
+        let _ = writeln!(
+            s,
+            "  group {:<12} {n} elements, EA {:.4e} N, EI {:.4e} N m^2, rhoA {:.4e} kg/m, {:?} strain, bending {}, tension-only {}",
+            g.name, g.ea, g.ei, g.rho_a, g.strain, g.bending, g.tension_only
+        );
+    }
+    let _ = writeln!(s, "pins                {}", m.pins.len());
+    let _ = writeln!(s, "loads               {}", m.loads.len());
+    let _ = writeln!(s, "probes              {}", m.probes.len());
+    let _ = writeln!(s, "total mass          {:.6e} kg", m.total_mass());
+    let _ = writeln!(s, "mass matrix         {:?}", m.mass_kind);
+    let _ = writeln!(
+        s,
+        "stable dt bound     {:.6e} s (omega_max {:.4e} rad/s, set by {})",
+        p.stable.dt_max, p.stable.omega_max, p.stable.limited_by
+    );
+    let _ = writeln!(s, "chosen dt           {:.6e} s", p.dt);
+    let _ = writeln!(s, "duration            {} s", p.duration);
+    let _ = writeln!(s, "steps               {}", p.steps);
+    let _ = writeln!(
+        s,
+        "element-steps       {:.4e}",
+        p.steps as f64 * m.elements.len() as f64
+    );
+    let _ = writeln!(
+        s,
+        "memory estimate     {:.3} MiB",
+        p.memory_estimate() as f64 / 1048576.0
+    );
+    s
+}

@@ -1,0 +1,11 @@
+//! Scenario files: the TOML schema (serde types mirroring the file) and its validation.
+//!
+//! Every table rejects unknown keys, so a typo is an error, never a silent default.
+//! Values are checked by [`validate`]; references between tables (node and cable names)
+//! are resolved when the model is built, with the same error type.
+
+mod schema;
+mod validate;
+
+pub use schema::*;
+pub use validate::{ScenarioError, load_scenario, parse_scenario};

@@ -1,0 +1,348 @@
+//! Parsing and value checks. Every error names the key, the value and what is allowed.
+
+use super::schema::*;
+use std::fmt;
+use std::path::Path;
+
+/// A scenario that cannot be run, with the offending key.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenarioError {
+    /// Dotted key path, e.g. `cable[2].elements` (or `file` / `toml` for I/O and syntax).
+    pub key: String,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "invalid scenario: `{}`: {}", self.key, self.message)
+    }
+}
+
+impl std::error::Error for ScenarioError {}
+
+impl ScenarioError {
+    /// Builds an error for `key`.
+    pub fn new(key: impl Into<String>, message: impl Into<String>) -> Self {
+        ScenarioError {
+            key: key.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Reads and validates a scenario file.
+pub fn load_scenario(path: &Path) -> Result<(Scenario, String), ScenarioError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| ScenarioError::new("file", format!("cannot read {}: {e}", path.display())))?;
+    let scenario = parse_scenario(&text)?;
+    Ok((scenario, text))
+}
+
+/// Parses and validates scenario text.
+pub fn parse_scenario(text: &str) -> Result<Scenario, ScenarioError> {
+    let scenario: Scenario = toml::from_str(text).map_err(|e| toml_error(text, &e))?;
+    validate(&scenario)?;
+    Ok(scenario)
+}
+
+/// Turns a toml/serde error into a ScenarioError whose key is the dotted path when the
+/// parser gives a span (line and column are in the message).
+fn toml_error(text: &str, e: &toml::de::Error) -> ScenarioError {
+    let mut message = e.message().to_string();
+    let mut key = String::from("toml");
+    if let Some(span) = e.span() {
+        let before = &text[..span.start.min(text.len())];
+        let line = before.matches('\n').count() + 1;
+        let line_text = text.lines().nth(line - 1).unwrap_or("").trim();
+        // The key is the text left of '=' on that line when there is one.
+        if let Some((k, _)) = line_text.split_once('=') {
+            key = k.trim().to_string();
+        } else if !line_text.is_empty() {
+            key = line_text.to_string();
+        }
+        message = format!("{message} (line {line}: `{line_text}`)");
+    }
+    ScenarioError::new(key, message)
+}
+
+struct Checker {
+    errors: Vec<ScenarioError>,
+}
+
+impl Checker {
+    fn fail(&mut self, key: String, msg: String) {
+        self.errors.push(ScenarioError::new(key, msg));
+    }
+    fn finite(&mut self, key: String, v: f64) -> bool {
+        if !v.is_finite() {
+            self.fail(key, format!("value {v} is not a finite number"));
+            return false;
+        }
+        true
+    }
+    fn positive(&mut self, key: String, v: f64) {
+        if self.finite(key.clone(), v) && v <= 0.0 {
+            self.fail(key, format!("value {v}; must be > 0"));
+        }
+    }
+    fn non_negative(&mut self, key: String, v: f64) {
+        if self.finite(key.clone(), v) && v < 0.0 {
+            self.fail(key, format!("value {v}; must be >= 0"));
+        }
+    }
+    fn vector(&mut self, key: String, v: [f64; 3]) {
+        for (i, x) in v.iter().enumerate() {
+            self.finite(format!("{key}[{i}]"), *x);
+        }
+    }
+    fn fraction(&mut self, key: String, v: Option<f64>) {
+        if let Some(v) = v
+            && self.finite(key.clone(), v)
+            && !(0.0..=1.0).contains(&v)
+        {
+            self.fail(key, format!("value {v}; must lie in [0, 1]"));
+        }
+    }
+    fn name(&mut self, key: String, name: &str, seen: &mut Vec<String>) {
+        if name.trim().is_empty() {
+            self.fail(key, "empty name; give every entry a unique name".into());
+        } else if seen.iter().any(|s| s == name) {
+            self.fail(
+                key,
+                format!("duplicate name \"{name}\"; names must be unique"),
+            );
+        } else {
+            seen.push(name.to_string());
+        }
+    }
+    fn target(
+        &mut self,
+        key: &str,
+        node: &Option<String>,
+        cable: &Option<String>,
+        at: Option<f64>,
+    ) {
+        match (node, cable, at) {
+            (Some(_), None, None) | (None, Some(_), Some(_)) => {}
+            (Some(_), Some(_), None) => {} // gradient pins name both the node and the cable
+            _ => self.fail(
+                format!("{key}.node"),
+                "give either `node = \"name\"` or `cable = \"name\"` with `at` in [0, 1]".into(),
+            ),
+        }
+        self.fraction(format!("{key}.at"), at);
+    }
+}
+
+/// Checks values that need no cross-reference (ranges, finiteness, exclusive options).
+pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
+    let mut c = Checker { errors: Vec::new() };
+    let sim = &s.simulation;
+    c.positive("simulation.duration".into(), sim.duration);
+    if let Some(dt) = sim.dt {
+        c.positive("simulation.dt".into(), dt);
+        if dt.is_finite() && sim.duration.is_finite() && dt > sim.duration && sim.duration > 0.0 {
+            c.fail(
+                "simulation.dt".into(),
+                format!(
+                    "value {dt} s exceeds simulation.duration = {} s",
+                    sim.duration
+                ),
+            );
+        }
+    }
+    if c.finite("simulation.dt_safety".into(), sim.dt_safety)
+        && !(sim.dt_safety > 0.0 && sim.dt_safety <= 1.0)
+    {
+        c.fail(
+            "simulation.dt_safety".into(),
+            format!("value {}; must lie in (0, 1]", sim.dt_safety),
+        );
+    }
+    c.non_negative("simulation.dt_strain_margin".into(), sim.dt_strain_margin);
+    c.non_negative("simulation.mass_damping".into(), sim.mass_damping);
+    c.vector("simulation.gravity".into(), sim.gravity);
+    if sim.threads > 1024 {
+        c.fail(
+            "simulation.threads".into(),
+            format!("value {}; must be 0 (all cores) to 1024", sim.threads),
+        );
+    }
+    c.positive("output.interval".into(), s.output.interval);
+    c.non_negative(
+        "output.positions_interval".into(),
+        s.output.positions_interval,
+    );
+
+    let mut names = Vec::new();
+    for (i, m) in s.materials.iter().enumerate() {
+        let k = format!("material[{i}]");
+        c.name(format!("{k}.name"), &m.name, &mut names);
+        let section = m.ea.is_some() || m.ei.is_some() || m.rho_a.is_some();
+        let solid = m.youngs_modulus.is_some() || m.density.is_some() || m.diameter.is_some();
+        if section && solid {
+            c.fail(
+                format!("{k}.EA"),
+                "give either EA, EI, rhoA or youngs_modulus, density, diameter, not both".into(),
+            );
+        } else if solid {
+            for (name, v) in [
+                ("youngs_modulus", m.youngs_modulus),
+                ("density", m.density),
+                ("diameter", m.diameter),
+            ] {
+                match v {
+                    Some(v) => c.positive(format!("{k}.{name}"), v),
+                    None => c.fail(
+                        format!("{k}.{name}"),
+                        "missing; required with a round section".into(),
+                    ),
+                }
+            }
+        } else {
+            match m.ea {
+                Some(v) => c.positive(format!("{k}.EA"), v),
+                None => c.fail(
+                    format!("{k}.EA"),
+                    "missing; give EA [N] (or youngs_modulus, density, diameter)".into(),
+                ),
+            }
+            match m.rho_a {
+                Some(v) => c.positive(format!("{k}.rhoA"), v),
+                None => c.fail(format!("{k}.rhoA"), "missing; give rhoA [kg/m]".into()),
+            }
+            if let Some(v) = m.ei {
+                c.non_negative(format!("{k}.EI"), v);
+            }
+        }
+        c.non_negative(format!("{k}.damping_axial"), m.damping_axial);
+        c.non_negative(format!("{k}.damping_bending"), m.damping_bending);
+    }
+    let mut names = Vec::new();
+    for (i, g) in s.groups.iter().enumerate() {
+        c.name(format!("group[{i}].name"), &g.name, &mut names);
+    }
+    let mut names = Vec::new();
+    for (i, n) in s.nodes.iter().enumerate() {
+        c.name(format!("node[{i}].name"), &n.name, &mut names);
+        c.vector(format!("node[{i}].position"), n.position);
+    }
+    let mut names = Vec::new();
+    for (i, cb) in s.cables.iter().enumerate() {
+        let k = format!("cable[{i}]");
+        c.name(format!("{k}.name"), &cb.name, &mut names);
+        if cb.points.len() < 2 {
+            c.fail(
+                format!("{k}.points"),
+                format!("{} point(s); a cable needs at least 2", cb.points.len()),
+            );
+        }
+        for (j, p) in cb.points.iter().enumerate() {
+            if let PointSpec::Coord(v) = p {
+                c.vector(format!("{k}.points[{j}]"), *v);
+            }
+        }
+        if cb.elements == 0 {
+            c.fail(
+                format!("{k}.elements"),
+                "value 0; must be an integer >= 1".into(),
+            );
+        }
+        if cb.pretension.is_some() && cb.stress_free_length.is_some() {
+            c.fail(
+                format!("{k}.pretension"),
+                "give pretension or stress_free_length, not both".into(),
+            );
+        }
+        if let Some(t) = cb.pretension {
+            c.non_negative(format!("{k}.pretension"), t);
+        }
+        if let Some(l) = cb.stress_free_length {
+            c.positive(format!("{k}.stress_free_length"), l);
+        }
+    }
+    for (i, p) in s.perturbations.iter().enumerate() {
+        if p.mode == 0 {
+            c.fail(
+                format!("perturbation[{i}].mode"),
+                "value 0; must be >= 1".into(),
+            );
+        }
+        c.vector(format!("perturbation[{i}].amplitude"), p.amplitude);
+    }
+    for (i, p) in s.pins.iter().enumerate() {
+        let k = format!("pin[{i}]");
+        c.target(&k, &p.node, &p.cable, p.at);
+        if p.dofs == PinDofs::PositionGradient && p.cable.is_none() {
+            c.fail(
+                format!("{k}.cable"),
+                "a position+gradient pin must name the cable whose gradient it clamps".into(),
+            );
+        }
+        match p.kind {
+            PinKind::Penalty => match p.stiffness {
+                Some(k_) => c.positive(format!("{k}.stiffness"), k_),
+                None => c.fail(
+                    format!("{k}.stiffness"),
+                    "missing; a penalty pin needs stiffness [N/m] > 0".into(),
+                ),
+            },
+            PinKind::Fixed => {
+                if p.stiffness.is_some() || p.damping != 0.0 {
+                    c.fail(
+                        format!("{k}.stiffness"),
+                        "stiffness/damping apply to kind = \"penalty\" only".into(),
+                    );
+                }
+            }
+        }
+        c.non_negative(format!("{k}.damping"), p.damping);
+        match &p.motion {
+            Some(MotionSpec::Sine {
+                amplitude,
+                frequency,
+                phase,
+            }) => {
+                c.vector(format!("{k}.motion.amplitude"), *amplitude);
+                c.non_negative(format!("{k}.motion.frequency"), *frequency);
+                c.finite(format!("{k}.motion.phase"), *phase);
+            }
+            Some(MotionSpec::Linear { velocity }) => {
+                c.vector(format!("{k}.motion.velocity"), *velocity)
+            }
+            None => {}
+        }
+    }
+    for (i, l) in s.loads.iter().enumerate() {
+        let k = format!("load[{i}]");
+        c.target(&k, &l.node, &l.cable, l.at);
+        c.vector(format!("{k}.force"), l.force);
+        c.non_negative(format!("{k}.start"), l.start);
+        if let Some(e) = l.end
+            && c.finite(format!("{k}.end"), e)
+            && e < l.start
+        {
+            c.fail(
+                format!("{k}.end"),
+                format!("value {e}; must be >= start = {}", l.start),
+            );
+        }
+    }
+    let mut names = Vec::new();
+    for (i, p) in s.probes.iter().enumerate() {
+        let k = format!("probe[{i}]");
+        c.name(format!("{k}.name"), &p.name, &mut names);
+        c.target(&k, &p.node, &p.cable, p.at);
+    }
+    if s.cables.is_empty() {
+        c.fail(
+            "cable".into(),
+            "no [[cable]] given; a scenario needs at least one".into(),
+        );
+    }
+    match c.errors.into_iter().next() {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}

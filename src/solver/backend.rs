@@ -1,0 +1,76 @@
+//! The contract every net backend (CPU reference, GPU) fulfils, so the schedule and the
+//! recorder never know which one runs.
+
+/// Energy bookkeeping of the net [J].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Energies {
+    /// 1/2 v^T M v.
+    pub kinetic: f64,
+    /// Elastic strain energy (axial + bending).
+    pub strain: f64,
+    /// Gravity potential -f_g . q (zero at q = 0).
+    pub gravity: f64,
+    /// Energy stored in penalty pins.
+    pub penalty: f64,
+    /// Work done by point loads since t = 0.
+    pub work_loads: f64,
+    /// Energy dissipated by damping since t = 0 (never negative).
+    pub dissipated: f64,
+}
+
+impl Energies {
+    /// Kinetic + strain + gravity + penalty.
+    pub fn mechanical(&self) -> f64 {
+        self.kinetic + self.strain + self.gravity + self.penalty
+    }
+}
+
+/// Tension statistics of one cable group [N].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GroupStats {
+    /// Mean over the group's elements of the element mean tension.
+    pub mean: f64,
+    /// Largest element tension.
+    pub max: f64,
+    /// Smallest element tension.
+    pub min: f64,
+}
+
+/// Why a run stopped early: the state stopped being physical.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Divergence {
+    /// Simulated time of the step that failed [s].
+    pub time: f64,
+    /// Step index.
+    pub step: u64,
+    /// Element where it was detected.
+    pub element: usize,
+    /// What was seen.
+    pub reason: String,
+}
+
+/// A net integrator advancing the cable network by explicit substeps.
+pub trait NetBackend {
+    /// Advances `steps` substeps of the fixed step; stops at the first unphysical step.
+    fn advance(&mut self, steps: u64) -> Result<(), Divergence>;
+    /// Current simulated time [s].
+    fn time(&self) -> f64;
+    /// Substeps taken so far.
+    fn steps_taken(&self) -> u64;
+    /// The step [s].
+    fn dt(&self) -> f64;
+    /// Node positions (the first n_nodes slots) in f64.
+    fn positions(&self) -> Vec<[f64; 3]>;
+    /// Value and rate of one slot in f64.
+    fn slot(&self, slot: usize) -> ([f64; 3], [f64; 3]);
+    /// Whole state (q, v) in f64.
+    fn state(&self) -> (Vec<[f64; 3]>, Vec<[f64; 3]>);
+    /// Energies at the current state.
+    fn energies(&self) -> Energies;
+    /// Tension statistics per group, at the last force evaluation.
+    fn group_stats(&self) -> Vec<GroupStats>;
+    /// Mean tension of every element (model order) at the last force evaluation [N].
+    fn element_tensions(&self) -> Vec<f64>;
+    /// Short description, e.g. "cpu f64, 2 threads".
+    fn describe(&self) -> String;
+}

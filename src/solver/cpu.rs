@@ -1,0 +1,586 @@
+//! The CPU backend: the reference integrator of the cable net, in f64 or f32.
+//!
+//! Symplectic Euler (v += dt M^-1 f(q, v); q += dt v). Elements are evaluated in SIMD
+//! batches of one kind (strain measure x bending) in fixed-size work items spread over a
+//! rayon pool; nodal forces are gathered per slot over a precomputed incidence list in a
+//! fixed order. No sum depends on the thread count, so 1 and 2 threads give identical
+//! bits, and the same order is what the GPU gather follows.
+
+use super::backend::{Divergence, Energies, GroupStats, NetBackend};
+use crate::net::element::StrainMeasure;
+use crate::net::element::{
+    ElementOutput, ElementParams, consistent_mass, element_forces, lumped_mass,
+};
+use crate::net::mass::MassSolver;
+use crate::net::model::{NetModel, PinMode};
+use crate::net::real::{Real, Scalar};
+use crate::scenario::MassKind;
+use rayon::prelude::*;
+
+/// Elements per parallel work item (a multiple of every lane count).
+const WORK_ITEM: usize = 128;
+/// Slots per parallel gather item.
+const GATHER_ITEM: usize = 512;
+
+/// One evaluated element, in internal (kind-sorted) order.
+#[derive(Clone, Copy, Debug)]
+struct ElemOut<T> {
+    force: [[T; 3]; 4],
+    tension: T,
+    energy: T,
+    dissipation: T,
+}
+
+/// A contiguous run of internal elements of one kind.
+#[derive(Clone, Copy, Debug)]
+struct WorkItem {
+    start: usize,
+    end: usize,
+    green: bool,
+    bending: bool,
+}
+
+/// The CPU net integrator.
+pub struct CpuBackend<T: Scalar> {
+    model: NetModel,
+    /// internal element index -> model element index.
+    order: Vec<u32>,
+    slots: Vec<[u32; 4]>,
+    params: Vec<ElementParams<T>>,
+    work: Vec<WorkItem>,
+    out: Vec<ElemOut<T>>,
+    /// CSR incidence: slot -> (internal element * 4 + local).
+    inc_start: Vec<u32>,
+    inc: Vec<u32>,
+    q: Vec<[T; 3]>,
+    v: Vec<[T; 3]>,
+    f: Vec<[T; 3]>,
+    a: Vec<[T; 3]>,
+    scratch: Vec<[T; 3]>,
+    gravity: Vec<[T; 3]>,
+    fixed: Vec<bool>,
+    mass: MassSolver<T>,
+    dt: f64,
+    t: f64,
+    steps: u64,
+    pool: rayon::ThreadPool,
+    threads: usize,
+    work_loads: f64,
+    dissipated: f64,
+    energy_limit: Vec<f64>,
+}
+
+impl<T: Scalar> CpuBackend<T> {
+    /// Sets the backend up from the model's initial state; `threads = 0` uses all cores.
+    pub fn new(model: &NetModel, dt: f64, threads: usize) -> Result<Self, String> {
+        let model = model.clone();
+        let threads = if threads == 0 {
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        } else {
+            threads
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name(|i| format!("hoopsim-cpu-{i}"))
+            .build()
+            .map_err(|e| format!("cannot start {threads} worker threads: {e}"))?;
+        let kind = |e: &crate::net::model::Element| {
+            let g = &model.groups[e.group as usize];
+            (g.strain == StrainMeasure::Engineering) as u8 * 2 + (!g.bending) as u8
+        };
+        let mut order: Vec<u32> = (0..model.elements.len() as u32).collect();
+        order.sort_by_key(|&i| (kind(&model.elements[i as usize]), i));
+        let mut work = Vec::new();
+        let mut i = 0;
+        while i < order.len() {
+            let k = kind(&model.elements[order[i] as usize]);
+            let mut j = i;
+            while j < order.len() && kind(&model.elements[order[j] as usize]) == k {
+                j += 1;
+            }
+            let mut s = i;
+            while s < j {
+                let e = (s + WORK_ITEM).min(j);
+                work.push(WorkItem {
+                    start: s,
+                    end: e,
+                    green: k < 2,
+                    bending: k % 2 == 0,
+                });
+                s = e;
+            }
+            i = j;
+        }
+        let slots: Vec<[u32; 4]> = order
+            .iter()
+            .map(|&i| model.elements[i as usize].slots)
+            .collect();
+        let params = order
+            .iter()
+            .map(|&i| {
+                let e = &model.elements[i as usize];
+                let g = &model.groups[e.group as usize];
+                ElementParams {
+                    l0: T::splat(e.l0),
+                    ea: T::splat(g.ea),
+                    ei: T::splat(if g.bending { g.ei } else { 0.0 }),
+                    beta_axial: T::splat(g.beta_axial),
+                    beta_bending: T::splat(g.beta_bending),
+                    tension_only: T::splat(if g.tension_only { 1.0 } else { 0.0 }),
+                }
+            })
+            .collect();
+        // Energy above 50 EA L0 means a strain of order 10: the step has blown up.
+        let energy_limit = order
+            .iter()
+            .map(|&i| {
+                let e = &model.elements[i as usize];
+                let g = &model.groups[e.group as usize];
+                50.0 * (g.ea * e.l0 + g.ei / e.l0)
+            })
+            .collect();
+        let n = model.n_slots;
+        let mut counts = vec![0u32; n + 1];
+        for s in &slots {
+            for &x in s {
+                counts[x as usize + 1] += 1;
+            }
+        }
+        for k in 0..n {
+            counts[k + 1] += counts[k];
+        }
+        let mut fill = counts.clone();
+        let mut inc = vec![0u32; counts[n] as usize];
+        for (ie, s) in slots.iter().enumerate() {
+            for (local, &x) in s.iter().enumerate() {
+                inc[fill[x as usize] as usize] = (ie * 4 + local) as u32;
+                fill[x as usize] += 1;
+            }
+        }
+        let fixed = model.fixed_mask();
+        let mass = MassSolver::new(&model, model.mass_kind, &fixed);
+        let zero = [T::splat(0.0); 3];
+        let cvt = |v: &[f64; 3]| v.map(T::splat);
+        let out = vec![
+            ElemOut {
+                force: [zero; 4],
+                tension: T::splat(0.0),
+                energy: T::splat(0.0),
+                dissipation: T::splat(0.0)
+            };
+            order.len()
+        ];
+        Ok(CpuBackend {
+            q: model.q0.iter().map(cvt).collect(),
+            v: vec![zero; n],
+            f: vec![zero; n],
+            a: vec![zero; n],
+            scratch: Vec::with_capacity(n),
+            gravity: model.gravity_load.iter().map(cvt).collect(),
+            inc_start: counts,
+            inc,
+            order,
+            slots,
+            params,
+            work,
+            out,
+            fixed,
+            mass,
+            dt,
+            t: 0.0,
+            steps: 0,
+            pool,
+            threads,
+            work_loads: 0.0,
+            dissipated: 0.0,
+            energy_limit,
+            model,
+        })
+    }
+
+    /// The mass solver (for bounds and diagnostics).
+    pub fn mass(&self) -> &MassSolver<T> {
+        &self.mass
+    }
+
+    /// Replaces the state (q, v), e.g. to resume or to start from a settled shape.
+    pub fn set_state(&mut self, q: &[[f64; 3]], v: &[[f64; 3]]) {
+        self.q = q.iter().map(|x| x.map(T::splat)).collect();
+        self.v = v.iter().map(|x| x.map(T::splat)).collect();
+    }
+
+    /// Evaluates every element at the current (q, v).
+    fn evaluate_elements(&mut self) {
+        let (q, v, slots, params) = (&self.q, &self.v, &self.slots, &self.params);
+        let mut rest: &mut [ElemOut<T>] = &mut self.out;
+        let mut jobs = Vec::with_capacity(self.work.len());
+        for w in &self.work {
+            let (head, tail) = rest.split_at_mut(w.end - w.start);
+            jobs.push((*w, head));
+            rest = tail;
+        }
+        self.pool.install(|| {
+            jobs.into_par_iter()
+                .for_each(|(w, out)| match (w.green, w.bending) {
+                    (true, true) => eval_item::<T, true, true>(w, q, v, slots, params, out),
+                    (true, false) => eval_item::<T, true, false>(w, q, v, slots, params, out),
+                    (false, true) => eval_item::<T, false, true>(w, q, v, slots, params, out),
+                    (false, false) => eval_item::<T, false, false>(w, q, v, slots, params, out),
+                })
+        });
+    }
+
+    /// Gathers element forces into slot forces (fixed order), adds gravity.
+    fn gather(&mut self) {
+        let (out, inc, start, grav) = (&self.out, &self.inc, &self.inc_start, &self.gravity);
+        self.pool.install(|| {
+            self.f
+                .par_chunks_mut(GATHER_ITEM)
+                .enumerate()
+                .for_each(|(c, chunk)| {
+                    for (k, fs) in chunk.iter_mut().enumerate() {
+                        let s = c * GATHER_ITEM + k;
+                        let mut acc = grav[s];
+                        for &e in &inc[start[s] as usize..start[s + 1] as usize] {
+                            let fe = out[(e >> 2) as usize].force[(e & 3) as usize];
+                            acc[0] += fe[0];
+                            acc[1] += fe[1];
+                            acc[2] += fe[2];
+                        }
+                        *fs = acc;
+                    }
+                })
+        });
+    }
+
+    /// Sum of element dissipation and the first element whose energy is unphysical.
+    fn scan_elements(&self) -> (f64, Option<(usize, String)>) {
+        let mut diss = 0.0;
+        for (i, o) in self.out.iter().enumerate() {
+            let en = o.energy.to_f64();
+            let f0 = o.force[0][0].to_f64() + o.force[1][0].to_f64() + o.force[3][2].to_f64();
+            if !en.is_finite() || !f0.is_finite() || en > self.energy_limit[i] {
+                let me = self.order[i] as usize;
+                let e = &self.model.elements[me];
+                let cable = self
+                    .model
+                    .cables
+                    .iter()
+                    .find(|c| c.elements.contains(&me))
+                    .map_or("?", |c| c.name.as_str());
+                let g = &self.model.groups[e.group as usize];
+                let why = if en.is_finite() && f0.is_finite() {
+                    format!("strain energy {en:.3e} J exceeds 50 EA L0 (strain of order 10)")
+                } else {
+                    "non-finite force or energy".to_string()
+                };
+                return (
+                    diss,
+                    Some((
+                        me,
+                        format!(
+                            "element {me} (cable \"{cable}\", group \"{}\"): {why}",
+                            g.name
+                        ),
+                    )),
+                );
+            }
+            diss += o.dissipation.to_f64();
+        }
+        (diss, None)
+    }
+
+    /// One substep.
+    fn step(&mut self) -> Result<(), Divergence> {
+        let dt = self.dt;
+        let t = self.t;
+        self.evaluate_elements();
+        self.gather();
+        let (diss, bad) = self.scan_elements();
+        if let Some((element, reason)) = bad {
+            return Err(Divergence {
+                time: t,
+                step: self.steps,
+                element,
+                reason,
+            });
+        }
+        let mut power_pen_diss = 0.0;
+        for l in &self.model.loads {
+            if t >= l.start && t < l.end {
+                let s = l.slot as usize;
+                for c in 0..3 {
+                    self.f[s][c] += T::splat(l.force[c]);
+                    self.work_loads += l.force[c] * self.v[s][c].to_f64() * dt;
+                }
+            }
+        }
+        // Prescribed accelerations of fixed pins, penalty forces of the others.
+        for p in &self.model.pins {
+            let s = p.slot as usize;
+            let (x, xd, xdd) = p.target(t);
+            match p.mode {
+                PinMode::Fixed => self.a[s] = xdd.map(T::splat),
+                PinMode::Penalty { stiffness, damping } => {
+                    for c in 0..3 {
+                        let rel_v = xd[c] - self.v[s][c].to_f64();
+                        let fc = stiffness * (x[c] - self.q[s][c].to_f64()) + damping * rel_v;
+                        self.f[s][c] += T::splat(fc);
+                        power_pen_diss += damping * rel_v * rel_v;
+                    }
+                }
+            }
+        }
+        self.mass.subtract_coupling(&self.a, &mut self.f);
+        self.mass.solve(&self.f, &mut self.a, &mut self.scratch);
+        let alpha = self.model.mass_damping;
+        if alpha > 0.0 {
+            self.dissipated += alpha * 2.0 * self.kinetic_energy() * dt;
+        }
+        self.dissipated += (diss + power_pen_diss) * dt;
+        let (dt_t, alpha_t) = (T::splat(dt), T::splat(alpha));
+        for s in 0..self.q.len() {
+            if self.fixed[s] {
+                continue;
+            }
+            let (a, v, q) = (self.a[s], &mut self.v[s], &mut self.q[s]);
+            for c in 0..3 {
+                v[c] += dt_t * (a[c] - alpha_t * v[c]);
+                q[c] += dt_t * v[c];
+            }
+        }
+        self.t = (self.steps + 1) as f64 * dt;
+        for p in &self.model.pins {
+            if p.mode == PinMode::Fixed {
+                let (x, xd, _) = p.target(self.t);
+                self.q[p.slot as usize] = x.map(T::splat);
+                self.v[p.slot as usize] = xd.map(T::splat);
+            }
+        }
+        self.steps += 1;
+        Ok(())
+    }
+
+    /// 1/2 v^T M v in f64 (element by element).
+    fn kinetic_energy(&self) -> f64 {
+        let mut ke = 0.0;
+        for e in &self.model.elements {
+            let rho_a = self.model.groups[e.group as usize].rho_a;
+            let v = e.slots.map(|s| self.v[s as usize].map(|x| x.to_f64()));
+            match self.model.mass_kind {
+                MassKind::Consistent => {
+                    let m = consistent_mass(rho_a, e.l0);
+                    for a in 0..4 {
+                        for b in 0..4 {
+                            ke += 0.5
+                                * m[a][b]
+                                * (v[a][0] * v[b][0] + v[a][1] * v[b][1] + v[a][2] * v[b][2]);
+                        }
+                    }
+                }
+                MassKind::Lumped => {
+                    let m = lumped_mass(rho_a, e.l0);
+                    for a in 0..4 {
+                        ke += 0.5
+                            * m[a]
+                            * (v[a][0] * v[a][0] + v[a][1] * v[a][1] + v[a][2] * v[a][2]);
+                    }
+                }
+            }
+        }
+        ke
+    }
+}
+
+/// Evaluates one work item in SIMD lanes (partial tail lanes repeat the first element).
+fn eval_item<T: Scalar, const GREEN: bool, const BENDING: bool>(
+    w: WorkItem,
+    q: &[[T; 3]],
+    v: &[[T; 3]],
+    slots: &[[u32; 4]],
+    params: &[ElementParams<T>],
+    out: &mut [ElemOut<T>],
+) {
+    let lanes = T::LANES;
+    let mut base = w.start;
+    let mut buf = vec![T::default(); lanes];
+    while base < w.end {
+        let n = (w.end - base).min(lanes);
+        let idx = |j: usize| base + if j < n { j } else { 0 };
+        let mut e = [[<T::Lanes as Real>::splat(0.0); 3]; 4];
+        let mut ed = e;
+        for k in 0..4 {
+            for c in 0..3 {
+                for j in 0..lanes {
+                    buf[j] = q[slots[idx(j)][k] as usize][c];
+                }
+                e[k][c] = T::pack(&buf);
+                for j in 0..lanes {
+                    buf[j] = v[slots[idx(j)][k] as usize][c];
+                }
+                ed[k][c] = T::pack(&buf);
+            }
+        }
+        let field = |f: fn(&ElementParams<T>) -> T, buf: &mut Vec<T>| {
+            for j in 0..lanes {
+                buf[j] = f(&params[idx(j)]);
+            }
+            T::pack(buf)
+        };
+        let p = ElementParams {
+            l0: field(|p| p.l0, &mut buf),
+            ea: field(|p| p.ea, &mut buf),
+            ei: field(|p| p.ei, &mut buf),
+            beta_axial: field(|p| p.beta_axial, &mut buf),
+            beta_bending: field(|p| p.beta_bending, &mut buf),
+            tension_only: field(|p| p.tension_only, &mut buf),
+        };
+        let r: ElementOutput<T::Lanes> = element_forces::<T::Lanes, GREEN, BENDING>(&e, &ed, &p);
+        let o = &mut out[base - w.start..base - w.start + n];
+        let mut put = |x: T::Lanes, set: &mut dyn FnMut(&mut ElemOut<T>, T)| {
+            T::unpack(x, &mut buf);
+            for (j, oj) in o.iter_mut().enumerate() {
+                set(oj, buf[j]);
+            }
+        };
+        for k in 0..4 {
+            for c in 0..3 {
+                put(r.force[k][c], &mut |o, x| o.force[k][c] = x);
+            }
+        }
+        put(r.tension, &mut |o, x| o.tension = x);
+        put(r.energy, &mut |o, x| o.energy = x);
+        put(r.dissipation, &mut |o, x| o.dissipation = x);
+        base += n;
+    }
+}
+
+impl<T: Scalar> NetBackend for CpuBackend<T> {
+    fn advance(&mut self, steps: u64) -> Result<(), Divergence> {
+        for _ in 0..steps {
+            self.step()?;
+        }
+        Ok(())
+    }
+    fn time(&self) -> f64 {
+        self.t
+    }
+    fn steps_taken(&self) -> u64 {
+        self.steps
+    }
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+    fn positions(&self) -> Vec<[f64; 3]> {
+        self.q[..self.model.n_nodes]
+            .iter()
+            .map(|x| x.map(|y| y.to_f64()))
+            .collect()
+    }
+    fn slot(&self, slot: usize) -> ([f64; 3], [f64; 3]) {
+        (
+            self.q[slot].map(|y| y.to_f64()),
+            self.v[slot].map(|y| y.to_f64()),
+        )
+    }
+    fn state(&self) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+        let c = |x: &[T; 3]| x.map(|y| y.to_f64());
+        (
+            self.q.iter().map(c).collect(),
+            self.v.iter().map(c).collect(),
+        )
+    }
+    fn energies(&self) -> Energies {
+        let mut strain = 0.0;
+        let (q, _) = self.state();
+        // Strain energy at the current state: re-evaluated, since `out` holds the last force call.
+        let mut out = self.out.clone();
+        let jobs_out: &mut [ElemOut<T>] = &mut out;
+        for w in &self.work {
+            let o = &mut jobs_out[w.start..w.end];
+            match (w.green, w.bending) {
+                (true, true) => {
+                    eval_item::<T, true, true>(*w, &self.q, &self.v, &self.slots, &self.params, o)
+                }
+                (true, false) => {
+                    eval_item::<T, true, false>(*w, &self.q, &self.v, &self.slots, &self.params, o)
+                }
+                (false, true) => {
+                    eval_item::<T, false, true>(*w, &self.q, &self.v, &self.slots, &self.params, o)
+                }
+                (false, false) => {
+                    eval_item::<T, false, false>(*w, &self.q, &self.v, &self.slots, &self.params, o)
+                }
+            }
+        }
+        for o in &out {
+            strain += o.energy.to_f64();
+        }
+        let mut gravity = 0.0;
+        for (s, g) in self.model.gravity_load.iter().enumerate() {
+            gravity -= g[0] * q[s][0] + g[1] * q[s][1] + g[2] * q[s][2];
+        }
+        let mut penalty = 0.0;
+        for p in &self.model.pins {
+            if let PinMode::Penalty { stiffness, .. } = p.mode {
+                let (x, _, _) = p.target(self.t);
+                let s = p.slot as usize;
+                let d: f64 = (0..3).map(|c| (x[c] - q[s][c]).powi(2)).sum();
+                penalty += 0.5 * stiffness * d;
+            }
+        }
+        Energies {
+            kinetic: self.kinetic_energy(),
+            strain,
+            gravity,
+            penalty,
+            work_loads: self.work_loads,
+            dissipated: self.dissipated,
+        }
+    }
+    fn group_stats(&self) -> Vec<GroupStats> {
+        let mut acc =
+            vec![(0.0f64, f64::NEG_INFINITY, f64::INFINITY, 0usize); self.model.groups.len()];
+        for (i, o) in self.out.iter().enumerate() {
+            let g = self.model.elements[self.order[i] as usize].group as usize;
+            let t = o.tension.to_f64();
+            let a = &mut acc[g];
+            a.0 += t;
+            a.1 = a.1.max(t);
+            a.2 = a.2.min(t);
+            a.3 += 1;
+        }
+        acc.iter()
+            .map(|a| {
+                if a.3 == 0 {
+                    GroupStats::default()
+                } else {
+                    GroupStats {
+                        mean: a.0 / a.3 as f64,
+                        max: a.1,
+                        min: a.2,
+                    }
+                }
+            })
+            .collect()
+    }
+    fn element_tensions(&self) -> Vec<f64> {
+        let mut t = vec![0.0; self.out.len()];
+        for (i, o) in self.out.iter().enumerate() {
+            t[self.order[i] as usize] = o.tension.to_f64();
+        }
+        t
+    }
+    fn describe(&self) -> String {
+        format!(
+            "cpu {}, {} thread{}, {} mass",
+            T::NAME,
+            self.threads,
+            if self.threads == 1 { "" } else { "s" },
+            match self.model.mass_kind {
+                MassKind::Consistent => "consistent",
+                MassKind::Lumped => "lumped",
+            }
+        )
+    }
+}

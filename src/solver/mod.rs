@@ -1,0 +1,7 @@
+//! The net integrator (backends), the stable step, and the run loop.
+
+pub mod backend;
+pub mod cpu;
+pub mod run;
+
+pub use backend::{Divergence, Energies, GroupStats, NetBackend};

@@ -1,0 +1,480 @@
+//! The run loop: prepares a scenario, picks the step, advances the backend in chunks,
+//! records at the output cadence, and stops cleanly on divergence or Ctrl-C with the
+//! recording finalised on every path.
+
+use super::backend::{Divergence, NetBackend};
+use super::cpu::CpuBackend;
+use crate::error::HoopError;
+use crate::net::mass::MassSolver;
+use crate::net::model::NetModel;
+use crate::net::stable_dt::{StableStep, stable_step};
+use crate::record::{EventLevel, Recorder, RunMetadata, TopicId};
+use crate::scenario::{Precision, Scenario, ScenarioError, load_scenario, parse_scenario};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// A validated scenario with its model and chosen step, ready to run or to report on.
+pub struct Prepared {
+    /// Where the scenario came from.
+    pub path: String,
+    /// Scenario text (stored in the recording).
+    pub text: String,
+    /// Parsed scenario.
+    pub scenario: Scenario,
+    /// Built model.
+    pub model: NetModel,
+    /// Stable-step bound.
+    pub stable: StableStep,
+    /// Step used [s].
+    pub dt: f64,
+    /// Simulated span [s].
+    pub duration: f64,
+    /// Substeps to run.
+    pub steps: u64,
+}
+
+/// CLI overrides of scenario values.
+#[derive(Clone, Debug, Default)]
+pub struct Overrides {
+    /// Replaces simulation.duration.
+    pub until: Option<f64>,
+    /// Replaces simulation.dt.
+    pub dt: Option<f64>,
+    /// Accept a dt above the bound.
+    pub force_dt: bool,
+    /// Replaces simulation.threads.
+    pub threads: Option<usize>,
+}
+
+impl Prepared {
+    /// Loads a scenario file and prepares it.
+    pub fn from_file(path: &Path, ov: &Overrides) -> Result<Prepared, HoopError> {
+        let (scenario, text) = load_scenario(path)?;
+        Prepared::new(path.display().to_string(), text, scenario, ov)
+    }
+
+    /// Prepares scenario text (tests and benchmarks).
+    pub fn from_text(text: &str, ov: &Overrides) -> Result<Prepared, HoopError> {
+        let scenario = parse_scenario(text)?;
+        Prepared::new("<text>".into(), text.to_string(), scenario, ov)
+    }
+
+    fn new(
+        path: String,
+        text: String,
+        mut scenario: Scenario,
+        ov: &Overrides,
+    ) -> Result<Prepared, HoopError> {
+        if let Some(u) = ov.until {
+            if !(u.is_finite() && u > 0.0) {
+                return Err(
+                    ScenarioError::new("--until", format!("value {u}; must be > 0 s")).into(),
+                );
+            }
+            scenario.simulation.duration = u;
+        }
+        if let Some(dt) = ov.dt {
+            if !(dt.is_finite() && dt > 0.0) {
+                return Err(
+                    ScenarioError::new("--dt", format!("value {dt}; must be > 0 s")).into(),
+                );
+            }
+            scenario.simulation.dt = Some(dt);
+        }
+        if let Some(t) = ov.threads {
+            scenario.simulation.threads = t;
+        }
+        let force = ov.force_dt || scenario.simulation.force_dt;
+        let model = NetModel::build(&scenario)?;
+        let mass = MassSolver::<f64>::new(&model, model.mass_kind, &model.fixed_mask());
+        let stable = stable_step(
+            &model,
+            &model.q0,
+            &mass,
+            scenario.simulation.dt_strain_margin,
+        );
+        let sim = &scenario.simulation;
+        let dt = match sim.dt {
+            Some(dt) => {
+                if dt > stable.dt_max && !force {
+                    let key = if ov.dt.is_some() {
+                        "--dt"
+                    } else {
+                        "simulation.dt"
+                    };
+                    return Err(ScenarioError::new(
+                        key,
+                        format!(
+                            "value {dt:.6e} s exceeds the stable bound {:.6e} s (set by {}); lower it, or force it with simulation.force_dt = true / --force-dt",
+                            stable.dt_max, stable.limited_by
+                        ),
+                    )
+                    .into());
+                }
+                dt
+            }
+            None => {
+                if !stable.dt_max.is_finite() {
+                    return Err(ScenarioError::new(
+                        "simulation.dt",
+                        "the model has no stiffness to bound the step; give dt explicitly",
+                    )
+                    .into());
+                }
+                sim.dt_safety * stable.dt_max
+            }
+        };
+        let duration = sim.duration;
+        let steps = (duration / dt - 1e-9).ceil().max(1.0) as u64;
+        Ok(Prepared {
+            path,
+            text,
+            scenario,
+            model,
+            stable,
+            dt,
+            duration,
+            steps,
+        })
+    }
+
+    /// Builds the CPU backend in the scenario's precision.
+    pub fn cpu_backend(&self) -> Result<Box<dyn NetBackend>, HoopError> {
+        let threads = self.scenario.simulation.threads;
+        Ok(match self.scenario.simulation.precision {
+            Precision::F64 => Box::new(
+                CpuBackend::<f64>::new(&self.model, self.dt, threads)
+                    .map_err(HoopError::Backend)?,
+            ),
+            Precision::F32 => Box::new(
+                CpuBackend::<f32>::new(&self.model, self.dt, threads)
+                    .map_err(HoopError::Backend)?,
+            ),
+        })
+    }
+
+    /// Bytes of memory the CPU backend holds (state, forces, factor, element data).
+    pub fn memory_estimate(&self) -> usize {
+        let real = match self.scenario.simulation.precision {
+            Precision::F64 => 8,
+            Precision::F32 => 4,
+        };
+        let slots = self.model.n_slots * 3 * real * 5;
+        let elems = self.model.elements.len() * (15 * real + 6 * real + 16 + 16);
+        let mass =
+            MassSolver::<f64>::new(&self.model, self.model.mass_kind, &self.model.fixed_mask());
+        slots + elems + mass.factor_len() * real
+    }
+}
+
+/// How a run ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Outcome {
+    /// Reached the end time.
+    Completed,
+    /// Stopped by an unphysical step.
+    Diverged(Divergence),
+    /// Stopped by Ctrl-C.
+    Interrupted,
+}
+
+/// What a run reports at the end.
+#[derive(Clone, Debug)]
+pub struct RunSummary {
+    /// How it ended.
+    pub outcome: Outcome,
+    /// Simulated time reached [s].
+    pub sim_time: f64,
+    /// Wall time [s].
+    pub wall: f64,
+    /// Substeps taken.
+    pub steps: u64,
+    /// Elements.
+    pub elements: usize,
+    /// Backend description.
+    pub backend: String,
+    /// Recording path, if any.
+    pub output: Option<PathBuf>,
+    /// Recording size [bytes].
+    pub output_bytes: u64,
+    /// Energy balance residual at the end [J]: E(t) - E(0) - W + D.
+    pub energy_residual: f64,
+    /// Largest work/energy scale seen, to judge the residual [J].
+    pub energy_scale: f64,
+}
+
+impl RunSummary {
+    /// Element-steps per wall second.
+    pub fn element_steps_per_second(&self) -> f64 {
+        self.elements as f64 * self.steps as f64 / self.wall.max(1e-12)
+    }
+}
+
+struct Topics {
+    energy: TopicId,
+    groups: Vec<TopicId>,
+    probes: Vec<TopicId>,
+}
+
+fn register(rec: &mut Recorder, model: &NetModel) -> Result<Topics, HoopError> {
+    let energy = rec.add_scalar_topic(
+        "/energy",
+        &[
+            ("kinetic", "kinetic energy 1/2 v^T M v [J]"),
+            ("strain", "elastic strain energy [J]"),
+            ("gravity", "gravity potential [J]"),
+            ("penalty", "energy stored in penalty pins [J]"),
+            ("work_loads", "work done by point loads since t = 0 [J]"),
+            ("dissipated", "energy dissipated by damping since t = 0 [J]"),
+            ("mechanical", "kinetic + strain + gravity + penalty [J]"),
+            ("residual", "energy balance residual E - E0 - W + D [J]"),
+        ],
+    )?;
+    let mut groups = Vec::new();
+    for g in &model.groups {
+        groups.push(rec.add_scalar_topic(
+            &format!("/tension/{}", g.name),
+            &[
+                ("mean", "mean element tension of the group [N]"),
+                ("max", "largest element tension [N]"),
+                (
+                    "min",
+                    "smallest element tension (negative: compression) [N]",
+                ),
+            ],
+        )?);
+    }
+    let mut probes = Vec::new();
+    for p in &model.probes {
+        probes.push(rec.add_scalar_topic(
+            &format!("/probe/{}", p.name),
+            &[
+                ("x", "position x [m]"),
+                ("y", "position y [m]"),
+                ("z", "position z [m]"),
+                ("vx", "velocity x [m/s]"),
+                ("vy", "velocity y [m/s]"),
+                ("vz", "velocity z [m/s]"),
+                ("speed", "speed [m/s]"),
+            ],
+        )?);
+    }
+    Ok(Topics {
+        energy,
+        groups,
+        probes,
+    })
+}
+
+fn record_scalars(
+    rec: &mut Recorder,
+    topics: &Topics,
+    model: &NetModel,
+    backend: &dyn NetBackend,
+    e0: f64,
+) -> Result<(f64, f64), HoopError> {
+    let t = backend.time();
+    let e = backend.energies();
+    let residual = e.mechanical() - e0 - e.work_loads + e.dissipated;
+    rec.write_scalars(
+        topics.energy,
+        t,
+        &[
+            e.kinetic,
+            e.strain,
+            e.gravity,
+            e.penalty,
+            e.work_loads,
+            e.dissipated,
+            e.mechanical(),
+            residual,
+        ],
+    )?;
+    for (g, s) in topics.groups.iter().zip(backend.group_stats()) {
+        rec.write_scalars(*g, t, &[s.mean, s.max, s.min])?;
+    }
+    for (id, p) in topics.probes.iter().zip(&model.probes) {
+        let (x, v) = backend.slot(p.node as usize);
+        let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        rec.write_scalars(*id, t, &[x[0], x[1], x[2], v[0], v[1], v[2], speed])?;
+    }
+    let scale = e.kinetic.abs()
+        + e.strain.abs()
+        + e.work_loads.abs()
+        + e.dissipated.abs()
+        + e.penalty.abs();
+    Ok((residual, scale))
+}
+
+/// Runs a prepared scenario on a backend, recording to `out` when given.
+///
+/// `interrupt` is polled between chunks of substeps (Ctrl-C). The recording is finished on
+/// every path; a divergence or an interrupt is an [`Outcome`], not an error.
+pub fn execute(
+    prep: &Prepared,
+    backend: &mut dyn NetBackend,
+    out: Option<&Path>,
+    interrupt: &AtomicBool,
+    progress: bool,
+) -> Result<RunSummary, HoopError> {
+    let model = &prep.model;
+    let mut rec = match out {
+        Some(p) => {
+            let meta = RunMetadata {
+                scenario_path: prep.path.clone(),
+                scenario_text: prep.text.clone(),
+                version: env!("CARGO_PKG_VERSION").to_string(),
+                backend: backend.describe(),
+                dt: prep.dt,
+                extra: vec![
+                    ("nodes".into(), model.n_nodes.to_string()),
+                    ("slots".into(), model.n_slots.to_string()),
+                    ("elements".into(), model.elements.len().to_string()),
+                    ("cables".into(), model.cables.len().to_string()),
+                    ("steps".into(), prep.steps.to_string()),
+                    ("dt_stable".into(), format!("{:e}", prep.stable.dt_max)),
+                ],
+            };
+            Some(Recorder::create(p, &meta)?)
+        }
+        None => None,
+    };
+    let result = run_loop(prep, backend, rec.as_mut(), interrupt, progress);
+    let (outcome, residual, scale, wall) = match result {
+        Ok(r) => r,
+        Err(e) => {
+            if let Some(r) = rec {
+                let _ = r.finish();
+            }
+            return Err(e);
+        }
+    };
+    let mut output_bytes = 0;
+    if let Some(mut r) = rec {
+        match &outcome {
+            Outcome::Completed => r.log_event(backend.time(), EventLevel::Info, "run completed")?,
+            Outcome::Interrupted => {
+                r.log_event(backend.time(), EventLevel::Warning, "interrupted (Ctrl-C)")?
+            }
+            Outcome::Diverged(d) => r.log_event(
+                d.time,
+                EventLevel::Error,
+                &format!(
+                    "diverged at t = {:.6e} s (step {}): {}",
+                    d.time, d.step, d.reason
+                ),
+            )?,
+        }
+        output_bytes = r.bytes_written();
+        r.finish()?;
+        if let Some(p) = out {
+            output_bytes = std::fs::metadata(p).map_or(output_bytes, |m| m.len());
+        }
+    }
+    Ok(RunSummary {
+        sim_time: backend.time(),
+        wall,
+        steps: backend.steps_taken(),
+        elements: model.elements.len(),
+        backend: backend.describe(),
+        output: out.map(Path::to_path_buf),
+        output_bytes,
+        energy_residual: residual,
+        energy_scale: scale,
+        outcome,
+    })
+}
+
+fn run_loop(
+    prep: &Prepared,
+    backend: &mut dyn NetBackend,
+    mut rec: Option<&mut Recorder>,
+    interrupt: &AtomicBool,
+    progress: bool,
+) -> Result<(Outcome, f64, f64, f64), HoopError> {
+    let model = &prep.model;
+    let dt = prep.dt;
+    let every = |interval: f64| ((interval / dt).round() as u64).max(1);
+    let scalar_every = every(prep.scenario.output.interval);
+    let pos_every = (prep.scenario.output.positions_interval > 0.0)
+        .then(|| every(prep.scenario.output.positions_interval));
+    let flush_every = every(1.0);
+    let e0 = backend.energies().mechanical();
+    let topics = match rec.as_deref_mut() {
+        Some(r) => Some(register(r, model)?),
+        None => None,
+    };
+    let start = Instant::now();
+    let mut last_flush = Instant::now();
+    let mut bar: Option<indicatif::ProgressBar> = None;
+    let (mut residual, mut scale) = (0.0, 0.0);
+    let mut outcome = Outcome::Completed;
+    if let (Some(r), Some(tp)) = (rec.as_deref_mut(), topics.as_ref()) {
+        (residual, scale) = record_scalars(r, tp, model, backend, e0)?;
+        if pos_every.is_some() {
+            r.write_positions(0.0, &backend.positions())?;
+        }
+    }
+    while backend.steps_taken() < prep.steps {
+        if interrupt.load(Ordering::Relaxed) {
+            outcome = Outcome::Interrupted;
+            break;
+        }
+        let s = backend.steps_taken();
+        let next_boundary = |k: u64| (s / k + 1) * k;
+        let mut target = next_boundary(scalar_every).min(s + 2000).min(prep.steps);
+        if let Some(p) = pos_every {
+            target = target.min(next_boundary(p));
+        }
+        if let Err(d) = backend.advance(target - s) {
+            outcome = Outcome::Diverged(d);
+            break;
+        }
+        let s = backend.steps_taken();
+        if let (Some(r), Some(tp)) = (rec.as_deref_mut(), topics.as_ref()) {
+            if s % scalar_every == 0 || s == prep.steps {
+                let (res, sc) = record_scalars(r, tp, model, backend, e0)?;
+                residual = res;
+                scale = f64::max(scale, sc);
+            }
+            if let Some(p) = pos_every
+                && (s % p == 0 || s == prep.steps)
+            {
+                r.write_positions(backend.time(), &backend.positions())?;
+            }
+            if s % flush_every == 0 || last_flush.elapsed() > Duration::from_secs(2) {
+                r.flush()?;
+                last_flush = Instant::now();
+            }
+        }
+        if progress && bar.is_none() && start.elapsed() > Duration::from_secs(1) {
+            let b = indicatif::ProgressBar::new((prep.duration * 1e3).round() as u64);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {msg} [{elapsed_precise} elapsed, ETA {eta}]",
+                )
+                .expect("static template"),
+            );
+            bar = Some(b);
+        }
+        if let Some(b) = &bar {
+            let t = backend.time();
+            b.set_position((t * 1e3) as u64);
+            b.set_message(format!(
+                "t = {t:.4}/{:.4} s, {:.3} sim s/s",
+                prep.duration,
+                t / start.elapsed().as_secs_f64()
+            ));
+        }
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    if rec.is_none() {
+        let e = backend.energies();
+        residual = e.mechanical() - e0 - e.work_loads + e.dissipated;
+        scale = e.kinetic.abs() + e.strain.abs() + e.work_loads.abs() + e.dissipated.abs();
+    }
+    Ok((outcome, residual, scale, start.elapsed().as_secs_f64()))
+}
