@@ -1,6 +1,7 @@
 //! The cable network: element math, the static model built from a scenario, the mass
 //! matrix and the stable time-step bound.
 
+pub mod assembly;
 pub mod element;
 pub mod mass;
 pub mod model;

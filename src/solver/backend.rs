@@ -65,8 +65,8 @@ pub trait NetBackend {
     fn slot(&self, slot: usize) -> ([f64; 3], [f64; 3]);
     /// Whole state (q, v) in f64.
     fn state(&self) -> (Vec<[f64; 3]>, Vec<[f64; 3]>);
-    /// Energies at the current state.
-    fn energies(&self) -> Energies;
+    /// Energies at the current state (may evaluate forces, hence `&mut`).
+    fn energies(&mut self) -> Energies;
     /// Tension statistics per group, at the last force evaluation.
     fn group_stats(&self) -> Vec<GroupStats>;
     /// Mean tension of every element (model order) at the last force evaluation [N].

@@ -290,32 +290,28 @@ impl<T: Scalar> CpuBackend<T> {
         (diss, None)
     }
 
-    /// One substep.
-    fn step(&mut self) -> Result<(), Divergence> {
-        let dt = self.dt;
-        let t = self.t;
+    /// Accelerations at (q, v, t) into `self.a` (fixed slots get their prescribed
+    /// acceleration); returns the damping power of elements and penalty pins [W] and the
+    /// power of the point loads [W].
+    fn compute_acceleration(&mut self, t: f64) -> Result<(f64, f64), Divergence> {
         self.evaluate_elements();
         self.gather();
         let (diss, bad) = self.scan_elements();
         if let Some((element, reason)) = bad {
-            return Err(Divergence {
-                time: t,
-                step: self.steps,
-                element,
-                reason,
-            });
+            return Err(Divergence { time: t, step: self.steps, element, reason });
         }
-        let mut power_pen_diss = 0.0;
+        let mut power_loads = 0.0;
         for l in &self.model.loads {
             if t >= l.start && t < l.end {
                 let s = l.slot as usize;
                 for c in 0..3 {
                     self.f[s][c] += T::splat(l.force[c]);
-                    self.work_loads += l.force[c] * self.v[s][c].to_f64() * dt;
+                    power_loads += l.force[c] * self.v[s][c].to_f64();
                 }
             }
         }
         // Prescribed accelerations of fixed pins, penalty forces of the others.
+        let mut power_pen_diss = 0.0;
         for p in &self.model.pins {
             let s = p.slot as usize;
             let (x, xd, xdd) = p.target(t);
@@ -333,11 +329,19 @@ impl<T: Scalar> CpuBackend<T> {
         }
         self.mass.subtract_coupling(&self.a, &mut self.f);
         self.mass.solve(&self.f, &mut self.a, &mut self.scratch);
+        Ok((diss + power_pen_diss, power_loads))
+    }
+
+    /// One substep.
+    fn step(&mut self) -> Result<(), Divergence> {
+        let dt = self.dt;
+        let (diss, power_loads) = self.compute_acceleration(self.t)?;
         let alpha = self.model.mass_damping;
         if alpha > 0.0 {
-            self.dissipated += alpha * 2.0 * self.kinetic_energy() * dt;
+            self.dissipated += alpha * 2.0 * self.kinetic_energy(&self.v) * dt;
         }
-        self.dissipated += (diss + power_pen_diss) * dt;
+        self.dissipated += diss * dt;
+        self.work_loads += power_loads * dt;
         let (dt_t, alpha_t) = (T::splat(dt), T::splat(alpha));
         for s in 0..self.q.len() {
             if self.fixed[s] {
@@ -362,11 +366,11 @@ impl<T: Scalar> CpuBackend<T> {
     }
 
     /// 1/2 v^T M v in f64 (element by element).
-    fn kinetic_energy(&self) -> f64 {
+    fn kinetic_energy(&self, vel: &[[T; 3]]) -> f64 {
         let mut ke = 0.0;
         for e in &self.model.elements {
             let rho_a = self.model.groups[e.group as usize].rho_a;
-            let v = e.slots.map(|s| self.v[s as usize].map(|x| x.to_f64()));
+            let v = e.slots.map(|s| vel[s as usize].map(|x| x.to_f64()));
             match self.model.mass_kind {
                 MassKind::Consistent => {
                     let m = consistent_mass(rho_a, e.l0);
@@ -490,47 +494,41 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
             self.v.iter().map(c).collect(),
         )
     }
-    fn energies(&self) -> Energies {
-        let mut strain = 0.0;
-        let (q, _) = self.state();
-        // Strain energy at the current state: re-evaluated, since `out` holds the last force call.
-        let mut out = self.out.clone();
-        let jobs_out: &mut [ElemOut<T>] = &mut out;
-        for w in &self.work {
-            let o = &mut jobs_out[w.start..w.end];
-            match (w.green, w.bending) {
-                (true, true) => {
-                    eval_item::<T, true, true>(*w, &self.q, &self.v, &self.slots, &self.params, o)
-                }
-                (true, false) => {
-                    eval_item::<T, true, false>(*w, &self.q, &self.v, &self.slots, &self.params, o)
-                }
-                (false, true) => {
-                    eval_item::<T, false, true>(*w, &self.q, &self.v, &self.slots, &self.params, o)
-                }
-                (false, false) => {
-                    eval_item::<T, false, false>(*w, &self.q, &self.v, &self.slots, &self.params, o)
-                }
+    /// Energies at time t_n. Symplectic Euler's v is the mid-step velocity v_{n-1/2};
+    /// the kinetic energy uses the synchronised v_n = v_{n-1/2} + dt/2 a(q_n, v), which
+    /// makes the reported total energy second-order accurate instead of first-order.
+    fn energies(&mut self) -> Energies {
+        let t = self.t;
+        let synced = match self.compute_acceleration(t) {
+            Ok(_) => {
+                let h = T::splat(0.5 * self.dt);
+                let alpha = T::splat(self.model.mass_damping);
+                (0..self.v.len())
+                    .map(|s| {
+                        let (v, a) = (self.v[s], self.a[s]);
+                        if self.fixed[s] { v } else { [0, 1, 2].map(|c| v[c] + h * (a[c] - alpha * v[c])) }
+                    })
+                    .collect::<Vec<_>>()
             }
-        }
-        for o in &out {
-            strain += o.energy.to_f64();
-        }
+            Err(_) => self.v.clone(),
+        };
+        let strain: f64 = self.out.iter().map(|o| o.energy.to_f64()).sum();
+        let q = &self.q;
         let mut gravity = 0.0;
         for (s, g) in self.model.gravity_load.iter().enumerate() {
-            gravity -= g[0] * q[s][0] + g[1] * q[s][1] + g[2] * q[s][2];
+            gravity -= g[0] * q[s][0].to_f64() + g[1] * q[s][1].to_f64() + g[2] * q[s][2].to_f64();
         }
         let mut penalty = 0.0;
         for p in &self.model.pins {
             if let PinMode::Penalty { stiffness, .. } = p.mode {
-                let (x, _, _) = p.target(self.t);
+                let (x, _, _) = p.target(t);
                 let s = p.slot as usize;
-                let d: f64 = (0..3).map(|c| (x[c] - q[s][c]).powi(2)).sum();
+                let d: f64 = (0..3).map(|c| (x[c] - q[s][c].to_f64()).powi(2)).sum();
                 penalty += 0.5 * stiffness * d;
             }
         }
         Energies {
-            kinetic: self.kinetic_energy(),
+            kinetic: self.kinetic_energy(&synced),
             strain,
             gravity,
             penalty,

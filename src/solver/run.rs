@@ -271,7 +271,7 @@ fn record_scalars(
     rec: &mut Recorder,
     topics: &Topics,
     model: &NetModel,
-    backend: &dyn NetBackend,
+    backend: &mut dyn NetBackend,
     e0: f64,
 ) -> Result<(f64, f64), HoopError> {
     let t = backend.time();

@@ -1,0 +1,15 @@
+//! Physics verification: element identities, closed forms through the real integrator,
+//! a refinement study, energy conservation and determinism.
+
+#[path = "verification/common.rs"]
+mod common;
+#[path = "verification/closed_forms.rs"]
+mod closed_forms;
+#[path = "verification/determinism.rs"]
+mod determinism;
+#[path = "verification/element_identities.rs"]
+mod element_identities;
+#[path = "verification/energy.rs"]
+mod energy;
+#[path = "verification/refinement.rs"]
+mod refinement;

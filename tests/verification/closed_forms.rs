@@ -1,0 +1,111 @@
+//! Closed forms of model.md section 8, each through a scenario file under scenarios/ run
+//! by the real integrator.
+
+use super::common::*;
+
+/// Taut string, 16 elements: f1 and f2 within 0.5% of n/(2l) sqrt(T/mu).
+///
+/// Sources of error: spatial (cubic Hermite, eigenvalue error ~ (k h)^6, far below 1e-4 at
+/// 16 elements), time (symplectic Euler shifts omega by ~ (omega dt)^2 / 24 < 1e-6 here),
+/// amplitude nonlinearity (A/l = 5e-5: ~ (EA/T)(pi A/l)^2 ~ 1e-5) and the crossing
+/// measurement (interpolation error ~ (omega dt_sample)^2 < 1e-4). 0.5% is the issue's
+/// bound, with a large margin.
+#[test]
+fn taut_string_first_two_frequencies() {
+    let text = scenario_text("taut_string.toml");
+    let (l, t, ea, rho_a): (f64, f64, f64, f64) = (2.0, 100.0, 1.0e5, 0.01);
+    let stretch = 1.0 + t / ea;
+    let mu = rho_a / stretch;
+    for (mode, probe) in [(1u32, "mid"), (2, "quarter")] {
+        let patched = text.replace("mode = 1", &format!("mode = {mode}"));
+        let prep = prepare(&patched);
+        let node = probe_node(&prep, probe);
+        let s = sample_node(&prep, node, 2);
+        let tt: Vec<f64> = s.iter().map(|x| x.0).collect();
+        let z: Vec<f64> = s.iter().map(|x| x.1[2]).collect();
+        let (f, n) = frequency_from_crossings(&tt, &z);
+        let exact = mode as f64 / (2.0 * l) * (t / mu).sqrt();
+        let err = rel(f, exact);
+        eprintln!("taut string mode {mode}: f = {f:.5} Hz, exact {exact:.5} Hz, rel. error {err:.2e} ({n} crossings)");
+        assert!(err < 5e-3, "mode {mode}: {f} Hz vs {exact} Hz");
+    }
+}
+
+/// Fixed-fixed axial vibration, no prestrain: f1 = 1/(2l) sqrt(EA/mu) within 0.5%.
+#[test]
+fn axial_bar_first_frequency() {
+    let prep = prepare(&scenario_text("axial_bar.toml"));
+    let node = probe_node(&prep, "mid");
+    let s = sample_node(&prep, node, 1);
+    let tt: Vec<f64> = s.iter().map(|x| x.0).collect();
+    let x: Vec<f64> = s.iter().map(|x| x.1[0]).collect();
+    let (f, n) = frequency_from_crossings(&tt, &x);
+    let exact = 0.5 * (1.0e4f64 / 1.0).sqrt();
+    let err = rel(f, exact);
+    eprintln!("axial bar: f = {f:.5} Hz, exact {exact:.5} Hz, rel. error {err:.2e} ({n} crossings)");
+    assert!(err < 5e-3);
+}
+
+/// Irvine's elastic catenary: solve l = H L0/EA + (2H/w) asinh(V/H) for H.
+fn irvine_mid_sag(l: f64, l0: f64, ea: f64, w: f64) -> f64 {
+    let v = w * l0 / 2.0;
+    let span = |h: f64| h * l0 / ea + 2.0 * h / w * (v / h).asinh();
+    let (mut lo, mut hi) = (1e-6, 1e7);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if span(mid) < l { lo = mid } else { hi = mid }
+    }
+    let h = 0.5 * (lo + hi);
+    w * l0 * l0 / (8.0 * ea) + h / w * ((1.0 + (v / h).powi(2)).sqrt() - 1.0)
+}
+
+/// Elastic catenary mid sag within 0.5%, settled with damping.
+///
+/// Error budget: 32 cubic elements put the shape error far below 1e-4 of the sag; the
+/// damped settling leaves exp(-alpha t / 2) ~ e^-24 of the initial offset; the residual
+/// velocity is checked below so an unsettled run cannot pass by luck.
+#[test]
+fn elastic_catenary_mid_sag() {
+    let prep = prepare(&scenario_text("catenary.toml"));
+    let node = probe_node(&prep, "mid");
+    let s = sample_node(&prep, node, 500);
+    let (_, x, v) = *s.last().unwrap();
+    let sag = -x[2];
+    let exact = irvine_mid_sag(10.0, 10.2, 1.0e4, 0.5 * 9.81);
+    let err = rel(sag, exact);
+    let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    eprintln!("catenary: mid sag {sag:.6} m, Irvine {exact:.6} m, rel. error {err:.2e}, residual speed {speed:.1e} m/s");
+    assert!(speed < 1e-4, "not settled: {speed} m/s");
+    assert!(err < 5e-3);
+}
+
+/// Cantilever tip deflection P l^3 / (3 EI) within 1% (settled), and the first bending
+/// frequency within 1% (same file with the damping removed: the step load rings mostly in
+/// mode 1; mode 2 enters the tip response with weight (omega1/omega2)^2 ~ 2.5%, which moves
+/// crossing times by a fraction of a period that averages out over ~20 periods).
+#[test]
+fn cantilever_deflection_and_frequency() {
+    let text = scenario_text("cantilever.toml");
+    let prep = prepare(&text);
+    let node = probe_node(&prep, "tip");
+    let s = sample_node(&prep, node, 100);
+    let (_, x, _) = *s.last().unwrap();
+    let exact = 0.01 * 1.0 / (3.0 * 1.0);
+    let defl = -x[2];
+    let err = rel(defl, exact);
+    eprintln!("cantilever: tip deflection {defl:.6e} m, exact {exact:.6e} m, rel. error {err:.2e}");
+    assert!(err < 1e-2);
+
+    let undamped = text
+        .replace("mass_damping = 7.0", "mass_damping = 0.0")
+        .replace("duration = 5.0", "duration = 36.0");
+    let prep = prepare(&undamped);
+    let s = sample_node(&prep, node, 10);
+    let tt: Vec<f64> = s.iter().map(|x| x.0).collect();
+    let z: Vec<f64> = s.iter().map(|x| x.1[2]).collect();
+    let (f, n) = frequency_from_crossings(&tt, &z);
+    let exact = 1.875_104_068_7f64.powi(2) / (2.0 * std::f64::consts::PI) * (1.0f64 / 1.0).sqrt();
+    let err = rel(f, exact);
+    eprintln!("cantilever: f1 = {f:.6} Hz, exact {exact:.6} Hz, rel. error {err:.2e} ({n} crossings)");
+    assert!(err < 1e-2);
+}
