@@ -27,9 +27,16 @@ pub struct BenchArgs {
     /// Mass option (consistent or lumped).
     #[arg(long, default_value = "consistent")]
     pub mass: String,
-    /// Minimum wall time per case [s].
-    #[arg(long, default_value_t = 1.0)]
+    /// Minimum wall time per repetition [s].
+    #[arg(long, default_value_t = 0.3)]
     pub seconds: f64,
+    /// Repetitions per case; the best is reported (the least disturbed by other load).
+    #[arg(long, default_value_t = 5)]
+    pub repeat: usize,
+    /// Run exactly this many substeps per repetition instead of timing by `--seconds`
+    /// (for instruction counting under callgrind).
+    #[arg(long)]
+    pub steps: Option<u64>,
 }
 
 /// Scenario text of a plucked straight cable with `n` elements.
@@ -110,32 +117,43 @@ impl BenchResult {
     }
 }
 
-/// Measures one case.
+/// Measures one case: the best of `args.repeat` repetitions.
 pub fn bench_case(
     n: usize,
     bending: bool,
     precision: &str,
-    mass: &str,
     threads: usize,
-    seconds: f64,
+    args: &BenchArgs,
 ) -> Result<BenchResult, HoopError> {
-    let text = straight_cable_scenario(n, bending, precision, mass, threads);
+    let text = straight_cable_scenario(n, bending, precision, &args.mass, threads);
     let prep = Prepared::from_text(&text, &Overrides::default())?;
     let mut backend = prep.cpu_backend()?;
+    let diverged = |d: crate::solver::Divergence| HoopError::Backend(d.reason);
     let warm = (200_000 / n.max(1)).max(10) as u64;
-    backend
-        .advance(warm)
-        .map_err(|d| HoopError::Backend(d.reason))?;
-    let mut steps = 0u64;
+    backend.advance(warm).map_err(diverged)?;
     let batch = (2_000_000 / n.max(1)).clamp(10, 100_000) as u64;
-    let start = Instant::now();
-    while start.elapsed().as_secs_f64() < seconds {
-        backend
-            .advance(batch)
-            .map_err(|d| HoopError::Backend(d.reason))?;
-        steps += batch;
+    let mut best: Option<(u64, f64)> = None;
+    for _ in 0..args.repeat.max(1) {
+        let mut steps = 0u64;
+        let start = Instant::now();
+        match args.steps {
+            Some(k) => {
+                backend.advance(k).map_err(diverged)?;
+                steps = k;
+            }
+            None => {
+                while start.elapsed().as_secs_f64() < args.seconds {
+                    backend.advance(batch).map_err(diverged)?;
+                    steps += batch;
+                }
+            }
+        }
+        let wall = start.elapsed().as_secs_f64();
+        if best.is_none_or(|(s, w)| steps as f64 / wall > s as f64 / w) {
+            best = Some((steps, wall));
+        }
     }
-    let wall = start.elapsed().as_secs_f64();
+    let (steps, wall) = best.expect("at least one repetition");
     Ok(BenchResult {
         elements: n,
         threads,
@@ -158,7 +176,7 @@ pub fn run_bench(args: &BenchArgs) -> Result<Vec<BenchResult>, HoopError> {
             let bending = b == "on";
             for p in &args.precision {
                 for &t in &args.threads {
-                    let r = bench_case(n, bending, p, &args.mass, t, args.seconds)?;
+                    let r = bench_case(n, bending, p, t, args)?;
                     println!(
                         "{:>8} {:>8} {:>5} {:>8} {:>14.4e} {:>12.3}",
                         n,

@@ -24,7 +24,14 @@ pub fn check_report(p: &Prepared) -> String {
     let _ = writeln!(s, "loads               {}", m.loads.len());
     let _ = writeln!(s, "probes              {}", m.probes.len());
     let _ = writeln!(s, "total mass          {:.6e} kg", m.total_mass());
-    let _ = writeln!(s, "mass matrix         {:?}", m.mass_kind);
+    let mass = crate::net::mass::MassSolver::<f64>::new(m, m.mass_kind, &m.fixed_mask());
+    let _ = writeln!(
+        s,
+        "mass matrix         {:?} ({} factor entries, {:.2} per free slot)",
+        m.mass_kind,
+        mass.factor_len(),
+        mass.factor_len() as f64 / m.fixed_mask().iter().filter(|f| !**f).count().max(1) as f64
+    );
     let _ = writeln!(
         s,
         "stable dt bound     {:.6e} s (omega_max {:.4e} rad/s, set by {})",

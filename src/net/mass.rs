@@ -28,6 +28,8 @@ pub struct MassSolver<T> {
     row_start: Vec<usize>,
     /// Envelope values of L, row by row, diagonal last.
     values: Vec<T>,
+    /// 1 / L_rr (multiplying is cheaper than dividing in the per-step solve).
+    inv_pivot: Vec<T>,
     /// Inverse lumped mass per slot (lumped option).
     inv_diag: Vec<T>,
     /// (free slot, fixed slot, M entry): the coupling block M_fp.
@@ -122,6 +124,7 @@ impl<T: Scalar> MassSolver<T> {
                 first: Vec::new(),
                 row_start: Vec::new(),
                 values: Vec::new(),
+                inv_pivot: Vec::new(),
                 inv_diag,
                 coupling,
             };
@@ -180,12 +183,16 @@ impl<T: Scalar> MassSolver<T> {
                 }
             }
         }
+        let inv_pivot = (0..nf)
+            .map(|r| T::splat(1.0 / l[row_start[r + 1] - 1]))
+            .collect();
         MassSolver {
             kind,
             order,
             first,
             row_start,
             values: l.into_iter().map(T::splat).collect(),
+            inv_pivot,
             inv_diag: Vec::new(),
             coupling,
         }
@@ -208,7 +215,7 @@ impl<T: Scalar> MassSolver<T> {
     }
 
     /// Solves M_ff a_f = rhs_f, writing a_f into `out` (fixed slots untouched).
-    pub fn solve(&self, rhs: &[[T; 3]], out: &mut [[T; 3]], scratch: &mut Vec<[T; 3]>) {
+    pub fn solve(&self, rhs: &[[T; 3]], out: &mut [[T; 3]], scratch: &mut Vec<[T; 4]>) {
         if self.kind == MassKind::Lumped {
             for (s, (o, r)) in out.iter_mut().zip(rhs).enumerate() {
                 let inv = self.inv_diag[s];
@@ -220,38 +227,43 @@ impl<T: Scalar> MassSolver<T> {
         }
         let nf = self.order.len();
         scratch.clear();
-        scratch.extend(self.order.iter().map(|&s| rhs[s as usize]));
+        // Padded to four components so the row updates vectorise (the fourth is unused).
+        let z = T::splat(0.0);
+        scratch.extend(self.order.iter().map(|&s| {
+            let r = rhs[s as usize];
+            [r[0], r[1], r[2], z]
+        }));
         let y = scratch.as_mut_slice();
-        // Forward: L y = b.
+        // Forward: L y = b (zipped iterators: no bounds checks in the inner loops).
         for r in 0..nf {
             let fr = self.first[r] as usize;
-            let row = &self.values[self.row_start[r]..self.row_start[r + 1]];
-            let mut acc = y[r];
-            for (k, &lv) in row[..row.len() - 1].iter().enumerate() {
-                let yk = y[fr + k];
-                acc[0] -= lv * yk[0];
-                acc[1] -= lv * yk[1];
-                acc[2] -= lv * yk[2];
+            let row = &self.values[self.row_start[r]..self.row_start[r + 1] - 1];
+            let (done, rest) = y.split_at_mut(r);
+            let mut acc = rest[0];
+            for (&lv, yk) in row.iter().zip(&done[fr..]) {
+                for c in 0..4 {
+                    acc[c] -= lv * yk[c];
+                }
             }
-            let d = row[row.len() - 1];
-            y[r] = [acc[0] / d, acc[1] / d, acc[2] / d];
+            let d = self.inv_pivot[r];
+            rest[0] = acc.map(|x| x * d);
         }
         // Backward: L^T x = y (column sweeps over the rows of L).
         for r in (0..nf).rev() {
             let fr = self.first[r] as usize;
-            let row = &self.values[self.row_start[r]..self.row_start[r + 1]];
-            let d = row[row.len() - 1];
-            let xr = [y[r][0] / d, y[r][1] / d, y[r][2] / d];
-            y[r] = xr;
-            for (k, &lv) in row[..row.len() - 1].iter().enumerate() {
-                let yk = &mut y[fr + k];
-                yk[0] -= lv * xr[0];
-                yk[1] -= lv * xr[1];
-                yk[2] -= lv * xr[2];
+            let row = &self.values[self.row_start[r]..self.row_start[r + 1] - 1];
+            let (head, rest) = y.split_at_mut(r);
+            let d = self.inv_pivot[r];
+            let xr = rest[0].map(|x| x * d);
+            rest[0] = xr;
+            for (&lv, yk) in row.iter().zip(head[fr..].iter_mut()) {
+                for c in 0..4 {
+                    yk[c] -= lv * xr[c];
+                }
             }
         }
         for (k, &s) in self.order.iter().enumerate() {
-            out[s as usize] = y[k];
+            out[s as usize] = [y[k][0], y[k][1], y[k][2]];
         }
     }
 

@@ -36,6 +36,8 @@ struct ElemOut<T> {
 struct WorkItem {
     start: usize,
     end: usize,
+    /// Index of the item's first lane batch in `lane_params`.
+    lane_base: usize,
     green: bool,
     bending: bool,
 }
@@ -46,7 +48,8 @@ pub struct CpuBackend<T: Scalar> {
     /// internal element index -> model element index.
     order: Vec<u32>,
     slots: Vec<[u32; 4]>,
-    params: Vec<ElementParams<T>>,
+    /// Element parameters packed in lanes, one entry per lane batch of each work item.
+    lane_params: Vec<ElementParams<T::Lanes>>,
     work: Vec<WorkItem>,
     out: Vec<ElemOut<T>>,
     /// CSR incidence: slot -> (internal element * 4 + local).
@@ -56,7 +59,7 @@ pub struct CpuBackend<T: Scalar> {
     v: Vec<[T; 3]>,
     f: Vec<[T; 3]>,
     a: Vec<[T; 3]>,
-    scratch: Vec<[T; 3]>,
+    scratch: Vec<[T; 4]>,
     gravity: Vec<[T; 3]>,
     fixed: Vec<bool>,
     mass: MassSolver<T>,
@@ -104,6 +107,7 @@ impl<T: Scalar> CpuBackend<T> {
                 work.push(WorkItem {
                     start: s,
                     end: e,
+                    lane_base: 0,
                     green: k < 2,
                     bending: k % 2 == 0,
                 });
@@ -115,7 +119,7 @@ impl<T: Scalar> CpuBackend<T> {
             .iter()
             .map(|&i| model.elements[i as usize].slots)
             .collect();
-        let params = order
+        let params: Vec<ElementParams<T>> = order
             .iter()
             .map(|&i| {
                 let e = &model.elements[i as usize];
@@ -157,6 +161,29 @@ impl<T: Scalar> CpuBackend<T> {
                 fill[x as usize] += 1;
             }
         }
+        let mut lane_params = Vec::new();
+        for w in &mut work {
+            w.lane_base = lane_params.len();
+            let mut base = w.start;
+            while base < w.end {
+                let n = (w.end - base).min(T::LANES);
+                let pick = |f: fn(&ElementParams<T>) -> T| {
+                    let v: Vec<T> = (0..T::LANES)
+                        .map(|j| f(&params[base + if j < n { j } else { 0 }]))
+                        .collect();
+                    T::pack(&v)
+                };
+                lane_params.push(ElementParams {
+                    l0: pick(|p| p.l0),
+                    ea: pick(|p| p.ea),
+                    ei: pick(|p| p.ei),
+                    beta_axial: pick(|p| p.beta_axial),
+                    beta_bending: pick(|p| p.beta_bending),
+                    tension_only: pick(|p| p.tension_only),
+                });
+                base += n;
+            }
+        }
         let fixed = model.fixed_mask();
         let mass = MassSolver::new(&model, model.mass_kind, &fixed);
         let zero = [T::splat(0.0); 3];
@@ -181,7 +208,7 @@ impl<T: Scalar> CpuBackend<T> {
             inc,
             order,
             slots,
-            params,
+            lane_params,
             work,
             out,
             fixed,
@@ -211,7 +238,7 @@ impl<T: Scalar> CpuBackend<T> {
 
     /// Evaluates every element at the current (q, v).
     fn evaluate_elements(&mut self) {
-        let (q, v, slots, params) = (&self.q, &self.v, &self.slots, &self.params);
+        let (q, v, slots, params) = (&self.q, &self.v, &self.slots, &self.lane_params);
         let mut rest: &mut [ElemOut<T>] = &mut self.out;
         let mut jobs = Vec::with_capacity(self.work.len());
         for w in &self.work {
@@ -298,7 +325,12 @@ impl<T: Scalar> CpuBackend<T> {
         self.gather();
         let (diss, bad) = self.scan_elements();
         if let Some((element, reason)) = bad {
-            return Err(Divergence { time: t, step: self.steps, element, reason });
+            return Err(Divergence {
+                time: t,
+                step: self.steps,
+                element,
+                reason,
+            });
         }
         let mut power_loads = 0.0;
         for l in &self.model.loads {
@@ -402,60 +434,55 @@ fn eval_item<T: Scalar, const GREEN: bool, const BENDING: bool>(
     q: &[[T; 3]],
     v: &[[T; 3]],
     slots: &[[u32; 4]],
-    params: &[ElementParams<T>],
+    lane_params: &[ElementParams<T::Lanes>],
     out: &mut [ElemOut<T>],
 ) {
     let lanes = T::LANES;
     let mut base = w.start;
-    let mut buf = vec![T::default(); lanes];
+    let mut batch = w.lane_base;
+    let mut bq = [T::default(); 16];
+    let mut bv = [T::default(); 16];
+    let mut unpacked = [[T::default(); 16]; 15];
     while base < w.end {
         let n = (w.end - base).min(lanes);
-        let idx = |j: usize| base + if j < n { j } else { 0 };
         let mut e = [[<T::Lanes as Real>::splat(0.0); 3]; 4];
         let mut ed = e;
         for k in 0..4 {
             for c in 0..3 {
                 for j in 0..lanes {
-                    buf[j] = q[slots[idx(j)][k] as usize][c];
+                    let s = slots[base + if j < n { j } else { 0 }][k] as usize;
+                    bq[j] = q[s][c];
+                    bv[j] = v[s][c];
                 }
-                e[k][c] = T::pack(&buf);
-                for j in 0..lanes {
-                    buf[j] = v[slots[idx(j)][k] as usize][c];
-                }
-                ed[k][c] = T::pack(&buf);
+                e[k][c] = T::pack(&bq[..lanes]);
+                ed[k][c] = T::pack(&bv[..lanes]);
             }
         }
-        let field = |f: fn(&ElementParams<T>) -> T, buf: &mut Vec<T>| {
-            for j in 0..lanes {
-                buf[j] = f(&params[idx(j)]);
-            }
-            T::pack(buf)
-        };
-        let p = ElementParams {
-            l0: field(|p| p.l0, &mut buf),
-            ea: field(|p| p.ea, &mut buf),
-            ei: field(|p| p.ei, &mut buf),
-            beta_axial: field(|p| p.beta_axial, &mut buf),
-            beta_bending: field(|p| p.beta_bending, &mut buf),
-            tension_only: field(|p| p.tension_only, &mut buf),
-        };
-        let r: ElementOutput<T::Lanes> = element_forces::<T::Lanes, GREEN, BENDING>(&e, &ed, &p);
-        let o = &mut out[base - w.start..base - w.start + n];
-        let mut put = |x: T::Lanes, set: &mut dyn FnMut(&mut ElemOut<T>, T)| {
-            T::unpack(x, &mut buf);
-            for (j, oj) in o.iter_mut().enumerate() {
-                set(oj, buf[j]);
-            }
-        };
+        let r: ElementOutput<T::Lanes> =
+            element_forces::<T::Lanes, GREEN, BENDING>(&e, &ed, &lane_params[batch]);
         for k in 0..4 {
             for c in 0..3 {
-                put(r.force[k][c], &mut |o, x| o.force[k][c] = x);
+                T::unpack(r.force[k][c], &mut unpacked[k * 3 + c][..lanes]);
             }
         }
-        put(r.tension, &mut |o, x| o.tension = x);
-        put(r.energy, &mut |o, x| o.energy = x);
-        put(r.dissipation, &mut |o, x| o.dissipation = x);
+        T::unpack(r.tension, &mut unpacked[12][..lanes]);
+        T::unpack(r.energy, &mut unpacked[13][..lanes]);
+        T::unpack(r.dissipation, &mut unpacked[14][..lanes]);
+        for (j, o) in out[base - w.start..base - w.start + n]
+            .iter_mut()
+            .enumerate()
+        {
+            for k in 0..4 {
+                for c in 0..3 {
+                    o.force[k][c] = unpacked[k * 3 + c][j];
+                }
+            }
+            o.tension = unpacked[12][j];
+            o.energy = unpacked[13][j];
+            o.dissipation = unpacked[14][j];
+        }
         base += n;
+        batch += 1;
     }
 }
 
@@ -506,7 +533,11 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
                 (0..self.v.len())
                     .map(|s| {
                         let (v, a) = (self.v[s], self.a[s]);
-                        if self.fixed[s] { v } else { [0, 1, 2].map(|c| v[c] + h * (a[c] - alpha * v[c])) }
+                        if self.fixed[s] {
+                            v
+                        } else {
+                            [0, 1, 2].map(|c| v[c] + h * (a[c] - alpha * v[c]))
+                        }
                     })
                     .collect::<Vec<_>>()
             }

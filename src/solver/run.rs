@@ -83,6 +83,13 @@ impl Prepared {
             scenario.simulation.dt = Some(dt);
         }
         if let Some(t) = ov.threads {
+            if t > 1024 {
+                return Err(ScenarioError::new(
+                    "--threads",
+                    format!("value {t}; must be 0 (all cores) to 1024"),
+                )
+                .into());
+            }
             scenario.simulation.threads = t;
         }
         let force = ov.force_dt || scenario.simulation.force_dt;
