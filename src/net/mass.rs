@@ -234,31 +234,44 @@ impl<T: Scalar> MassSolver<T> {
             [r[0], r[1], r[2], z]
         }));
         let y = scratch.as_mut_slice();
-        // Forward: L y = b (zipped iterators: no bounds checks in the inner loops).
-        for r in 0..nf {
-            let fr = self.first[r] as usize;
-            let row = &self.values[self.row_start[r]..self.row_start[r + 1] - 1];
-            let (done, rest) = y.split_at_mut(r);
-            let mut acc = rest[0];
-            for (&lv, yk) in row.iter().zip(&done[fr..]) {
-                for c in 0..4 {
-                    acc[c] -= lv * yk[c];
+        assert!(y.len() == nf && self.first.len() == nf && self.row_start.len() == nf + 1);
+        assert!(self.values.len() == self.row_start[nf] && self.inv_pivot.len() == nf);
+        let (yp, vp) = (y.as_mut_ptr(), self.values.as_ptr());
+        // SAFETY: established in `new` and re-checked above: row r's envelope spans columns
+        // first[r] ..= r (first[r] <= r < nf) and its entries are
+        // values[row_start[r] .. row_start[r+1]] with the diagonal last, so every index
+        // below is in bounds; `y` is only accessed through `yp` inside these loops.
+        // Unchecked indexing removes the per-entry bounds checks of this innermost loop,
+        // which runs twice per slot per substep.
+        unsafe {
+            // Forward: L y = b.
+            for r in 0..nf {
+                let fr = *self.first.get_unchecked(r) as usize;
+                let start = *self.row_start.get_unchecked(r);
+                let mut acc = *yp.add(r);
+                for k in 0..r - fr {
+                    let lv = *vp.add(start + k);
+                    let yk = &*yp.add(fr + k);
+                    for c in 0..4 {
+                        acc[c] -= lv * yk[c];
+                    }
                 }
+                let d = *self.inv_pivot.get_unchecked(r);
+                *yp.add(r) = acc.map(|x| x * d);
             }
-            let d = self.inv_pivot[r];
-            rest[0] = acc.map(|x| x * d);
-        }
-        // Backward: L^T x = y (column sweeps over the rows of L).
-        for r in (0..nf).rev() {
-            let fr = self.first[r] as usize;
-            let row = &self.values[self.row_start[r]..self.row_start[r + 1] - 1];
-            let (head, rest) = y.split_at_mut(r);
-            let d = self.inv_pivot[r];
-            let xr = rest[0].map(|x| x * d);
-            rest[0] = xr;
-            for (&lv, yk) in row.iter().zip(head[fr..].iter_mut()) {
-                for c in 0..4 {
-                    yk[c] -= lv * xr[c];
+            // Backward: L^T x = y (column sweeps over the rows of L).
+            for r in (0..nf).rev() {
+                let fr = *self.first.get_unchecked(r) as usize;
+                let start = *self.row_start.get_unchecked(r);
+                let d = *self.inv_pivot.get_unchecked(r);
+                let xr = (*yp.add(r)).map(|x| x * d);
+                *yp.add(r) = xr;
+                for k in 0..r - fr {
+                    let lv = *vp.add(start + k);
+                    let yk = &mut *yp.add(fr + k);
+                    for c in 0..4 {
+                        yk[c] -= lv * xr[c];
+                    }
                 }
             }
         }

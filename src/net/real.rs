@@ -2,11 +2,11 @@
 //!
 //! The ANCF element is written once, generic over [`Real`], and instantiated for `f64`
 //! (the reference), `f32` (what the GPU computes, for parity tests) and the SIMD lane
-//! types `wide::f64x4` / `wide::f32x8`, which evaluate four or eight elements at once
-//! with exactly the same operation sequence as the scalar code.
+//! types of `wide` (f64x4/f64x8, f32x8/f32x16 depending on the CPU), which evaluate
+//! several elements at once with exactly the same operation sequence as the scalar code.
 
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
-use wide::{f32x8, f64x4};
+use wide::{f32x8, f32x16, f64x4, f64x8};
 
 /// Arithmetic needed by the element kernels. Branch-free on purpose: SIMD lanes cannot
 /// branch, so conditionals are expressed with [`Real::step`].
@@ -62,6 +62,41 @@ impl Real for f32 {
     }
 }
 
+/// Lane type of f64 and f32 for this build: 512-bit vectors where the CPU has AVX-512,
+/// 256-bit otherwise (wide falls back to narrower instructions transparently).
+#[cfg(target_feature = "avx512f")]
+pub type LanesF64 = f64x8;
+/// See above.
+#[cfg(not(target_feature = "avx512f"))]
+pub type LanesF64 = f64x4;
+/// See above.
+#[cfg(target_feature = "avx512f")]
+pub type LanesF32 = f32x16;
+/// See above.
+#[cfg(not(target_feature = "avx512f"))]
+pub type LanesF32 = f32x8;
+
+macro_rules! real_lanes {
+    ($t:ty, $s:ty) => {
+        impl Real for $t {
+            #[inline(always)]
+            fn splat(x: f64) -> Self {
+                <$t>::splat(x as $s)
+            }
+            #[inline(always)]
+            fn sqrt(self) -> Self {
+                <$t>::sqrt(self)
+            }
+            #[inline(always)]
+            fn step(self) -> Self {
+                self.simd_gt(<$t>::ZERO) & <$t>::ONE
+            }
+        }
+    };
+}
+real_lanes!(f64x8, f64);
+real_lanes!(f32x16, f32);
+
 impl Real for f64x4 {
     #[inline(always)]
     fn splat(x: f64) -> Self {
@@ -111,17 +146,17 @@ pub trait Scalar: Real + PartialOrd + std::fmt::Debug + Default {
 }
 
 impl Scalar for f64 {
-    type Lanes = f64x4;
-    const LANES: usize = 4;
+    type Lanes = LanesF64;
+    const LANES: usize = std::mem::size_of::<LanesF64>() / 8;
     const NAME: &'static str = "f64";
     #[inline(always)]
-    fn pack(values: &[Self]) -> f64x4 {
-        let mut a = [0.0; 4];
+    fn pack(values: &[Self]) -> LanesF64 {
+        let mut a = [0.0; Self::LANES];
         a[..values.len()].copy_from_slice(values);
-        f64x4::new(a)
+        LanesF64::new(a)
     }
     #[inline(always)]
-    fn unpack(lanes: f64x4, out: &mut [Self]) {
+    fn unpack(lanes: LanesF64, out: &mut [Self]) {
         let a = lanes.to_array();
         let n = out.len();
         out.copy_from_slice(&a[..n]);
@@ -135,17 +170,17 @@ impl Scalar for f64 {
 }
 
 impl Scalar for f32 {
-    type Lanes = f32x8;
-    const LANES: usize = 8;
+    type Lanes = LanesF32;
+    const LANES: usize = std::mem::size_of::<LanesF32>() / 4;
     const NAME: &'static str = "f32";
     #[inline(always)]
-    fn pack(values: &[Self]) -> f32x8 {
-        let mut a = [0.0; 8];
+    fn pack(values: &[Self]) -> LanesF32 {
+        let mut a = [0.0; Self::LANES];
         a[..values.len()].copy_from_slice(values);
-        f32x8::new(a)
+        LanesF32::new(a)
     }
     #[inline(always)]
-    fn unpack(lanes: f32x8, out: &mut [Self]) {
+    fn unpack(lanes: LanesF32, out: &mut [Self]) {
         let a = lanes.to_array();
         let n = out.len();
         out.copy_from_slice(&a[..n]);

@@ -18,7 +18,7 @@ use crate::scenario::MassKind;
 use rayon::prelude::*;
 
 /// Elements per parallel work item (a multiple of every lane count).
-const WORK_ITEM: usize = 128;
+const WORK_ITEM: usize = 256;
 /// Slots per parallel gather item.
 const GATHER_ITEM: usize = 512;
 
@@ -66,7 +66,7 @@ pub struct CpuBackend<T: Scalar> {
     dt: f64,
     t: f64,
     steps: u64,
-    pool: rayon::ThreadPool,
+    pool: std::sync::Arc<rayon::ThreadPool>,
     threads: usize,
     work_loads: f64,
     dissipated: f64,
@@ -86,6 +86,7 @@ impl<T: Scalar> CpuBackend<T> {
             .num_threads(threads)
             .thread_name(|i| format!("hoopsim-cpu-{i}"))
             .build()
+            .map(std::sync::Arc::new)
             .map_err(|e| format!("cannot start {threads} worker threads: {e}"))?;
         let kind = |e: &crate::net::model::Element| {
             let g = &model.groups[e.group as usize];
@@ -488,10 +489,16 @@ fn eval_item<T: Scalar, const GREEN: bool, const BENDING: bool>(
 
 impl<T: Scalar> NetBackend for CpuBackend<T> {
     fn advance(&mut self, steps: u64) -> Result<(), Divergence> {
-        for _ in 0..steps {
-            self.step()?;
-        }
-        Ok(())
+        // The whole loop runs on a pool worker, so the serial parts (mass solve, update)
+        // and the parallel ones share threads without a hand-off to the caller's thread
+        // every substep.
+        let pool = self.pool.clone();
+        pool.install(|| {
+            for _ in 0..steps {
+                self.step()?;
+            }
+            Ok(())
+        })
     }
     fn time(&self) -> f64 {
         self.t
