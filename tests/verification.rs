@@ -1,10 +1,12 @@
 //! Physics verification: element identities, closed forms through the real integrator,
 //! a refinement study, energy conservation and determinism.
 
-#[path = "verification/common.rs"]
-mod common;
+#[path = "verification/constraints.rs"]
+mod constraints;
 #[path = "verification/closed_forms.rs"]
 mod closed_forms;
+#[path = "verification/common.rs"]
+mod common;
 #[path = "verification/determinism.rs"]
 mod determinism;
 #[path = "verification/element_identities.rs"]

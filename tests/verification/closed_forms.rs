@@ -3,6 +3,13 @@
 
 use super::common::*;
 
+/// The scenario text with `[simulation] mass = ...` set (both options must pass, model.md 3).
+fn with_mass(text: &str, mass: &str) -> String {
+    text.replace("[simulation]", &format!("[simulation]\nmass = \"{mass}\""))
+}
+
+const MASSES: [&str; 2] = ["consistent", "lumped"];
+
 /// Taut string, 16 elements: f1 and f2 within 0.5% of n/(2l) sqrt(T/mu).
 ///
 /// Sources of error: spatial (cubic Hermite, eigenvalue error ~ (k h)^6, far below 1e-4 at
@@ -16,8 +23,8 @@ fn taut_string_first_two_frequencies() {
     let (l, t, ea, rho_a): (f64, f64, f64, f64) = (2.0, 100.0, 1.0e5, 0.01);
     let stretch = 1.0 + t / ea;
     let mu = rho_a / stretch;
-    for (mode, probe) in [(1u32, "mid"), (2, "quarter")] {
-        let patched = text.replace("mode = 1", &format!("mode = {mode}"));
+    for (mass, (mode, probe)) in MASSES.iter().flat_map(|m| [(m, (1u32, "mid")), (m, (2, "quarter"))]) {
+        let patched = with_mass(&text, mass).replace("mode = 1", &format!("mode = {mode}"));
         let prep = prepare(&patched);
         let node = probe_node(&prep, probe);
         let s = sample_node(&prep, node, 2);
@@ -26,24 +33,28 @@ fn taut_string_first_two_frequencies() {
         let (f, n) = frequency_from_crossings(&tt, &z);
         let exact = mode as f64 / (2.0 * l) * (t / mu).sqrt();
         let err = rel(f, exact);
-        eprintln!("taut string mode {mode}: f = {f:.5} Hz, exact {exact:.5} Hz, rel. error {err:.2e} ({n} crossings)");
-        assert!(err < 5e-3, "mode {mode}: {f} Hz vs {exact} Hz");
+        eprintln!(
+            "taut string ({mass} mass) mode {mode}: f = {f:.5} Hz, exact {exact:.5} Hz, rel. error {err:.2e} ({n} crossings)"
+        );
+        assert!(err < 5e-3, "{mass} mode {mode}: {f} Hz vs {exact} Hz");
     }
 }
 
 /// Fixed-fixed axial vibration, no prestrain: f1 = 1/(2l) sqrt(EA/mu) within 0.5%.
 #[test]
 fn axial_bar_first_frequency() {
-    let prep = prepare(&scenario_text("axial_bar.toml"));
-    let node = probe_node(&prep, "mid");
-    let s = sample_node(&prep, node, 1);
-    let tt: Vec<f64> = s.iter().map(|x| x.0).collect();
-    let x: Vec<f64> = s.iter().map(|x| x.1[0]).collect();
-    let (f, n) = frequency_from_crossings(&tt, &x);
-    let exact = 0.5 * (1.0e4f64 / 1.0).sqrt();
-    let err = rel(f, exact);
-    eprintln!("axial bar: f = {f:.5} Hz, exact {exact:.5} Hz, rel. error {err:.2e} ({n} crossings)");
-    assert!(err < 5e-3);
+    for mass in MASSES {
+        let prep = prepare(&with_mass(&scenario_text("axial_bar.toml"), mass));
+        let node = probe_node(&prep, "mid");
+        let s = sample_node(&prep, node, 1);
+        let tt: Vec<f64> = s.iter().map(|x| x.0).collect();
+        let x: Vec<f64> = s.iter().map(|x| x.1[0]).collect();
+        let (f, n) = frequency_from_crossings(&tt, &x);
+        let exact = 0.5 * (1.0e4f64 / 1.0).sqrt();
+        let err = rel(f, exact);
+        eprintln!("axial bar ({mass} mass): f = {f:.5} Hz, exact {exact:.5} Hz, rel. error {err:.2e} ({n} crossings)");
+        assert!(err < 5e-3, "{mass}");
+    }
 }
 
 /// Irvine's elastic catenary: solve l = H L0/EA + (2H/w) asinh(V/H) for H.
@@ -66,17 +77,19 @@ fn irvine_mid_sag(l: f64, l0: f64, ea: f64, w: f64) -> f64 {
 /// velocity is checked below so an unsettled run cannot pass by luck.
 #[test]
 fn elastic_catenary_mid_sag() {
-    let prep = prepare(&scenario_text("catenary.toml"));
-    let node = probe_node(&prep, "mid");
-    let s = sample_node(&prep, node, 500);
-    let (_, x, v) = *s.last().unwrap();
-    let sag = -x[2];
-    let exact = irvine_mid_sag(10.0, 10.2, 1.0e4, 0.5 * 9.81);
-    let err = rel(sag, exact);
-    let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    eprintln!("catenary: mid sag {sag:.6} m, Irvine {exact:.6} m, rel. error {err:.2e}, residual speed {speed:.1e} m/s");
-    assert!(speed < 1e-4, "not settled: {speed} m/s");
-    assert!(err < 5e-3);
+    for mass in MASSES {
+        let prep = prepare(&with_mass(&scenario_text("catenary.toml"), mass));
+        let node = probe_node(&prep, "mid");
+        let s = sample_node(&prep, node, 500);
+        let (_, x, v) = *s.last().unwrap();
+        let sag = -x[2];
+        let exact = irvine_mid_sag(10.0, 10.2, 1.0e4, 0.5 * 9.81);
+        let err = rel(sag, exact);
+        let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        eprintln!("catenary ({mass} mass): mid sag {sag:.6} m, Irvine {exact:.6} m, rel. error {err:.2e}, residual speed {speed:.1e} m/s");
+        assert!(speed < 1e-4, "{mass}: not settled: {speed} m/s");
+        assert!(err < 5e-3, "{mass}");
+    }
 }
 
 /// Cantilever tip deflection P l^3 / (3 EI) within 1% (settled), and the first bending
@@ -85,7 +98,13 @@ fn elastic_catenary_mid_sag() {
 /// crossing times by a fraction of a period that averages out over ~20 periods).
 #[test]
 fn cantilever_deflection_and_frequency() {
-    let text = scenario_text("cantilever.toml");
+    for mass in MASSES {
+        cantilever(mass);
+    }
+}
+
+fn cantilever(mass: &str) {
+    let text = with_mass(&scenario_text("cantilever.toml"), mass);
     let prep = prepare(&text);
     let node = probe_node(&prep, "tip");
     let s = sample_node(&prep, node, 100);
@@ -93,7 +112,7 @@ fn cantilever_deflection_and_frequency() {
     let exact = 0.01 * 1.0 / (3.0 * 1.0);
     let defl = -x[2];
     let err = rel(defl, exact);
-    eprintln!("cantilever: tip deflection {defl:.6e} m, exact {exact:.6e} m, rel. error {err:.2e}");
+    eprintln!("cantilever ({mass} mass): tip deflection {defl:.6e} m, exact {exact:.6e} m, rel. error {err:.2e}");
     assert!(err < 1e-2);
 
     let undamped = text
@@ -106,6 +125,8 @@ fn cantilever_deflection_and_frequency() {
     let (f, n) = frequency_from_crossings(&tt, &z);
     let exact = 1.875_104_068_7f64.powi(2) / (2.0 * std::f64::consts::PI) * (1.0f64 / 1.0).sqrt();
     let err = rel(f, exact);
-    eprintln!("cantilever: f1 = {f:.6} Hz, exact {exact:.6} Hz, rel. error {err:.2e} ({n} crossings)");
+    eprintln!(
+        "cantilever ({mass} mass): f1 = {f:.6} Hz, exact {exact:.6} Hz, rel. error {err:.2e} ({n} crossings)"
+    );
     assert!(err < 1e-2);
 }

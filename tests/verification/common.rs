@@ -6,7 +6,9 @@ use std::path::PathBuf;
 
 /// Path of a shipped scenario.
 pub fn scenario_path(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(name)
 }
 
 /// Text of a shipped scenario.
@@ -40,7 +42,12 @@ pub fn sample_node(prep: &Prepared, node: u32, every: u64) -> Vec<(f64, [f64; 3]
 
 /// Node index of a probe by name.
 pub fn probe_node(prep: &Prepared, name: &str) -> u32 {
-    prep.model.probes.iter().find(|p| p.name == name).expect("probe").node
+    prep.model
+        .probes
+        .iter()
+        .find(|p| p.name == name)
+        .expect("probe")
+        .node
 }
 
 /// Mean period of a signal from its upward zero crossings (after removing the mean),
@@ -54,7 +61,11 @@ pub fn frequency_from_crossings(t: &[f64], y: &[f64]) -> (f64, usize) {
             crossings.push(t[k - 1] + (t[k] - t[k - 1]) * (-a) / (b - a));
         }
     }
-    assert!(crossings.len() >= 3, "signal does not oscillate ({} crossings)", crossings.len());
+    assert!(
+        crossings.len() >= 3,
+        "signal does not oscillate ({} crossings)",
+        crossings.len()
+    );
     let n = crossings.len() - 1;
     (n as f64 / (crossings[n] - crossings[0]), crossings.len())
 }

@@ -28,7 +28,12 @@ fn params(l0: f64, tension_only: bool) -> ElementParams<f64> {
 
 /// A deformed (stretched, curved, twisted) element state near a straight one along x.
 fn deformed(rng: &mut Rng, l0: f64) -> [[f64; 3]; 4] {
-    let mut e = [[0.0, 0.0, 0.0], [1.02, 0.0, 0.0], [l0 * 1.02, 0.0, 0.0], [1.02, 0.0, 0.0]];
+    let mut e = [
+        [0.0, 0.0, 0.0],
+        [1.02, 0.0, 0.0],
+        [l0 * 1.02, 0.0, 0.0],
+        [1.02, 0.0, 0.0],
+    ];
     for v in e.iter_mut() {
         for x in v.iter_mut() {
             *x += 0.05 * rng.next();
@@ -73,10 +78,19 @@ fn rigid_placement_gives_zero_force() {
     let r = rotation([0.3, -1.0, 0.5], 1.1);
     let t = rotate(&r, [1.0, 0.0, 0.0]);
     let c = [3.0, -2.0, 5.0];
-    let e = [c, t, [c[0] + l0 * t[0], c[1] + l0 * t[1], c[2] + l0 * t[2]], t];
+    let e = [
+        c,
+        t,
+        [c[0] + l0 * t[0], c[1] + l0 * t[1], c[2] + l0 * t[2]],
+        t,
+    ];
     for (strain, bending) in KINDS {
         let out = element_forces_dyn(&e, &[[0.0; 3]; 4], &params(l0, false), strain, bending);
-        assert!(max_abs(&out.force) < 1e-10 * 1e4, "{strain:?} bending {bending}: {:?}", out.force);
+        assert!(
+            max_abs(&out.force) < 1e-10 * 1e4,
+            "{strain:?} bending {bending}: {:?}",
+            out.force
+        );
         assert!(out.energy.abs() < 1e-20 * 1e4);
     }
 }
@@ -120,10 +134,21 @@ fn rigid_velocity_is_not_damped() {
     let mut rng = Rng(42);
     let l0 = 0.5;
     let w = [0.3, -1.2, 0.7];
-    let cross = |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    let cross = |a: [f64; 3], b: [f64; 3]| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
     for (strain, bending) in KINDS {
         let e = deformed(&mut rng, l0);
-        let ed = [cross(w, e[0]), cross(w, e[1]), cross(w, e[2]), cross(w, e[3])];
+        let ed = [
+            cross(w, e[0]),
+            cross(w, e[1]),
+            cross(w, e[2]),
+            cross(w, e[3]),
+        ];
         let mut p = params(l0, false);
         p.beta_axial = 0.01;
         p.beta_bending = 0.02;
@@ -173,14 +198,22 @@ fn uniform_stretch_gives_ea_eps() {
     let l0 = 0.8;
     let s: f64 = 1.003;
     let t = [0.6, 0.0, 0.8];
-    let e = [[0.0; 3], t.map(|x| x * s), t.map(|x| x * s * l0), t.map(|x| x * s)];
+    let e = [
+        [0.0; 3],
+        t.map(|x| x * s),
+        t.map(|x| x * s * l0),
+        t.map(|x| x * s),
+    ];
     for strain in [StrainMeasure::Green, StrainMeasure::Engineering] {
         let eps_exact = match strain {
             StrainMeasure::Green => 0.5 * (s * s - 1.0),
             StrainMeasure::Engineering => s - 1.0,
         };
         for (eps, kappa) in gauss_point_strains(&e, l0, strain) {
-            assert!((eps - eps_exact).abs() < 1e-14, "{strain:?}: eps {eps} vs {eps_exact}");
+            assert!(
+                (eps - eps_exact).abs() < 1e-14,
+                "{strain:?}: eps {eps} vs {eps_exact}"
+            );
             assert!(kappa.abs() < 1e-12);
         }
         let out = element_forces_dyn(&e, &[[0.0; 3]; 4], &params(l0, false), strain, false);
@@ -190,7 +223,11 @@ fn uniform_stretch_gives_ea_eps() {
             StrainMeasure::Green => n * s,
             StrainMeasure::Engineering => n,
         };
-        assert!(rel(out.tension, tension) < 1e-12, "{strain:?}: {} vs {tension}", out.tension);
+        assert!(
+            rel(out.tension, tension) < 1e-12,
+            "{strain:?}: {} vs {tension}",
+            out.tension
+        );
         for c in 0..3 {
             assert!((out.force[0][c] - tension * t[c]).abs() < 1e-10 * tension);
             assert!((out.force[2][c] + tension * t[c]).abs() < 1e-10 * tension);
@@ -217,7 +254,12 @@ fn circular_arc_gives_inverse_radius() {
     let arc_error = |phi: f64| {
         let l0 = r * phi;
         // Arc-length parametrised: positions on the circle, unit tangents as gradients.
-        let e = [[r, 0.0, 0.0], [0.0, 1.0, 0.0], [r * phi.cos(), r * phi.sin(), 0.0], [-phi.sin(), phi.cos(), 0.0]];
+        let e = [
+            [r, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [r * phi.cos(), r * phi.sin(), 0.0],
+            [-phi.sin(), phi.cos(), 0.0],
+        ];
         gauss_point_strains(&e, l0, StrainMeasure::Green)
             .iter()
             .map(|&(_, k)| (k * r - 1.0).abs())
@@ -226,7 +268,11 @@ fn circular_arc_gives_inverse_radius() {
     let e1 = arc_error(0.2);
     let e2 = arc_error(0.1);
     assert!(e1 < 5e-3, "kappa error {e1}");
-    assert!((3.5..=4.5).contains(&(e1 / e2)), "ratio {} (errors {e1}, {e2})", e1 / e2);
+    assert!(
+        (3.5..=4.5).contains(&(e1 / e2)),
+        "ratio {} (errors {e1}, {e2})",
+        e1 / e2
+    );
 }
 
 /// The mass matrix equals the paper's Eq. 12 (m_e times the printed fractions), and the
@@ -237,9 +283,19 @@ fn mass_matrix_is_paper_eq12() {
     let me = rho_a * l;
     let paper = [
         [13.0 / 35.0, 11.0 / 210.0 * l, 9.0 / 70.0, -13.0 / 420.0 * l],
-        [11.0 / 210.0 * l, l * l / 105.0, 13.0 / 420.0 * l, -l * l / 140.0],
+        [
+            11.0 / 210.0 * l,
+            l * l / 105.0,
+            13.0 / 420.0 * l,
+            -l * l / 140.0,
+        ],
         [9.0 / 70.0, 13.0 / 420.0 * l, 13.0 / 35.0, -11.0 / 210.0 * l],
-        [-13.0 / 420.0 * l, -l * l / 140.0, -11.0 / 210.0 * l, l * l / 105.0],
+        [
+            -13.0 / 420.0 * l,
+            -l * l / 140.0,
+            -11.0 / 210.0 * l,
+            l * l / 105.0,
+        ],
     ];
     let m = consistent_mass(rho_a, l);
     for i in 0..4 {
@@ -295,8 +351,20 @@ fn tension_only_is_slack_in_compression() {
     let l0 = 1.0;
     let s = 0.99;
     let e = [[0.0; 3], [s, 0.0, 0.0], [s * l0, 0.0, 0.0], [s, 0.0, 0.0]];
-    let slack = element_forces_dyn(&e, &[[0.0; 3]; 4], &params(l0, true), StrainMeasure::Engineering, false);
-    let stiff = element_forces_dyn(&e, &[[0.0; 3]; 4], &params(l0, false), StrainMeasure::Engineering, false);
+    let slack = element_forces_dyn(
+        &e,
+        &[[0.0; 3]; 4],
+        &params(l0, true),
+        StrainMeasure::Engineering,
+        false,
+    );
+    let stiff = element_forces_dyn(
+        &e,
+        &[[0.0; 3]; 4],
+        &params(l0, false),
+        StrainMeasure::Engineering,
+        false,
+    );
     assert_eq!(max_abs(&slack.force), 0.0);
     assert_eq!(slack.tension, 0.0);
     assert!(rel(stiff.tension, 1.0e4 * (s - 1.0)) < 1e-12);
@@ -309,7 +377,9 @@ fn simd_lanes_match_scalar_bitwise() {
     let mut rng = Rng(99);
     let l0 = 0.3;
     let states: Vec<[[f64; 3]; 4]> = (0..4).map(|_| deformed(&mut rng, l0)).collect();
-    let rates: Vec<[[f64; 3]; 4]> = (0..4).map(|_| [[0.0; 3]; 4].map(|_| [rng.next(), rng.next(), rng.next()])).collect();
+    let rates: Vec<[[f64; 3]; 4]> = (0..4)
+        .map(|_| [[0.0; 3]; 4].map(|_| [rng.next(), rng.next(), rng.next()]))
+        .collect();
     let mut p = params(l0, false);
     p.beta_axial = 0.01;
     p.beta_bending = 0.01;
@@ -335,7 +405,10 @@ fn simd_lanes_match_scalar_bitwise() {
         let out = element_forces::<f64, true, true>(&states[j], &rates[j], &p);
         for k in 0..4 {
             for c in 0..3 {
-                assert_eq!(out4.force[k][c].to_array()[j].to_bits(), out.force[k][c].to_bits());
+                assert_eq!(
+                    out4.force[k][c].to_array()[j].to_bits(),
+                    out.force[k][c].to_bits()
+                );
             }
         }
         assert_eq!(out4.energy.to_array()[j].to_bits(), out.energy.to_bits());
@@ -354,7 +427,14 @@ fn f32_agrees_with_f64() {
         let p = params(l0, false);
         let f64out = element_forces_dyn(&e, &[[0.0; 3]; 4], &p, strain, bending);
         let e32 = e.map(|v| v.map(|x| x as f32));
-        let p32 = ElementParams { l0: l0 as f32, ea: 1.0e4f32, ei: 2.0, beta_axial: 0.0, beta_bending: 0.0, tension_only: 0.0 };
+        let p32 = ElementParams {
+            l0: l0 as f32,
+            ea: 1.0e4f32,
+            ei: 2.0,
+            beta_axial: 0.0,
+            beta_bending: 0.0,
+            tension_only: 0.0,
+        };
         let f32out = element_forces_dyn(&e32, &[[0.0f32; 3]; 4], &p32, strain, bending);
         let scale = max_abs(&f64out.force);
         for k in 0..4 {

@@ -13,13 +13,19 @@ use super::common::*;
 
 /// (largest |E - E0|, largest E - E0, largest kinetic energy, steps) over a run.
 fn deviation(safety: f64, span_steps_at_default: u64) -> (f64, f64, f64, u64) {
-    let text = scenario_text("swinging_cable.toml")
-        .replace("[simulation]", &format!("[simulation]\ndt_safety = {safety}"));
+    let text = scenario_text("swinging_cable.toml").replace(
+        "[simulation]",
+        &format!("[simulation]\ndt_safety = {safety}"),
+    );
     let prep = prepare(&text);
     let steps = (span_steps_at_default as f64 * 0.8 / safety).round() as u64;
     let mut b = prep.cpu_backend().unwrap();
     let e0 = b.energies();
-    assert!(e0.kinetic < 1e-6, "starts at rest (synchronised KE {})", e0.kinetic);
+    assert!(
+        e0.kinetic < 1e-6,
+        "starts at rest (synchronised KE {})",
+        e0.kinetic
+    );
     let (mut dev, mut up, mut ke_max) = (0.0f64, f64::NEG_INFINITY, 0.0f64);
     while b.steps_taken() < steps {
         b.advance(100).unwrap();
@@ -45,5 +51,8 @@ fn undamped_swinging_cable_conserves_energy() {
     assert!(ke_max > 0.1, "the cable must actually swing (KE {ke_max})");
     assert!(dev < 1e-2 * ke_max);
     assert!(up < 1e-2 * ke_max, "energy grew by {up} J");
-    assert!(dev / dev_half >= 3.0, "deviation does not shrink with dt: {dev} vs {dev_half}");
+    assert!(
+        dev / dev_half >= 3.0,
+        "deviation does not shrink with dt: {dev} vs {dev_half}"
+    );
 }

@@ -11,7 +11,8 @@ use hoopsim::net::mass::assemble;
 use nalgebra::{DMatrix, SymmetricEigen};
 
 fn first_frequency(elements: usize) -> f64 {
-    let text = scenario_text("cantilever.toml").replace("elements = 8", &format!("elements = {elements}"));
+    let text =
+        scenario_text("cantilever.toml").replace("elements = 8", &format!("elements = {elements}"));
     let prep = prepare(&text);
     let model = &prep.model;
     let fixed = model.fixed_mask();
@@ -38,7 +39,10 @@ fn first_frequency(elements: usize) -> f64 {
     for (&(a, b), &val) in &assemble(model, model.mass_kind) {
         for (i, &(si, ci)) in dofs.iter().enumerate() {
             for (j, &(sj, cj)) in dofs.iter().enumerate() {
-                if ci == cj && ((si, sj) == (a as usize, b as usize) || (si, sj) == (b as usize, a as usize)) {
+                if ci == cj
+                    && ((si, sj) == (a as usize, b as usize)
+                        || (si, sj) == (b as usize, a as usize))
+                {
                     m[(i, j)] = val;
                 }
             }
@@ -48,14 +52,21 @@ fn first_frequency(elements: usize) -> f64 {
     let linv = l.try_inverse().expect("invertible");
     let a = &linv * k * linv.transpose();
     let a = (&a + a.transpose()) * 0.5;
-    let w2 = SymmetricEigen::new(a).eigenvalues.iter().copied().fold(f64::INFINITY, f64::min);
+    let w2 = SymmetricEigen::new(a)
+        .eigenvalues
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
     w2.sqrt() / (2.0 * std::f64::consts::PI)
 }
 
 #[test]
 fn cantilever_frequency_converges_at_fourth_order() {
     let exact = 1.875_104_068_7f64.powi(2) / (2.0 * std::f64::consts::PI);
-    let errors: Vec<f64> = [2, 4, 8, 16].iter().map(|&n| rel(first_frequency(n), exact)).collect();
+    let errors: Vec<f64> = [2, 4, 8, 16]
+        .iter()
+        .map(|&n| rel(first_frequency(n), exact))
+        .collect();
     eprintln!("cantilever f1 relative errors for 2, 4, 8, 16 elements: {errors:?}");
     for w in errors.windows(2).take(2) {
         let order = (w[0] / w[1]).log2();
