@@ -4,6 +4,9 @@
 //! an explicit penalty-constraint scheme; the physics follows Jiang & Bai (2020) as
 //! corrected in the project's model notes (see README, "Model assumptions").
 #![warn(missing_docs)]
+// Index loops over the small fixed arrays of the element math mirror the formulas
+// (components c, element slots k); iterator rewrites would hide that.
+#![allow(clippy::needless_range_loop)]
 
 pub mod bench;
 pub mod error;

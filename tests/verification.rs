@@ -1,5 +1,6 @@
 //! Physics verification: element identities, closed forms through the real integrator,
 //! a refinement study, energy conservation and determinism.
+#![allow(clippy::needless_range_loop)]
 
 #[path = "verification/constraints.rs"]
 mod constraints;

@@ -1,8 +1,9 @@
 //! The stable time-step bound of the explicit scheme (model.md section 4).
 //!
 //! Element eigenvalue theorem: the largest eigenvalue of the assembled M^-1 K is at most
-//! the largest element eigenvalue. For one element, lambda <= lambda_a k_a / (rhoA L0^2)
-//! + lambda_b EI / (rhoA L0^4), with lambda_a, lambda_b the largest generalized eigenvalues
+//! the largest element eigenvalue. For one element,
+//! lambda <= lambda_a k_a / (rhoA L0^2) plus lambda_b EI / (rhoA L0^4),
+//! with lambda_a, lambda_b the largest generalized eigenvalues
 //! of the unit Hermite element's axial and bending stiffness against its mass (consistent
 //! or lumped), and k_a the axial tangent stiffness at the current strain plus a margin
 //! (Green strain: EA (1 + 3 eps); engineering strain: EA). Penalty springs add

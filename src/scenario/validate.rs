@@ -46,24 +46,91 @@ pub fn parse_scenario(text: &str) -> Result<Scenario, ScenarioError> {
     Ok(scenario)
 }
 
-/// Turns a toml/serde error into a ScenarioError whose key is the dotted path when the
-/// parser gives a span (line and column are in the message).
+/// Turns a toml/serde error into a ScenarioError whose key is the dotted path of the
+/// offending entry (`cable[1].elements`, `simulation.bogus`), found by matching the error's
+/// span against the spans of the parsed document; the line is quoted in the message.
+/// Syntax errors (the document does not parse) get the key `toml`.
 fn toml_error(text: &str, e: &toml::de::Error) -> ScenarioError {
-    let mut message = e.message().to_string();
-    let mut key = String::from("toml");
-    if let Some(span) = e.span() {
-        let before = &text[..span.start.min(text.len())];
-        let line = before.matches('\n').count() + 1;
-        let line_text = text.lines().nth(line - 1).unwrap_or("").trim();
-        // The key is the text left of '=' on that line when there is one.
-        if let Some((k, _)) = line_text.split_once('=') {
-            key = k.trim().to_string();
-        } else if !line_text.is_empty() {
-            key = line_text.to_string();
-        }
-        message = format!("{message} (line {line}: `{line_text}`)");
-    }
+    let raw = e.message().trim_end();
+    let message = if raw.contains("untagged enum PointSpec") {
+        "each point must be the name of a [[node]] or coordinates [x, y, z]".to_string()
+    } else {
+        raw.to_string()
+    };
+    // "missing field `duration`": the span is the table that lacks it.
+    let missing = raw
+        .strip_prefix("missing field `")
+        .and_then(|r| r.split_once('`'))
+        .map(|(f, _)| f.to_string());
+    let Some(span) = e.span() else {
+        return ScenarioError::new(missing.unwrap_or_else(|| "toml".into()), message);
+    };
+    let start = span.start.min(text.len());
+    let line = text[..start].matches('\n').count() + 1;
+    let line_text = text.lines().nth(line - 1).unwrap_or("").trim();
+    let message = if span.is_empty() && missing.is_some() {
+        message // the root table lacks a table: no line to point at
+    } else if line_text.is_empty() {
+        format!("{message} (line {line})")
+    } else {
+        format!("{message} (line {line}: `{line_text}`)")
+    };
+    let path = match toml::de::DeTable::parse(text) {
+        Ok(doc) => entry_path(doc.get_ref(), span),
+        Err(_) => return ScenarioError::new("toml", message),
+    };
+    let key = match (path, missing) {
+        (Some(p), Some(f)) => format!("{p}.{f}"),
+        (Some(p), None) => p,
+        (None, Some(f)) => f,
+        (None, None) => "toml".into(),
+    };
     ScenarioError::new(key, message)
+}
+
+/// Dotted path of the smallest key or value whose span contains `span` (the deepest on a
+/// tie); None for an empty span (the root table) or when nothing contains it.
+fn entry_path(doc: &toml::de::DeTable<'_>, span: std::ops::Range<usize>) -> Option<String> {
+    use toml::de::{DeTable, DeValue};
+    type Entries = Vec<(String, std::ops::Range<usize>)>;
+    fn table(t: &DeTable<'_>, prefix: &str, out: &mut Entries) {
+        for (k, v) in t.iter() {
+            let path = if prefix.is_empty() {
+                k.get_ref().to_string()
+            } else {
+                format!("{prefix}.{}", k.get_ref())
+            };
+            out.push((path.clone(), k.span()));
+            value(v, path, out);
+        }
+    }
+    fn value(v: &toml::Spanned<DeValue<'_>>, path: String, out: &mut Entries) {
+        out.push((path.clone(), v.span()));
+        match v.get_ref() {
+            DeValue::Table(t) => table(t, &path, out),
+            DeValue::Array(a) => {
+                for (i, item) in a.iter().enumerate() {
+                    value(item, format!("{path}[{i}]"), out);
+                }
+            }
+            _ => {}
+        }
+    }
+    if span.is_empty() {
+        return None;
+    }
+    let mut entries = Entries::new();
+    table(doc, "", &mut entries);
+    let mut best: Option<(String, usize)> = None;
+    for (path, s) in entries {
+        if s.start <= span.start && span.end <= s.end {
+            let len = s.end - s.start;
+            if best.as_ref().is_none_or(|b| len <= b.1) {
+                best = Some((path, len));
+            }
+        }
+    }
+    best.map(|b| b.0)
 }
 
 struct Checker {
@@ -126,14 +193,31 @@ impl Checker {
         match (node, cable, at) {
             (Some(_), None, None) | (None, Some(_), Some(_)) => {}
             (Some(_), Some(_), None) => {} // gradient pins name both the node and the cable
-            _ => self.fail(
+            (None, Some(_), None) => self.fail(
+                format!("{key}.at"),
+                "missing; a target on a cable needs `at` in [0, 1] (or name the `node`)".into(),
+            ),
+            (Some(_), _, Some(_)) => self.fail(
+                format!("{key}.at"),
+                "give `node` or `at` (with `cable`), not both".into(),
+            ),
+            (None, None, Some(_)) => self.fail(
+                format!("{key}.cable"),
+                "missing; `at` is a fraction along the cable named by `cable`".into(),
+            ),
+            (None, None, None) => self.fail(
                 format!("{key}.node"),
-                "give either `node = \"name\"` or `cable = \"name\"` with `at` in [0, 1]".into(),
+                "missing; give either `node = \"name\"` or `cable = \"name\"` with `at` in [0, 1]"
+                    .into(),
             ),
         }
         self.fraction(format!("{key}.at"), at);
     }
 }
+
+/// Most elements a scenario may mesh (all cables together): far above any net this
+/// simulator targets, low enough that a typo like `elements = 1000000000000` is an error.
+pub const MAX_ELEMENTS: usize = 100_000_000;
 
 /// Checks values that need no cross-reference (ranges, finiteness, exclusive options).
 pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
@@ -229,6 +313,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         c.vector(format!("node[{i}].position"), n.position);
     }
     let mut names = Vec::new();
+    let mut total_elements = 0usize;
     for (i, cb) in s.cables.iter().enumerate() {
         let k = format!("cable[{i}]");
         c.name(format!("{k}.name"), &cb.name, &mut names);
@@ -248,6 +333,22 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
                 format!("{k}.elements"),
                 "value 0; must be an integer >= 1".into(),
             );
+        } else {
+            // Refuse absurd meshes here rather than abort on a failed allocation later.
+            let n = cb
+                .elements
+                .saturating_mul(cb.points.len().saturating_sub(1));
+            total_elements = total_elements.saturating_add(n);
+            if total_elements > MAX_ELEMENTS {
+                c.fail(
+                    format!("{k}.elements"),
+                    format!(
+                        "value {}; gives {total_elements} elements up to this cable, must be at most {MAX_ELEMENTS} in all",
+                        cb.elements
+                    ),
+                );
+                total_elements = 0;
+            }
         }
         if cb.pretension.is_some() && cb.stress_free_length.is_some() {
             c.fail(

@@ -440,17 +440,17 @@ fn run_loop(
         }
         let s = backend.steps_taken();
         if let (Some(r), Some(tp)) = (rec.as_deref_mut(), topics.as_ref()) {
-            if s % scalar_every == 0 || s == prep.steps {
+            if s.is_multiple_of(scalar_every) || s == prep.steps {
                 let (res, sc) = record_scalars(r, tp, model, backend, e0)?;
                 residual = res;
                 scale = f64::max(scale, sc);
             }
             if let Some(p) = pos_every
-                && (s % p == 0 || s == prep.steps)
+                && (s.is_multiple_of(p) || s == prep.steps)
             {
                 r.write_positions(backend.time(), &backend.positions())?;
             }
-            if s % flush_every == 0 || last_flush.elapsed() > Duration::from_secs(2) {
+            if s.is_multiple_of(flush_every) || last_flush.elapsed() > Duration::from_secs(2) {
                 r.flush()?;
                 last_flush = Instant::now();
             }

@@ -50,7 +50,8 @@ fn axial_bar_first_frequency() {
         let tt: Vec<f64> = s.iter().map(|x| x.0).collect();
         let x: Vec<f64> = s.iter().map(|x| x.1[0]).collect();
         let (f, n) = frequency_from_crossings(&tt, &x);
-        let exact = 0.5 * (1.0e4f64 / 1.0).sqrt();
+        let (ea, mu, l) = (1.0e4f64, 1.0f64, 1.0f64);
+        let exact = 1.0 / (2.0 * l) * (ea / mu).sqrt();
         let err = rel(f, exact);
         eprintln!("axial bar ({mass} mass): f = {f:.5} Hz, exact {exact:.5} Hz, rel. error {err:.2e} ({n} crossings)");
         assert!(err < 5e-3, "{mass}");
@@ -123,7 +124,8 @@ fn cantilever(mass: &str) {
     let tt: Vec<f64> = s.iter().map(|x| x.0).collect();
     let z: Vec<f64> = s.iter().map(|x| x.1[2]).collect();
     let (f, n) = frequency_from_crossings(&tt, &z);
-    let exact = 1.875_104_068_7f64.powi(2) / (2.0 * std::f64::consts::PI) * (1.0f64 / 1.0).sqrt();
+    let (ei, mu, l) = (1.0f64, 1.0f64, 1.0f64);
+    let exact = 1.875_104_068_7f64.powi(2) / (2.0 * std::f64::consts::PI * l * l) * (ei / mu).sqrt();
     let err = rel(f, exact);
     eprintln!(
         "cantilever ({mass} mass): f1 = {f:.6} Hz, exact {exact:.6} Hz, rel. error {err:.2e} ({n} crossings)"
