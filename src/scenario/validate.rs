@@ -343,7 +343,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
                 c.fail(
                     format!("{k}.elements"),
                     format!(
-                        "value {}; gives {total_elements} elements up to this cable, must be at most {MAX_ELEMENTS} in all",
+                        "value {} ({total_elements} elements in all up to this cable); the scenario must mesh at most {MAX_ELEMENTS} elements",
                         cb.elements
                     ),
                 );

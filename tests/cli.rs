@@ -1,0 +1,12 @@
+//! End-to-end tests of the `hoopsim` binary: exit codes and error messages for broken
+//! scenarios, the `check` report, and the recordings of normal and diverging runs.
+//! The modules live in tests/cli/.
+
+#[path = "cli/bad_input.rs"]
+mod bad_input;
+#[path = "cli/check_report.rs"]
+mod check_report;
+#[path = "cli/common.rs"]
+mod common;
+#[path = "cli/recording.rs"]
+mod recording;

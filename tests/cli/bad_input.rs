@@ -1,0 +1,640 @@
+//! Broken scenarios: each must be refused by both `check` and `run` with exit code 2 and a
+//! message naming the offending key, never a panic.
+
+use crate::common::{TempFile, hoopsim};
+
+/// A small valid scenario every case below breaks in one place.
+const BASE: &str = r#"[simulation]
+duration = 0.01
+
+[[material]]
+name = "wire"
+EA = 1.0e5
+rhoA = 0.01
+
+[[group]]
+name = "g"
+material = "wire"
+
+[[node]]
+name = "a"
+position = [0.0, 0.0, 0.0]
+
+[[cable]]
+name = "c"
+group = "g"
+points = ["a", [1.0, 0.0, 0.0]]
+elements = 4
+pretension = 10.0
+
+[[pin]]
+node = "a"
+
+[[pin]]
+cable = "c"
+at = 1.0
+"#;
+
+/// BASE with the first `from` replaced by `to`; `from` must occur, so no case is a no-op.
+fn edit(from: &str, to: &str) -> String {
+    assert!(BASE.contains(from), "{from:?} is not in the base scenario");
+    BASE.replacen(from, to, 1)
+}
+
+/// BASE followed by more tables.
+fn append(extra: &str) -> String {
+    format!("{BASE}\n{extra}\n")
+}
+
+struct Case {
+    name: &'static str,
+    /// Scenario text; None: the file is not created.
+    text: Option<String>,
+    /// Extra arguments after the file, for both `check` and `run`.
+    args: &'static [&'static str],
+    /// Key path the message must name, in backticks.
+    key: &'static str,
+    /// Further words the message must contain.
+    words: &'static [&'static str],
+}
+
+fn case(
+    name: &'static str,
+    text: String,
+    key: &'static str,
+    words: &'static [&'static str],
+) -> Case {
+    Case {
+        name,
+        text: Some(text),
+        args: &[],
+        key,
+        words,
+    }
+}
+
+fn cases() -> Vec<Case> {
+    let mut v = vec![
+        // Unknown keys.
+        case(
+            "unknown key at top level",
+            format!("foo = 1\n{BASE}"),
+            "foo",
+            &["unknown field"],
+        ),
+        case(
+            "unknown key in [simulation]",
+            edit("duration = 0.01", "duration = 0.01\nbogus = 2"),
+            "simulation.bogus",
+            &["unknown field"],
+        ),
+        case(
+            "unknown key in [[material]]",
+            edit("rhoA = 0.01", "rhoA = 0.01\nEA_typo = 1.0"),
+            "material[0].EA_typo",
+            &["unknown field"],
+        ),
+        case(
+            "unknown key in the last [[pin]]",
+            append("stifness = 1.0"),
+            "pin[1].stifness",
+            &["unknown field"],
+        ),
+        // Wrong types.
+        case(
+            "string for a number",
+            edit("EA = 1.0e5", "EA = \"stiff\""),
+            "material[0].EA",
+            &["invalid type"],
+        ),
+        case(
+            "string for the duration",
+            edit("duration = 0.01", "duration = \"long\""),
+            "simulation.duration",
+            &["invalid type"],
+        ),
+        case(
+            "negative element count",
+            edit("elements = 4", "elements = -1"),
+            "cable[0].elements",
+            &["-1"],
+        ),
+        case(
+            "point with two coordinates",
+            edit("[1.0, 0.0, 0.0]]", "[1.0, 0.0]]"),
+            "cable[0].points",
+            &["[x, y, z]"],
+        ),
+        case(
+            "unknown strain measure",
+            edit(
+                "material = \"wire\"",
+                "material = \"wire\"\nstrain = \"log\"",
+            ),
+            "group[0].strain",
+            &["unknown variant"],
+        ),
+        case(
+            "unknown motion type",
+            edit(
+                "node = \"a\"",
+                "node = \"a\"\nmotion = { type = \"spin\", velocity = [0.0, 0.0, 1.0] }",
+            ),
+            "pin[0].motion.type",
+            &["unknown variant"],
+        ),
+        // Missing required fields and tables.
+        case(
+            "missing simulation.duration",
+            edit("duration = 0.01", "dt = 1.0e-6"),
+            "simulation.duration",
+            &["missing field"],
+        ),
+        case(
+            "missing cable.elements",
+            edit("elements = 4\n", ""),
+            "cable[0].elements",
+            &["missing field"],
+        ),
+        case(
+            "missing cable.group",
+            edit("group = \"g\"\n", ""),
+            "cable[0].group",
+            &["missing field"],
+        ),
+        case(
+            "missing [simulation]",
+            edit("[simulation]\nduration = 0.01\n", ""),
+            "simulation",
+            &["missing field"],
+        ),
+        case(
+            "empty file",
+            String::new(),
+            "simulation",
+            &["missing field"],
+        ),
+        case(
+            "no cable",
+            "[simulation]\nduration = 0.01\n".into(),
+            "cable",
+            &["at least one"],
+        ),
+        case(
+            "material without rhoA",
+            edit("rhoA = 0.01\n", ""),
+            "material[0].rhoA",
+            &["missing"],
+        ),
+        case(
+            "round section without diameter",
+            edit(
+                "EA = 1.0e5\nrhoA = 0.01",
+                "youngs_modulus = 2.0e11\ndensity = 7800.0",
+            ),
+            "material[0].diameter",
+            &["missing"],
+        ),
+        case(
+            "syntax error",
+            append("[[cable]\nname = \"d\""),
+            "toml",
+            &["line "],
+        ),
+        // Lengths, stiffness, mass, counts.
+        case(
+            "zero-length segment (two equal points)",
+            edit("[1.0, 0.0, 0.0]]", "[0.0, 0.0, 0.0]]"),
+            "cable[0].points[1]",
+            &["zero length"],
+        ),
+        case(
+            "cable with one point",
+            edit("points = [\"a\", [1.0, 0.0, 0.0]]", "points = [\"a\"]"),
+            "cable[0].points",
+            &["at least 2"],
+        ),
+        case(
+            "zero EA",
+            edit("EA = 1.0e5", "EA = 0.0"),
+            "material[0].EA",
+            &["must be > 0"],
+        ),
+        case(
+            "negative EA",
+            edit("EA = 1.0e5", "EA = -1.0e5"),
+            "material[0].EA",
+            &["must be > 0"],
+        ),
+        case(
+            "zero rhoA",
+            edit("rhoA = 0.01", "rhoA = 0.0"),
+            "material[0].rhoA",
+            &["must be > 0"],
+        ),
+        case(
+            "negative rhoA",
+            edit("rhoA = 0.01", "rhoA = -0.01"),
+            "material[0].rhoA",
+            &["must be > 0"],
+        ),
+        case(
+            "zero element count",
+            edit("elements = 4", "elements = 0"),
+            "cable[0].elements",
+            &[">= 1"],
+        ),
+        case(
+            "absurd element count",
+            edit("elements = 4", "elements = 1000000000000"),
+            "cable[0].elements",
+            &["at most"],
+        ),
+        case(
+            "zero stress-free length",
+            edit("pretension = 10.0", "stress_free_length = 0.0"),
+            "cable[0].stress_free_length",
+            &["must be > 0"],
+        ),
+        case(
+            "negative pretension",
+            edit("pretension = 10.0", "pretension = -10.0"),
+            "cable[0].pretension",
+            &["must be >= 0"],
+        ),
+        // Non-finite values.
+        case(
+            "NaN EA",
+            edit("EA = 1.0e5", "EA = nan"),
+            "material[0].EA",
+            &["not a finite number"],
+        ),
+        case(
+            "NaN node coordinate",
+            edit("position = [0.0, 0.0, 0.0]", "position = [0.0, nan, 0.0]"),
+            "node[0].position[1]",
+            &["not a finite number"],
+        ),
+        case(
+            "inf duration",
+            edit("duration = 0.01", "duration = inf"),
+            "simulation.duration",
+            &["not a finite number"],
+        ),
+        case(
+            "-inf gravity",
+            edit(
+                "duration = 0.01",
+                "duration = 0.01\ngravity = [0.0, 0.0, -inf]",
+            ),
+            "simulation.gravity[2]",
+            &["not a finite number"],
+        ),
+        // Time step.
+        case(
+            "negative duration",
+            edit("duration = 0.01", "duration = -1.0"),
+            "simulation.duration",
+            &["must be > 0"],
+        ),
+        case(
+            "dt above the stable bound",
+            edit("duration = 0.01", "duration = 2.0\ndt = 1.0"),
+            "simulation.dt",
+            &["stable"],
+        ),
+        case(
+            "dt longer than the duration",
+            edit("duration = 0.01", "duration = 0.01\ndt = 1.0"),
+            "simulation.dt",
+            &["duration"],
+        ),
+        case(
+            "zero dt",
+            edit("duration = 0.01", "duration = 0.01\ndt = 0.0"),
+            "simulation.dt",
+            &["must be > 0"],
+        ),
+        case(
+            "dt_safety = 0",
+            edit("duration = 0.01", "duration = 0.01\ndt_safety = 0.0"),
+            "simulation.dt_safety",
+            &["(0, 1]"],
+        ),
+        case(
+            "dt_safety > 1",
+            edit("duration = 0.01", "duration = 0.01\ndt_safety = 1.5"),
+            "simulation.dt_safety",
+            &["(0, 1]"],
+        ),
+        case(
+            "zero output interval",
+            edit(
+                "duration = 0.01",
+                "duration = 0.01\n\n[output]\ninterval = 0.0",
+            ),
+            "output.interval",
+            &["must be > 0"],
+        ),
+        case(
+            "too many threads",
+            edit("duration = 0.01", "duration = 0.01\nthreads = 5000"),
+            "simulation.threads",
+            &["1024"],
+        ),
+        // References between tables.
+        case(
+            "cable point names a missing node",
+            edit("points = [\"a\",", "points = [\"nope\","),
+            "cable[0].points[0]",
+            &["\"nope\""],
+        ),
+        case(
+            "cable names a missing group",
+            edit("group = \"g\"", "group = \"nope\""),
+            "cable[0].group",
+            &["\"nope\""],
+        ),
+        case(
+            "group names a missing material",
+            edit("material = \"wire\"", "material = \"nope\""),
+            "group[0].material",
+            &["\"nope\""],
+        ),
+        case(
+            "pin on a missing node",
+            edit("node = \"a\"", "node = \"nope\""),
+            "pin[0].node",
+            &["\"nope\""],
+        ),
+        case(
+            "pin on a missing cable",
+            edit("cable = \"c\"\nat = 1.0", "cable = \"nope\"\nat = 1.0"),
+            "pin[1].cable",
+            &["\"nope\""],
+        ),
+        case(
+            "pin at = 1.5",
+            edit("at = 1.0", "at = 1.5"),
+            "pin[1].at",
+            &["[0, 1]"],
+        ),
+        case(
+            "pin cable without at",
+            edit("at = 1.0\n", ""),
+            "pin[1].at",
+            &["missing"],
+        ),
+        case(
+            "node pinned twice",
+            append("[[pin]]\ncable = \"c\"\nat = 0.0"),
+            "pin[2].node",
+            &["already pinned"],
+        ),
+        case(
+            "penalty pin without stiffness",
+            edit("node = \"a\"", "node = \"a\"\nkind = \"penalty\""),
+            "pin[0].stiffness",
+            &["missing"],
+        ),
+        case(
+            "penalty pin with zero stiffness",
+            edit(
+                "node = \"a\"",
+                "node = \"a\"\nkind = \"penalty\"\nstiffness = 0.0",
+            ),
+            "pin[0].stiffness",
+            &["must be > 0"],
+        ),
+        case(
+            "fixed pin with stiffness",
+            edit("node = \"a\"", "node = \"a\"\nstiffness = 1.0e3"),
+            "pin[0].stiffness",
+            &["penalty"],
+        ),
+        case(
+            "position+gradient pin without cable",
+            edit("node = \"a\"", "node = \"a\"\ndofs = \"position+gradient\""),
+            "pin[0].cable",
+            &["gradient"],
+        ),
+        case(
+            "duplicate cable names",
+            append(
+                "[[cable]]\nname = \"c\"\ngroup = \"g\"\npoints = [\"a\", [0.0, 1.0, 0.0]]\nelements = 2",
+            ),
+            "cable[1].name",
+            &["duplicate", "\"c\""],
+        ),
+        case(
+            "duplicate node names",
+            append("[[node]]\nname = \"a\"\nposition = [0.0, 1.0, 0.0]"),
+            "node[1].name",
+            &["duplicate", "\"a\""],
+        ),
+        case(
+            "duplicate probe names",
+            append(
+                "[[probe]]\nname = \"p\"\nnode = \"a\"\n\n[[probe]]\nname = \"p\"\ncable = \"c\"\nat = 0.5",
+            ),
+            "probe[1].name",
+            &["duplicate"],
+        ),
+        case(
+            "pretension and stress_free_length both given",
+            edit(
+                "pretension = 10.0",
+                "pretension = 10.0\nstress_free_length = 0.99",
+            ),
+            "cable[0].pretension",
+            &["not both"],
+        ),
+        case(
+            "material mixes EA and youngs_modulus",
+            edit("rhoA = 0.01", "rhoA = 0.01\nyoungs_modulus = 2.0e11"),
+            "material[0].EA",
+            &["not both"],
+        ),
+        case(
+            "bending without EI",
+            edit("material = \"wire\"", "material = \"wire\"\nbending = true"),
+            "group[0].bending",
+            &["EI"],
+        ),
+        case(
+            "bending with EI = 0",
+            edit("material = \"wire\"", "material = \"wire\"\nbending = true").replacen(
+                "rhoA = 0.01",
+                "rhoA = 0.01\nEI = 0.0",
+                1,
+            ),
+            "group[0].bending",
+            &["EI = 0"],
+        ),
+        case(
+            "pin with neither node nor cable",
+            edit("node = \"a\"", "dofs = \"position\""),
+            "pin[0].node",
+            &["missing"],
+        ),
+        case(
+            "pin with both node and at",
+            edit("node = \"a\"", "node = \"a\"\nat = 0.0"),
+            "pin[0].at",
+            &["not both"],
+        ),
+        case(
+            "load ends before it starts",
+            append(
+                "[[load]]\ncable = \"c\"\nat = 0.5\nforce = [0.0, 0.0, 1.0]\nstart = 0.005\nend = 0.001",
+            ),
+            "load[0].end",
+            &["start"],
+        ),
+        case(
+            "load on a missing node",
+            append("[[load]]\nnode = \"nope\"\nforce = [0.0, 0.0, 1.0]"),
+            "load[0].node",
+            &["\"nope\""],
+        ),
+        case(
+            "probe on a missing cable",
+            append("[[probe]]\nname = \"p\"\ncable = \"nope\"\nat = 0.5"),
+            "probe[0].cable",
+            &["\"nope\""],
+        ),
+        case(
+            "perturbation mode = 0",
+            append("[[perturbation]]\ncable = \"c\"\nmode = 0\namplitude = [0.0, 0.0, 1.0e-4]"),
+            "perturbation[0].mode",
+            &[">= 1"],
+        ),
+        case(
+            "perturbation of a missing cable",
+            append("[[perturbation]]\ncable = \"nope\"\nmode = 1\namplitude = [0.0, 0.0, 1.0e-4]"),
+            "perturbation[0].cable",
+            &["\"nope\""],
+        ),
+    ];
+    // CLI overrides.
+    v.push(Case {
+        args: &["--dt", "1.0"],
+        ..case(
+            "--dt above the stable bound",
+            BASE.into(),
+            "--dt",
+            &["stable"],
+        )
+    });
+    v.push(Case {
+        args: &["--dt", "0"],
+        ..case("--dt = 0", BASE.into(), "--dt", &["must be > 0"])
+    });
+    v.push(Case {
+        args: &["--until=-1"],
+        ..case("--until < 0", BASE.into(), "--until", &["must be > 0"])
+    });
+    v.push(Case {
+        args: &["--dt", "nan"],
+        ..case("--dt = NaN", BASE.into(), "--dt", &["NaN"])
+    });
+    v.push(Case {
+        args: &["--until=inf"],
+        ..case("--until = inf", BASE.into(), "--until", &["inf"])
+    });
+    v.push(Case {
+        text: None,
+        ..case(
+            "file that does not exist",
+            String::new(),
+            "file",
+            &["cannot read"],
+        )
+    });
+    v
+}
+
+/// The base scenario itself is valid, so each case fails for the edit it makes.
+#[test]
+fn base_scenario_is_valid() {
+    let f = TempFile::with_text("base", BASE);
+    let path = f.path.to_str().expect("utf-8 temp path");
+    let check = hoopsim(["check", path]);
+    assert_eq!(check.code, Some(0), "check: {}", check.describe());
+    let run = hoopsim(["run", path, "--no-record"]);
+    assert_eq!(run.code, Some(0), "run: {}", run.describe());
+}
+
+#[test]
+fn broken_scenarios_exit_2_naming_the_key() {
+    let cases = cases();
+    assert!(cases.len() >= 25);
+    let mut names: Vec<_> = cases.iter().map(|c| c.name).collect();
+    names.sort_unstable();
+    names.dedup();
+    assert_eq!(names.len(), cases.len(), "case names must be unique");
+
+    let mut failures = Vec::new();
+    for c in &cases {
+        let file = match &c.text {
+            Some(text) => TempFile::with_text("bad", text),
+            None => TempFile::new("missing", "toml"),
+        };
+        let path = file.path.to_str().expect("utf-8 temp path");
+        let check: Vec<&str> = ["check", path].iter().chain(c.args).copied().collect();
+        let run: Vec<&str> = ["run", path, "--no-record"]
+            .iter()
+            .chain(c.args)
+            .copied()
+            .collect();
+        for args in [check, run] {
+            let r = hoopsim(&args);
+            let key = format!("`{}`", c.key);
+            let mut wrong = Vec::new();
+            if r.code != Some(2) {
+                wrong.push(format!("exit code {:?}, expected 2", r.code));
+            }
+            if r.stderr.contains("panicked") {
+                wrong.push("panicked".to_string());
+            }
+            if !r.stderr.contains(&key) {
+                wrong.push(format!("stderr does not name {key}"));
+            }
+            for w in c.words {
+                if !r.stderr.contains(w) {
+                    wrong.push(format!("stderr lacks {w:?}"));
+                }
+            }
+            if !r.stdout.is_empty() {
+                wrong.push("stdout is not empty".to_string());
+            }
+            if !wrong.is_empty() {
+                failures.push(format!(
+                    "[{}] hoopsim {}: {}\n  stderr: {}",
+                    c.name,
+                    args[0],
+                    wrong.join("; "),
+                    r.stderr.trim_end()
+                ));
+            }
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {} invocations misbehaved:\n{}",
+        failures.len(),
+        2 * cases.len(),
+        failures.join("\n")
+    );
+}
+
+/// `run`-only overrides are checked like the scenario values they replace.
+#[test]
+fn run_overrides_are_checked() {
+    let f = TempFile::with_text("threads", BASE);
+    let path = f.path.to_str().expect("utf-8 temp path");
+    let r = hoopsim(["run", path, "--no-record", "--threads", "5000"]);
+    assert_eq!(r.code, Some(2), "{}", r.describe());
+    assert!(r.stderr.contains("`--threads`"), "{}", r.describe());
+    assert!(!r.stderr.contains("panicked"), "{}", r.describe());
+}

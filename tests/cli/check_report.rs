@@ -1,0 +1,171 @@
+//! `hoopsim check` on a valid scenario: exit 0 and a report whose counts, mass and steps
+//! agree with values worked out by hand.
+
+use crate::common::{TempFile, hoopsim, report_field, report_number};
+
+/// Two cables sharing node "o":
+/// - "a" (section material, rhoA = 0.02 kg/m) along (0,0,0) -> (3,0,0) -> (3,4,0): two
+///   segments of 5 elements, drawn length 7 m, stress-free length 6.993 m,
+///   mass 0.02 * 6.993 = 0.13986 kg;
+/// - "b" (solid round steel rod, d = 1 mm, rho = 8000 kg/m^3, so rhoA = 8000 pi 1e-6 / 4
+///   = 6.2831853e-3 kg/m) from "o" to (0,0,2): 3 elements, no pretension, so the
+///   stress-free length is the drawn 2 m, mass 0.012566371 kg.
+///
+/// 13 elements; nodes: "a" has 11, "b" adds 3 ("o" is shared): 14.
+const TWO_CABLES: &str = r#"[simulation]
+duration = 0.002
+dt_safety = 0.5
+
+[[material]]
+name = "wire"
+EA = 1.0e5
+rhoA = 0.02
+
+[[material]]
+name = "rod"
+youngs_modulus = 2.0e11
+density = 8000.0
+diameter = 1.0e-3
+
+[[group]]
+name = "net"
+material = "wire"
+strain = "engineering"
+
+[[group]]
+name = "stiff"
+material = "rod"
+bending = true
+
+[[node]]
+name = "o"
+position = [0.0, 0.0, 0.0]
+
+[[cable]]
+name = "a"
+group = "net"
+points = ["o", [3.0, 0.0, 0.0], [3.0, 4.0, 0.0]]
+elements = 5
+stress_free_length = 6.993
+
+[[cable]]
+name = "b"
+group = "stiff"
+points = ["o", [0.0, 0.0, 2.0]]
+elements = 3
+
+[[pin]]
+node = "o"
+
+[[pin]]
+cable = "a"
+at = 1.0
+
+[[pin]]
+cable = "b"
+at = 1.0
+dofs = "position+gradient"
+"#;
+
+fn expected_mass() -> f64 {
+    let rod_rho_a = 8000.0 * std::f64::consts::PI * 1.0e-3 * 1.0e-3 / 4.0;
+    0.02 * 6.993 + rod_rho_a * 2.0
+}
+
+fn assert_close(what: &str, got: f64, want: f64, rel: f64) {
+    assert!(
+        (got - want).abs() <= rel * want.abs(),
+        "{what}: got {got:e}, expected {want:e} (relative tolerance {rel:e})"
+    );
+}
+
+#[test]
+fn check_reports_counts_mass_and_step() {
+    let f = TempFile::with_text("two-cables", TWO_CABLES);
+    let path = f.path.to_str().expect("utf-8 temp path");
+    let r = hoopsim(["check", path]);
+    assert_eq!(r.code, Some(0), "{}", r.describe());
+    assert!(!r.stderr.contains("panicked"), "{}", r.describe());
+    let out = &r.stdout;
+    for label in [
+        "elements",
+        "total mass",
+        "stable dt bound",
+        "chosen dt",
+        "steps",
+        "memory estimate",
+    ] {
+        assert!(
+            out.lines().any(|l| l.starts_with(label)),
+            "no \"{label}\" line in:\n{out}"
+        );
+    }
+    assert_eq!(report_field(out, "elements"), "13", "{out}");
+    assert_eq!(report_field(out, "nodes"), "14", "{out}");
+    assert_eq!(report_field(out, "cables"), "2", "{out}");
+    assert!(
+        out.lines()
+            .any(|l| l.trim_start().starts_with("group net") && l.contains(" 10 elements")),
+        "group net should have 10 elements:\n{out}"
+    );
+    assert!(
+        out.lines()
+            .any(|l| l.trim_start().starts_with("group stiff") && l.contains(" 3 elements")),
+        "group stiff should have 3 elements:\n{out}"
+    );
+    // Printed with 7 significant digits.
+    assert_close(
+        "total mass",
+        report_number(out, "total mass"),
+        expected_mass(),
+        1e-6,
+    );
+    assert!(report_field(out, "total mass").len() > 1);
+    assert!(out.contains(" kg\n"), "{out}");
+
+    let bound = report_number(out, "stable dt bound");
+    assert!(bound.is_finite() && bound > 0.0, "{out}");
+    let dt = report_number(out, "chosen dt");
+    assert_close("chosen dt = dt_safety * bound", dt, 0.5 * bound, 2e-6);
+    let steps = report_number(out, "steps");
+    let want = (0.002 / dt).ceil();
+    assert!(
+        (steps - want).abs() <= 1.0,
+        "steps {steps}, expected about {want}:\n{out}"
+    );
+    let memory = report_number(out, "memory estimate");
+    assert!(memory > 0.0 && memory < 1.0, "memory {memory} MiB:\n{out}");
+    assert!(
+        out.lines()
+            .any(|l| l.starts_with("memory estimate") && l.ends_with("MiB")),
+        "{out}"
+    );
+
+    // Overrides: an explicit step and span replace the chosen ones.
+    assert!(
+        bound > 1.0e-7,
+        "the test's --dt must lie below the bound {bound:e}"
+    );
+    let r = hoopsim(["check", path, "--dt", "1e-7", "--until", "1e-4"]);
+    assert_eq!(r.code, Some(0), "{}", r.describe());
+    assert_close(
+        "chosen dt",
+        report_number(&r.stdout, "chosen dt"),
+        1e-7,
+        1e-9,
+    );
+    assert_eq!(report_field(&r.stdout, "steps"), "1000", "{}", r.stdout);
+    assert_eq!(
+        report_field(&r.stdout, "duration"),
+        "0.0001",
+        "{}",
+        r.stdout
+    );
+    // The mass does not depend on the step.
+    assert_close(
+        "total mass",
+        report_number(&r.stdout, "total mass"),
+        expected_mass(),
+        1e-6,
+    );
+}
