@@ -20,7 +20,7 @@ pub fn check_report(p: &Prepared) -> String {
             g.name, g.ea, g.ei, g.rho_a, g.strain, g.bending, g.tension_only
         );
     }
-    let _ = writeln!(s, "pins                {}", m.pins.len());
+    let _ = writeln!(s, "pinned slots        {}", m.pins.len());
     let _ = writeln!(s, "loads               {}", m.loads.len());
     let _ = writeln!(s, "probes              {}", m.probes.len());
     let _ = writeln!(s, "total mass          {:.6e} kg", m.total_mass());

@@ -2,12 +2,12 @@
 //! a refinement study, energy conservation and determinism.
 #![allow(clippy::needless_range_loop)]
 
-#[path = "verification/constraints.rs"]
-mod constraints;
 #[path = "verification/closed_forms.rs"]
 mod closed_forms;
 #[path = "verification/common.rs"]
 mod common;
+#[path = "verification/constraints.rs"]
+mod constraints;
 #[path = "verification/determinism.rs"]
 mod determinism;
 #[path = "verification/element_identities.rs"]

@@ -69,7 +69,7 @@ impl Prepared {
         if let Some(u) = ov.until {
             if !(u.is_finite() && u > 0.0) {
                 return Err(
-                    ScenarioError::new("--until", format!("value {u}; must be > 0 s")).into(),
+                    ScenarioError::new("--until", format!("value {u}; must be a finite number > 0 s")).into(),
                 );
             }
             scenario.simulation.duration = u;
@@ -77,7 +77,7 @@ impl Prepared {
         if let Some(dt) = ov.dt {
             if !(dt.is_finite() && dt > 0.0) {
                 return Err(
-                    ScenarioError::new("--dt", format!("value {dt}; must be > 0 s")).into(),
+                    ScenarioError::new("--dt", format!("value {dt}; must be a finite number > 0 s")).into(),
                 );
             }
             scenario.simulation.dt = Some(dt);

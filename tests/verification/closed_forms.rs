@@ -23,7 +23,10 @@ fn taut_string_first_two_frequencies() {
     let (l, t, ea, rho_a): (f64, f64, f64, f64) = (2.0, 100.0, 1.0e5, 0.01);
     let stretch = 1.0 + t / ea;
     let mu = rho_a / stretch;
-    for (mass, (mode, probe)) in MASSES.iter().flat_map(|m| [(m, (1u32, "mid")), (m, (2, "quarter"))]) {
+    for (mass, (mode, probe)) in MASSES
+        .iter()
+        .flat_map(|m| [(m, (1u32, "mid")), (m, (2, "quarter"))])
+    {
         let patched = with_mass(&text, mass).replace("mode = 1", &format!("mode = {mode}"));
         let prep = prepare(&patched);
         let node = probe_node(&prep, probe);
@@ -53,7 +56,9 @@ fn axial_bar_first_frequency() {
         let (ea, mu, l) = (1.0e4f64, 1.0f64, 1.0f64);
         let exact = 1.0 / (2.0 * l) * (ea / mu).sqrt();
         let err = rel(f, exact);
-        eprintln!("axial bar ({mass} mass): f = {f:.5} Hz, exact {exact:.5} Hz, rel. error {err:.2e} ({n} crossings)");
+        eprintln!(
+            "axial bar ({mass} mass): f = {f:.5} Hz, exact {exact:.5} Hz, rel. error {err:.2e} ({n} crossings)"
+        );
         assert!(err < 5e-3, "{mass}");
     }
 }
@@ -87,7 +92,9 @@ fn elastic_catenary_mid_sag() {
         let exact = irvine_mid_sag(10.0, 10.2, 1.0e4, 0.5 * 9.81);
         let err = rel(sag, exact);
         let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-        eprintln!("catenary ({mass} mass): mid sag {sag:.6} m, Irvine {exact:.6} m, rel. error {err:.2e}, residual speed {speed:.1e} m/s");
+        eprintln!(
+            "catenary ({mass} mass): mid sag {sag:.6} m, Irvine {exact:.6} m, rel. error {err:.2e}, residual speed {speed:.1e} m/s"
+        );
         assert!(speed < 1e-4, "{mass}: not settled: {speed} m/s");
         assert!(err < 5e-3, "{mass}");
     }
@@ -113,7 +120,9 @@ fn cantilever(mass: &str) {
     let exact = 0.01 * 1.0 / (3.0 * 1.0);
     let defl = -x[2];
     let err = rel(defl, exact);
-    eprintln!("cantilever ({mass} mass): tip deflection {defl:.6e} m, exact {exact:.6e} m, rel. error {err:.2e}");
+    eprintln!(
+        "cantilever ({mass} mass): tip deflection {defl:.6e} m, exact {exact:.6e} m, rel. error {err:.2e}"
+    );
     assert!(err < 1e-2);
 
     let undamped = text
@@ -125,7 +134,8 @@ fn cantilever(mass: &str) {
     let z: Vec<f64> = s.iter().map(|x| x.1[2]).collect();
     let (f, n) = frequency_from_crossings(&tt, &z);
     let (ei, mu, l) = (1.0f64, 1.0f64, 1.0f64);
-    let exact = 1.875_104_068_7f64.powi(2) / (2.0 * std::f64::consts::PI * l * l) * (ei / mu).sqrt();
+    let exact =
+        1.875_104_068_7f64.powi(2) / (2.0 * std::f64::consts::PI * l * l) * (ei / mu).sqrt();
     let err = rel(f, exact);
     eprintln!(
         "cantilever ({mass} mass): f1 = {f:.6} Hz, exact {exact:.6} Hz, rel. error {err:.2e} ({n} crossings)"

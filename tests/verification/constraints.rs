@@ -13,16 +13,22 @@ use hoopsim::solver::NetBackend;
 fn eliminated_pins_solve_the_free_rows_exactly() {
     use hoopsim::net::mass::{MassSolver, assemble};
     for mass in ["consistent", "lumped"] {
-        let text = scenario_text("cantilever.toml").replace("[simulation]", &format!("[simulation]\nmass = \"{mass}\""));
+        let text = scenario_text("cantilever.toml")
+            .replace("[simulation]", &format!("[simulation]\nmass = \"{mass}\""));
         let prep = prepare(&text);
         let model = &prep.model;
         let fixed = model.fixed_mask();
-        assert!(fixed.iter().filter(|f| **f).count() == 2, "clamp fixes a position and a gradient");
+        assert!(
+            fixed.iter().filter(|f| **f).count() == 2,
+            "clamp fixes a position and a gradient"
+        );
         let solver = MassSolver::<f64>::new(model, model.mass_kind, &fixed);
         let n = model.n_slots;
         let mut seed = 12345u64;
         let mut rnd = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
         let f: Vec<[f64; 3]> = (0..n).map(|_| [rnd(), rnd(), rnd()]).collect();
@@ -95,7 +101,9 @@ motion = {{ type = "linear", velocity = [{}, {}, {}] }}
     let prep = prepare(&text);
     let model = &prep.model;
     let mut b = CpuBackend::<f64>::new(model, prep.dt, 2).unwrap();
-    let v0: Vec<[f64; 3]> = (0..model.n_slots).map(|s| if s < model.n_nodes { v } else { [0.0; 3] }).collect();
+    let v0: Vec<[f64; 3]> = (0..model.n_slots)
+        .map(|s| if s < model.n_nodes { v } else { [0.0; 3] })
+        .collect();
     b.set_state(&model.q0, &v0);
     b.advance(prep.steps).unwrap();
     let t = b.time();
@@ -105,7 +113,10 @@ motion = {{ type = "linear", velocity = [{}, {}, {}] }}
         .zip(&model.q0)
         .flat_map(|(x, x0)| (0..3).map(move |c| (x[c] - x0[c] - v[c] * t).abs()))
         .fold(0.0f64, f64::max);
-    eprintln!("rigid prescribed translation: worst deviation {worst:.2e} m after {} steps", prep.steps);
+    eprintln!(
+        "rigid prescribed translation: worst deviation {worst:.2e} m after {} steps",
+        prep.steps
+    );
     assert!(worst < 1e-12, "deviation {worst} m");
 }
 
@@ -125,7 +136,12 @@ fn penalty_pins_reproduce_taut_string() {
     );
     assert_eq!(text.matches("penalty").count(), 2, "both pins patched");
     let prep = prepare(&text);
-    assert!(prep.model.pins.iter().all(|p| matches!(p.mode, hoopsim::net::model::PinMode::Penalty { .. })));
+    assert!(
+        prep.model
+            .pins
+            .iter()
+            .all(|p| matches!(p.mode, hoopsim::net::model::PinMode::Penalty { .. }))
+    );
     let node = probe_node(&prep, "mid");
     let s = sample_node(&prep, node, 2);
     let tt: Vec<f64> = s.iter().map(|x| x.0).collect();
@@ -135,6 +151,8 @@ fn penalty_pins_reproduce_taut_string() {
     let t_eff = t / (1.0 + 2.0 * ea / (k * l));
     let exact = 1.0 / (2.0 * l) * (t_eff / (0.01 / 1.001)).sqrt();
     let err = rel(f, exact);
-    eprintln!("taut string on penalty pins: f1 {f:.5} Hz vs {exact:.5} Hz (T' = {t_eff:.4} N), rel. error {err:.2e}");
+    eprintln!(
+        "taut string on penalty pins: f1 {f:.5} Hz vs {exact:.5} Hz (T' = {t_eff:.4} N), rel. error {err:.2e}"
+    );
     assert!(err < 1e-3);
 }
