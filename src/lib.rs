@@ -8,6 +8,7 @@
 // (components c, element slots k); iterator rewrites would hide that.
 #![allow(clippy::needless_range_loop)]
 
+pub mod antenna;
 pub mod bench;
 pub mod error;
 pub mod net;
@@ -15,3 +16,4 @@ pub mod record;
 pub mod report;
 pub mod scenario;
 pub mod solver;
+pub mod truss;

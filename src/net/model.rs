@@ -149,6 +149,18 @@ pub struct Load {
     pub end: f64,
 }
 
+/// A penalty anchor: a net slot pulled towards a moving target supplied by the host each
+/// macro step (a truss joint), f = k (p - r) + c (p-dot - r-dot).
+#[derive(Clone, Copy, Debug)]
+pub struct Anchor {
+    /// Position slot anchored.
+    pub slot: u32,
+    /// Stiffness [N/m].
+    pub stiffness: f64,
+    /// Damping [N s/m].
+    pub damping: f64,
+}
+
 /// A recorded node.
 #[derive(Clone, Debug)]
 pub struct Probe {
@@ -175,6 +187,8 @@ pub struct NetModel {
     pub pins: Vec<Pin>,
     /// Point loads.
     pub loads: Vec<Load>,
+    /// Anchors to host-driven targets (empty for plain cable structures).
+    pub anchors: Vec<Anchor>,
     /// Probes.
     pub probes: Vec<Probe>,
     /// Initial slot values.
@@ -596,6 +610,7 @@ impl NetModel {
             cables: b.cables,
             pins,
             loads,
+            anchors: Vec::new(),
             probes,
             q0,
             gravity_load,

@@ -4,8 +4,10 @@
 //! Values are checked by [`validate`]; references between tables (node and cable names)
 //! are resolved when the model is built, with the same error type.
 
+pub mod antenna;
 mod schema;
 mod validate;
+mod validate_antenna;
 
 pub use schema::*;
 pub use validate::{ScenarioError, load_scenario, parse_scenario};

@@ -36,6 +36,18 @@ pub struct Scenario {
     /// Nodes whose position and velocity are recorded as scalar topics.
     #[serde(default, rename = "probe")]
     pub probes: Vec<ProbeSpec>,
+    /// The hoop truss (antenna scenarios).
+    pub truss: Option<super::antenna::TrussSpec>,
+    /// Springs, motor and pulleys (with `truss`).
+    pub drive: Option<super::antenna::DriveSpec>,
+    /// The generated antenna net (with `truss`).
+    pub net: Option<super::antenna::NetSpec>,
+    /// Co-simulation schedule.
+    #[serde(default)]
+    pub coupling: super::antenna::CouplingSpec,
+    /// Fold procedure producing the initial state.
+    #[serde(default)]
+    pub fold: super::antenna::FoldSpec,
 }
 
 /// `[simulation]`

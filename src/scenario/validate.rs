@@ -436,7 +436,8 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         c.name(format!("{k}.name"), &p.name, &mut names);
         c.target(&k, &p.node, &p.cable, p.at);
     }
-    if s.cables.is_empty() {
+    super::validate_antenna::validate_antenna(s, &mut c.errors);
+    if s.cables.is_empty() && s.truss.is_none() {
         c.fail(
             "cable".into(),
             "no [[cable]] given; a scenario needs at least one".into(),

@@ -73,4 +73,12 @@ pub trait NetBackend {
     fn element_tensions(&self) -> Vec<f64>;
     /// Short description, e.g. "cpu f64, 2 threads".
     fn describe(&self) -> String;
+    /// Sets the anchor targets for the next substeps: target_i(t) = p_i + v_i (t - now),
+    /// moving linearly inside the macro step (model.md section 4).
+    fn set_anchor_motion(&mut self, positions: &[[f64; 3]], velocities: &[[f64; 3]]);
+    /// Mean force each anchor exerted on the net since the last call [N] (the reaction on
+    /// the host is its negative), and resets the averages.
+    fn take_anchor_reactions(&mut self) -> Vec<[f64; 3]>;
+    /// Replaces the state (q, v) and the clock (fold result, resume).
+    fn set_state(&mut self, q: &[[f64; 3]], v: &[[f64; 3]], time: f64, steps: u64);
 }

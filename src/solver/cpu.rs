@@ -71,6 +71,12 @@ pub struct CpuBackend<T: Scalar> {
     work_loads: f64,
     dissipated: f64,
     energy_limit: Vec<f64>,
+    /// Anchor targets (position at `anchor_t0`, velocity).
+    anchor_target: Vec<([f64; 3], [f64; 3])>,
+    anchor_t0: f64,
+    /// Sum of anchor forces on the net over the substeps since the last take.
+    anchor_sum: Vec<[f64; 3]>,
+    anchor_count: u64,
 }
 
 impl<T: Scalar> CpuBackend<T> {
@@ -222,6 +228,14 @@ impl<T: Scalar> CpuBackend<T> {
             work_loads: 0.0,
             dissipated: 0.0,
             energy_limit,
+            anchor_target: model
+                .anchors
+                .iter()
+                .map(|a| (model.q0[a.slot as usize], [0.0; 3]))
+                .collect(),
+            anchor_t0: 0.0,
+            anchor_sum: vec![[0.0; 3]; model.anchors.len()],
+            anchor_count: 0,
             model,
         })
     }
@@ -229,12 +243,6 @@ impl<T: Scalar> CpuBackend<T> {
     /// The mass solver (for bounds and diagnostics).
     pub fn mass(&self) -> &MassSolver<T> {
         &self.mass
-    }
-
-    /// Replaces the state (q, v), e.g. to resume or to start from a settled shape.
-    pub fn set_state(&mut self, q: &[[f64; 3]], v: &[[f64; 3]]) {
-        self.q = q.iter().map(|x| x.map(T::splat)).collect();
-        self.v = v.iter().map(|x| x.map(T::splat)).collect();
     }
 
     /// Evaluates every element at the current (q, v).
@@ -321,7 +329,7 @@ impl<T: Scalar> CpuBackend<T> {
     /// Accelerations at (q, v, t) into `self.a` (fixed slots get their prescribed
     /// acceleration); returns the damping power of elements and penalty pins [W] and the
     /// power of the point loads [W].
-    fn compute_acceleration(&mut self, t: f64) -> Result<(f64, f64), Divergence> {
+    fn compute_acceleration(&mut self, t: f64, accumulate: bool) -> Result<(f64, f64), Divergence> {
         self.evaluate_elements();
         self.gather();
         let (diss, bad) = self.scan_elements();
@@ -360,6 +368,27 @@ impl<T: Scalar> CpuBackend<T> {
                 }
             }
         }
+        let dt_anchor = t - self.anchor_t0;
+        for (i, an) in self.model.anchors.iter().enumerate() {
+            let s = an.slot as usize;
+            let (p, pv) = self.anchor_target[i];
+            let mut force = [0.0; 3];
+            for c in 0..3 {
+                let rel_v = pv[c] - self.v[s][c].to_f64();
+                force[c] = an.stiffness * (p[c] + pv[c] * dt_anchor - self.q[s][c].to_f64())
+                    + an.damping * rel_v;
+                self.f[s][c] += T::splat(force[c]);
+                power_pen_diss += an.damping * rel_v * rel_v;
+            }
+            if accumulate {
+                for c in 0..3 {
+                    self.anchor_sum[i][c] += force[c];
+                }
+            }
+        }
+        if accumulate {
+            self.anchor_count += 1;
+        }
         self.mass.subtract_coupling(&self.a, &mut self.f);
         self.mass.solve(&self.f, &mut self.a, &mut self.scratch);
         Ok((diss + power_pen_diss, power_loads))
@@ -368,7 +397,7 @@ impl<T: Scalar> CpuBackend<T> {
     /// One substep.
     fn step(&mut self) -> Result<(), Divergence> {
         let dt = self.dt;
-        let (diss, power_loads) = self.compute_acceleration(self.t)?;
+        let (diss, power_loads) = self.compute_acceleration(self.t, true)?;
         let alpha = self.model.mass_damping;
         if alpha > 0.0 {
             self.dissipated += alpha * 2.0 * self.kinetic_energy(&self.v) * dt;
@@ -533,7 +562,7 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
     /// makes the reported total energy second-order accurate instead of first-order.
     fn energies(&mut self) -> Energies {
         let t = self.t;
-        let synced = match self.compute_acceleration(t) {
+        let synced = match self.compute_acceleration(t, false) {
             Ok(_) => {
                 let h = T::splat(0.5 * self.dt);
                 let alpha = T::splat(self.model.mass_damping);
@@ -564,6 +593,14 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
                 let d: f64 = (0..3).map(|c| (x[c] - q[s][c].to_f64()).powi(2)).sum();
                 penalty += 0.5 * stiffness * d;
             }
+        }
+        for (i, an) in self.model.anchors.iter().enumerate() {
+            let (p, pv) = self.anchor_target[i];
+            let s = an.slot as usize;
+            let d: f64 = (0..3)
+                .map(|c| (p[c] + pv[c] * (t - self.anchor_t0) - q[s][c].to_f64()).powi(2))
+                .sum();
+            penalty += 0.5 * an.stiffness * d;
         }
         Energies {
             kinetic: self.kinetic_energy(&synced),
@@ -606,6 +643,26 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
             t[self.order[i] as usize] = o.tension.to_f64();
         }
         t
+    }
+    fn set_anchor_motion(&mut self, positions: &[[f64; 3]], velocities: &[[f64; 3]]) {
+        for (i, t) in self.anchor_target.iter_mut().enumerate() {
+            *t = (positions[i], velocities[i]);
+        }
+        self.anchor_t0 = self.t;
+    }
+    fn take_anchor_reactions(&mut self) -> Vec<[f64; 3]> {
+        let k = self.anchor_count.max(1) as f64;
+        let out = self.anchor_sum.iter().map(|f| f.map(|x| x / k)).collect();
+        self.anchor_sum.iter_mut().for_each(|f| *f = [0.0; 3]);
+        self.anchor_count = 0;
+        out
+    }
+    fn set_state(&mut self, q: &[[f64; 3]], v: &[[f64; 3]], time: f64, steps: u64) {
+        self.q = q.iter().map(|x| x.map(T::splat)).collect();
+        self.v = v.iter().map(|x| x.map(T::splat)).collect();
+        self.t = time;
+        self.steps = steps;
+        self.anchor_t0 = time;
     }
     fn describe(&self) -> String {
         format!(

@@ -32,6 +32,8 @@ pub struct Prepared {
     pub duration: f64,
     /// Substeps to run.
     pub steps: u64,
+    /// Truss, drive and coupling of an antenna scenario.
+    pub antenna: Option<crate::antenna::AntennaModel>,
 }
 
 /// CLI overrides of scenario values.
@@ -68,17 +70,21 @@ impl Prepared {
     ) -> Result<Prepared, HoopError> {
         if let Some(u) = ov.until {
             if !(u.is_finite() && u > 0.0) {
-                return Err(
-                    ScenarioError::new("--until", format!("value {u}; must be a finite number > 0 s")).into(),
-                );
+                return Err(ScenarioError::new(
+                    "--until",
+                    format!("value {u}; must be a finite number > 0 s"),
+                )
+                .into());
             }
             scenario.simulation.duration = u;
         }
         if let Some(dt) = ov.dt {
             if !(dt.is_finite() && dt > 0.0) {
-                return Err(
-                    ScenarioError::new("--dt", format!("value {dt}; must be a finite number > 0 s")).into(),
-                );
+                return Err(ScenarioError::new(
+                    "--dt",
+                    format!("value {dt}; must be a finite number > 0 s"),
+                )
+                .into());
             }
             scenario.simulation.dt = Some(dt);
         }
@@ -93,14 +99,36 @@ impl Prepared {
             scenario.simulation.threads = t;
         }
         let force = ov.force_dt || scenario.simulation.force_dt;
-        let model = NetModel::build(&scenario)?;
+        let expanded = crate::antenna::expand_scenario(&mut scenario)?;
+        let mut model = NetModel::build(&scenario)?;
+        let antenna = match expanded {
+            Some((a, anchors)) => {
+                if let Some(net) = &scenario.net {
+                    crate::antenna::build::attach_anchors(
+                        &mut model,
+                        &anchors,
+                        net.anchor_stiffness,
+                        net.anchor_damping,
+                    )?;
+                }
+                Some(a)
+            }
+            None => None,
+        };
         let mass = MassSolver::<f64>::new(&model, model.mass_kind, &model.fixed_mask());
-        let stable = stable_step(
-            &model,
-            &model.q0,
-            &mass,
-            scenario.simulation.dt_strain_margin,
-        );
+        let mut stable = stable_step(&model, &model.q0, &mass, scenario.simulation.dt_strain_margin);
+        if let Some(a) = &antenna {
+            // The truss macro step H = K dt must be stable too.
+            let h = crate::antenna::build::truss_stable_step(&a.truss, a.theta0);
+            let per_substep = h / a.substeps as f64;
+            if per_substep < stable.dt_max {
+                stable.dt_max = per_substep;
+                stable.limited_by = format!(
+                    "the truss macro step (closure/lock stiffness): H <= {h:.3e} s with {} substeps",
+                    a.substeps
+                );
+            }
+        }
         let sim = &scenario.simulation;
         let dt = match sim.dt {
             Some(dt) => {
@@ -133,7 +161,13 @@ impl Prepared {
             }
         };
         let duration = sim.duration;
-        let steps = (duration / dt - 1e-9).ceil().max(1.0) as u64;
+        let steps = match &antenna {
+            Some(a) => {
+                let k = a.substeps as u64;
+                ((duration / (dt * k as f64)) - 1e-9).ceil().max(1.0) as u64 * k
+            }
+            None => (duration / dt - 1e-9).ceil().max(1.0) as u64,
+        };
         Ok(Prepared {
             path,
             text,
@@ -143,21 +177,21 @@ impl Prepared {
             dt,
             duration,
             steps,
+            antenna,
         })
     }
 
     /// Builds the CPU backend in the scenario's precision.
     pub fn cpu_backend(&self) -> Result<Box<dyn NetBackend>, HoopError> {
+        self.cpu_backend_for(&self.model)
+    }
+
+    /// Builds a CPU backend for a variant of the model (e.g. the damped fold model).
+    pub fn cpu_backend_for(&self, model: &NetModel) -> Result<Box<dyn NetBackend>, HoopError> {
         let threads = self.scenario.simulation.threads;
         Ok(match self.scenario.simulation.precision {
-            Precision::F64 => Box::new(
-                CpuBackend::<f64>::new(&self.model, self.dt, threads)
-                    .map_err(HoopError::Backend)?,
-            ),
-            Precision::F32 => Box::new(
-                CpuBackend::<f32>::new(&self.model, self.dt, threads)
-                    .map_err(HoopError::Backend)?,
-            ),
+            Precision::F64 => Box::new(CpuBackend::<f64>::new(model, self.dt, threads).map_err(HoopError::Backend)?),
+            Precision::F32 => Box::new(CpuBackend::<f32>::new(model, self.dt, threads).map_err(HoopError::Backend)?),
         })
     }
 
@@ -209,6 +243,8 @@ pub struct RunSummary {
     pub energy_residual: f64,
     /// Largest work/energy scale seen, to judge the residual [J].
     pub energy_scale: f64,
+    /// Lock time of each cell (antenna runs; empty otherwise).
+    pub lock_times: Vec<Option<f64>>,
 }
 
 impl RunSummary {
@@ -218,26 +254,129 @@ impl RunSummary {
     }
 }
 
-struct Topics {
-    energy: TopicId,
+/// Runs a prepared scenario on a backend, recording to `out` when given.
+///
+/// `interrupt` is polled between chunks of substeps (Ctrl-C). The recording is finished on
+/// every path; a divergence or an interrupt is an [`Outcome`], not an error.
+pub fn execute(
+    prep: &Prepared,
+    backend: &mut dyn NetBackend,
+    out: Option<&Path>,
+    interrupt: &AtomicBool,
+    progress: bool,
+) -> Result<RunSummary, HoopError> {
+    let model = &prep.model;
+    let describe = backend.describe();
+    let mut rec = match out {
+        Some(p) => {
+            let mut extra = vec![
+                ("nodes".into(), model.n_nodes.to_string()),
+                ("slots".into(), model.n_slots.to_string()),
+                ("elements".into(), model.elements.len().to_string()),
+                ("cables".into(), model.cables.len().to_string()),
+                ("steps".into(), prep.steps.to_string()),
+                ("dt_stable".into(), format!("{:e}", prep.stable.dt_max)),
+            ];
+            if let Some(a) = &prep.antenna {
+                extra.push(("cells".into(), a.truss.geom.n.to_string()));
+                extra.push(("substeps".into(), a.substeps.to_string()));
+            }
+            let meta = RunMetadata {
+                scenario_path: prep.path.clone(),
+                scenario_text: prep.text.clone(),
+                version: env!("CARGO_PKG_VERSION").to_string(),
+                backend: describe.clone(),
+                dt: prep.dt,
+                extra,
+            };
+            Some(Recorder::create(p, &meta)?)
+        }
+        None => None,
+    };
+    let mut sim: Box<dyn Sim + '_> = match &prep.antenna {
+        Some(a) => Box::new(crate::antenna::sim::AntennaSim::new(prep, a, backend)?),
+        None => Box::new(NetSim::new(prep, backend)),
+    };
+    let result = run_loop(prep, sim.as_mut(), rec.as_mut(), interrupt, progress);
+    let (outcome, residual, scale, wall) = match result {
+        Ok(r) => r,
+        Err(e) => {
+            if let Some(r) = rec {
+                let _ = r.finish();
+            }
+            return Err(e);
+        }
+    };
+    let sim_time = sim.time();
+    let steps = sim.substeps_done();
+    let lock_times = sim.lock_times();
+    drop(sim);
+    let mut output_bytes = 0;
+    if let Some(mut r) = rec {
+        match &outcome {
+            Outcome::Completed => r.log_event(sim_time, EventLevel::Info, "run completed")?,
+            Outcome::Interrupted => r.log_event(sim_time, EventLevel::Warning, "interrupted (Ctrl-C)")?,
+            Outcome::Diverged(d) => r.log_event(
+                d.time,
+                EventLevel::Error,
+                &format!("diverged at t = {:.6e} s (step {}): {}", d.time, d.step, d.reason),
+            )?,
+        }
+        output_bytes = r.bytes_written();
+        r.finish()?;
+        if let Some(p) = out {
+            output_bytes = std::fs::metadata(p).map_or(output_bytes, |m| m.len());
+        }
+    }
+    Ok(RunSummary {
+        sim_time,
+        wall,
+        steps,
+        elements: model.elements.len(),
+        backend: describe,
+        output: out.map(Path::to_path_buf),
+        output_bytes,
+        energy_residual: residual,
+        energy_scale: scale,
+        lock_times,
+        outcome,
+    })
+}
+
+/// What the run loop drives: a plain net, or the antenna schedule.
+pub trait Sim {
+    /// Simulated time [s].
+    fn time(&self) -> f64;
+    /// Time per unit of advance [s] (dt for a net, H for an antenna).
+    fn unit(&self) -> f64;
+    /// Units done.
+    fn units_done(&self) -> u64;
+    /// Net substeps done.
+    fn substeps_done(&self) -> u64;
+    /// Advances `units`.
+    fn advance(&mut self, units: u64) -> Result<(), Divergence>;
+    /// Registers the scalar topics.
+    fn register(&mut self, rec: &mut Recorder) -> Result<(), HoopError>;
+    /// Writes one record of every scalar topic; returns (energy residual, energy scale).
+    fn record(&mut self, rec: &mut Recorder) -> Result<(f64, f64), HoopError>;
+    /// Energy residual and scale without recording.
+    fn energy_check(&mut self) -> (f64, f64);
+    /// Node positions.
+    fn positions(&self) -> Vec<[f64; 3]>;
+    /// Events since the last call (time, message).
+    fn take_events(&mut self) -> Vec<(f64, String)>;
+    /// Lock time of each cell (antenna runs).
+    fn lock_times(&self) -> Vec<Option<f64>>;
+}
+
+/// Topics of the net shared by both simulations.
+pub struct NetTopics {
     groups: Vec<TopicId>,
     probes: Vec<TopicId>,
 }
 
-fn register(rec: &mut Recorder, model: &NetModel) -> Result<Topics, HoopError> {
-    let energy = rec.add_scalar_topic(
-        "/energy",
-        &[
-            ("kinetic", "kinetic energy 1/2 v^T M v [J]"),
-            ("strain", "elastic strain energy [J]"),
-            ("gravity", "gravity potential [J]"),
-            ("penalty", "energy stored in penalty pins [J]"),
-            ("work_loads", "work done by point loads since t = 0 [J]"),
-            ("dissipated", "energy dissipated by damping since t = 0 [J]"),
-            ("mechanical", "kinetic + strain + gravity + penalty [J]"),
-            ("residual", "energy balance residual E - E0 - W + D [J]"),
-        ],
-    )?;
+/// Registers the tension and probe topics of the net.
+pub fn register_net_topics(rec: &mut Recorder, model: &NetModel) -> Result<NetTopics, HoopError> {
     let mut groups = Vec::new();
     for g in &model.groups {
         groups.push(rec.add_scalar_topic(
@@ -245,10 +384,7 @@ fn register(rec: &mut Recorder, model: &NetModel) -> Result<Topics, HoopError> {
             &[
                 ("mean", "mean element tension of the group [N]"),
                 ("max", "largest element tension [N]"),
-                (
-                    "min",
-                    "smallest element tension (negative: compression) [N]",
-                ),
+                ("min", "smallest element tension (negative: compression) [N]"),
             ],
         )?);
     }
@@ -267,37 +403,12 @@ fn register(rec: &mut Recorder, model: &NetModel) -> Result<Topics, HoopError> {
             ],
         )?);
     }
-    Ok(Topics {
-        energy,
-        groups,
-        probes,
-    })
+    Ok(NetTopics { groups, probes })
 }
 
-fn record_scalars(
-    rec: &mut Recorder,
-    topics: &Topics,
-    model: &NetModel,
-    backend: &mut dyn NetBackend,
-    e0: f64,
-) -> Result<(f64, f64), HoopError> {
+/// Writes the tension and probe records of the net.
+pub fn record_net_topics(rec: &mut Recorder, topics: &NetTopics, model: &NetModel, backend: &dyn NetBackend) -> Result<(), HoopError> {
     let t = backend.time();
-    let e = backend.energies();
-    let residual = e.mechanical() - e0 - e.work_loads + e.dissipated;
-    rec.write_scalars(
-        topics.energy,
-        t,
-        &[
-            e.kinetic,
-            e.strain,
-            e.gravity,
-            e.penalty,
-            e.work_loads,
-            e.dissipated,
-            e.mechanical(),
-            residual,
-        ],
-    )?;
     for (g, s) in topics.groups.iter().zip(backend.group_stats()) {
         rec.write_scalars(*g, t, &[s.mean, s.max, s.min])?;
     }
@@ -306,149 +417,151 @@ fn record_scalars(
         let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
         rec.write_scalars(*id, t, &[x[0], x[1], x[2], v[0], v[1], v[2], speed])?;
     }
-    let scale = e.kinetic.abs()
-        + e.strain.abs()
-        + e.work_loads.abs()
-        + e.dissipated.abs()
-        + e.penalty.abs();
-    Ok((residual, scale))
+    Ok(())
 }
 
-/// Runs a prepared scenario on a backend, recording to `out` when given.
-///
-/// `interrupt` is polled between chunks of substeps (Ctrl-C). The recording is finished on
-/// every path; a divergence or an interrupt is an [`Outcome`], not an error.
-pub fn execute(
-    prep: &Prepared,
-    backend: &mut dyn NetBackend,
-    out: Option<&Path>,
-    interrupt: &AtomicBool,
-    progress: bool,
-) -> Result<RunSummary, HoopError> {
-    let model = &prep.model;
-    let mut rec = match out {
-        Some(p) => {
-            let meta = RunMetadata {
-                scenario_path: prep.path.clone(),
-                scenario_text: prep.text.clone(),
-                version: env!("CARGO_PKG_VERSION").to_string(),
-                backend: backend.describe(),
-                dt: prep.dt,
-                extra: vec![
-                    ("nodes".into(), model.n_nodes.to_string()),
-                    ("slots".into(), model.n_slots.to_string()),
-                    ("elements".into(), model.elements.len().to_string()),
-                    ("cables".into(), model.cables.len().to_string()),
-                    ("steps".into(), prep.steps.to_string()),
-                    ("dt_stable".into(), format!("{:e}", prep.stable.dt_max)),
-                ],
-            };
-            Some(Recorder::create(p, &meta)?)
-        }
-        None => None,
-    };
-    let result = run_loop(prep, backend, rec.as_mut(), interrupt, progress);
-    let (outcome, residual, scale, wall) = match result {
-        Ok(r) => r,
-        Err(e) => {
-            if let Some(r) = rec {
-                let _ = r.finish();
-            }
-            return Err(e);
-        }
-    };
-    let mut output_bytes = 0;
-    if let Some(mut r) = rec {
-        match &outcome {
-            Outcome::Completed => r.log_event(backend.time(), EventLevel::Info, "run completed")?,
-            Outcome::Interrupted => {
-                r.log_event(backend.time(), EventLevel::Warning, "interrupted (Ctrl-C)")?
-            }
-            Outcome::Diverged(d) => r.log_event(
-                d.time,
-                EventLevel::Error,
-                &format!(
-                    "diverged at t = {:.6e} s (step {}): {}",
-                    d.time, d.step, d.reason
-                ),
-            )?,
-        }
-        output_bytes = r.bytes_written();
-        r.finish()?;
-        if let Some(p) = out {
-            output_bytes = std::fs::metadata(p).map_or(output_bytes, |m| m.len());
-        }
+/// A plain cable structure on a backend.
+struct NetSim<'a> {
+    prep: &'a Prepared,
+    backend: &'a mut dyn NetBackend,
+    e0: f64,
+    energy: Option<TopicId>,
+    topics: Option<NetTopics>,
+}
+
+impl<'a> NetSim<'a> {
+    fn new(prep: &'a Prepared, backend: &'a mut dyn NetBackend) -> NetSim<'a> {
+        let e0 = backend.energies().mechanical();
+        NetSim { prep, backend, e0, energy: None, topics: None }
     }
-    Ok(RunSummary {
-        sim_time: backend.time(),
-        wall,
-        steps: backend.steps_taken(),
-        elements: model.elements.len(),
-        backend: backend.describe(),
-        output: out.map(Path::to_path_buf),
-        output_bytes,
-        energy_residual: residual,
-        energy_scale: scale,
-        outcome,
-    })
+}
+
+impl Sim for NetSim<'_> {
+    fn time(&self) -> f64 {
+        self.backend.time()
+    }
+    fn unit(&self) -> f64 {
+        self.prep.dt
+    }
+    fn units_done(&self) -> u64 {
+        self.backend.steps_taken()
+    }
+    fn substeps_done(&self) -> u64 {
+        self.backend.steps_taken()
+    }
+    fn advance(&mut self, units: u64) -> Result<(), Divergence> {
+        self.backend.advance(units)
+    }
+    fn register(&mut self, rec: &mut Recorder) -> Result<(), HoopError> {
+        self.energy = Some(rec.add_scalar_topic(
+            "/energy",
+            &[
+                ("kinetic", "kinetic energy 1/2 v^T M v [J]"),
+                ("strain", "elastic strain energy [J]"),
+                ("gravity", "gravity potential [J]"),
+                ("penalty", "energy stored in penalty pins [J]"),
+                ("work_loads", "work done by point loads since t = 0 [J]"),
+                ("dissipated", "energy dissipated by damping since t = 0 [J]"),
+                ("mechanical", "kinetic + strain + gravity + penalty [J]"),
+                ("residual", "energy balance residual E - E0 - W + D [J]"),
+            ],
+        )?);
+        self.topics = Some(register_net_topics(rec, &self.prep.model)?);
+        Ok(())
+    }
+    fn record(&mut self, rec: &mut Recorder) -> Result<(f64, f64), HoopError> {
+        let (residual, scale) = self.energy_check();
+        let e = self.backend.energies();
+        let t = self.backend.time();
+        if let Some(id) = self.energy {
+            rec.write_scalars(
+                id,
+                t,
+                &[e.kinetic, e.strain, e.gravity, e.penalty, e.work_loads, e.dissipated, e.mechanical(), residual],
+            )?;
+        }
+        if let Some(tp) = &self.topics {
+            record_net_topics(rec, tp, &self.prep.model, &*self.backend)?;
+        }
+        Ok((residual, scale))
+    }
+    fn energy_check(&mut self) -> (f64, f64) {
+        let e = self.backend.energies();
+        let residual = e.mechanical() - self.e0 - e.work_loads + e.dissipated;
+        let scale = e.kinetic.abs() + e.strain.abs() + e.work_loads.abs() + e.dissipated.abs() + e.penalty.abs();
+        (residual, scale)
+    }
+    fn positions(&self) -> Vec<[f64; 3]> {
+        self.backend.positions()
+    }
+    fn take_events(&mut self) -> Vec<(f64, String)> {
+        Vec::new()
+    }
+    fn lock_times(&self) -> Vec<Option<f64>> {
+        Vec::new()
+    }
 }
 
 fn run_loop(
     prep: &Prepared,
-    backend: &mut dyn NetBackend,
+    sim: &mut dyn Sim,
     mut rec: Option<&mut Recorder>,
     interrupt: &AtomicBool,
     progress: bool,
 ) -> Result<(Outcome, f64, f64, f64), HoopError> {
-    let model = &prep.model;
-    let dt = prep.dt;
-    let every = |interval: f64| ((interval / dt).round() as u64).max(1);
+    let unit = sim.unit();
+    let every = |interval: f64| ((interval / unit).round() as u64).max(1);
+    let total = ((prep.duration / unit) - 1e-9).ceil().max(1.0) as u64;
     let scalar_every = every(prep.scenario.output.interval);
-    let pos_every = (prep.scenario.output.positions_interval > 0.0)
-        .then(|| every(prep.scenario.output.positions_interval));
+    let pos_every = (prep.scenario.output.positions_interval > 0.0).then(|| every(prep.scenario.output.positions_interval));
     let flush_every = every(1.0);
-    let e0 = backend.energies().mechanical();
-    let topics = match rec.as_deref_mut() {
-        Some(r) => Some(register(r, model)?),
-        None => None,
-    };
+    if let Some(r) = rec.as_deref_mut() {
+        sim.register(r)?;
+    }
     let start = Instant::now();
     let mut last_flush = Instant::now();
     let mut bar: Option<indicatif::ProgressBar> = None;
     let (mut residual, mut scale) = (0.0, 0.0);
     let mut outcome = Outcome::Completed;
-    if let (Some(r), Some(tp)) = (rec.as_deref_mut(), topics.as_ref()) {
-        (residual, scale) = record_scalars(r, tp, model, backend, e0)?;
+    if let Some(r) = rec.as_deref_mut() {
+        (residual, scale) = sim.record(r)?;
         if pos_every.is_some() {
-            r.write_positions(0.0, &backend.positions())?;
+            r.write_positions(0.0, &sim.positions())?;
         }
     }
-    while backend.steps_taken() < prep.steps {
+    let chunk_cap = (2000.0 * prep.dt / unit).ceil().max(1.0) as u64;
+    while sim.units_done() < total {
         if interrupt.load(Ordering::Relaxed) {
             outcome = Outcome::Interrupted;
             break;
         }
-        let s = backend.steps_taken();
+        let s = sim.units_done();
         let next_boundary = |k: u64| (s / k + 1) * k;
-        let mut target = next_boundary(scalar_every).min(s + 2000).min(prep.steps);
+        let mut target = next_boundary(scalar_every).min(s + chunk_cap).min(total);
         if let Some(p) = pos_every {
             target = target.min(next_boundary(p));
         }
-        if let Err(d) = backend.advance(target - s) {
+        let step_result = sim.advance(target - s);
+        if let Some(r) = rec.as_deref_mut() {
+            for (t, msg) in sim.take_events() {
+                r.log_event(t, EventLevel::Info, &msg)?;
+            }
+        }
+        if let Err(d) = step_result {
             outcome = Outcome::Diverged(d);
             break;
         }
-        let s = backend.steps_taken();
-        if let (Some(r), Some(tp)) = (rec.as_deref_mut(), topics.as_ref()) {
-            if s.is_multiple_of(scalar_every) || s == prep.steps {
-                let (res, sc) = record_scalars(r, tp, model, backend, e0)?;
+        let s = sim.units_done();
+        if let Some(r) = rec.as_deref_mut() {
+            if s.is_multiple_of(scalar_every) || s == total {
+                let (res, sc) = sim.record(r)?;
                 residual = res;
                 scale = f64::max(scale, sc);
             }
             if let Some(p) = pos_every
-                && (s.is_multiple_of(p) || s == prep.steps)
+                && (s.is_multiple_of(p) || s == total)
             {
-                r.write_positions(backend.time(), &backend.positions())?;
+                r.write_positions(sim.time(), &sim.positions())?;
             }
             if s.is_multiple_of(flush_every) || last_flush.elapsed() > Duration::from_secs(2) {
                 r.flush()?;
@@ -458,15 +571,13 @@ fn run_loop(
         if progress && bar.is_none() && start.elapsed() > Duration::from_secs(1) {
             let b = indicatif::ProgressBar::new((prep.duration * 1e3).round() as u64);
             b.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{bar:40} {msg} [{elapsed_precise} elapsed, ETA {eta}]",
-                )
-                .expect("static template"),
+                indicatif::ProgressStyle::with_template("{bar:40} {msg} [{elapsed_precise} elapsed, ETA {eta}]")
+                    .expect("static template"),
             );
             bar = Some(b);
         }
         if let Some(b) = &bar {
-            let t = backend.time();
+            let t = sim.time();
             b.set_position((t * 1e3) as u64);
             b.set_message(format!(
                 "t = {t:.4}/{:.4} s, {:.3} sim s/s",
@@ -479,9 +590,7 @@ fn run_loop(
         b.finish_and_clear();
     }
     if rec.is_none() {
-        let e = backend.energies();
-        residual = e.mechanical() - e0 - e.work_loads + e.dissipated;
-        scale = e.kinetic.abs() + e.strain.abs() + e.work_loads.abs() + e.dissipated.abs();
+        (residual, scale) = sim.energy_check();
     }
     Ok((outcome, residual, scale, start.elapsed().as_secs_f64()))
 }

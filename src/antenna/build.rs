@@ -1,0 +1,167 @@
+//! From a scenario with `[truss]` to the truss model, the drive model and the net: the net
+//! is generated in the deployed design geometry (all cells at the lock angle), added to the
+//! scenario as ordinary nodes and cables, and its boundary nodes anchored to the joints.
+
+use crate::net::generator::{self, Joint, NetDesign};
+use crate::net::model::{Anchor, NetModel};
+use crate::scenario::antenna::{DriveSpec, TrussSpec};
+use crate::scenario::{ProbeSpec, Scenario, ScenarioError};
+use crate::truss::drive::DriveModel;
+use crate::truss::dynamics::TrussModel;
+use crate::truss::kinematics::TrussGeometry;
+
+/// Everything of an antenna scenario besides the net model itself.
+#[derive(Clone, Debug)]
+pub struct AntennaModel {
+    /// The truss.
+    pub truss: TrussModel,
+    /// The drive.
+    pub drive: DriveModel,
+    /// Joint of each net anchor (same order as `NetModel::anchors`).
+    pub anchor_joints: Vec<Joint>,
+    /// Net substeps per macro step.
+    pub substeps: usize,
+    /// Initial cell angle [rad].
+    pub theta0: f64,
+    /// Net element counts, if a net was generated.
+    pub net_counts: Option<generator::NetCounts>,
+}
+
+/// Builds the truss model from `[truss]`: rods lumped half to each end joint.
+pub fn truss_model(t: &TrussSpec) -> TrussModel {
+    let n = t.cells;
+    let geom = TrussGeometry { n, l1: t.vertical_length, l2: t.horizontal_length, psi1: t.psi1, base: t.base };
+    let area = std::f64::consts::PI / 4.0 * (t.rod_diameter.powi(2) - t.rod_inner_diameter.powi(2));
+    let per_length = t.rod_density * area;
+    let m_vertical = per_length * t.vertical_length;
+    let m_horizontal = per_length * t.horizontal_length;
+    let m_diagonal = per_length * (t.vertical_length.powi(2) + t.horizontal_length.powi(2)).sqrt();
+    let mut mass = vec![0.0; n + 1];
+    for j in 1..n {
+        mass[j] += m_vertical + 2.0 * t.joint_mass;
+    }
+    for k in 0..n {
+        // Two horizontals (upper and lower) and one diagonal sleeve per cell, half to each vertical.
+        let cell = 2.0 * m_horizontal + m_diagonal;
+        mass[k] += 0.5 * cell;
+        mass[k + 1] += 0.5 * cell;
+    }
+    let total_mass = n as f64 * (m_vertical + 2.0 * m_horizontal + m_diagonal + 2.0 * t.joint_mass);
+    TrussModel {
+        geom,
+        mass,
+        total_mass,
+        closure_stiffness: t.closure_stiffness,
+        closure_damping: t.closure_damping,
+        joint_damping: t.joint_damping,
+        lock_angle: t.lock_angle,
+        lock_stiffness: t.lock_stiffness,
+        lock_damping: t.lock_damping,
+    }
+}
+
+/// Builds the drive model from `[drive]`.
+pub fn drive_model(d: &DriveSpec) -> DriveModel {
+    DriveModel {
+        spring_stiffness: d.spring_stiffness,
+        spring_free_angle: d.spring_free_angle,
+        spring_damping: d.spring_damping,
+        spring_end: d.spring_end,
+        motor: d.motor.clone(),
+        motor_start_time: d.motor_start_time,
+        stall_speed: d.stall_speed,
+        stall_after: d.stall_after,
+        pulley_radius: d.pulley_radius,
+        friction: d.friction_factor * d.bearing_diameter,
+    }
+}
+
+/// Expands an antenna scenario: generates the net into its nodes and cables (plus the two
+/// default probes "outer" and "inner") and returns the antenna parts. `None` for plain
+/// cable scenarios.
+pub fn expand_scenario(s: &mut Scenario) -> Result<Option<(AntennaModel, Vec<(String, Joint)>)>, ScenarioError> {
+    let Some(t) = s.truss.clone() else { return Ok(None) };
+    let d = s
+        .drive
+        .clone()
+        .ok_or_else(|| ScenarioError::new("drive", "a [truss] needs a [drive] table (springs, motor, pulleys)"))?;
+    let truss = truss_model(&t);
+    let drive = drive_model(&d);
+    let deployed = truss.geom.configure(&vec![t.lock_angle; t.cells]);
+    let mut anchors = Vec::new();
+    let mut counts = None;
+    if let Some(net) = s.net.clone() {
+        let design = NetDesign {
+            focal_length_front: net.focal_length_front,
+            focal_length_rear: net.focal_length_rear,
+            subdivision: net.subdivision,
+            tie_elements: net.tie_elements,
+            tension_front: net.tension_front,
+            tension_rear: net.tension_rear,
+            tension_tie: net.tension_tie,
+            tension_boundary: net.tension_boundary,
+            group_front: net.group_front.clone(),
+            group_rear: net.group_rear.clone(),
+            group_tie: net.group_tie.clone(),
+            group_boundary: net.group_boundary.clone(),
+        };
+        let g = generator::generate(&design, &deployed.upper[..t.cells], &deployed.lower[..t.cells])
+            .map_err(|e| ScenarioError::new("net", e))?;
+        s.nodes.extend(g.nodes);
+        s.cables.extend(g.cables);
+        for (name, node) in [("outer", &g.probe_outer), ("inner", &g.probe_inner)] {
+            if !s.probes.iter().any(|p| p.name == name) {
+                s.probes.push(ProbeSpec { name: name.into(), node: Some(node.clone()), cable: None, at: None });
+            }
+        }
+        anchors = g.anchors.into_iter().map(|a| (a.node, a.joint)).collect();
+        counts = Some(g.counts);
+    }
+    Ok(Some((
+        AntennaModel {
+            truss,
+            drive,
+            anchor_joints: anchors.iter().map(|(_, j)| *j).collect(),
+            substeps: s.coupling.substeps,
+            theta0: t.theta0,
+            net_counts: counts,
+        },
+        anchors,
+    )))
+}
+
+/// Adds the anchors of the generated net to the built model.
+pub fn attach_anchors(model: &mut NetModel, anchors: &[(String, Joint)], stiffness: f64, damping: f64) -> Result<(), ScenarioError> {
+    for (name, _) in anchors {
+        let slot = *model
+            .node_names
+            .get(name)
+            .ok_or_else(|| ScenarioError::new("net", format!("generated anchor node \"{name}\" missing")))?;
+        model.anchors.push(Anchor { slot, stiffness, damping });
+    }
+    Ok(())
+}
+
+/// Largest stable macro step of the truss alone [s]: the closure spring seen through the
+/// mass matrix (lambda_max of k_c J_n M^-1 J_n^T) and the lock stops (k_l (M^-1)_kk),
+/// evaluated over the range of theta, with the damping correction of the explicit scheme.
+pub fn truss_stable_step(truss: &TrussModel, theta0: f64) -> f64 {
+    let n = truss.geom.n;
+    let mut best = f64::INFINITY;
+    for i in 0..=8 {
+        let th = theta0 + (truss.lock_angle - theta0) * i as f64 / 8.0;
+        let c = truss.geom.configure(&vec![th; n]);
+        let m = truss.mass_matrix(&c);
+        let Some(minv) = m.clone().try_inverse() else { continue };
+        // J_n is 3 x n with columns a_k; closure term k_c J M^-1 J^T (3x3).
+        let j = nalgebra::DMatrix::from_fn(3, n, |r, k| c.a[k][r]);
+        let jmj = &j * &minv * j.transpose();
+        let lam_c = nalgebra::SymmetricEigen::new(jmj).eigenvalues.max();
+        let diag_max = (0..n).map(|k| minv[(k, k)]).fold(0.0f64, f64::max);
+        let omega2 = truss.closure_stiffness * lam_c + truss.lock_stiffness * diag_max;
+        let gamma = truss.closure_damping * lam_c + (truss.lock_damping + truss.joint_damping) * diag_max;
+        let h = (-gamma + (gamma * gamma + 4.0 * omega2).sqrt()) / omega2;
+        best = best.min(h);
+    }
+    best
+}

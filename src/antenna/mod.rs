@@ -1,0 +1,10 @@
+//! The antenna: building the truss, drive and generated net from a scenario, the
+//! co-simulation schedule (truss on the host, net on a backend), and the fold procedure
+//! that produces the initial state.
+
+pub mod build;
+pub mod fold;
+pub mod schedule;
+pub mod sim;
+
+pub use build::{AntennaModel, expand_scenario};

@@ -1,0 +1,151 @@
+//! The co-simulation schedule (model.md section 4): a macro step H = K dt. The host sends
+//! the anchored joints' positions and velocities at the macro-step start; the net backend
+//! runs K substeps with the anchors moving linearly and returns the time-averaged anchor
+//! reactions; the host then advances theta over H with the springs, the motor cable, the
+//! closure, the locks and the net reactions. CPU and GPU backends follow the same schedule.
+
+use super::build::AntennaModel;
+use crate::net::generator::Joint;
+use crate::solver::{Divergence, NetBackend};
+use crate::truss::drive::DriveOutput;
+use crate::truss::dynamics::TrussState;
+use crate::truss::kinematics::Configuration;
+
+/// Energy flows of the truss side, integrated over macro steps [J].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TrussEnergy {
+    /// Work of the springs' elastic torque.
+    pub work_springs: f64,
+    /// Work of the drive cable on the truss.
+    pub work_cable: f64,
+    /// Dissipated by spring, closure and lock damping.
+    pub dissipated: f64,
+}
+
+/// A discrete event of the deployment.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Event {
+    /// Time [s].
+    pub time: f64,
+    /// Cell (0-based) for lock events.
+    pub cell: Option<usize>,
+    /// Text.
+    pub message: String,
+}
+
+/// The host side of a deployment run: truss state, drive phase, clock and bookkeeping.
+#[derive(Clone, Debug)]
+pub struct AntennaRun {
+    /// The truss state.
+    pub state: TrussState,
+    /// When the motor started.
+    pub motor_started: Option<f64>,
+    /// Macro steps taken.
+    pub macro_steps: u64,
+    /// Macro step H [s].
+    pub h: f64,
+    /// Truss-side energy flows.
+    pub energy: TrussEnergy,
+    /// Events not yet consumed by the recorder.
+    pub pending_events: Vec<Event>,
+    /// Drive output at the last macro step (for recording).
+    pub last_drive: DriveOutput,
+}
+
+/// Positions of the anchored joints and their velocities at a configuration.
+pub fn anchor_motion(m: &AntennaModel, c: &Configuration, s: &TrussState) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+    let mut p = Vec::with_capacity(m.anchor_joints.len());
+    let mut v = Vec::with_capacity(m.anchor_joints.len());
+    for j in &m.anchor_joints {
+        let (pos, idx) = match *j {
+            Joint::Upper(i) => (c.upper[i], i),
+            Joint::Lower(i) => (c.lower[i], i),
+        };
+        p.push(pos);
+        v.push(m.truss.joint_velocity(c, &s.theta_dot, idx));
+    }
+    (p, v)
+}
+
+impl AntennaRun {
+    /// A run starting from `state` at time 0 with macro step h.
+    pub fn new(state: TrussState, h: f64) -> AntennaRun {
+        AntennaRun {
+            state,
+            motor_started: None,
+            macro_steps: 0,
+            h,
+            energy: TrussEnergy::default(),
+            pending_events: Vec::new(),
+            last_drive: DriveOutput::default(),
+        }
+    }
+
+    /// Simulated time [s].
+    pub fn time(&self) -> f64 {
+        self.macro_steps as f64 * self.h
+    }
+
+    /// Generalized force of the net reactions (minus the mean anchor forces on the net).
+    fn net_forces(m: &AntennaModel, c: &Configuration, reactions: &[[f64; 3]]) -> Vec<f64> {
+        let mut q = vec![0.0; m.truss.geom.n];
+        for (j, r) in m.anchor_joints.iter().zip(reactions) {
+            let idx = match *j {
+                Joint::Upper(i) | Joint::Lower(i) => i,
+            };
+            m.truss.add_point_force(c, idx, [-r[0], -r[1], -r[2]], &mut q);
+        }
+        q
+    }
+
+    /// One macro step: net substeps with moving anchors, then the truss.
+    pub fn macro_step(&mut self, m: &AntennaModel, net: &mut dyn NetBackend, substeps: u64) -> Result<(), Divergence> {
+        let t = self.time();
+        let c = m.truss.geom.configure(&self.state.theta);
+        let q_net = if m.anchor_joints.is_empty() {
+            vec![0.0; m.truss.geom.n]
+        } else {
+            let (p, v) = anchor_motion(m, &c, &self.state);
+            net.set_anchor_motion(&p, &v);
+            net.advance(substeps)?;
+            Self::net_forces(m, &c, &net.take_anchor_reactions())
+        };
+        let drive = m.drive.evaluate(&m.truss.geom, &c, &self.state, t, self.motor_started);
+        let internal = m.truss.internal_forces(&c, &self.state);
+        let q: Vec<f64> = (0..m.truss.geom.n).map(|k| drive.q[k] + internal.q[k] + q_net[k]).collect();
+        self.energy.work_springs += drive.spring_power * self.h;
+        self.energy.work_cable += drive.cable_power * self.h;
+        self.energy.dissipated += (drive.spring_dissipation + internal.dissipation) * self.h;
+        let was_latched = self.state.latched.clone();
+        let t_new = t + self.h;
+        m.truss.step(&c, &mut self.state, &q, self.h, t_new);
+        for k in 0..m.truss.geom.n {
+            if self.state.latched[k] && !was_latched[k] {
+                self.pending_events.push(Event { time: t_new, cell: Some(k), message: format!("cell {} locked", k + 1) });
+            }
+        }
+        if !self.state.theta.iter().all(|x| x.is_finite()) {
+            return Err(Divergence { time: t_new, step: self.macro_steps, element: 0, reason: "truss state is not finite".into() });
+        }
+        self.macro_steps += 1;
+        if self.motor_started.is_none() && m.drive.should_start(t_new, &self.state) {
+            self.motor_started = Some(t_new);
+            self.pending_events.push(Event { time: t_new, cell: None, message: "motor started".into() });
+        }
+        self.last_drive = drive;
+        Ok(())
+    }
+
+    /// Stored truss energy: kinetic, closure and lock penalties [J].
+    pub fn stored_energy(&self, m: &AntennaModel) -> (f64, f64, f64) {
+        let c = m.truss.geom.configure(&self.state.theta);
+        let ke = m.truss.kinetic_energy(&c, &self.state.theta_dot);
+        let i = m.truss.internal_forces(&c, &self.state);
+        (ke, i.closure_energy, i.lock_energy)
+    }
+
+    /// Whether every cell has locked.
+    pub fn all_locked(&self) -> bool {
+        self.state.latched.iter().all(|l| *l)
+    }
+}

@@ -1,0 +1,201 @@
+//! The antenna run as the run loop sees it: fold first, then macro steps, with the
+//! per-cell truss and drive records of model.md section 7.
+
+use super::build::AntennaModel;
+use super::fold::fold;
+use super::schedule::AntennaRun;
+use crate::error::HoopError;
+use crate::record::{Recorder, TopicId};
+use crate::solver::run::{NetTopics, Prepared, Sim, record_net_topics, register_net_topics};
+use crate::solver::{Divergence, NetBackend};
+
+/// An antenna deployment on a net backend.
+pub struct AntennaSim<'a> {
+    prep: &'a Prepared,
+    model: &'a AntennaModel,
+    backend: &'a mut dyn NetBackend,
+    run: AntennaRun,
+    substeps: u64,
+    e0: f64,
+    topics: Option<Topics>,
+}
+
+struct Topics {
+    theta: TopicId,
+    theta_dot: TopicId,
+    diagonal: TopicId,
+    spring: TopicId,
+    equivalent: TopicId,
+    cable: TopicId,
+    attenuation: TopicId,
+    ring: TopicId,
+    energy: TopicId,
+    net: NetTopics,
+}
+
+fn cells(prefix: &str, n: usize, unit: &str, what: &str) -> Vec<(String, String)> {
+    (1..=n).map(|k| (format!("{prefix}{k}"), format!("{what} of cell {k} [{unit}]"))).collect()
+}
+
+impl<'a> AntennaSim<'a> {
+    /// Folds the antenna from its deployed design state (on a damped copy of the net) and
+    /// prepares the deployment on `backend`.
+    pub fn new(prep: &'a Prepared, model: &'a AntennaModel, backend: &'a mut dyn NetBackend) -> Result<AntennaSim<'a>, HoopError> {
+        let substeps = model.substeps as u64;
+        let h = prep.dt * substeps as f64;
+        let state = if model.anchor_joints.is_empty() {
+            crate::truss::dynamics::TrussState::synchronous(model.truss.geom.n, model.theta0)
+        } else {
+            let mut damped = prep.model.clone();
+            damped.mass_damping = prep.scenario.fold.net_damping;
+            let mut fb = prep.cpu_backend_for(&damped)?;
+            let f = &prep.scenario.fold;
+            let folded = fold(model, fb.as_mut(), h, substeps, f.rate, f.settle)
+                .map_err(|d| HoopError::Backend(format!("the fold diverged at t = {:.4e} s: {}", d.time, d.reason)))?;
+            let (q, v) = fb.state();
+            backend.set_state(&q, &v, 0.0, 0);
+            folded
+        };
+        if !model.anchor_joints.is_empty() {
+            // Anchor targets at the folded joints, so the starting energy is the real one.
+            let c = model.truss.geom.configure(&state.theta);
+            let (p, v) = super::schedule::anchor_motion(model, &c, &state);
+            backend.set_anchor_motion(&p, &v);
+        }
+        let run = AntennaRun::new(state, h);
+        let mut sim = AntennaSim { prep, model, backend, run, substeps, e0: 0.0, topics: None };
+        sim.e0 = sim.totals().0;
+        Ok(sim)
+    }
+
+    /// (stored energy, input work, dissipated, scale) of the whole antenna [J].
+    fn totals(&mut self) -> (f64, f64, f64, f64, [f64; 12]) {
+        let e = self.backend.energies();
+        let (ke, closure, lock) = self.run.stored_energy(self.model);
+        let te = self.run.energy;
+        let stored = ke + closure + lock + e.mechanical();
+        let work = te.work_springs + te.work_cable + e.work_loads;
+        let diss = te.dissipated + e.dissipated;
+        let scale = stored.abs().max(work.abs()).max(diss.abs());
+        let fields = [ke, e.kinetic, e.strain, e.gravity, e.penalty, closure, lock, te.work_springs, te.work_cable, diss, stored, 0.0];
+        (stored, work, diss, scale, fields)
+    }
+}
+
+impl Sim for AntennaSim<'_> {
+    fn time(&self) -> f64 {
+        self.run.time()
+    }
+    fn unit(&self) -> f64 {
+        self.run.h
+    }
+    fn units_done(&self) -> u64 {
+        self.run.macro_steps
+    }
+    fn substeps_done(&self) -> u64 {
+        self.run.macro_steps * self.substeps
+    }
+    fn advance(&mut self, units: u64) -> Result<(), Divergence> {
+        for _ in 0..units {
+            self.run.macro_step(self.model, self.backend, self.substeps)?;
+        }
+        Ok(())
+    }
+    fn register(&mut self, rec: &mut Recorder) -> Result<(), HoopError> {
+        let n = self.model.truss.geom.n;
+        let reg = |rec: &mut Recorder, topic: &str, f: Vec<(String, String)>| {
+            let refs: Vec<(&str, &str)> = f.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+            rec.add_scalar_topic(topic, &refs)
+        };
+        let pulleys: Vec<(String, String)> = (1..n)
+            .map(|k| (format!("pulley_{k}"), format!("attenuation F_{}/F_{k} at the pulley between diagonals {k} and {} [-]", k + 1, k + 1)))
+            .collect();
+        let ring = vec![
+            ("diameter".to_string(), "ring diameter (twice the mean joint radius) [m]".to_string()),
+            ("closure_gap".to_string(), "|U_(n+1) - U_1|, the ring closure gap [m]".to_string()),
+            ("theta_spread".to_string(), "max - min cell angle [rad]".to_string()),
+            ("motor_force".to_string(), "cable force at the motor [N]".to_string()),
+            ("cells_locked".to_string(), "number of locked cells [-]".to_string()),
+        ];
+        let energy: Vec<(String, String)> = [
+            ("kinetic_truss", "kinetic energy of the truss [J]"),
+            ("kinetic_net", "kinetic energy of the net [J]"),
+            ("strain", "strain energy of the net [J]"),
+            ("gravity", "gravity potential of the net [J]"),
+            ("penalty", "energy in net pins and anchors [J]"),
+            ("closure", "ring-closure penalty energy [J]"),
+            ("lock", "lock-stop penalty energy [J]"),
+            ("work_springs", "work of the torsional springs since t = 0 [J]"),
+            ("work_motor", "work of the drive cable on the truss since t = 0 [J]"),
+            ("dissipated", "energy dissipated (net and truss) since t = 0 [J]"),
+            ("stored", "total stored energy [J]"),
+            ("residual", "energy balance residual E - E0 - W + D [J]"),
+        ]
+        .iter()
+        .map(|(a, b)| (a.to_string(), b.to_string()))
+        .collect();
+        self.topics = Some(Topics {
+            theta: reg(rec, "/truss/theta", cells("cell_", n, "rad", "angle theta"))?,
+            theta_dot: reg(rec, "/truss/theta_dot", cells("cell_", n, "rad/s", "angular rate"))?,
+            diagonal: reg(rec, "/truss/diagonal", cells("cell_", n, "m", "diagonal length"))?,
+            spring: reg(rec, "/drive/spring_torque", cells("cell_", n, "N m", "torque of one spring"))?,
+            equivalent: reg(rec, "/drive/equivalent_force", cells("cell_", n, "N", "equivalent diagonal force of the springs (Eq. 21)"))?,
+            cable: reg(rec, "/drive/cable_tension", cells("cell_", n, "N", "drive-cable tension in the diagonal"))?,
+            attenuation: reg(rec, "/drive/attenuation", pulleys)?,
+            ring: reg(rec, "/truss/ring", ring)?,
+            energy: reg(rec, "/energy", energy)?,
+            net: register_net_topics(rec, &self.prep.model)?,
+        });
+        Ok(())
+    }
+    fn record(&mut self, rec: &mut Recorder) -> Result<(f64, f64), HoopError> {
+        let (stored, work, diss, scale, mut fields) = self.totals();
+        let residual = stored - self.e0 - work + diss;
+        fields[11] = residual;
+        let t = self.run.time();
+        let g = &self.model.truss.geom;
+        let s = &self.run.state;
+        let c = g.configure(&s.theta);
+        let gap = g.closure_gap(&c);
+        let d = &self.run.last_drive;
+        let Some(tp) = &self.topics else { return Ok((residual, scale)) };
+        rec.write_scalars(tp.theta, t, &s.theta)?;
+        rec.write_scalars(tp.theta_dot, t, &s.theta_dot)?;
+        let diag: Vec<f64> = s.theta.iter().map(|&th| g.diagonal_length(th)).collect();
+        rec.write_scalars(tp.diagonal, t, &diag)?;
+        let n = g.n;
+        let or_zero = |v: &Vec<f64>, len: usize| if v.len() == len { v.clone() } else { vec![0.0; len] };
+        rec.write_scalars(tp.spring, t, &or_zero(&d.spring_torque, n))?;
+        rec.write_scalars(tp.equivalent, t, &or_zero(&d.equivalent_force, n))?;
+        rec.write_scalars(tp.cable, t, &or_zero(&d.cable_tension, n))?;
+        rec.write_scalars(tp.attenuation, t, &if d.attenuation.len() == n - 1 { d.attenuation.clone() } else { vec![1.0; n - 1] })?;
+        let spread = s.theta.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - s.theta.iter().cloned().fold(f64::INFINITY, f64::min);
+        rec.write_scalars(
+            tp.ring,
+            t,
+            &[
+                g.ring_diameter(&c),
+                (gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2]).sqrt(),
+                spread,
+                d.motor_force,
+                s.latched.iter().filter(|l| **l).count() as f64,
+            ],
+        )?;
+        rec.write_scalars(tp.energy, t, &fields)?;
+        record_net_topics(rec, &tp.net, &self.prep.model, &*self.backend)?;
+        Ok((residual, scale))
+    }
+    fn energy_check(&mut self) -> (f64, f64) {
+        let (stored, work, diss, scale, _) = self.totals();
+        (stored - self.e0 - work + diss, scale)
+    }
+    fn positions(&self) -> Vec<[f64; 3]> {
+        self.backend.positions()
+    }
+    fn take_events(&mut self) -> Vec<(f64, String)> {
+        self.run.pending_events.drain(..).map(|e| (e.time, e.message)).collect()
+    }
+    fn lock_times(&self) -> Vec<Option<f64>> {
+        self.run.state.lock_time.clone()
+    }
+}

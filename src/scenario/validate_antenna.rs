@@ -1,0 +1,145 @@
+//! Value checks of the antenna sections; same error style as the cable checks.
+
+use super::antenna::MotorSpec;
+use super::schema::Scenario;
+use super::validate::ScenarioError;
+use std::f64::consts::{FRAC_PI_2, PI};
+
+fn push(errors: &mut Vec<ScenarioError>, key: &str, msg: String) {
+    errors.push(ScenarioError::new(key, msg));
+}
+
+fn positive(errors: &mut Vec<ScenarioError>, key: &str, v: f64) {
+    if !v.is_finite() || v <= 0.0 {
+        push(errors, key, format!("value {v}; must be a finite number > 0"));
+    }
+}
+
+fn non_negative(errors: &mut Vec<ScenarioError>, key: &str, v: f64) {
+    if !v.is_finite() || v < 0.0 {
+        push(errors, key, format!("value {v}; must be a finite number >= 0"));
+    }
+}
+
+/// Checks `[truss]`, `[drive]`, `[net]`, `[coupling]` and `[fold]`.
+pub fn validate_antenna(s: &Scenario, errors: &mut Vec<ScenarioError>) {
+    if let Some(t) = &s.truss {
+        if t.cells < 4 || t.cells % 2 == 1 {
+            push(errors, "truss.cells", format!("value {}; must be even and >= 4 (adjacent cells shear in opposite senses, an odd ring cannot close)", t.cells));
+        }
+        positive(errors, "truss.vertical_length", t.vertical_length);
+        positive(errors, "truss.horizontal_length", t.horizontal_length);
+        positive(errors, "truss.rod_density", t.rod_density);
+        positive(errors, "truss.rod_diameter", t.rod_diameter);
+        non_negative(errors, "truss.rod_inner_diameter", t.rod_inner_diameter);
+        if t.rod_inner_diameter >= t.rod_diameter && t.rod_diameter > 0.0 {
+            push(errors, "truss.rod_inner_diameter", format!("value {}; must be below rod_diameter = {}", t.rod_inner_diameter, t.rod_diameter));
+        }
+        non_negative(errors, "truss.joint_mass", t.joint_mass);
+        if !(t.theta0.is_finite() && t.theta0 > 0.0 && t.theta0 < FRAC_PI_2) {
+            push(errors, "truss.theta0", format!("value {}; must lie in (0, pi/2) rad", t.theta0));
+        }
+        if !(t.lock_angle.is_finite() && t.lock_angle > t.theta0 && t.lock_angle < PI) {
+            push(errors, "truss.lock_angle", format!("value {}; must lie in (theta0, pi) rad", t.lock_angle));
+        }
+        if !t.psi1.is_finite() {
+            push(errors, "truss.psi1", format!("value {}; must be finite", t.psi1));
+        }
+        for (i, b) in t.base.iter().enumerate() {
+            if !b.is_finite() {
+                push(errors, &format!("truss.base[{i}]"), format!("value {b}; must be finite"));
+            }
+        }
+        positive(errors, "truss.closure_stiffness", t.closure_stiffness);
+        non_negative(errors, "truss.closure_damping", t.closure_damping);
+        non_negative(errors, "truss.joint_damping", t.joint_damping);
+        positive(errors, "truss.lock_stiffness", t.lock_stiffness);
+        non_negative(errors, "truss.lock_damping", t.lock_damping);
+        if s.drive.is_none() {
+            push(errors, "drive", "missing; a [truss] needs a [drive] table".into());
+        }
+    } else {
+        for (present, key) in [(s.drive.is_some(), "drive"), (s.net.is_some(), "net")] {
+            if present {
+                push(errors, key, format!("[{key}] needs a [truss] table"));
+            }
+        }
+    }
+    if let Some(d) = &s.drive {
+        non_negative(errors, "drive.spring_stiffness", d.spring_stiffness);
+        if !d.spring_free_angle.is_finite() {
+            push(errors, "drive.spring_free_angle", format!("value {}; must be finite", d.spring_free_angle));
+        }
+        non_negative(errors, "drive.spring_damping", d.spring_damping);
+        if !(d.spring_end.is_finite() && d.spring_end > 0.0 && d.spring_end <= PI) {
+            push(errors, "drive.spring_end", format!("value {}; must lie in (0, pi] rad", d.spring_end));
+        }
+        match &d.motor {
+            MotorSpec::Constant { force } => non_negative(errors, "drive.motor.force", *force),
+            MotorSpec::Ramp { force, ramp_time } => {
+                non_negative(errors, "drive.motor.force", *force);
+                positive(errors, "drive.motor.ramp_time", *ramp_time);
+            }
+            MotorSpec::Speed { speed, force_limit, gain } => {
+                positive(errors, "drive.motor.speed", *speed);
+                non_negative(errors, "drive.motor.force_limit", *force_limit);
+                positive(errors, "drive.motor.gain", *gain);
+            }
+        }
+        if let Some(t0) = d.motor_start_time {
+            non_negative(errors, "drive.motor_start_time", t0);
+        }
+        positive(errors, "drive.stall_speed", d.stall_speed);
+        non_negative(errors, "drive.stall_after", d.stall_after);
+        positive(errors, "drive.pulley_radius", d.pulley_radius);
+        non_negative(errors, "drive.friction_factor", d.friction_factor);
+        non_negative(errors, "drive.bearing_diameter", d.bearing_diameter);
+        let f = d.friction_factor * d.bearing_diameter;
+        if f.is_finite() && d.pulley_radius.is_finite() && f >= d.pulley_radius {
+            push(
+                errors,
+                "drive.friction_factor",
+                format!(
+                    "f = friction_factor * bearing_diameter = {f} m is not below pulley_radius = {} m: the pulley attenuation (R - f cos(beta/2)) / (R + f cos(beta/2)) would leave (0, 1]",
+                    d.pulley_radius
+                ),
+            );
+        }
+    }
+    if let Some(n) = &s.net {
+        positive(errors, "net.focal_length_front", n.focal_length_front);
+        positive(errors, "net.focal_length_rear", n.focal_length_rear);
+        if n.subdivision == 0 {
+            push(errors, "net.subdivision", "value 0; must be an integer >= 1".into());
+        }
+        if n.tie_elements == 0 {
+            push(errors, "net.tie_elements", "value 0; must be an integer >= 1".into());
+        }
+        for (key, v) in [
+            ("net.tension_front", n.tension_front),
+            ("net.tension_rear", n.tension_rear),
+            ("net.tension_tie", n.tension_tie),
+            ("net.tension_boundary", n.tension_boundary),
+            ("net.anchor_damping", n.anchor_damping),
+        ] {
+            non_negative(errors, key, v);
+        }
+        positive(errors, "net.anchor_stiffness", n.anchor_stiffness);
+        for (key, g) in [
+            ("net.group_front", &n.group_front),
+            ("net.group_rear", &n.group_rear),
+            ("net.group_tie", &n.group_tie),
+            ("net.group_boundary", &n.group_boundary),
+        ] {
+            if !s.groups.iter().any(|x| &x.name == g) {
+                push(errors, key, format!("no [[group]] named \"{g}\""));
+            }
+        }
+    }
+    if s.coupling.substeps == 0 {
+        push(errors, "coupling.substeps", "value 0; must be an integer >= 1".into());
+    }
+    positive(errors, "fold.rate", s.fold.rate);
+    non_negative(errors, "fold.net_damping", s.fold.net_damping);
+    non_negative(errors, "fold.settle", s.fold.settle);
+}

@@ -1,0 +1,205 @@
+//! Truss dynamics in reduced coordinates: M(theta) theta-ddot = Q - h (model.md section 1).
+//!
+//! Rod masses are lumped half to each end joint. Lower joints move with their upper joint
+//! (verticals stay parallel to z), so vertical j carries one combined mass m_j and
+//! M = sum_j m_j J_j^T J_j, with J_j = [a_0 .. a_{j-1}, 0 ..]: M_kl = (a_k . a_l) S_{max(k,l)+1},
+//! S_i = sum_{j >= i} m_j. The quadratic-velocity term is exact:
+//! h_k = a_k . sum_{j > k} m_j c_j with c_j = sum_{i < j} b_i theta-dot_i^2.
+
+use super::kinematics::{Configuration, TrussGeometry};
+use nalgebra::{DMatrix, DVector};
+
+/// Static truss: geometry, masses, ring closure and lock parameters.
+#[derive(Clone, Debug)]
+pub struct TrussModel {
+    /// Geometry.
+    pub geom: TrussGeometry,
+    /// Combined (upper + lower) lumped mass of vertical j, j = 0..=n [kg]; vertical 0 is the fixed root.
+    pub mass: Vec<f64>,
+    /// Total rod and joint mass [kg].
+    pub total_mass: f64,
+    /// Closure penalty stiffness [N/m].
+    pub closure_stiffness: f64,
+    /// Closure damping [N s/m].
+    pub closure_damping: f64,
+    /// Hinge damping on every cell [N m s/rad].
+    pub joint_damping: f64,
+    /// Lock angle [rad].
+    pub lock_angle: f64,
+    /// Lock stiffness [N m/rad].
+    pub lock_stiffness: f64,
+    /// Lock damping [N m s/rad].
+    pub lock_damping: f64,
+}
+
+/// Dynamic truss state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrussState {
+    /// Cell angles [rad].
+    pub theta: Vec<f64>,
+    /// Cell angular rates [rad/s].
+    pub theta_dot: Vec<f64>,
+    /// Whether each cell's latch has engaged.
+    pub latched: Vec<bool>,
+    /// Time each cell locked [s].
+    pub lock_time: Vec<Option<f64>>,
+}
+
+impl TrussState {
+    /// A synchronous state at rest.
+    pub fn synchronous(n: usize, theta: f64) -> TrussState {
+        TrussState {
+            theta: vec![theta; n],
+            theta_dot: vec![0.0; n],
+            latched: vec![false; n],
+            lock_time: vec![None; n],
+        }
+    }
+}
+
+/// Generalized forces of the closure and the locks, with their energy terms.
+#[derive(Clone, Debug, Default)]
+pub struct InternalForces {
+    /// Generalized force [N m].
+    pub q: Vec<f64>,
+    /// Closure penalty energy [J].
+    pub closure_energy: f64,
+    /// Lock stop energy [J].
+    pub lock_energy: f64,
+    /// Power dissipated by closure and lock damping [W].
+    pub dissipation: f64,
+}
+
+impl TrussModel {
+    /// Mass matrix M(theta).
+    pub fn mass_matrix(&self, c: &Configuration) -> DMatrix<f64> {
+        let n = self.geom.n;
+        let suffix = self.suffix_mass();
+        DMatrix::from_fn(n, n, |k, l| {
+            let a = c.a[k];
+            let b = c.a[l];
+            (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) * suffix[k.max(l) + 1]
+        })
+    }
+
+    /// S_i = sum_{j >= i} m_j for i = 0..=n+1.
+    fn suffix_mass(&self) -> Vec<f64> {
+        let n = self.geom.n;
+        let mut s = vec![0.0; n + 2];
+        for j in (0..=n).rev() {
+            s[j] = s[j + 1] + self.mass[j];
+        }
+        s
+    }
+
+    /// Quadratic-velocity term h(theta, theta-dot).
+    pub fn velocity_term(&self, c: &Configuration, theta_dot: &[f64]) -> Vec<f64> {
+        let n = self.geom.n;
+        // c_j for j = 0..=n, then the suffix sums of m_j c_j.
+        let mut cj = vec![[0.0; 3]; n + 1];
+        for j in 1..=n {
+            let w = theta_dot[j - 1] * theta_dot[j - 1];
+            let b = c.b[j - 1];
+            cj[j] = [
+                cj[j - 1][0] + b[0] * w,
+                cj[j - 1][1] + b[1] * w,
+                cj[j - 1][2] + b[2] * w,
+            ];
+        }
+        let mut tail = [0.0; 3];
+        let mut h = vec![0.0; n];
+        for k in (0..n).rev() {
+            for i in 0..3 {
+                tail[i] += self.mass[k + 1] * cj[k + 1][i];
+            }
+            let a = c.a[k];
+            h[k] = a[0] * tail[0] + a[1] * tail[1] + a[2] * tail[2];
+        }
+        h
+    }
+
+    /// Velocity of joint j (upper or lower, they move together).
+    pub fn joint_velocity(&self, c: &Configuration, theta_dot: &[f64], j: usize) -> [f64; 3] {
+        let mut v = [0.0; 3];
+        for k in 0..j {
+            for i in 0..3 {
+                v[i] += c.a[k][i] * theta_dot[k];
+            }
+        }
+        v
+    }
+
+    /// Adds the generalized force of a force `f` applied at joint j: Q_k += a_k . f, k < j.
+    pub fn add_point_force(&self, c: &Configuration, j: usize, f: [f64; 3], q: &mut [f64]) {
+        for k in 0..j.min(self.geom.n) {
+            let a = c.a[k];
+            q[k] += a[0] * f[0] + a[1] * f[1] + a[2] * f[2];
+        }
+    }
+
+    /// Kinetic energy 1/2 theta-dot^T M theta-dot [J].
+    pub fn kinetic_energy(&self, c: &Configuration, theta_dot: &[f64]) -> f64 {
+        (0..=self.geom.n)
+            .map(|j| {
+                let v = self.joint_velocity(c, theta_dot, j);
+                0.5 * self.mass[j] * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+            })
+            .sum()
+    }
+
+    /// Closure penalty and lock stops.
+    pub fn internal_forces(&self, c: &Configuration, s: &TrussState) -> InternalForces {
+        let n = self.geom.n;
+        let mut out = InternalForces {
+            q: vec![0.0; n],
+            ..Default::default()
+        };
+        let g = self.geom.closure_gap(c);
+        let gd = self.joint_velocity(c, &s.theta_dot, n);
+        let f = [0, 1, 2].map(|i| -self.closure_stiffness * g[i] - self.closure_damping * gd[i]);
+        self.add_point_force(c, n, f, &mut out.q);
+        out.closure_energy =
+            0.5 * self.closure_stiffness * (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
+        out.dissipation += self.closure_damping * (gd[0] * gd[0] + gd[1] * gd[1] + gd[2] * gd[2]);
+        for k in 0..n {
+            out.q[k] -= self.joint_damping * s.theta_dot[k];
+            out.dissipation += self.joint_damping * s.theta_dot[k] * s.theta_dot[k];
+            let over = s.theta[k] - self.lock_angle;
+            if s.latched[k] || over > 0.0 {
+                out.q[k] -= self.lock_stiffness * over + self.lock_damping * s.theta_dot[k];
+                out.lock_energy += 0.5 * self.lock_stiffness * over * over;
+                out.dissipation += self.lock_damping * s.theta_dot[k] * s.theta_dot[k];
+            }
+        }
+        out
+    }
+
+    /// Advances theta by one symplectic-Euler step of size h under the generalized force
+    /// `q_total` (everything: internal, drive, net reactions), latching cells that reach
+    /// the lock angle at time `t_new`. Returns the accelerations used.
+    pub fn step(
+        &self,
+        c: &Configuration,
+        s: &mut TrussState,
+        q_total: &[f64],
+        h: f64,
+        t_new: f64,
+    ) -> Vec<f64> {
+        let m = self.mass_matrix(c);
+        let hv = self.velocity_term(c, &s.theta_dot);
+        let rhs = DVector::from_iterator(self.geom.n, q_total.iter().zip(&hv).map(|(q, h)| q - h));
+        let acc = m
+            .cholesky()
+            .expect("truss mass matrix is SPD for theta in (0, pi)")
+            .solve(&rhs);
+        for k in 0..self.geom.n {
+            s.theta_dot[k] += h * acc[k];
+            s.theta[k] += h * s.theta_dot[k];
+            if !s.latched[k] && s.theta[k] >= self.lock_angle {
+                s.latched[k] = true;
+                s.lock_time[k] = Some(t_new);
+            }
+        }
+        acc.iter().copied().collect()
+    }
+}
