@@ -30,14 +30,22 @@ pub struct AntennaModel {
 /// Builds the truss model from `[truss]`: rods lumped half to each end joint.
 pub fn truss_model(t: &TrussSpec) -> TrussModel {
     let n = t.cells;
-    let geom = TrussGeometry { n, l1: t.vertical_length, l2: t.horizontal_length, psi1: t.psi1, base: t.base };
+    let geom = TrussGeometry {
+        n,
+        l1: t.vertical_length,
+        l2: t.horizontal_length,
+        psi1: t.psi1,
+        base: t.base,
+    };
     let area = std::f64::consts::PI / 4.0 * (t.rod_diameter.powi(2) - t.rod_inner_diameter.powi(2));
     let per_length = t.rod_density * area;
     let m_vertical = per_length * t.vertical_length;
     let m_horizontal = per_length * t.horizontal_length;
     let m_diagonal = per_length * (t.vertical_length.powi(2) + t.horizontal_length.powi(2)).sqrt();
     let mut mass = vec![0.0; n + 1];
-    for j in 1..n {
+    // Vertical 1 is U_0 (and, once closed, U_n): its rod and joints sit at index 0 so every
+    // physical vertical carries the same mass (the floating ring is then symmetric).
+    for j in 0..n {
         mass[j] += m_vertical + 2.0 * t.joint_mass;
     }
     for k in 0..n {
@@ -55,6 +63,7 @@ pub fn truss_model(t: &TrussSpec) -> TrussModel {
         closure_damping: t.closure_damping,
         joint_damping: t.joint_damping,
         lock_angle: t.lock_angle,
+        floating: t.root == crate::scenario::antenna::RootKind::Floating,
         lock_stiffness: t.lock_stiffness,
         lock_damping: t.lock_damping,
     }
@@ -79,12 +88,18 @@ pub fn drive_model(d: &DriveSpec) -> DriveModel {
 /// Expands an antenna scenario: generates the net into its nodes and cables (plus the two
 /// default probes "outer" and "inner") and returns the antenna parts. `None` for plain
 /// cable scenarios.
-pub fn expand_scenario(s: &mut Scenario) -> Result<Option<(AntennaModel, Vec<(String, Joint)>)>, ScenarioError> {
-    let Some(t) = s.truss.clone() else { return Ok(None) };
-    let d = s
-        .drive
-        .clone()
-        .ok_or_else(|| ScenarioError::new("drive", "a [truss] needs a [drive] table (springs, motor, pulleys)"))?;
+pub fn expand_scenario(
+    s: &mut Scenario,
+) -> Result<Option<(AntennaModel, Vec<(String, Joint)>)>, ScenarioError> {
+    let Some(t) = s.truss.clone() else {
+        return Ok(None);
+    };
+    let d = s.drive.clone().ok_or_else(|| {
+        ScenarioError::new(
+            "drive",
+            "a [truss] needs a [drive] table (springs, motor, pulleys)",
+        )
+    })?;
     let truss = truss_model(&t);
     let drive = drive_model(&d);
     let deployed = truss.geom.configure(&vec![t.lock_angle; t.cells]);
@@ -105,13 +120,22 @@ pub fn expand_scenario(s: &mut Scenario) -> Result<Option<(AntennaModel, Vec<(St
             group_tie: net.group_tie.clone(),
             group_boundary: net.group_boundary.clone(),
         };
-        let g = generator::generate(&design, &deployed.upper[..t.cells], &deployed.lower[..t.cells])
-            .map_err(|e| ScenarioError::new("net", e))?;
+        let g = generator::generate(
+            &design,
+            &deployed.upper[..t.cells],
+            &deployed.lower[..t.cells],
+        )
+        .map_err(|e| ScenarioError::new("net", e))?;
         s.nodes.extend(g.nodes);
         s.cables.extend(g.cables);
         for (name, node) in [("outer", &g.probe_outer), ("inner", &g.probe_inner)] {
             if !s.probes.iter().any(|p| p.name == name) {
-                s.probes.push(ProbeSpec { name: name.into(), node: Some(node.clone()), cable: None, at: None });
+                s.probes.push(ProbeSpec {
+                    name: name.into(),
+                    node: Some(node.clone()),
+                    cable: None,
+                    at: None,
+                });
             }
         }
         anchors = g.anchors.into_iter().map(|a| (a.node, a.joint)).collect();
@@ -131,13 +155,21 @@ pub fn expand_scenario(s: &mut Scenario) -> Result<Option<(AntennaModel, Vec<(St
 }
 
 /// Adds the anchors of the generated net to the built model.
-pub fn attach_anchors(model: &mut NetModel, anchors: &[(String, Joint)], stiffness: f64, damping: f64) -> Result<(), ScenarioError> {
+pub fn attach_anchors(
+    model: &mut NetModel,
+    anchors: &[(String, Joint)],
+    stiffness: f64,
+    damping: f64,
+) -> Result<(), ScenarioError> {
     for (name, _) in anchors {
-        let slot = *model
-            .node_names
-            .get(name)
-            .ok_or_else(|| ScenarioError::new("net", format!("generated anchor node \"{name}\" missing")))?;
-        model.anchors.push(Anchor { slot, stiffness, damping });
+        let slot = *model.node_names.get(name).ok_or_else(|| {
+            ScenarioError::new("net", format!("generated anchor node \"{name}\" missing"))
+        })?;
+        model.anchors.push(Anchor {
+            slot,
+            stiffness,
+            damping,
+        });
     }
     Ok(())
 }
@@ -152,14 +184,19 @@ pub fn truss_stable_step(truss: &TrussModel, theta0: f64) -> f64 {
         let th = theta0 + (truss.lock_angle - theta0) * i as f64 / 8.0;
         let c = truss.geom.configure(&vec![th; n]);
         let m = truss.mass_matrix(&c);
-        let Some(minv) = m.clone().try_inverse() else { continue };
-        // J_n is 3 x n with columns a_k; closure term k_c J M^-1 J^T (3x3).
-        let j = nalgebra::DMatrix::from_fn(3, n, |r, k| c.a[k][r]);
+        let Some(minv) = m.clone().try_inverse() else {
+            continue;
+        };
+        // The closure Jacobian (3 x dofs): columns a_k for the angles, zero for the root
+        // translation (the gap does not change when the whole ring translates).
+        let j =
+            nalgebra::DMatrix::from_fn(3, truss.dofs(), |r, k| if k < n { c.a[k][r] } else { 0.0 });
         let jmj = &j * &minv * j.transpose();
         let lam_c = nalgebra::SymmetricEigen::new(jmj).eigenvalues.max();
         let diag_max = (0..n).map(|k| minv[(k, k)]).fold(0.0f64, f64::max);
         let omega2 = truss.closure_stiffness * lam_c + truss.lock_stiffness * diag_max;
-        let gamma = truss.closure_damping * lam_c + (truss.lock_damping + truss.joint_damping) * diag_max;
+        let gamma =
+            truss.closure_damping * lam_c + (truss.lock_damping + truss.joint_damping) * diag_max;
         let h = (-gamma + (gamma * gamma + 4.0 * omega2).sqrt()) / omega2;
         best = best.min(h);
     }

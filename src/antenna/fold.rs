@@ -10,7 +10,14 @@ use crate::truss::dynamics::TrussState;
 
 /// Runs the fold on `net` (whose model should carry the fold damping), macro step h with
 /// `substeps` net substeps each. Returns the folded truss state (at rest).
-pub fn fold(m: &AntennaModel, net: &mut dyn NetBackend, h: f64, substeps: u64, rate: f64, settle: f64) -> Result<TrussState, Divergence> {
+pub fn fold(
+    m: &AntennaModel,
+    net: &mut dyn NetBackend,
+    h: f64,
+    substeps: u64,
+    rate: f64,
+    settle: f64,
+) -> Result<TrussState, Divergence> {
     let n = m.truss.geom.n;
     let start = m.truss.lock_angle;
     let span = start - m.theta0;
@@ -19,7 +26,11 @@ pub fn fold(m: &AntennaModel, net: &mut dyn NetBackend, h: f64, substeps: u64, r
     let mut state = TrussState::synchronous(n, start);
     for i in 0..steps {
         let t = i as f64 * h;
-        let (theta, rate_now) = if t < fold_time { (start - rate * t, -rate) } else { (m.theta0, 0.0) };
+        let (theta, rate_now) = if t < fold_time {
+            (start - rate * t, -rate)
+        } else {
+            (m.theta0, 0.0)
+        };
         state.theta = vec![theta; n];
         state.theta_dot = vec![rate_now; n];
         if !m.anchor_joints.is_empty() {

@@ -53,16 +53,20 @@ pub struct AntennaRun {
 }
 
 /// Positions of the anchored joints and their velocities at a configuration.
-pub fn anchor_motion(m: &AntennaModel, c: &Configuration, s: &TrussState) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+pub fn anchor_motion(
+    m: &AntennaModel,
+    c: &Configuration,
+    s: &TrussState,
+) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
     let mut p = Vec::with_capacity(m.anchor_joints.len());
     let mut v = Vec::with_capacity(m.anchor_joints.len());
     for j in &m.anchor_joints {
-        let (pos, idx) = match *j {
-            Joint::Upper(i) => (c.upper[i], i),
-            Joint::Lower(i) => (c.lower[i], i),
+        let (idx, upper) = match *j {
+            Joint::Upper(i) => (i, true),
+            Joint::Lower(i) => (i, false),
         };
-        p.push(pos);
-        v.push(m.truss.joint_velocity(c, &s.theta_dot, idx));
+        p.push(m.truss.joint_position(c, s, idx, upper));
+        v.push(m.truss.joint_velocity(c, s, idx));
     }
     (p, v)
 }
@@ -88,31 +92,41 @@ impl AntennaRun {
 
     /// Generalized force of the net reactions (minus the mean anchor forces on the net).
     fn net_forces(m: &AntennaModel, c: &Configuration, reactions: &[[f64; 3]]) -> Vec<f64> {
-        let mut q = vec![0.0; m.truss.geom.n];
+        let mut q = vec![0.0; m.truss.dofs()];
         for (j, r) in m.anchor_joints.iter().zip(reactions) {
             let idx = match *j {
                 Joint::Upper(i) | Joint::Lower(i) => i,
             };
-            m.truss.add_point_force(c, idx, [-r[0], -r[1], -r[2]], &mut q);
+            m.truss
+                .add_point_force(c, idx, [-r[0], -r[1], -r[2]], &mut q);
         }
         q
     }
 
     /// One macro step: net substeps with moving anchors, then the truss.
-    pub fn macro_step(&mut self, m: &AntennaModel, net: &mut dyn NetBackend, substeps: u64) -> Result<(), Divergence> {
+    pub fn macro_step(
+        &mut self,
+        m: &AntennaModel,
+        net: &mut dyn NetBackend,
+        substeps: u64,
+    ) -> Result<(), Divergence> {
         let t = self.time();
         let c = m.truss.geom.configure(&self.state.theta);
         let q_net = if m.anchor_joints.is_empty() {
-            vec![0.0; m.truss.geom.n]
+            vec![0.0; m.truss.dofs()]
         } else {
             let (p, v) = anchor_motion(m, &c, &self.state);
             net.set_anchor_motion(&p, &v);
             net.advance(substeps)?;
             Self::net_forces(m, &c, &net.take_anchor_reactions())
         };
-        let drive = m.drive.evaluate(&m.truss.geom, &c, &self.state, t, self.motor_started);
+        let drive = m
+            .drive
+            .evaluate(&m.truss.geom, &c, &self.state, t, self.motor_started);
         let internal = m.truss.internal_forces(&c, &self.state);
-        let q: Vec<f64> = (0..m.truss.geom.n).map(|k| drive.q[k] + internal.q[k] + q_net[k]).collect();
+        let q: Vec<f64> = (0..m.truss.dofs())
+            .map(|k| drive.q.get(k).copied().unwrap_or(0.0) + internal.q[k] + q_net[k])
+            .collect();
         self.energy.work_springs += drive.spring_power * self.h;
         self.energy.work_cable += drive.cable_power * self.h;
         self.energy.dissipated += (drive.spring_dissipation + internal.dissipation) * self.h;
@@ -121,16 +135,29 @@ impl AntennaRun {
         m.truss.step(&c, &mut self.state, &q, self.h, t_new);
         for k in 0..m.truss.geom.n {
             if self.state.latched[k] && !was_latched[k] {
-                self.pending_events.push(Event { time: t_new, cell: Some(k), message: format!("cell {} locked", k + 1) });
+                self.pending_events.push(Event {
+                    time: t_new,
+                    cell: Some(k),
+                    message: format!("cell {} locked", k + 1),
+                });
             }
         }
         if !self.state.theta.iter().all(|x| x.is_finite()) {
-            return Err(Divergence { time: t_new, step: self.macro_steps, element: 0, reason: "truss state is not finite".into() });
+            return Err(Divergence {
+                time: t_new,
+                step: self.macro_steps,
+                element: 0,
+                reason: "truss state is not finite".into(),
+            });
         }
         self.macro_steps += 1;
         if self.motor_started.is_none() && m.drive.should_start(t_new, &self.state) {
             self.motor_started = Some(t_new);
-            self.pending_events.push(Event { time: t_new, cell: None, message: "motor started".into() });
+            self.pending_events.push(Event {
+                time: t_new,
+                cell: None,
+                message: "motor started".into(),
+            });
         }
         self.last_drive = drive;
         Ok(())
@@ -139,7 +166,7 @@ impl AntennaRun {
     /// Stored truss energy: kinetic, closure and lock penalties [J].
     pub fn stored_energy(&self, m: &AntennaModel) -> (f64, f64, f64) {
         let c = m.truss.geom.configure(&self.state.theta);
-        let ke = m.truss.kinetic_energy(&c, &self.state.theta_dot);
+        let ke = m.truss.kinetic_energy(&c, &self.state);
         let i = m.truss.internal_forces(&c, &self.state);
         (ke, i.closure_energy, i.lock_energy)
     }

@@ -34,13 +34,24 @@ struct Topics {
 }
 
 fn cells(prefix: &str, n: usize, unit: &str, what: &str) -> Vec<(String, String)> {
-    (1..=n).map(|k| (format!("{prefix}{k}"), format!("{what} of cell {k} [{unit}]"))).collect()
+    (1..=n)
+        .map(|k| {
+            (
+                format!("{prefix}{k}"),
+                format!("{what} of cell {k} [{unit}]"),
+            )
+        })
+        .collect()
 }
 
 impl<'a> AntennaSim<'a> {
     /// Folds the antenna from its deployed design state (on a damped copy of the net) and
     /// prepares the deployment on `backend`.
-    pub fn new(prep: &'a Prepared, model: &'a AntennaModel, backend: &'a mut dyn NetBackend) -> Result<AntennaSim<'a>, HoopError> {
+    pub fn new(
+        prep: &'a Prepared,
+        model: &'a AntennaModel,
+        backend: &'a mut dyn NetBackend,
+    ) -> Result<AntennaSim<'a>, HoopError> {
         let substeps = model.substeps as u64;
         let h = prep.dt * substeps as f64;
         let state = if model.anchor_joints.is_empty() {
@@ -50,8 +61,12 @@ impl<'a> AntennaSim<'a> {
             damped.mass_damping = prep.scenario.fold.net_damping;
             let mut fb = prep.cpu_backend_for(&damped)?;
             let f = &prep.scenario.fold;
-            let folded = fold(model, fb.as_mut(), h, substeps, f.rate, f.settle)
-                .map_err(|d| HoopError::Backend(format!("the fold diverged at t = {:.4e} s: {}", d.time, d.reason)))?;
+            let folded = fold(model, fb.as_mut(), h, substeps, f.rate, f.settle).map_err(|d| {
+                HoopError::Backend(format!(
+                    "the fold diverged at t = {:.4e} s: {}",
+                    d.time, d.reason
+                ))
+            })?;
             let (q, v) = fb.state();
             backend.set_state(&q, &v, 0.0, 0);
             folded
@@ -63,7 +78,15 @@ impl<'a> AntennaSim<'a> {
             backend.set_anchor_motion(&p, &v);
         }
         let run = AntennaRun::new(state, h);
-        let mut sim = AntennaSim { prep, model, backend, run, substeps, e0: 0.0, topics: None };
+        let mut sim = AntennaSim {
+            prep,
+            model,
+            backend,
+            run,
+            substeps,
+            e0: 0.0,
+            topics: None,
+        };
         sim.e0 = sim.totals().0;
         Ok(sim)
     }
@@ -77,7 +100,20 @@ impl<'a> AntennaSim<'a> {
         let work = te.work_springs + te.work_cable + e.work_loads;
         let diss = te.dissipated + e.dissipated;
         let scale = stored.abs().max(work.abs()).max(diss.abs());
-        let fields = [ke, e.kinetic, e.strain, e.gravity, e.penalty, closure, lock, te.work_springs, te.work_cable, diss, stored, 0.0];
+        let fields = [
+            ke,
+            e.kinetic,
+            e.strain,
+            e.gravity,
+            e.penalty,
+            closure,
+            lock,
+            te.work_springs,
+            te.work_cable,
+            diss,
+            stored,
+            0.0,
+        ];
         (stored, work, diss, scale, fields)
     }
 }
@@ -97,7 +133,8 @@ impl Sim for AntennaSim<'_> {
     }
     fn advance(&mut self, units: u64) -> Result<(), Divergence> {
         for _ in 0..units {
-            self.run.macro_step(self.model, self.backend, self.substeps)?;
+            self.run
+                .macro_step(self.model, self.backend, self.substeps)?;
         }
         Ok(())
     }
@@ -108,14 +145,38 @@ impl Sim for AntennaSim<'_> {
             rec.add_scalar_topic(topic, &refs)
         };
         let pulleys: Vec<(String, String)> = (1..n)
-            .map(|k| (format!("pulley_{k}"), format!("attenuation F_{}/F_{k} at the pulley between diagonals {k} and {} [-]", k + 1, k + 1)))
+            .map(|k| {
+                (
+                    format!("pulley_{k}"),
+                    format!(
+                        "attenuation F_{}/F_{k} at the pulley between diagonals {k} and {} [-]",
+                        k + 1,
+                        k + 1
+                    ),
+                )
+            })
             .collect();
         let ring = vec![
-            ("diameter".to_string(), "ring diameter (twice the mean joint radius) [m]".to_string()),
-            ("closure_gap".to_string(), "|U_(n+1) - U_1|, the ring closure gap [m]".to_string()),
-            ("theta_spread".to_string(), "max - min cell angle [rad]".to_string()),
-            ("motor_force".to_string(), "cable force at the motor [N]".to_string()),
-            ("cells_locked".to_string(), "number of locked cells [-]".to_string()),
+            (
+                "diameter".to_string(),
+                "ring diameter (twice the mean joint radius) [m]".to_string(),
+            ),
+            (
+                "closure_gap".to_string(),
+                "|U_(n+1) - U_1|, the ring closure gap [m]".to_string(),
+            ),
+            (
+                "theta_spread".to_string(),
+                "max - min cell angle [rad]".to_string(),
+            ),
+            (
+                "motor_force".to_string(),
+                "cable force at the motor [N]".to_string(),
+            ),
+            (
+                "cells_locked".to_string(),
+                "number of locked cells [-]".to_string(),
+            ),
         ];
         let energy: Vec<(String, String)> = [
             ("kinetic_truss", "kinetic energy of the truss [J]"),
@@ -125,9 +186,18 @@ impl Sim for AntennaSim<'_> {
             ("penalty", "energy in net pins and anchors [J]"),
             ("closure", "ring-closure penalty energy [J]"),
             ("lock", "lock-stop penalty energy [J]"),
-            ("work_springs", "work of the torsional springs since t = 0 [J]"),
-            ("work_motor", "work of the drive cable on the truss since t = 0 [J]"),
-            ("dissipated", "energy dissipated (net and truss) since t = 0 [J]"),
+            (
+                "work_springs",
+                "work of the torsional springs since t = 0 [J]",
+            ),
+            (
+                "work_motor",
+                "work of the drive cable on the truss since t = 0 [J]",
+            ),
+            (
+                "dissipated",
+                "energy dissipated (net and truss) since t = 0 [J]",
+            ),
             ("stored", "total stored energy [J]"),
             ("residual", "energy balance residual E - E0 - W + D [J]"),
         ]
@@ -136,11 +206,36 @@ impl Sim for AntennaSim<'_> {
         .collect();
         self.topics = Some(Topics {
             theta: reg(rec, "/truss/theta", cells("cell_", n, "rad", "angle theta"))?,
-            theta_dot: reg(rec, "/truss/theta_dot", cells("cell_", n, "rad/s", "angular rate"))?,
-            diagonal: reg(rec, "/truss/diagonal", cells("cell_", n, "m", "diagonal length"))?,
-            spring: reg(rec, "/drive/spring_torque", cells("cell_", n, "N m", "torque of one spring"))?,
-            equivalent: reg(rec, "/drive/equivalent_force", cells("cell_", n, "N", "equivalent diagonal force of the springs (Eq. 21)"))?,
-            cable: reg(rec, "/drive/cable_tension", cells("cell_", n, "N", "drive-cable tension in the diagonal"))?,
+            theta_dot: reg(
+                rec,
+                "/truss/theta_dot",
+                cells("cell_", n, "rad/s", "angular rate"),
+            )?,
+            diagonal: reg(
+                rec,
+                "/truss/diagonal",
+                cells("cell_", n, "m", "diagonal length"),
+            )?,
+            spring: reg(
+                rec,
+                "/drive/spring_torque",
+                cells("cell_", n, "N m", "torque of one spring"),
+            )?,
+            equivalent: reg(
+                rec,
+                "/drive/equivalent_force",
+                cells(
+                    "cell_",
+                    n,
+                    "N",
+                    "equivalent diagonal force of the springs (Eq. 21)",
+                ),
+            )?,
+            cable: reg(
+                rec,
+                "/drive/cable_tension",
+                cells("cell_", n, "N", "drive-cable tension in the diagonal"),
+            )?,
             attenuation: reg(rec, "/drive/attenuation", pulleys)?,
             ring: reg(rec, "/truss/ring", ring)?,
             energy: reg(rec, "/energy", energy)?,
@@ -158,18 +253,35 @@ impl Sim for AntennaSim<'_> {
         let c = g.configure(&s.theta);
         let gap = g.closure_gap(&c);
         let d = &self.run.last_drive;
-        let Some(tp) = &self.topics else { return Ok((residual, scale)) };
+        let Some(tp) = &self.topics else {
+            return Ok((residual, scale));
+        };
         rec.write_scalars(tp.theta, t, &s.theta)?;
         rec.write_scalars(tp.theta_dot, t, &s.theta_dot)?;
         let diag: Vec<f64> = s.theta.iter().map(|&th| g.diagonal_length(th)).collect();
         rec.write_scalars(tp.diagonal, t, &diag)?;
         let n = g.n;
-        let or_zero = |v: &Vec<f64>, len: usize| if v.len() == len { v.clone() } else { vec![0.0; len] };
+        let or_zero = |v: &Vec<f64>, len: usize| {
+            if v.len() == len {
+                v.clone()
+            } else {
+                vec![0.0; len]
+            }
+        };
         rec.write_scalars(tp.spring, t, &or_zero(&d.spring_torque, n))?;
         rec.write_scalars(tp.equivalent, t, &or_zero(&d.equivalent_force, n))?;
         rec.write_scalars(tp.cable, t, &or_zero(&d.cable_tension, n))?;
-        rec.write_scalars(tp.attenuation, t, &if d.attenuation.len() == n - 1 { d.attenuation.clone() } else { vec![1.0; n - 1] })?;
-        let spread = s.theta.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - s.theta.iter().cloned().fold(f64::INFINITY, f64::min);
+        rec.write_scalars(
+            tp.attenuation,
+            t,
+            &if d.attenuation.len() == n - 1 {
+                d.attenuation.clone()
+            } else {
+                vec![1.0; n - 1]
+            },
+        )?;
+        let spread = s.theta.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+            - s.theta.iter().cloned().fold(f64::INFINITY, f64::min);
         rec.write_scalars(
             tp.ring,
             t,
@@ -193,7 +305,11 @@ impl Sim for AntennaSim<'_> {
         self.backend.positions()
     }
     fn take_events(&mut self) -> Vec<(f64, String)> {
-        self.run.pending_events.drain(..).map(|e| (e.time, e.message)).collect()
+        self.run
+            .pending_events
+            .drain(..)
+            .map(|e| (e.time, e.message))
+            .collect()
     }
     fn lock_times(&self) -> Vec<Option<f64>> {
         self.run.state.lock_time.clone()

@@ -137,7 +137,11 @@ pub fn stable_step<T: super::real::Scalar>(
     for an in &model.anchors {
         let c = mass.inverse_diagonal(an.slot, model.n_slots);
         if an.stiffness * c > pen.0 {
-            pen = (an.stiffness * c, an.damping * c, format!("anchor on slot {}", an.slot));
+            pen = (
+                an.stiffness * c,
+                an.damping * c,
+                format!("anchor on slot {}", an.slot),
+            );
         }
     }
     if pen.0 > 0.0 {

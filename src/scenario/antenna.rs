@@ -32,6 +32,10 @@ pub struct TrussSpec {
     /// Position of the root joint U_1 [m].
     #[serde(default)]
     pub base: [f64; 3],
+    /// `"fixed"`: U_1 held by a spacecraft much heavier than the ring; `"floating"`: the
+    /// ring's root translates freely (momentum conserved).
+    #[serde(default)]
+    pub root: RootKind,
     /// Ring-closure penalty stiffness k_c [N/m].
     pub closure_stiffness: f64,
     /// Ring-closure damping c_c [N s/m].
@@ -53,6 +57,17 @@ pub struct TrussSpec {
 
 fn half_pi() -> f64 {
     std::f64::consts::FRAC_PI_2
+}
+
+/// How the truss root is held.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum RootKind {
+    /// U_1 fixed in space.
+    #[default]
+    Fixed,
+    /// U_1 free: three more coordinates.
+    Floating,
 }
 
 /// How the motor force evolves once the motor has started.

@@ -11,13 +11,21 @@ fn push(errors: &mut Vec<ScenarioError>, key: &str, msg: String) {
 
 fn positive(errors: &mut Vec<ScenarioError>, key: &str, v: f64) {
     if !v.is_finite() || v <= 0.0 {
-        push(errors, key, format!("value {v}; must be a finite number > 0"));
+        push(
+            errors,
+            key,
+            format!("value {v}; must be a finite number > 0"),
+        );
     }
 }
 
 fn non_negative(errors: &mut Vec<ScenarioError>, key: &str, v: f64) {
     if !v.is_finite() || v < 0.0 {
-        push(errors, key, format!("value {v}; must be a finite number >= 0"));
+        push(
+            errors,
+            key,
+            format!("value {v}; must be a finite number >= 0"),
+        );
     }
 }
 
@@ -25,7 +33,14 @@ fn non_negative(errors: &mut Vec<ScenarioError>, key: &str, v: f64) {
 pub fn validate_antenna(s: &Scenario, errors: &mut Vec<ScenarioError>) {
     if let Some(t) = &s.truss {
         if t.cells < 4 || t.cells % 2 == 1 {
-            push(errors, "truss.cells", format!("value {}; must be even and >= 4 (adjacent cells shear in opposite senses, an odd ring cannot close)", t.cells));
+            push(
+                errors,
+                "truss.cells",
+                format!(
+                    "value {}; must be even and >= 4 (adjacent cells shear in opposite senses, an odd ring cannot close)",
+                    t.cells
+                ),
+            );
         }
         positive(errors, "truss.vertical_length", t.vertical_length);
         positive(errors, "truss.horizontal_length", t.horizontal_length);
@@ -33,21 +48,44 @@ pub fn validate_antenna(s: &Scenario, errors: &mut Vec<ScenarioError>) {
         positive(errors, "truss.rod_diameter", t.rod_diameter);
         non_negative(errors, "truss.rod_inner_diameter", t.rod_inner_diameter);
         if t.rod_inner_diameter >= t.rod_diameter && t.rod_diameter > 0.0 {
-            push(errors, "truss.rod_inner_diameter", format!("value {}; must be below rod_diameter = {}", t.rod_inner_diameter, t.rod_diameter));
+            push(
+                errors,
+                "truss.rod_inner_diameter",
+                format!(
+                    "value {}; must be below rod_diameter = {}",
+                    t.rod_inner_diameter, t.rod_diameter
+                ),
+            );
         }
         non_negative(errors, "truss.joint_mass", t.joint_mass);
         if !(t.theta0.is_finite() && t.theta0 > 0.0 && t.theta0 < FRAC_PI_2) {
-            push(errors, "truss.theta0", format!("value {}; must lie in (0, pi/2) rad", t.theta0));
+            push(
+                errors,
+                "truss.theta0",
+                format!("value {}; must lie in (0, pi/2) rad", t.theta0),
+            );
         }
         if !(t.lock_angle.is_finite() && t.lock_angle > t.theta0 && t.lock_angle < PI) {
-            push(errors, "truss.lock_angle", format!("value {}; must lie in (theta0, pi) rad", t.lock_angle));
+            push(
+                errors,
+                "truss.lock_angle",
+                format!("value {}; must lie in (theta0, pi) rad", t.lock_angle),
+            );
         }
         if !t.psi1.is_finite() {
-            push(errors, "truss.psi1", format!("value {}; must be finite", t.psi1));
+            push(
+                errors,
+                "truss.psi1",
+                format!("value {}; must be finite", t.psi1),
+            );
         }
         for (i, b) in t.base.iter().enumerate() {
             if !b.is_finite() {
-                push(errors, &format!("truss.base[{i}]"), format!("value {b}; must be finite"));
+                push(
+                    errors,
+                    &format!("truss.base[{i}]"),
+                    format!("value {b}; must be finite"),
+                );
             }
         }
         positive(errors, "truss.closure_stiffness", t.closure_stiffness);
@@ -56,7 +94,11 @@ pub fn validate_antenna(s: &Scenario, errors: &mut Vec<ScenarioError>) {
         positive(errors, "truss.lock_stiffness", t.lock_stiffness);
         non_negative(errors, "truss.lock_damping", t.lock_damping);
         if s.drive.is_none() {
-            push(errors, "drive", "missing; a [truss] needs a [drive] table".into());
+            push(
+                errors,
+                "drive",
+                "missing; a [truss] needs a [drive] table".into(),
+            );
         }
     } else {
         for (present, key) in [(s.drive.is_some(), "drive"), (s.net.is_some(), "net")] {
@@ -68,11 +110,19 @@ pub fn validate_antenna(s: &Scenario, errors: &mut Vec<ScenarioError>) {
     if let Some(d) = &s.drive {
         non_negative(errors, "drive.spring_stiffness", d.spring_stiffness);
         if !d.spring_free_angle.is_finite() {
-            push(errors, "drive.spring_free_angle", format!("value {}; must be finite", d.spring_free_angle));
+            push(
+                errors,
+                "drive.spring_free_angle",
+                format!("value {}; must be finite", d.spring_free_angle),
+            );
         }
         non_negative(errors, "drive.spring_damping", d.spring_damping);
         if !(d.spring_end.is_finite() && d.spring_end > 0.0 && d.spring_end <= PI) {
-            push(errors, "drive.spring_end", format!("value {}; must lie in (0, pi] rad", d.spring_end));
+            push(
+                errors,
+                "drive.spring_end",
+                format!("value {}; must lie in (0, pi] rad", d.spring_end),
+            );
         }
         match &d.motor {
             MotorSpec::Constant { force } => non_negative(errors, "drive.motor.force", *force),
@@ -80,7 +130,11 @@ pub fn validate_antenna(s: &Scenario, errors: &mut Vec<ScenarioError>) {
                 non_negative(errors, "drive.motor.force", *force);
                 positive(errors, "drive.motor.ramp_time", *ramp_time);
             }
-            MotorSpec::Speed { speed, force_limit, gain } => {
+            MotorSpec::Speed {
+                speed,
+                force_limit,
+                gain,
+            } => {
                 positive(errors, "drive.motor.speed", *speed);
                 non_negative(errors, "drive.motor.force_limit", *force_limit);
                 positive(errors, "drive.motor.gain", *gain);
@@ -110,10 +164,18 @@ pub fn validate_antenna(s: &Scenario, errors: &mut Vec<ScenarioError>) {
         positive(errors, "net.focal_length_front", n.focal_length_front);
         positive(errors, "net.focal_length_rear", n.focal_length_rear);
         if n.subdivision == 0 {
-            push(errors, "net.subdivision", "value 0; must be an integer >= 1".into());
+            push(
+                errors,
+                "net.subdivision",
+                "value 0; must be an integer >= 1".into(),
+            );
         }
         if n.tie_elements == 0 {
-            push(errors, "net.tie_elements", "value 0; must be an integer >= 1".into());
+            push(
+                errors,
+                "net.tie_elements",
+                "value 0; must be an integer >= 1".into(),
+            );
         }
         for (key, v) in [
             ("net.tension_front", n.tension_front),
@@ -137,7 +199,11 @@ pub fn validate_antenna(s: &Scenario, errors: &mut Vec<ScenarioError>) {
         }
     }
     if s.coupling.substeps == 0 {
-        push(errors, "coupling.substeps", "value 0; must be an integer >= 1".into());
+        push(
+            errors,
+            "coupling.substeps",
+            "value 0; must be an integer >= 1".into(),
+        );
     }
     positive(errors, "fold.rate", s.fold.rate);
     non_negative(errors, "fold.net_damping", s.fold.net_damping);

@@ -116,7 +116,12 @@ impl Prepared {
             None => None,
         };
         let mass = MassSolver::<f64>::new(&model, model.mass_kind, &model.fixed_mask());
-        let mut stable = stable_step(&model, &model.q0, &mass, scenario.simulation.dt_strain_margin);
+        let mut stable = stable_step(
+            &model,
+            &model.q0,
+            &mass,
+            scenario.simulation.dt_strain_margin,
+        );
         if let Some(a) = &antenna {
             // The truss macro step H = K dt must be stable too.
             let h = crate::antenna::build::truss_stable_step(&a.truss, a.theta0);
@@ -190,8 +195,12 @@ impl Prepared {
     pub fn cpu_backend_for(&self, model: &NetModel) -> Result<Box<dyn NetBackend>, HoopError> {
         let threads = self.scenario.simulation.threads;
         Ok(match self.scenario.simulation.precision {
-            Precision::F64 => Box::new(CpuBackend::<f64>::new(model, self.dt, threads).map_err(HoopError::Backend)?),
-            Precision::F32 => Box::new(CpuBackend::<f32>::new(model, self.dt, threads).map_err(HoopError::Backend)?),
+            Precision::F64 => Box::new(
+                CpuBackend::<f64>::new(model, self.dt, threads).map_err(HoopError::Backend)?,
+            ),
+            Precision::F32 => Box::new(
+                CpuBackend::<f32>::new(model, self.dt, threads).map_err(HoopError::Backend)?,
+            ),
         })
     }
 
@@ -315,11 +324,16 @@ pub fn execute(
     if let Some(mut r) = rec {
         match &outcome {
             Outcome::Completed => r.log_event(sim_time, EventLevel::Info, "run completed")?,
-            Outcome::Interrupted => r.log_event(sim_time, EventLevel::Warning, "interrupted (Ctrl-C)")?,
+            Outcome::Interrupted => {
+                r.log_event(sim_time, EventLevel::Warning, "interrupted (Ctrl-C)")?
+            }
             Outcome::Diverged(d) => r.log_event(
                 d.time,
                 EventLevel::Error,
-                &format!("diverged at t = {:.6e} s (step {}): {}", d.time, d.step, d.reason),
+                &format!(
+                    "diverged at t = {:.6e} s (step {}): {}",
+                    d.time, d.step, d.reason
+                ),
             )?,
         }
         output_bytes = r.bytes_written();
@@ -384,7 +398,10 @@ pub fn register_net_topics(rec: &mut Recorder, model: &NetModel) -> Result<NetTo
             &[
                 ("mean", "mean element tension of the group [N]"),
                 ("max", "largest element tension [N]"),
-                ("min", "smallest element tension (negative: compression) [N]"),
+                (
+                    "min",
+                    "smallest element tension (negative: compression) [N]",
+                ),
             ],
         )?);
     }
@@ -407,7 +424,12 @@ pub fn register_net_topics(rec: &mut Recorder, model: &NetModel) -> Result<NetTo
 }
 
 /// Writes the tension and probe records of the net.
-pub fn record_net_topics(rec: &mut Recorder, topics: &NetTopics, model: &NetModel, backend: &dyn NetBackend) -> Result<(), HoopError> {
+pub fn record_net_topics(
+    rec: &mut Recorder,
+    topics: &NetTopics,
+    model: &NetModel,
+    backend: &dyn NetBackend,
+) -> Result<(), HoopError> {
     let t = backend.time();
     for (g, s) in topics.groups.iter().zip(backend.group_stats()) {
         rec.write_scalars(*g, t, &[s.mean, s.max, s.min])?;
@@ -432,7 +454,13 @@ struct NetSim<'a> {
 impl<'a> NetSim<'a> {
     fn new(prep: &'a Prepared, backend: &'a mut dyn NetBackend) -> NetSim<'a> {
         let e0 = backend.energies().mechanical();
-        NetSim { prep, backend, e0, energy: None, topics: None }
+        NetSim {
+            prep,
+            backend,
+            e0,
+            energy: None,
+            topics: None,
+        }
     }
 }
 
@@ -477,7 +505,16 @@ impl Sim for NetSim<'_> {
             rec.write_scalars(
                 id,
                 t,
-                &[e.kinetic, e.strain, e.gravity, e.penalty, e.work_loads, e.dissipated, e.mechanical(), residual],
+                &[
+                    e.kinetic,
+                    e.strain,
+                    e.gravity,
+                    e.penalty,
+                    e.work_loads,
+                    e.dissipated,
+                    e.mechanical(),
+                    residual,
+                ],
             )?;
         }
         if let Some(tp) = &self.topics {
@@ -488,7 +525,11 @@ impl Sim for NetSim<'_> {
     fn energy_check(&mut self) -> (f64, f64) {
         let e = self.backend.energies();
         let residual = e.mechanical() - self.e0 - e.work_loads + e.dissipated;
-        let scale = e.kinetic.abs() + e.strain.abs() + e.work_loads.abs() + e.dissipated.abs() + e.penalty.abs();
+        let scale = e.kinetic.abs()
+            + e.strain.abs()
+            + e.work_loads.abs()
+            + e.dissipated.abs()
+            + e.penalty.abs();
         (residual, scale)
     }
     fn positions(&self) -> Vec<[f64; 3]> {
@@ -513,7 +554,8 @@ fn run_loop(
     let every = |interval: f64| ((interval / unit).round() as u64).max(1);
     let total = ((prep.duration / unit) - 1e-9).ceil().max(1.0) as u64;
     let scalar_every = every(prep.scenario.output.interval);
-    let pos_every = (prep.scenario.output.positions_interval > 0.0).then(|| every(prep.scenario.output.positions_interval));
+    let pos_every = (prep.scenario.output.positions_interval > 0.0)
+        .then(|| every(prep.scenario.output.positions_interval));
     let flush_every = every(1.0);
     if let Some(r) = rec.as_deref_mut() {
         sim.register(r)?;
@@ -571,8 +613,10 @@ fn run_loop(
         if progress && bar.is_none() && start.elapsed() > Duration::from_secs(1) {
             let b = indicatif::ProgressBar::new((prep.duration * 1e3).round() as u64);
             b.set_style(
-                indicatif::ProgressStyle::with_template("{bar:40} {msg} [{elapsed_precise} elapsed, ETA {eta}]")
-                    .expect("static template"),
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {msg} [{elapsed_precise} elapsed, ETA {eta}]",
+                )
+                .expect("static template"),
             );
             bar = Some(b);
         }

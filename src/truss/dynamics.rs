@@ -5,6 +5,12 @@
 //! M = sum_j m_j J_j^T J_j, with J_j = [a_0 .. a_{j-1}, 0 ..]: M_kl = (a_k . a_l) S_{max(k,l)+1},
 //! S_i = sum_{j >= i} m_j. The quadratic-velocity term is exact:
 //! h_k = a_k . sum_{j > k} m_j c_j with c_j = sum_{i < j} b_i theta-dot_i^2.
+//!
+//! Root: `fixed` holds U_1 still (a spacecraft much heavier than the ring); `floating`
+//! adds the root translation x as three more coordinates (U_j = x + ...), so the ring moves
+//! freely with its total momentum conserved. Only the floating ring keeps the dihedral
+//! symmetry that lets a frictionless synchronous start stay synchronous; with a fixed root
+//! the joints far from the root carry more inertia and the cells drift apart.
 
 use super::kinematics::{Configuration, TrussGeometry};
 use nalgebra::{DMatrix, DVector};
@@ -26,6 +32,8 @@ pub struct TrussModel {
     pub joint_damping: f64,
     /// Lock angle [rad].
     pub lock_angle: f64,
+    /// Whether the root translates freely (three extra coordinates).
+    pub floating: bool,
     /// Lock stiffness [N m/rad].
     pub lock_stiffness: f64,
     /// Lock damping [N m s/rad].
@@ -43,6 +51,10 @@ pub struct TrussState {
     pub latched: Vec<bool>,
     /// Time each cell locked [s].
     pub lock_time: Vec<Option<f64>>,
+    /// Root translation from its initial position (floating root) [m].
+    pub base: [f64; 3],
+    /// Root velocity (floating root) [m/s].
+    pub base_vel: [f64; 3],
 }
 
 impl TrussState {
@@ -53,6 +65,8 @@ impl TrussState {
             theta_dot: vec![0.0; n],
             latched: vec![false; n],
             lock_time: vec![None; n],
+            base: [0.0; 3],
+            base_vel: [0.0; 3],
         }
     }
 }
@@ -71,15 +85,35 @@ pub struct InternalForces {
 }
 
 impl TrussModel {
-    /// Mass matrix M(theta).
+    /// Number of generalized coordinates: n angles (+3 root translations if floating).
+    pub fn dofs(&self) -> usize {
+        self.geom.n + if self.floating { 3 } else { 0 }
+    }
+
+    /// Mass matrix M(theta) over [theta, x]: M_kl = (a_k . a_l) S_{max(k,l)+1}; with a
+    /// floating root also M_xx = m_tot I and M_x,k = a_k S_{k+1}.
     pub fn mass_matrix(&self, c: &Configuration) -> DMatrix<f64> {
         let n = self.geom.n;
         let suffix = self.suffix_mass();
-        DMatrix::from_fn(n, n, |k, l| {
-            let a = c.a[k];
-            let b = c.a[l];
-            (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) * suffix[k.max(l) + 1]
-        })
+        let mut m = DMatrix::from_fn(self.dofs(), self.dofs(), |k, l| {
+            if k < n && l < n {
+                let a = c.a[k];
+                let b = c.a[l];
+                (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) * suffix[k.max(l) + 1]
+            } else {
+                0.0
+            }
+        });
+        if self.floating {
+            for i in 0..3 {
+                m[(n + i, n + i)] = suffix[0];
+                for k in 0..n {
+                    m[(n + i, k)] = c.a[k][i] * suffix[k + 1];
+                    m[(k, n + i)] = c.a[k][i] * suffix[k + 1];
+                }
+            }
+        }
+        m
     }
 
     /// S_i = sum_{j >= i} m_j for i = 0..=n+1.
@@ -107,7 +141,7 @@ impl TrussModel {
             ];
         }
         let mut tail = [0.0; 3];
-        let mut h = vec![0.0; n];
+        let mut h = vec![0.0; self.dofs()];
         for k in (0..n).rev() {
             for i in 0..3 {
                 tail[i] += self.mass[k + 1] * cj[k + 1][i];
@@ -115,33 +149,56 @@ impl TrussModel {
             let a = c.a[k];
             h[k] = a[0] * tail[0] + a[1] * tail[1] + a[2] * tail[2];
         }
+        if self.floating {
+            // The root translation sees sum_j m_j c_j (c_0 = 0, so `tail` already is it).
+            h[n..n + 3].copy_from_slice(&tail);
+        }
         h
     }
 
-    /// Velocity of joint j (upper or lower, they move together).
-    pub fn joint_velocity(&self, c: &Configuration, theta_dot: &[f64], j: usize) -> [f64; 3] {
-        let mut v = [0.0; 3];
+    /// Velocity of joint j (upper or lower, they move together), root velocity included.
+    pub fn joint_velocity(&self, c: &Configuration, s: &TrussState, j: usize) -> [f64; 3] {
+        let mut v = if self.floating { s.base_vel } else { [0.0; 3] };
         for k in 0..j {
             for i in 0..3 {
-                v[i] += c.a[k][i] * theta_dot[k];
+                v[i] += c.a[k][i] * s.theta_dot[k];
             }
         }
         v
     }
 
-    /// Adds the generalized force of a force `f` applied at joint j: Q_k += a_k . f, k < j.
+    /// Position of upper (or lower) joint j, root translation included.
+    pub fn joint_position(
+        &self,
+        c: &Configuration,
+        s: &TrussState,
+        j: usize,
+        upper: bool,
+    ) -> [f64; 3] {
+        let p = if upper { c.upper[j] } else { c.lower[j] };
+        [p[0] + s.base[0], p[1] + s.base[1], p[2] + s.base[2]]
+    }
+
+    /// Adds the generalized force of a force `f` applied at joint j: Q_k += a_k . f for
+    /// k < j, and Q_x += f with a floating root.
     pub fn add_point_force(&self, c: &Configuration, j: usize, f: [f64; 3], q: &mut [f64]) {
-        for k in 0..j.min(self.geom.n) {
+        let n = self.geom.n;
+        for k in 0..j.min(n) {
             let a = c.a[k];
             q[k] += a[0] * f[0] + a[1] * f[1] + a[2] * f[2];
         }
+        if self.floating {
+            for i in 0..3 {
+                q[n + i] += f[i];
+            }
+        }
     }
 
-    /// Kinetic energy 1/2 theta-dot^T M theta-dot [J].
-    pub fn kinetic_energy(&self, c: &Configuration, theta_dot: &[f64]) -> f64 {
+    /// Kinetic energy 1/2 sum m_j |v_j|^2 [J].
+    pub fn kinetic_energy(&self, c: &Configuration, s: &TrussState) -> f64 {
         (0..=self.geom.n)
             .map(|j| {
-                let v = self.joint_velocity(c, theta_dot, j);
+                let v = self.joint_velocity(c, s, j);
                 0.5 * self.mass[j] * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
             })
             .sum()
@@ -151,13 +208,17 @@ impl TrussModel {
     pub fn internal_forces(&self, c: &Configuration, s: &TrussState) -> InternalForces {
         let n = self.geom.n;
         let mut out = InternalForces {
-            q: vec![0.0; n],
+            q: vec![0.0; self.dofs()],
             ..Default::default()
         };
         let g = self.geom.closure_gap(c);
-        let gd = self.joint_velocity(c, &s.theta_dot, n);
+        let v_end = self.joint_velocity(c, s, n);
+        let v_root = self.joint_velocity(c, s, 0);
+        let gd = [0, 1, 2].map(|i| v_end[i] - v_root[i]);
         let f = [0, 1, 2].map(|i| -self.closure_stiffness * g[i] - self.closure_damping * gd[i]);
+        // The closure is internal: +f on the open end, -f on the root.
         self.add_point_force(c, n, f, &mut out.q);
+        self.add_point_force(c, 0, f.map(|x| -x), &mut out.q);
         out.closure_energy =
             0.5 * self.closure_stiffness * (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
         out.dissipation += self.closure_damping * (gd[0] * gd[0] + gd[1] * gd[1] + gd[2] * gd[2]);
@@ -187,7 +248,7 @@ impl TrussModel {
     ) -> Vec<f64> {
         let m = self.mass_matrix(c);
         let hv = self.velocity_term(c, &s.theta_dot);
-        let rhs = DVector::from_iterator(self.geom.n, q_total.iter().zip(&hv).map(|(q, h)| q - h));
+        let rhs = DVector::from_iterator(self.dofs(), q_total.iter().zip(&hv).map(|(q, h)| q - h));
         let acc = m
             .cholesky()
             .expect("truss mass matrix is SPD for theta in (0, pi)")
@@ -198,6 +259,13 @@ impl TrussModel {
             if !s.latched[k] && s.theta[k] >= self.lock_angle {
                 s.latched[k] = true;
                 s.lock_time[k] = Some(t_new);
+            }
+        }
+        if self.floating {
+            let n = self.geom.n;
+            for i in 0..3 {
+                s.base_vel[i] += h * acc[n + i];
+                s.base[i] += h * s.base_vel[i];
             }
         }
         acc.iter().copied().collect()
