@@ -43,11 +43,14 @@ pub fn truss_model(t: &TrussSpec) -> TrussModel {
     let m_horizontal = per_length * t.horizontal_length;
     let m_diagonal = per_length * (t.vertical_length.powi(2) + t.horizontal_length.powi(2)).sqrt();
     let mut mass = vec![0.0; n + 1];
-    // Vertical 1 is U_0 (and, once closed, U_n): its rod and joints sit at index 0 so every
-    // physical vertical carries the same mass (the floating ring is then symmetric).
-    for j in 0..n {
+    // Vertical 1 is both U_0 and, once closed, U_n: its rod and joints are split half and
+    // half between the two, so every physical vertical carries the same mass and the open
+    // chain is mirror-symmetric about the cut (cell k <-> cell n+1-k).
+    for j in 1..n {
         mass[j] += m_vertical + 2.0 * t.joint_mass;
     }
+    mass[0] += 0.5 * (m_vertical + 2.0 * t.joint_mass);
+    mass[n] += 0.5 * (m_vertical + 2.0 * t.joint_mass);
     for k in 0..n {
         // Two horizontals (upper and lower) and one diagonal sleeve per cell, half to each vertical.
         let cell = 2.0 * m_horizontal + m_diagonal;
@@ -120,12 +123,17 @@ pub fn expand_scenario(
             group_tie: net.group_tie.clone(),
             group_boundary: net.group_boundary.clone(),
         };
-        let g = generator::generate(
+        let mut g = generator::generate(
             &design,
             &deployed.upper[..t.cells],
             &deployed.lower[..t.cells],
         )
         .map_err(|e| ScenarioError::new("net", e))?;
+        if net.form_finding {
+            let fixed: Vec<String> = g.anchors.iter().map(|a| a.node.clone()).collect();
+            crate::net::form_finding::force_density(&mut g.nodes, &mut g.cables, &fixed)
+                .map_err(|e| ScenarioError::new("net.form_finding", e))?;
+        }
         s.nodes.extend(g.nodes);
         s.cables.extend(g.cables);
         for (name, node) in [("outer", &g.probe_outer), ("inner", &g.probe_inner)] {

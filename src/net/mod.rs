@@ -3,6 +3,7 @@
 
 pub mod assembly;
 pub mod element;
+pub mod form_finding;
 pub mod generator;
 pub mod mass;
 pub mod model;

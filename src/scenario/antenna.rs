@@ -165,6 +165,10 @@ pub struct NetSpec {
     pub tension_tie: f64,
     /// Boundary-cable design tension [N].
     pub tension_boundary: f64,
+    /// Force-density form-finding of the deployed net (true: the design state is an exact
+    /// equilibrium with tensions q l; false: the generated geometry as is, which settles).
+    #[serde(default = "yes")]
+    pub form_finding: bool,
     /// Anchor penalty stiffness k_a [N/m] (net boundary node to truss joint).
     pub anchor_stiffness: f64,
     /// Anchor penalty damping c_a [N s/m].
@@ -174,6 +178,9 @@ pub struct NetSpec {
 
 fn one() -> usize {
     1
+}
+fn yes() -> bool {
+    true
 }
 
 /// `[coupling]`: the co-simulation schedule (model.md section 4).

@@ -1,0 +1,16 @@
+//! The hoop truss and its drive: kinematics, dynamics identities, attenuation, symmetry,
+//! energy, and the paper's phenomena on the jiang2020 antenna.
+#![allow(clippy::needless_range_loop)]
+
+#[path = "truss/common.rs"]
+mod common;
+#[path = "truss/dynamics_identities.rs"]
+mod dynamics_identities;
+#[path = "truss/energy.rs"]
+mod energy;
+#[path = "truss/kinematics.rs"]
+mod kinematics;
+#[path = "truss/phenomena.rs"]
+mod phenomena;
+#[path = "truss/symmetry.rs"]
+mod symmetry;

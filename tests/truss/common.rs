@@ -1,0 +1,45 @@
+//! Shared set-up for the truss tests.
+
+use hoopsim::antenna::build::{drive_model, truss_model};
+use hoopsim::scenario::parse_scenario;
+use hoopsim::truss::drive::DriveModel;
+use hoopsim::truss::dynamics::TrussModel;
+use std::path::PathBuf;
+
+/// Text of a shipped scenario.
+pub fn scenario_text(name: &str) -> String {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(name);
+    std::fs::read_to_string(p).expect("scenario file")
+}
+
+/// jiang2020 without its net (the truss alone), with optional text replacements.
+pub fn truss_alone(replacements: &[(&str, &str)]) -> String {
+    let text = scenario_text("jiang2020.toml");
+    let cut = text.find("[net]").expect("jiang2020 has a [net] table");
+    let end = text[cut..]
+        .find("[coupling]")
+        .map(|i| cut + i)
+        .expect("[coupling] after [net]");
+    let mut t = format!("{}{}", &text[..cut], &text[end..]);
+    for (a, b) in replacements {
+        assert!(t.contains(a), "replacement target `{a}` not found");
+        t = t.replacen(a, b, 1);
+    }
+    t
+}
+
+/// Truss and drive models of scenario text.
+pub fn models(text: &str) -> (TrussModel, DriveModel) {
+    let s = parse_scenario(text).unwrap_or_else(|e| panic!("{e}"));
+    (
+        truss_model(s.truss.as_ref().unwrap()),
+        drive_model(s.drive.as_ref().unwrap()),
+    )
+}
+
+/// Relative difference.
+pub fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs().max(1e-300)
+}

@@ -1,0 +1,72 @@
+//! Symmetry of the truss alone without friction, from a synchronous start.
+//!
+//! The floating chain cut at vertical 1 is mirror-symmetric (cell k <-> cell n+1-k), so
+//! theta_k = theta_{n+1-k} must hold to rounding (bound 1e-9 rad). Full synchrony (all
+//! theta equal) holds for the ideal closed ring only: synchronous expansion needs a hoop
+//! force through every vertical, and the compliant closure at the cut can carry it only by
+//! opening by about F_hoop / k_c, which breaks the cyclic symmetry by O(1/k_c). The test
+//! states that bound at the scenario's k_c (spread < 5e-3 rad, gap < 1e-3 m) and checks
+//! that both shrink as k_c grows (tenfold stiffer closure: spread at least 3x smaller,
+//! gap at least 5x smaller), i.e. the deviation is the closure's compliance, not a bug.
+
+use super::common::*;
+use hoopsim::antenna::schedule::AntennaRun;
+use hoopsim::solver::run::{Overrides, Prepared};
+use hoopsim::truss::dynamics::TrussState;
+
+/// (max mirror asymmetry, max spread, max closure gap, lock time) of a frictionless run.
+fn run(kc: &str) -> (f64, f64, f64, f64) {
+    let text = truss_alone(&[
+        ("friction_factor = 0.015", "friction_factor = 0.0"),
+        (
+            "closure_stiffness = 2.0e4",
+            &format!("closure_stiffness = {kc}"),
+        ),
+    ]);
+    let prep = Prepared::from_text(&text, &Overrides::default()).unwrap();
+    let a = prep.antenna.as_ref().unwrap();
+    let n = a.truss.geom.n;
+    let mut net = prep.cpu_backend().unwrap();
+    let mut run = AntennaRun::new(
+        TrussState::synchronous(n, a.theta0),
+        prep.dt * a.substeps as f64,
+    );
+    let (mut mirror, mut spread_max, mut gap_max) = (0.0f64, 0.0f64, 0.0f64);
+    while !run.all_locked() && run.time() < 30.0 {
+        run.macro_step(a, net.as_mut(), a.substeps as u64).unwrap();
+        let th = &run.state.theta;
+        for k in 0..n {
+            mirror = mirror.max((th[k] - th[n - 1 - k]).abs());
+        }
+        let spread = th.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+            - th.iter().cloned().fold(f64::INFINITY, f64::min);
+        spread_max = spread_max.max(spread);
+        let g = a.truss.geom.closure_gap(&a.truss.geom.configure(th));
+        gap_max = gap_max.max((g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt());
+    }
+    assert!(run.all_locked(), "the ring must reach full deployment");
+    assert!(
+        run.motor_started.is_some(),
+        "the motor phase must be exercised"
+    );
+    (mirror, spread_max, gap_max, run.time())
+}
+
+#[test]
+fn frictionless_synchronous_start_keeps_the_symmetries() {
+    let (mirror, spread, gap, t) = run("2.0e4");
+    let (mirror_stiff, spread_stiff, gap_stiff, _) = run("2.0e5");
+    eprintln!(
+        "k_c 2e4: locked at {t:.3} s, mirror asymmetry {mirror:.2e} rad, spread {spread:.2e} rad, gap {gap:.2e} m; k_c 2e5: mirror {mirror_stiff:.2e}, spread {spread_stiff:.2e}, gap {gap_stiff:.2e}"
+    );
+    assert!(mirror < 1e-9 && mirror_stiff < 1e-9);
+    assert!(spread < 5e-3 && gap < 1e-3);
+    assert!(
+        spread_stiff < spread / 3.0,
+        "spread must shrink with a stiffer closure"
+    );
+    assert!(
+        gap_stiff < gap / 5.0,
+        "gap must shrink with a stiffer closure"
+    );
+}
