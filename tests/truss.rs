@@ -10,6 +10,8 @@ mod dynamics_identities;
 mod energy;
 #[path = "truss/kinematics.rs"]
 mod kinematics;
+#[path = "truss/net.rs"]
+mod net;
 #[path = "truss/phenomena.rs"]
 mod phenomena;
 #[path = "truss/symmetry.rs"]
