@@ -16,4 +16,5 @@ pub mod record;
 pub mod report;
 pub mod scenario;
 pub mod solver;
+pub mod state;
 pub mod truss;

@@ -2,7 +2,9 @@
 
 use clap::{Parser, Subcommand, ValueEnum};
 use hoopsim::error::{EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_OK, HoopError};
-use hoopsim::solver::run::{Outcome, Overrides, Prepared, execute};
+use hoopsim::scenario::ScenarioError;
+use hoopsim::solver::run::{Outcome, Overrides, Prepared, RunOptions, execute_with};
+use hoopsim::state::SimState;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -50,6 +52,23 @@ enum Command {
         /// Do not record.
         #[arg(long)]
         no_record: bool,
+        /// Start from a state file (from `hoopsim fold` or a checkpoint).
+        #[arg(long)]
+        resume: Option<PathBuf>,
+        /// Write a checkpoint state file at every recording flush and at the end.
+        #[arg(long)]
+        checkpoint: Option<PathBuf>,
+        /// Always fold anew instead of reusing out/<scenario name>.fold.state.
+        #[arg(long)]
+        no_fold_cache: bool,
+    },
+    /// Fold an antenna scenario from its deployed design state and save the initial state.
+    Fold {
+        /// Scenario file (TOML) with a [truss].
+        scenario: PathBuf,
+        /// State file to write.
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Validate a scenario and print counts, mass, step and cost without running it.
     Check {
@@ -92,6 +111,9 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             backend: _,
             threads,
             no_record,
+            resume,
+            checkpoint,
+            no_fold_cache,
         } => {
             let ov = Overrides {
                 until,
@@ -129,7 +151,30 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 prep.steps,
                 backend.describe()
             );
-            let s = execute(&prep, backend.as_mut(), out.as_deref(), &INTERRUPTED, true)?;
+            let resume = match resume {
+                Some(p) => Some(SimState::read(&p).map_err(|e| ScenarioError::new("--resume", e))?),
+                None => None,
+            };
+            let stem = scenario
+                .file_stem()
+                .map_or("run".into(), |s| s.to_string_lossy().to_string());
+            let fold_cache = (prep.antenna.is_some() && !no_fold_cache).then(|| {
+                let _ = std::fs::create_dir_all("out");
+                PathBuf::from("out").join(format!("{stem}.fold.state"))
+            });
+            let opts = RunOptions {
+                resume,
+                checkpoint,
+                fold_cache,
+            };
+            let s = execute_with(
+                &prep,
+                backend.as_mut(),
+                out.as_deref(),
+                &INTERRUPTED,
+                true,
+                &opts,
+            )?;
             println!("simulated time      {:.6} s", s.sim_time);
             println!("wall time           {:.3} s", s.wall);
             println!("real-time factor    {:.4}", s.sim_time / s.wall.max(1e-12));
@@ -178,6 +223,31 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             };
             let prep = Prepared::from_file(&scenario, &ov)?;
             print!("{}", hoopsim::report::check_report(&prep));
+            Ok(EXIT_OK)
+        }
+        Command::Fold { scenario, out } => {
+            let prep = Prepared::from_file(&scenario, &Overrides::default())?;
+            let Some(a) = &prep.antenna else {
+                return Err(ScenarioError::new(
+                    "truss",
+                    "`fold` needs an antenna scenario with a [truss] table",
+                )
+                .into());
+            };
+            let k = a.substeps as u64;
+            let hash = hoopsim::state::scenario_hash(&prep.text);
+            let start = std::time::Instant::now();
+            let st = hoopsim::antenna::sim::fold_state(&prep, a, prep.dt * k as f64, k, hash)?;
+            st.write(&out).map_err(|source| HoopError::Io {
+                context: format!("cannot write {}", out.display()),
+                source,
+            })?;
+            println!(
+                "folded to theta0 = {:.6} rad in {:.2} s wall; state written to {}",
+                a.theta0,
+                start.elapsed().as_secs_f64(),
+                out.display()
+            );
             Ok(EXIT_OK)
         }
         Command::Bench(args) => {

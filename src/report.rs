@@ -23,7 +23,36 @@ pub fn check_report(p: &Prepared) -> String {
     let _ = writeln!(s, "pinned slots        {}", m.pins.len());
     let _ = writeln!(s, "loads               {}", m.loads.len());
     let _ = writeln!(s, "probes              {}", m.probes.len());
-    let _ = writeln!(s, "total mass          {:.6e} kg", m.total_mass());
+    match &p.antenna {
+        Some(a) => {
+            let _ = writeln!(
+                s,
+                "total mass          {:.6e} kg (net {:.6e} kg, truss rods and joints {:.6e} kg)",
+                m.total_mass() + a.truss.total_mass,
+                m.total_mass(),
+                a.truss.total_mass
+            );
+        }
+        None => {
+            let _ = writeln!(s, "total mass          {:.6e} kg", m.total_mass());
+        }
+    }
+    if let Some(a) = &p.antenna {
+        let g = &a.truss.geom;
+        let _ = writeln!(
+            s,
+            "truss               {} cells, L1 {} m, L2 {} m, deployed diameter {:.6} m, {} root",
+            g.n,
+            g.l1,
+            g.l2,
+            2.0 * g.synchronous_radius(a.truss.lock_angle),
+            if a.truss.floating {
+                "floating"
+            } else {
+                "fixed"
+            }
+        );
+    }
     let mass = crate::net::mass::MassSolver::<f64>::new(m, m.mass_kind, &m.fixed_mask());
     let _ = writeln!(
         s,
@@ -40,6 +69,15 @@ pub fn check_report(p: &Prepared) -> String {
     let _ = writeln!(s, "chosen dt           {:.6e} s", p.dt);
     let _ = writeln!(s, "duration            {} s", p.duration);
     let _ = writeln!(s, "steps               {}", p.steps);
+    if let Some(a) = &p.antenna {
+        let _ = writeln!(
+            s,
+            "macro steps         {} (H = {:.6e} s, {} net substeps each)",
+            p.steps / a.substeps.max(1) as u64,
+            p.dt * a.substeps as f64,
+            a.substeps
+        );
+    }
     let _ = writeln!(
         s,
         "element-steps       {:.4e}",

@@ -14,5 +14,7 @@ mod kinematics;
 mod net;
 #[path = "truss/phenomena.rs"]
 mod phenomena;
+#[path = "truss/resume.rs"]
+mod resume;
 #[path = "truss/symmetry.rs"]
 mod symmetry;

@@ -88,12 +88,15 @@ pub fn drive_model(d: &DriveSpec) -> DriveModel {
     }
 }
 
+/// Generated anchors: node name and the joint it follows.
+pub type NamedAnchors = Vec<(String, Joint)>;
+
 /// Expands an antenna scenario: generates the net into its nodes and cables (plus the two
 /// default probes "outer" and "inner") and returns the antenna parts. `None` for plain
 /// cable scenarios.
 pub fn expand_scenario(
     s: &mut Scenario,
-) -> Result<Option<(AntennaModel, Vec<(String, Joint)>)>, ScenarioError> {
+) -> Result<Option<(AntennaModel, NamedAnchors)>, ScenarioError> {
     let Some(t) = s.truss.clone() else {
         return Ok(None);
     };

@@ -8,6 +8,8 @@ use crate::error::HoopError;
 use crate::record::{Recorder, TopicId};
 use crate::solver::run::{NetTopics, Prepared, Sim, record_net_topics, register_net_topics};
 use crate::solver::{Divergence, NetBackend};
+use crate::state::{SimState, TrussSnapshot, scenario_hash};
+use std::path::Path;
 
 /// An antenna deployment on a net backend.
 pub struct AntennaSim<'a> {
@@ -45,39 +47,54 @@ fn cells(prefix: &str, n: usize, unit: &str, what: &str) -> Vec<(String, String)
 }
 
 impl<'a> AntennaSim<'a> {
-    /// Folds the antenna from its deployed design state (on a damped copy of the net) and
-    /// prepares the deployment on `backend`.
+    /// Prepares the deployment on `backend`: from `resume` (a fold result or a
+    /// checkpoint) when given, else from the fold of the deployed design state, reusing
+    /// `fold_cache` when it holds the fold of this very scenario (and writing it if not).
     pub fn new(
         prep: &'a Prepared,
         model: &'a AntennaModel,
         backend: &'a mut dyn NetBackend,
+        resume: Option<&SimState>,
+        fold_cache: Option<&Path>,
     ) -> Result<AntennaSim<'a>, HoopError> {
         let substeps = model.substeps as u64;
         let h = prep.dt * substeps as f64;
-        let state = if model.anchor_joints.is_empty() {
-            crate::truss::dynamics::TrussState::synchronous(model.truss.geom.n, model.theta0)
-        } else {
-            let mut damped = prep.model.clone();
-            damped.mass_damping = prep.scenario.fold.net_damping;
-            let mut fb = prep.cpu_backend_for(&damped)?;
-            let f = &prep.scenario.fold;
-            let folded = fold(model, fb.as_mut(), h, substeps, f.rate, f.settle).map_err(|d| {
-                HoopError::Backend(format!(
-                    "the fold diverged at t = {:.4e} s: {}",
-                    d.time, d.reason
-                ))
-            })?;
-            let (q, v) = fb.state();
-            backend.set_state(&q, &v, 0.0, 0);
-            folded
+        let hash = scenario_hash(&prep.text);
+        let cached = fold_cache
+            .filter(|p| p.exists())
+            .and_then(|p| SimState::read(p).ok())
+            .filter(|s| {
+                s.scenario_hash == hash && s.q.len() == prep.model.n_slots && s.time == 0.0
+            });
+        let start = match resume.cloned().or(cached) {
+            Some(st) => st,
+            None => {
+                let st = fold_state(prep, model, h, substeps, hash)?;
+                if let Some(p) = fold_cache {
+                    st.write(p).map_err(|source| HoopError::Io {
+                        context: format!("cannot write fold cache {}", p.display()),
+                        source,
+                    })?;
+                }
+                st
+            }
         };
+        let snap = start
+            .truss
+            .clone()
+            .ok_or_else(|| HoopError::Backend("state file has no truss section".into()))?;
+        backend.set_state(&start.q, &start.v, start.time, start.net_steps);
+        backend.set_accumulators(start.net_accumulators.0, start.net_accumulators.1);
         if !model.anchor_joints.is_empty() {
-            // Anchor targets at the folded joints, so the starting energy is the real one.
-            let c = model.truss.geom.configure(&state.theta);
-            let (p, v) = super::schedule::anchor_motion(model, &c, &state);
+            // Anchor targets at the current joints, so the energy below is the real one.
+            let c = model.truss.geom.configure(&snap.state.theta);
+            let (p, v) = super::schedule::anchor_motion(model, &c, &snap.state);
             backend.set_anchor_motion(&p, &v);
         }
-        let run = AntennaRun::new(state, h);
+        let mut run = AntennaRun::new(snap.state, h);
+        run.motor_started = snap.motor_started;
+        run.energy = snap.energy;
+        run.macro_steps = snap.macro_steps;
         let mut sim = AntennaSim {
             prep,
             model,
@@ -87,7 +104,11 @@ impl<'a> AntennaSim<'a> {
             e0: 0.0,
             topics: None,
         };
-        sim.e0 = sim.totals().0;
+        sim.e0 = if start.energy_reference.is_nan() {
+            sim.totals().0
+        } else {
+            start.energy_reference
+        };
         Ok(sim)
     }
 
@@ -314,4 +335,80 @@ impl Sim for AntennaSim<'_> {
     fn lock_times(&self) -> Vec<Option<f64>> {
         self.run.state.lock_time.clone()
     }
+    fn snapshot(&self, scenario_hash: u64) -> SimState {
+        let (q, v) = self.backend.state();
+        SimState {
+            scenario_hash,
+            time: self.backend.time(),
+            net_steps: self.backend.steps_taken(),
+            q,
+            v,
+            net_accumulators: self.backend.accumulators(),
+            energy_reference: self.e0,
+            truss: Some(TrussSnapshot {
+                state: self.run.state.clone(),
+                motor_started: self.run.motor_started,
+                energy: self.run.energy,
+                macro_steps: self.run.macro_steps,
+            }),
+        }
+    }
+}
+
+/// The folded initial state (t = 0, at rest) of an antenna scenario: the fold runs on a
+/// copy of the net with the fold damping. The energy reference is left NaN so the run
+/// takes its own E0 at the start.
+pub fn fold_state(
+    prep: &Prepared,
+    model: &AntennaModel,
+    h: f64,
+    substeps: u64,
+    hash: u64,
+) -> Result<SimState, HoopError> {
+    let truss = if model.anchor_joints.is_empty() {
+        crate::truss::dynamics::TrussState::synchronous(model.truss.geom.n, model.theta0)
+    } else {
+        let mut damped = prep.model.clone();
+        damped.mass_damping = prep.scenario.fold.net_damping;
+        let mut fb = prep.cpu_backend_for(&damped)?;
+        let f = &prep.scenario.fold;
+        let folded = fold(model, fb.as_mut(), h, substeps, f.rate, f.settle).map_err(|d| {
+            HoopError::Backend(format!(
+                "the fold diverged at t = {:.4e} s: {}",
+                d.time, d.reason
+            ))
+        })?;
+        let (q, v) = fb.state();
+        return Ok(SimState {
+            scenario_hash: hash,
+            time: 0.0,
+            net_steps: 0,
+            q,
+            v,
+            net_accumulators: (0.0, 0.0),
+            energy_reference: f64::NAN,
+            truss: Some(TrussSnapshot {
+                state: folded,
+                motor_started: None,
+                energy: Default::default(),
+                macro_steps: 0,
+            }),
+        });
+    };
+    let (q, v) = (prep.model.q0.clone(), vec![[0.0; 3]; prep.model.n_slots]);
+    Ok(SimState {
+        scenario_hash: hash,
+        time: 0.0,
+        net_steps: 0,
+        q,
+        v,
+        net_accumulators: (0.0, 0.0),
+        energy_reference: f64::NAN,
+        truss: Some(TrussSnapshot {
+            state: truss,
+            motor_started: None,
+            energy: Default::default(),
+            macro_steps: 0,
+        }),
+    })
 }

@@ -2,8 +2,22 @@
 
 use super::antenna::MotorSpec;
 use super::schema::Scenario;
-use super::validate::ScenarioError;
+use super::validate::{MAX_ELEMENTS, ScenarioError};
 use std::f64::consts::{FRAC_PI_2, PI};
+
+/// Most cells of a truss: the reduced-coordinate model is dense in n (model.md section 1:
+/// "n is small (12 to ~100)"); far beyond that a check alone would take minutes.
+pub const MAX_CELLS: usize = 1000;
+
+/// Elements the net generator makes for n cells, subdivision m and `tie_elements` per tie
+/// (the formulas of `NetCounts`), computed without overflow.
+fn generated_elements(n: usize, m: usize, tie_elements: usize) -> u128 {
+    let (n, m, k) = (n as u128, m as u128, tie_elements as u128);
+    let per_net = n * (3 * m * (m + 1) / 2).saturating_sub(2 * m);
+    let boundary = 2 * n * m;
+    let nodes_per_net = 1 + n * m * (m + 1) / 2;
+    per_net * 2 + boundary + (nodes_per_net - n.min(nodes_per_net)) * k
+}
 
 fn push(errors: &mut Vec<ScenarioError>, key: &str, msg: String) {
     errors.push(ScenarioError::new(key, msg));
@@ -41,6 +55,15 @@ pub fn validate_antenna(s: &Scenario, errors: &mut Vec<ScenarioError>) {
                     t.cells
                 ),
             );
+        } else if t.cells > MAX_CELLS {
+            push(
+                errors,
+                "truss.cells",
+                format!(
+                    "value {}; must be at most {MAX_CELLS} (the truss model is dense in the number of cells)",
+                    t.cells
+                ),
+            );
         }
         positive(errors, "truss.vertical_length", t.vertical_length);
         positive(errors, "truss.horizontal_length", t.horizontal_length);
@@ -70,6 +93,16 @@ pub fn validate_antenna(s: &Scenario, errors: &mut Vec<ScenarioError>) {
                 errors,
                 "truss.lock_angle",
                 format!("value {}; must lie in (theta0, pi) rad", t.lock_angle),
+            );
+        }
+        if s.net.is_some() && t.lock_angle.is_finite() && (t.lock_angle - FRAC_PI_2).abs() > 1e-9 {
+            push(
+                errors,
+                "truss.lock_angle",
+                format!(
+                    "value {}; with a [net] it must be pi/2 (leave it out): the net is generated on the deployed state, which needs flat rims (all cells at the lock angle)",
+                    t.lock_angle
+                ),
             );
         }
         if !t.psi1.is_finite() {
@@ -149,7 +182,11 @@ pub fn validate_antenna(s: &Scenario, errors: &mut Vec<ScenarioError>) {
         non_negative(errors, "drive.friction_factor", d.friction_factor);
         non_negative(errors, "drive.bearing_diameter", d.bearing_diameter);
         let f = d.friction_factor * d.bearing_diameter;
-        if f.is_finite() && d.pulley_radius.is_finite() && f >= d.pulley_radius {
+        if f.is_finite()
+            && d.pulley_radius.is_finite()
+            && d.pulley_radius > 0.0
+            && f >= d.pulley_radius
+        {
             push(
                 errors,
                 "drive.friction_factor",
@@ -176,6 +213,59 @@ pub fn validate_antenna(s: &Scenario, errors: &mut Vec<ScenarioError>) {
                 "net.tie_elements",
                 "value 0; must be an integer >= 1".into(),
             );
+        }
+        if let Some(t) = &s.truss
+            && n.subdivision > 0
+            && n.tie_elements > 0
+        {
+            let total = generated_elements(t.cells, n.subdivision, n.tie_elements);
+            if total > MAX_ELEMENTS as u128 {
+                let ties_alone = generated_elements(t.cells, n.subdivision, 1);
+                let key = if n.tie_elements > 1 && ties_alone <= MAX_ELEMENTS as u128 {
+                    "net.tie_elements"
+                } else {
+                    "net.subdivision"
+                };
+                let value = if key == "net.tie_elements" {
+                    n.tie_elements
+                } else {
+                    n.subdivision
+                };
+                push(
+                    errors,
+                    key,
+                    format!(
+                        "value {value} gives {total} net elements (cells = {}, subdivision = {}, tie_elements = {}); the scenario must mesh at most {MAX_ELEMENTS} elements",
+                        t.cells, n.subdivision, n.tie_elements
+                    ),
+                );
+            }
+        }
+        // The nets bulge towards each other: the front apex must stay above the rear apex
+        // in the deployed state (the generator refuses it otherwise; here the key is named).
+        if let Some(t) = &s.truss {
+            let (ff, fr, l1, l2) = (
+                n.focal_length_front,
+                n.focal_length_rear,
+                t.vertical_length,
+                t.horizontal_length,
+            );
+            let valid = [ff, fr, l1, l2].iter().all(|x| x.is_finite() && *x > 0.0)
+                && t.cells >= 4
+                && t.cells <= MAX_CELLS;
+            if valid {
+                let r = l2 / (2.0 * (PI / t.cells as f64).sin());
+                let (sag_f, sag_r) = (r * r / (4.0 * ff), r * r / (4.0 * fr));
+                if sag_f + sag_r >= l1 {
+                    push(
+                        errors,
+                        "net.focal_length_front",
+                        format!(
+                            "value {ff} m with net.focal_length_rear = {fr} m: the sags R^2/(4 F_f) = {sag_f:.6} m and R^2/(4 F_r) = {sag_r:.6} m (rim radius R = {r:.6} m) reach the truss height truss.vertical_length = {l1} m, so the front apex would lie at or below the rear apex; lengthen the focal lengths or the verticals"
+                        ),
+                    );
+                }
+            }
         }
         for (key, v) in [
             ("net.tension_front", n.tension_front),

@@ -81,4 +81,8 @@ pub trait NetBackend {
     fn take_anchor_reactions(&mut self) -> Vec<[f64; 3]>;
     /// Replaces the state (q, v) and the clock (fold result, resume).
     fn set_state(&mut self, q: &[[f64; 3]], v: &[[f64; 3]], time: f64, steps: u64);
+    /// Energy accumulators (work of loads, dissipated) [J], for checkpoints.
+    fn accumulators(&self) -> (f64, f64);
+    /// Restores the energy accumulators from a checkpoint.
+    fn set_accumulators(&mut self, work_loads: f64, dissipated: f64);
 }

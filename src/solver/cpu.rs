@@ -664,6 +664,13 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
         self.steps = steps;
         self.anchor_t0 = time;
     }
+    fn accumulators(&self) -> (f64, f64) {
+        (self.work_loads, self.dissipated)
+    }
+    fn set_accumulators(&mut self, work_loads: f64, dissipated: f64) {
+        self.work_loads = work_loads;
+        self.dissipated = dissipated;
+    }
     fn describe(&self) -> String {
         format!(
             "cpu {}, {} thread{}, {} mass",

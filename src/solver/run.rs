@@ -263,6 +263,17 @@ impl RunSummary {
     }
 }
 
+/// Where a run starts from and what it leaves behind besides the recording.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Start from this state (a fold result or a checkpoint) instead of t = 0.
+    pub resume: Option<crate::state::SimState>,
+    /// Write a checkpoint here at every flush and at the end.
+    pub checkpoint: Option<PathBuf>,
+    /// Cache file for the fold of antenna scenarios (reused when the scenario matches).
+    pub fold_cache: Option<PathBuf>,
+}
+
 /// Runs a prepared scenario on a backend, recording to `out` when given.
 ///
 /// `interrupt` is polled between chunks of substeps (Ctrl-C). The recording is finished on
@@ -274,6 +285,42 @@ pub fn execute(
     interrupt: &AtomicBool,
     progress: bool,
 ) -> Result<RunSummary, HoopError> {
+    execute_with(
+        prep,
+        backend,
+        out,
+        interrupt,
+        progress,
+        &RunOptions::default(),
+    )
+}
+
+/// [`execute`] with a start state, checkpoints and a fold cache.
+pub fn execute_with(
+    prep: &Prepared,
+    backend: &mut dyn NetBackend,
+    out: Option<&Path>,
+    interrupt: &AtomicBool,
+    progress: bool,
+    opts: &RunOptions,
+) -> Result<RunSummary, HoopError> {
+    let hash = crate::state::scenario_hash(&prep.text);
+    if let Some(st) = &opts.resume {
+        if st.scenario_hash != hash {
+            return Err(ScenarioError::new(
+                "--resume",
+                "the state file belongs to a different scenario text (hash mismatch)",
+            )
+            .into());
+        }
+        if st.q.len() != prep.model.n_slots || st.truss.is_some() != prep.antenna.is_some() {
+            return Err(ScenarioError::new(
+                "--resume",
+                "the state file does not match this model (slot count or truss)",
+            )
+            .into());
+        }
+    }
     let model = &prep.model;
     let describe = backend.describe();
     let mut rec = match out {
@@ -303,10 +350,24 @@ pub fn execute(
         None => None,
     };
     let mut sim: Box<dyn Sim + '_> = match &prep.antenna {
-        Some(a) => Box::new(crate::antenna::sim::AntennaSim::new(prep, a, backend)?),
-        None => Box::new(NetSim::new(prep, backend)),
+        Some(a) => Box::new(crate::antenna::sim::AntennaSim::new(
+            prep,
+            a,
+            backend,
+            opts.resume.as_ref(),
+            opts.fold_cache.as_deref(),
+        )?),
+        None => Box::new(NetSim::new(prep, backend, opts.resume.as_ref())),
     };
-    let result = run_loop(prep, sim.as_mut(), rec.as_mut(), interrupt, progress);
+    let checkpoint = opts.checkpoint.as_deref().map(|p| (p, hash));
+    let result = run_loop(
+        prep,
+        sim.as_mut(),
+        rec.as_mut(),
+        interrupt,
+        progress,
+        checkpoint,
+    );
     let (outcome, residual, scale, wall) = match result {
         Ok(r) => r,
         Err(e) => {
@@ -381,6 +442,18 @@ pub trait Sim {
     fn take_events(&mut self) -> Vec<(f64, String)>;
     /// Lock time of each cell (antenna runs).
     fn lock_times(&self) -> Vec<Option<f64>>;
+    /// Everything needed to continue exactly from here.
+    fn snapshot(&self, scenario_hash: u64) -> crate::state::SimState;
+}
+
+/// Writes a checkpoint, mapping I/O failures to an error naming the path.
+fn write_checkpoint(sim: &dyn Sim, path: &Path, hash: u64) -> Result<(), HoopError> {
+    sim.snapshot(hash)
+        .write(path)
+        .map_err(|source| HoopError::Io {
+            context: format!("cannot write checkpoint {}", path.display()),
+            source,
+        })
 }
 
 /// Topics of the net shared by both simulations.
@@ -452,8 +525,19 @@ struct NetSim<'a> {
 }
 
 impl<'a> NetSim<'a> {
-    fn new(prep: &'a Prepared, backend: &'a mut dyn NetBackend) -> NetSim<'a> {
-        let e0 = backend.energies().mechanical();
+    fn new(
+        prep: &'a Prepared,
+        backend: &'a mut dyn NetBackend,
+        resume: Option<&crate::state::SimState>,
+    ) -> NetSim<'a> {
+        let e0 = match resume {
+            Some(st) => {
+                backend.set_state(&st.q, &st.v, st.time, st.net_steps);
+                backend.set_accumulators(st.net_accumulators.0, st.net_accumulators.1);
+                st.energy_reference
+            }
+            None => backend.energies().mechanical(),
+        };
         NetSim {
             prep,
             backend,
@@ -541,6 +625,19 @@ impl Sim for NetSim<'_> {
     fn lock_times(&self) -> Vec<Option<f64>> {
         Vec::new()
     }
+    fn snapshot(&self, scenario_hash: u64) -> crate::state::SimState {
+        let (q, v) = self.backend.state();
+        crate::state::SimState {
+            scenario_hash,
+            time: self.backend.time(),
+            net_steps: self.backend.steps_taken(),
+            q,
+            v,
+            net_accumulators: self.backend.accumulators(),
+            energy_reference: self.e0,
+            truss: None,
+        }
+    }
 }
 
 fn run_loop(
@@ -549,6 +646,7 @@ fn run_loop(
     mut rec: Option<&mut Recorder>,
     interrupt: &AtomicBool,
     progress: bool,
+    checkpoint: Option<(&Path, u64)>,
 ) -> Result<(Outcome, f64, f64, f64), HoopError> {
     let unit = sim.unit();
     let every = |interval: f64| ((interval / unit).round() as u64).max(1);
@@ -608,6 +706,9 @@ fn run_loop(
             if s.is_multiple_of(flush_every) || last_flush.elapsed() > Duration::from_secs(2) {
                 r.flush()?;
                 last_flush = Instant::now();
+                if let Some((path, hash)) = checkpoint {
+                    write_checkpoint(sim, path, hash)?;
+                }
             }
         }
         if progress && bar.is_none() && start.elapsed() > Duration::from_secs(1) {
@@ -635,6 +736,11 @@ fn run_loop(
     }
     if rec.is_none() {
         (residual, scale) = sim.energy_check();
+    }
+    if let Some((path, hash)) = checkpoint
+        && !matches!(outcome, Outcome::Diverged(_))
+    {
+        write_checkpoint(sim, path, hash)?;
     }
     Ok((outcome, residual, scale, start.elapsed().as_secs_f64()))
 }

@@ -38,7 +38,7 @@ pub struct Configuration {
 impl TrussGeometry {
     /// Shear sense of cell k (0-based).
     pub fn sigma(&self, k: usize) -> f64 {
-        if k % 2 == 0 { -1.0 } else { 1.0 }
+        if k.is_multiple_of(2) { -1.0 } else { 1.0 }
     }
 
     /// Unit direction of cell k in the x-y plane.

@@ -1,7 +1,6 @@
 //! Pins: eliminated pins with prescribed motion (the M_fp coupling), and penalty pins.
 
 use super::common::*;
-use hoopsim::solver::NetBackend;
 
 /// The eliminated-pin solve honours the coupling block: for random forces and random
 /// prescribed accelerations, the accelerations returned satisfy the free rows of the full
@@ -67,6 +66,7 @@ fn eliminated_pins_solve_the_free_rows_exactly() {
 /// exactly on x0 + v t (to rounding of the accumulated updates, 1e-12 m over the run).
 #[test]
 fn prescribed_linear_motion_carries_cable_rigidly() {
+    use hoopsim::solver::NetBackend;
     use hoopsim::solver::cpu::CpuBackend;
     let v = [0.3, -0.2, 0.5];
     let text = format!(
@@ -104,7 +104,7 @@ motion = {{ type = "linear", velocity = [{}, {}, {}] }}
     let v0: Vec<[f64; 3]> = (0..model.n_slots)
         .map(|s| if s < model.n_nodes { v } else { [0.0; 3] })
         .collect();
-    b.set_state(&model.q0, &v0);
+    b.set_state(&model.q0, &v0, 0.0, 0);
     b.advance(prep.steps).unwrap();
     let t = b.time();
     let worst = b

@@ -1,0 +1,264 @@
+//! State files: the folded initial state of an antenna and checkpoints of any run, in one
+//! binary format, so a run resumed from a checkpoint continues bit for bit where it stopped.
+//!
+//! Layout (little endian): magic `HOOPSIM-STATE` + u32 version, u64 FNV-1a hash of the
+//! scenario text, time, counts, then f64 arrays. NaN encodes "none" in optional times.
+
+use crate::antenna::schedule::TrussEnergy;
+use crate::truss::dynamics::TrussState;
+use std::io::{Read, Write};
+use std::path::Path;
+
+const MAGIC: &[u8; 13] = b"HOOPSIM-STATE";
+const VERSION: u32 = 1;
+
+/// Host-side antenna state at a macro-step boundary.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrussSnapshot {
+    /// Truss state.
+    pub state: TrussState,
+    /// When the motor started.
+    pub motor_started: Option<f64>,
+    /// Truss energy flows.
+    pub energy: TrussEnergy,
+    /// Macro steps taken.
+    pub macro_steps: u64,
+}
+
+/// Everything needed to continue a run exactly.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimState {
+    /// FNV-1a hash of the scenario text the state belongs to.
+    pub scenario_hash: u64,
+    /// Simulated time [s].
+    pub time: f64,
+    /// Net substeps taken.
+    pub net_steps: u64,
+    /// Net slot values.
+    pub q: Vec<[f64; 3]>,
+    /// Net slot rates.
+    pub v: Vec<[f64; 3]>,
+    /// Net work of loads and dissipation [J].
+    pub net_accumulators: (f64, f64),
+    /// The run's starting energy E0 [J], so a resumed run reports the same balance.
+    pub energy_reference: f64,
+    /// The truss side, for antenna scenarios.
+    pub truss: Option<TrussSnapshot>,
+}
+
+/// FNV-1a hash of scenario text.
+pub fn scenario_hash(text: &str) -> u64 {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for b in text.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    h
+}
+
+fn opt(x: Option<f64>) -> f64 {
+    x.unwrap_or(f64::NAN)
+}
+fn unopt(x: f64) -> Option<f64> {
+    if x.is_nan() { None } else { Some(x) }
+}
+
+struct Writer(Vec<u8>);
+impl Writer {
+    fn f(&mut self, x: f64) {
+        self.0.extend_from_slice(&x.to_le_bytes());
+    }
+    fn u(&mut self, x: u64) {
+        self.0.extend_from_slice(&x.to_le_bytes());
+    }
+    fn vecs(&mut self, v: &[[f64; 3]]) {
+        self.u(v.len() as u64);
+        for x in v.iter().flatten() {
+            self.f(*x);
+        }
+    }
+    fn list(&mut self, v: &[f64]) {
+        self.u(v.len() as u64);
+        for x in v {
+            self.f(*x);
+        }
+    }
+}
+
+struct Reader<'a> {
+    b: &'a [u8],
+    at: usize,
+}
+impl Reader<'_> {
+    fn take(&mut self, n: usize) -> Result<&[u8], String> {
+        let s = self
+            .b
+            .get(self.at..self.at + n)
+            .ok_or("state file is truncated")?;
+        self.at += n;
+        Ok(s)
+    }
+    fn f(&mut self) -> Result<f64, String> {
+        Ok(f64::from_le_bytes(
+            self.take(8)?.try_into().expect("8 bytes"),
+        ))
+    }
+    fn u(&mut self) -> Result<u64, String> {
+        Ok(u64::from_le_bytes(
+            self.take(8)?.try_into().expect("8 bytes"),
+        ))
+    }
+    fn len(&mut self, max: usize) -> Result<usize, String> {
+        let n = self.u()? as usize;
+        if n > max {
+            return Err(format!(
+                "state file claims {n} entries, more than the file holds"
+            ));
+        }
+        Ok(n)
+    }
+    fn vecs(&mut self) -> Result<Vec<[f64; 3]>, String> {
+        let n = self.len(self.b.len() / 24)?;
+        (0..n)
+            .map(|_| Ok([self.f()?, self.f()?, self.f()?]))
+            .collect()
+    }
+    fn list(&mut self) -> Result<Vec<f64>, String> {
+        let n = self.len(self.b.len() / 8)?;
+        (0..n).map(|_| self.f()).collect()
+    }
+}
+
+impl SimState {
+    /// Serialises the state.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut w = Writer(Vec::new());
+        w.0.extend_from_slice(MAGIC);
+        w.0.extend_from_slice(&VERSION.to_le_bytes());
+        w.u(self.scenario_hash);
+        w.f(self.time);
+        w.u(self.net_steps);
+        w.vecs(&self.q);
+        w.vecs(&self.v);
+        w.f(self.net_accumulators.0);
+        w.f(self.net_accumulators.1);
+        w.f(self.energy_reference);
+        match &self.truss {
+            None => w.u(0),
+            Some(t) => {
+                w.u(1);
+                w.list(&t.state.theta);
+                w.list(&t.state.theta_dot);
+                w.list(
+                    &t.state
+                        .latched
+                        .iter()
+                        .map(|l| if *l { 1.0 } else { 0.0 })
+                        .collect::<Vec<_>>(),
+                );
+                w.list(
+                    &t.state
+                        .lock_time
+                        .iter()
+                        .map(|x| opt(*x))
+                        .collect::<Vec<_>>(),
+                );
+                w.list(&t.state.base);
+                w.list(&t.state.base_vel);
+                w.f(opt(t.motor_started));
+                w.f(t.energy.work_springs);
+                w.f(t.energy.work_cable);
+                w.f(t.energy.dissipated);
+                w.u(t.macro_steps);
+            }
+        }
+        w.0
+    }
+
+    /// Parses a state.
+    pub fn from_bytes(b: &[u8]) -> Result<SimState, String> {
+        if b.len() < 17 || &b[..13] != MAGIC {
+            return Err("not a hoopsim state file (bad magic)".into());
+        }
+        let version = u32::from_le_bytes(b[13..17].try_into().expect("4 bytes"));
+        if version != VERSION {
+            return Err(format!(
+                "state file version {version}; this hoopsim reads version {VERSION}"
+            ));
+        }
+        let mut r = Reader { b, at: 17 };
+        let scenario_hash = r.u()?;
+        let time = r.f()?;
+        let net_steps = r.u()?;
+        let q = r.vecs()?;
+        let v = r.vecs()?;
+        let net_accumulators = (r.f()?, r.f()?);
+        let energy_reference = r.f()?;
+        let truss = match r.u()? {
+            0 => None,
+            1 => {
+                let theta = r.list()?;
+                let theta_dot = r.list()?;
+                let latched = r.list()?.iter().map(|x| *x != 0.0).collect();
+                let lock_time = r.list()?.into_iter().map(unopt).collect();
+                let base = r.list()?;
+                let base_vel = r.list()?;
+                let three = |v: Vec<f64>| -> Result<[f64; 3], String> {
+                    v.try_into().map_err(|_| "bad root vector".to_string())
+                };
+                let state = TrussState {
+                    theta,
+                    theta_dot,
+                    latched,
+                    lock_time,
+                    base: three(base)?,
+                    base_vel: three(base_vel)?,
+                };
+                let motor_started = unopt(r.f()?);
+                let energy = TrussEnergy {
+                    work_springs: r.f()?,
+                    work_cable: r.f()?,
+                    dissipated: r.f()?,
+                };
+                let macro_steps = r.u()?;
+                Some(TrussSnapshot {
+                    state,
+                    motor_started,
+                    energy,
+                    macro_steps,
+                })
+            }
+            k => return Err(format!("state file: unknown section tag {k}")),
+        };
+        Ok(SimState {
+            scenario_hash,
+            time,
+            net_steps,
+            q,
+            v,
+            net_accumulators,
+            energy_reference,
+            truss,
+        })
+    }
+
+    /// Writes the state atomically (temporary file, then rename).
+    pub fn write(&self, path: &Path) -> std::io::Result<()> {
+        let tmp = path.with_extension("tmp");
+        {
+            let mut f = std::fs::File::create(&tmp)?;
+            f.write_all(&self.to_bytes())?;
+            f.sync_all()?;
+        }
+        std::fs::rename(tmp, path)
+    }
+
+    /// Reads a state file.
+    pub fn read(path: &Path) -> Result<SimState, String> {
+        let mut b = Vec::new();
+        std::fs::File::open(path)
+            .and_then(|mut f| f.read_to_end(&mut b))
+            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        SimState::from_bytes(&b)
+    }
+}

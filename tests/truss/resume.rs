@@ -1,0 +1,105 @@
+//! State files: a run checkpointed half way and resumed ends bit for bit where the
+//! uninterrupted run ends, for the antenna (fold + truss + net) and a plain cable; the
+//! fold result saved to a file and reused gives the same run as an internal fold.
+
+use super::common::*;
+use hoopsim::solver::run::{Overrides, Prepared, RunOptions, execute_with};
+use hoopsim::state::SimState;
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+
+fn tmp(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("hoopsim-resume-{}-{name}", std::process::id()))
+}
+
+/// Runs `text` until `until`, from `resume`, writing a checkpoint; returns the checkpoint.
+fn run_to(
+    text: &str,
+    until: f64,
+    resume: Option<SimState>,
+    fold_cache: Option<PathBuf>,
+    name: &str,
+) -> SimState {
+    let prep = Prepared::from_text(
+        text,
+        &Overrides {
+            until: Some(until),
+            ..Overrides::default()
+        },
+    )
+    .unwrap();
+    let mut b = prep.cpu_backend().unwrap();
+    let path = tmp(name);
+    let opts = RunOptions {
+        resume,
+        checkpoint: Some(path.clone()),
+        fold_cache,
+    };
+    execute_with(
+        &prep,
+        b.as_mut(),
+        None,
+        &AtomicBool::new(false),
+        false,
+        &opts,
+    )
+    .unwrap();
+    let st = SimState::read(&path).unwrap();
+    let _ = std::fs::remove_file(path);
+    st
+}
+
+#[test]
+fn checkpoint_and_resume_continue_exactly() {
+    // The duration is overridden, so the scenario text (and its hash) is the same in all runs.
+    for (scenario, t_end) in [("jiang2020.toml", 1.0), ("taut_string.toml", 0.02)] {
+        let text = scenario_text(scenario);
+        let whole = run_to(&text, t_end, None, None, "whole");
+        let half = run_to(&text, t_end / 2.0, None, None, "half");
+        assert!(half.time < whole.time && half.time > 0.0);
+        let resumed = run_to(&text, t_end, Some(half), None, "resumed");
+        assert_eq!(
+            resumed, whole,
+            "{scenario}: resumed run differs from the uninterrupted one"
+        );
+        assert!(
+            whole
+                .q
+                .iter()
+                .zip(&SimState::from_bytes(&whole.to_bytes()).unwrap().q)
+                .all(|(a, b)| a == b)
+        );
+    }
+}
+
+#[test]
+fn fold_cache_is_reused_and_equivalent() {
+    let text = scenario_text("jiang2020.toml");
+    let cache = tmp("fold.state");
+    let _ = std::fs::remove_file(&cache);
+    let fresh = run_to(&text, 0.3, None, Some(cache.clone()), "fresh");
+    assert!(cache.exists(), "the fold cache is written");
+    let cached = SimState::read(&cache).unwrap();
+    assert_eq!(cached.time, 0.0);
+    assert!(
+        cached
+            .truss
+            .as_ref()
+            .unwrap()
+            .state
+            .theta
+            .iter()
+            .all(|&t| (t - 0.04908738521234052).abs() < 1e-15)
+    );
+    let reused = run_to(&text, 0.3, None, Some(cache.clone()), "reused");
+    assert_eq!(fresh, reused);
+    // A different scenario text does not reuse it (the hash differs): the run folds anew
+    // and overwrites the cache with its own fold.
+    let other = text.replace("tension_tie = 0.5", "tension_tie = 0.6");
+    run_to(&other, 0.3, None, Some(cache.clone()), "other");
+    assert_ne!(
+        SimState::read(&cache).unwrap().scenario_hash,
+        cached.scenario_hash
+    );
+    let _ = std::fs::remove_file(cache);
+}
