@@ -35,6 +35,9 @@ pub enum HoopError {
     /// The backend could not be set up.
     #[error("backend: {0}")]
     Backend(String),
+    /// The GPU backend could not be set up (no adapter, unsupported model, GPU error).
+    #[error("{0}")]
+    Gpu(#[from] crate::gpu::GpuError),
 }
 
 impl HoopError {
@@ -42,6 +45,8 @@ impl HoopError {
     pub fn exit_code(&self) -> i32 {
         match self {
             HoopError::Scenario(_) => EXIT_INVALID_INPUT,
+            HoopError::Gpu(crate::gpu::GpuError::NoAdapter(_)) => EXIT_NO_GPU,
+            HoopError::Gpu(crate::gpu::GpuError::Unsupported(_)) => EXIT_INVALID_INPUT,
             _ => EXIT_FAILURE,
         }
     }

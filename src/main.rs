@@ -1,9 +1,10 @@
 //! hoopsim command line: a thin client of the library.
 
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Parser, Subcommand};
 use hoopsim::error::{EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_OK, HoopError};
 use hoopsim::scenario::ScenarioError;
 use hoopsim::solver::run::{Outcome, Overrides, Prepared, RunOptions, execute_with};
+use hoopsim::solver::select::BackendChoice;
 use hoopsim::state::SimState;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -16,13 +17,6 @@ static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 struct Cli {
     #[command(subcommand)]
     command: Command,
-}
-
-/// Net backends the CLI can select.
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum BackendChoice {
-    /// The CPU reference integrator.
-    Cpu,
 }
 
 #[derive(Subcommand)]
@@ -43,8 +37,9 @@ enum Command {
         /// Accept a dt above the stable bound.
         #[arg(long)]
         force_dt: bool,
-        /// Net backend.
-        #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
+        /// Net backend: auto takes the GPU when an adapter exists and the model is
+        /// supported (lumped mass), else the CPU, and says so on one line.
+        #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
         backend: BackendChoice,
         /// Worker threads (0 = all cores) instead of simulation.threads.
         #[arg(long)]
@@ -86,6 +81,9 @@ enum Command {
     },
     /// Measure element-steps per second on straight cables.
     Bench(hoopsim::bench::BenchArgs),
+    /// List every GPU adapter (name, backend, type, key limits, f64 support) and the one
+    /// `--backend auto` picks.
+    Info,
 }
 
 fn main() {
@@ -108,7 +106,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             until,
             dt,
             force_dt,
-            backend: _,
+            backend,
             threads,
             no_record,
             resume,
@@ -143,7 +141,11 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 })?;
             }
             let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
-            let mut backend = prep.cpu_backend()?;
+            let selected = prep.backend(backend)?;
+            if let Some(note) = &selected.note {
+                eprintln!("{note}");
+            }
+            let mut backend = selected.backend;
             eprintln!(
                 "hoopsim: {} elements, dt = {:.4e} s ({} steps), backend {}",
                 prep.model.elements.len(),
@@ -248,6 +250,10 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 start.elapsed().as_secs_f64(),
                 out.display()
             );
+            Ok(EXIT_OK)
+        }
+        Command::Info => {
+            print!("{}", hoopsim::gpu::context::info_report());
             Ok(EXIT_OK)
         }
         Command::Bench(args) => {

@@ -3,5 +3,6 @@
 pub mod backend;
 pub mod cpu;
 pub mod run;
+pub mod select;
 
 pub use backend::{Divergence, Energies, GroupStats, NetBackend};

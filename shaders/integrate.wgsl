@@ -1,0 +1,123 @@
+// Integration update for the lumped (diagonal) mass: one invocation per slot.
+// Adds the penalty pin and anchor forces, then symplectic Euler
+//   v += dt (f / m - alpha v);   q += dt v
+// with q held as a two-float (q_hi + q_lo) so that increments below the f32 resolution of
+// q are not lost over long horizons. Fixed pins take their prescribed value and rate at
+// t_{n+1}. In MODE_EVAL only the acceleration is written (energies, diagnostics).
+// Prefixed by the generated prelude (src/gpu/layout.rs). Twin: src/gpu/integrate.rs.
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> slots: array<SlotInfo>;
+@group(0) @binding(2) var<storage, read> pins: array<PinInfo>;
+@group(0) @binding(3) var<storage, read> pin_table: array<PinTarget>;
+@group(0) @binding(4) var<storage, read> anchors: array<AnchorInfo>;
+@group(0) @binding(5) var<storage, read> anchor_tg: array<AnchorTarget>;
+@group(0) @binding(6) var<storage, read> f: array<f32>;
+@group(0) @binding(7) var<storage, read_write> q_hi: array<f32>;
+@group(0) @binding(8) var<storage, read_write> q_lo: array<f32>;
+@group(0) @binding(9) var<storage, read_write> v: array<f32>;
+@group(0) @binding(10) var<storage, read_write> accel: array<f32>;
+@group(0) @binding(11) var<storage, read_write> slot_diss: array<vec2<f32>>;
+@group(0) @binding(12) var<storage, read_write> anchor_acc: array<f32>;
+@group(1) @binding(0) var<uniform> step: StepRec;
+
+// Fast two-sum of (hi, lo) + d, renormalised so |lo| <= ulp(hi) / 2.
+fn two_float_add(hi: f32, lo: f32, d: f32) -> vec2<f32> {
+    let s = hi + d;
+    let bp = s - hi;
+    let err = (hi - (s - bp)) + (d - bp);
+    let lo2 = lo + err;
+    let h = s + lo2;
+    return vec2<f32>(h, lo2 - (h - s));
+}
+
+fn pin_row(p: u32) -> u32 {
+    if pins[p].moving != 0u {
+        return step.local * params.n_pins + p;
+    }
+    return p;
+}
+
+@compute @workgroup_size(WG)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let s = gid.x + gid.y * nwg.x * WG;
+    if s >= params.n_slots {
+        return;
+    }
+    let info = slots[s];
+    let qh = vec3<f32>(q_hi[3u * s], q_hi[3u * s + 1u], q_hi[3u * s + 2u]);
+    let ql = vec3<f32>(q_lo[3u * s], q_lo[3u * s + 1u], q_lo[3u * s + 2u]);
+    let vel = vec3<f32>(v[3u * s], v[3u * s + 1u], v[3u * s + 2u]);
+    var force = vec3<f32>(f[3u * s], f[3u * s + 1u], f[3u * s + 2u]);
+    var pen_power = 0.0;
+    var fixed = false;
+    var fixed_target: PinTarget;
+    if info.pin != NONE {
+        let pin = pins[info.pin];
+        let tg = pin_table[pin_row(info.pin)];
+        if pin.mode == PIN_FIXED {
+            fixed = true;
+            fixed_target = tg;
+        } else {
+            for (var c = 0u; c < 3u; c++) {
+                let rel_v = tg.xd[c] - vel[c];
+                let fc = pin.stiffness * ((tg.x_hi[c] - qh[c]) + (tg.x_lo[c] - ql[c])) + pin.damping * rel_v;
+                force[c] += fc;
+                pen_power += pin.damping * rel_v * rel_v;
+            }
+        }
+    }
+    if info.anchor != NONE {
+        let an = anchors[info.anchor];
+        let tg = anchor_tg[info.anchor];
+        let adt = params.anchor_dt0 + f32(step.local) * params.dt;
+        var fa = vec3<f32>(0.0);
+        for (var c = 0u; c < 3u; c++) {
+            let rel_v = tg.pv[c] - vel[c];
+            let d = (tg.p_hi[c] - qh[c]) + (tg.p_lo[c] - ql[c]) + tg.pv[c] * adt;
+            fa[c] = an.stiffness * d + an.damping * rel_v;
+            pen_power += an.damping * rel_v * rel_v;
+        }
+        force += fa;
+        if step.mode == MODE_STEP {
+            let b = 6u * info.anchor;
+            for (var c = 0u; c < 3u; c++) {
+                let r = kahan_add(vec2<f32>(anchor_acc[b + c], anchor_acc[b + 3u + c]), fa[c]);
+                anchor_acc[b + c] = r.x;
+                anchor_acc[b + 3u + c] = r.y;
+            }
+        }
+    }
+    let a = force * info.inv_mass;
+    if step.mode != MODE_STEP {
+        if fixed {
+            accel[3u * s] = 0.0;
+            accel[3u * s + 1u] = 0.0;
+            accel[3u * s + 2u] = 0.0;
+        } else {
+            accel[3u * s] = a.x;
+            accel[3u * s + 1u] = a.y;
+            accel[3u * s + 2u] = a.z;
+        }
+        return;
+    }
+    let damp_power = params.alpha * info.mass * (vel.x * vel.x + vel.y * vel.y + vel.z * vel.z) + pen_power;
+    if damp_power != 0.0 {
+        slot_diss[s] = kahan_add(slot_diss[s], damp_power * params.dt);
+    }
+    if fixed {
+        for (var c = 0u; c < 3u; c++) {
+            q_hi[3u * s + c] = fixed_target.x_hi[c];
+            q_lo[3u * s + c] = fixed_target.x_lo[c];
+            v[3u * s + c] = fixed_target.xd[c];
+        }
+        return;
+    }
+    for (var c = 0u; c < 3u; c++) {
+        let vn = vel[c] + params.dt * (a[c] - params.alpha * vel[c]);
+        let qn = two_float_add(qh[c], ql[c], params.dt * vn);
+        v[3u * s + c] = vn;
+        q_hi[3u * s + c] = qn.x;
+        q_lo[3u * s + c] = qn.y;
+    }
+}

@@ -1,0 +1,781 @@
+//! `GpuBackend`: the net integrator on the GPU, implementing [`NetBackend`].
+//!
+//! Pipelines, buffers and bind groups are built once in [`GpuBackend::new`]. Each
+//! `advance` records its K substeps (element forces, gather, integration: three to six
+//! dispatches each) and the per-macro-step reductions into one command buffer and one
+//! submission, then reads back only the reduction results (segment sums, anchor force
+//! sums). Full state comes back only when `state`, `positions` or `slot` is called.
+//!
+//! A divergence is detected per element inside the substeps (the CPU backend's test) and
+//! reported at the end of the submission; the backend then restores the state saved at
+//! the start of the submission and replays up to the failing substep, so it stops in the
+//! same state, at the same step, naming the same element as the CPU backend.
+
+use super::buffers::{GpuArray, Staging, StepUniform, take};
+use super::context::{GpuContext, GpuError};
+use super::element::{ElementBuffers, ElementKernel};
+use super::gather::{GatherBuffers, GatherKernel};
+use super::integrate::{IntegrateBuffers, IntegrateKernel};
+use super::layout::*;
+use super::net_data::{NetData, split};
+use super::reduce_elements::{ReduceElementBuffers, ReduceElementsKernel};
+use super::reduce_slots::{ReduceSlotBuffers, ReduceSlotsKernel, blocks};
+use crate::net::model::{NetModel, PinMode};
+use crate::solver::backend::{Divergence, Energies, GroupStats, NetBackend};
+
+/// Substeps recorded into one submission at most (longer advances use several).
+pub const MAX_SUBSTEPS_PER_SUBMISSION: u32 = 4096;
+
+/// Every buffer of one net.
+struct Buffers {
+    params: GpuArray<Params>,
+    elems: GpuArray<ElemParams>,
+    q_hi: GpuArray<f32>,
+    q_lo: GpuArray<f32>,
+    v: GpuArray<f32>,
+    f: GpuArray<f32>,
+    accel: GpuArray<f32>,
+    out: GpuArray<ElemOut>,
+    ediss: GpuArray<[f32; 2]>,
+    bad: GpuArray<u32>,
+    slots: GpuArray<SlotInfo>,
+    inc: GpuArray<u32>,
+    grav: GpuArray<f32>,
+    loads: GpuArray<LoadInfo>,
+    work: GpuArray<[f32; 2]>,
+    sdiss: GpuArray<[f32; 2]>,
+    pins: GpuArray<PinInfo>,
+    pin_table: GpuArray<PinTarget>,
+    anchors: GpuArray<AnchorInfo>,
+    anchor_tg: GpuArray<AnchorTarget>,
+    anchor_acc: GpuArray<f32>,
+    segs: GpuArray<ElemSeg>,
+    glist: GpuArray<u32>,
+    eseg_out: GpuArray<ElemSegOut>,
+    sseg_out: GpuArray<SlotSegOut>,
+    snap_hi: GpuArray<f32>,
+    snap_lo: GpuArray<f32>,
+    snap_v: GpuArray<f32>,
+}
+
+struct Kernels {
+    element: ElementKernel,
+    gather: GatherKernel,
+    integrate: IntegrateKernel,
+    reduce_e: ReduceElementsKernel,
+    reduce_s: ReduceSlotsKernel,
+}
+
+struct Groups {
+    element: wgpu::BindGroup,
+    gather: wgpu::BindGroup,
+    integrate: wgpu::BindGroup,
+    reduce_e: wgpu::BindGroup,
+    reduce_s: wgpu::BindGroup,
+}
+
+/// What one reduction read-back holds.
+struct Reduced {
+    eseg: Vec<ElemSegOut>,
+    sseg: Vec<SlotSegOut>,
+    anchor: Vec<f32>,
+}
+
+/// The GPU net integrator (f32, two-float positions, lumped mass).
+pub struct GpuBackend {
+    ctx: GpuContext,
+    model: NetModel,
+    net: NetData,
+    kernels: Kernels,
+    groups: Groups,
+    step: StepUniform,
+    b: Buffers,
+    readback: Staging,
+    download: Staging,
+    cap: u32,
+    max_dim: u32,
+    params: Params,
+    any_moving_pin: bool,
+    dt: f64,
+    t: f64,
+    steps: u64,
+    work_loads: f64,
+    dissipated: f64,
+    anchor_target: Vec<([f64; 3], [f64; 3])>,
+    anchor_t0: f64,
+    anchor_sum: Vec<[f64; 3]>,
+    anchor_count: u64,
+    stats: Vec<GroupStats>,
+    group_counts: Vec<usize>,
+}
+
+fn flat(v: &[[f64; 3]]) -> Vec<f32> {
+    v.iter().flat_map(|x| x.map(|y| y as f32)).collect()
+}
+
+fn split_flat(v: &[[f64; 3]]) -> (Vec<f32>, Vec<f32>) {
+    let mut hi = Vec::with_capacity(3 * v.len());
+    let mut lo = Vec::with_capacity(3 * v.len());
+    for x in v {
+        for &c in x {
+            let (h, l) = split(c);
+            hi.push(h);
+            lo.push(l);
+        }
+    }
+    (hi, lo)
+}
+
+fn pin_target(x: [f64; 3], xd: [f64; 3]) -> PinTarget {
+    let s = x.map(split);
+    PinTarget {
+        x_hi: s.map(|p| p.0),
+        x_lo: s.map(|p| p.1),
+        xd: xd.map(|y| y as f32),
+    }
+}
+
+impl GpuBackend {
+    /// Opens the GPU (the adapter `auto` picks) and uploads the model's initial state.
+    pub fn new(model: &NetModel, dt: f64) -> Result<GpuBackend, GpuError> {
+        let net = NetData::new(model)?;
+        let ctx = GpuContext::new()?;
+        GpuBackend::with_context(ctx, model, net, dt)
+    }
+
+    fn with_context(
+        ctx: GpuContext,
+        model: &NetModel,
+        net: NetData,
+        dt: f64,
+    ) -> Result<GpuBackend, GpuError> {
+        let n = model.n_slots;
+        let ne = net.elems.len();
+        let largest = (ne * std::mem::size_of::<ElemOut>()).max(n * 12) as u64;
+        if largest > ctx.limits.max_storage_buffer_binding_size as u64 {
+            return Err(GpuError::Unsupported(format!(
+                "the net needs a {largest}-byte storage buffer; the adapter allows {}",
+                ctx.limits.max_storage_buffer_binding_size
+            )));
+        }
+        let cap = MAX_SUBSTEPS_PER_SUBMISSION;
+        let mut records: Vec<StepRec> = (0..cap)
+            .map(|k| StepRec {
+                local: k,
+                mode: MODE_STEP,
+                ..Default::default()
+            })
+            .collect();
+        records.push(StepRec {
+            local: 0,
+            mode: MODE_EVAL,
+            ..Default::default()
+        });
+        records.push(StepRec {
+            local: 0,
+            mode: MODE_CONSUME,
+            ..Default::default()
+        });
+        let step = StepUniform::new(&ctx, &records);
+        let present = [0, 1, 2, 3].map(|k| net.kinds[k].1 > net.kinds[k].0);
+        let kernels = Kernels {
+            element: ElementKernel::new(&ctx, &step, present)?,
+            gather: GatherKernel::new(&ctx, &step)?,
+            integrate: IntegrateKernel::new(&ctx, &step)?,
+            reduce_e: ReduceElementsKernel::new(&ctx, &step)?,
+            reduce_s: ReduceSlotsKernel::new(&ctx, &step)?,
+        };
+        let params = Params {
+            n_elements: ne as u32,
+            n_slots: n as u32,
+            n_pins: model.pins.len() as u32,
+            n_anchors: model.anchors.len() as u32,
+            dt: dt as f32,
+            alpha: model.mass_damping as f32,
+            half_dt: (0.5 * dt) as f32,
+            anchor_dt0: 0.0,
+            kind_begin: Vec4U(net.kinds.map(|k| k.0)),
+            kind_end: Vec4U(net.kinds.map(|k| k.1)),
+        };
+        let any_moving_pin = net.pins.iter().any(|p| p.moving != 0);
+        let table_rows = if any_moving_pin { cap as usize } else { 1 };
+        let mut table = vec![PinTarget::default(); model.pins.len() * table_rows];
+        for (i, p) in model.pins.iter().enumerate() {
+            let (x, xd, _) = p.target(0.0);
+            table[i] = pin_target(x, xd);
+        }
+        let (q_hi, q_lo) = split_flat(&model.q0);
+        let z3 = vec![0.0f32; 3 * n];
+        let anchors0: Vec<AnchorTarget> = model
+            .anchors
+            .iter()
+            .map(|a| {
+                let t = pin_target(model.q0[a.slot as usize], [0.0; 3]);
+                AnchorTarget {
+                    p_hi: t.x_hi,
+                    p_lo: t.x_lo,
+                    pv: [0.0; 3],
+                }
+            })
+            .collect();
+        let loads: Vec<LoadInfo> = net.loads.iter().map(|l| l.1).collect();
+        let c = &ctx;
+        let b = Buffers {
+            params: GpuArray::new(c, "params", &[params], true),
+            elems: GpuArray::new(c, "element params", &net.elems, false),
+            q_hi: GpuArray::new(c, "q hi", &q_hi, false),
+            q_lo: GpuArray::new(c, "q lo", &q_lo, false),
+            v: GpuArray::new(c, "v", &z3, false),
+            f: GpuArray::new(c, "slot forces", &z3, false),
+            accel: GpuArray::new(c, "accelerations", &z3, false),
+            out: GpuArray::new(c, "element outputs", &vec![ElemOut::default(); ne], false),
+            ediss: GpuArray::new(c, "element dissipation", &vec![[0.0f32; 2]; ne], false),
+            bad: GpuArray::new(c, "element failure", &vec![NONE; ne], false),
+            slots: GpuArray::new(c, "slot info", &net.slots, false),
+            inc: GpuArray::new(c, "incidence", &net.inc, false),
+            grav: GpuArray::new(c, "gravity load", &net.gravity, false),
+            loads: GpuArray::new(c, "point loads", &loads, false),
+            work: GpuArray::new(c, "load work", &vec![[0.0f32; 2]; n], false),
+            sdiss: GpuArray::new(c, "slot dissipation", &vec![[0.0f32; 2]; n], false),
+            pins: GpuArray::new(c, "pins", &net.pins, false),
+            pin_table: GpuArray::new(c, "pin targets", &table, false),
+            anchors: GpuArray::new(c, "anchors", &net.anchors, false),
+            anchor_tg: GpuArray::new(c, "anchor targets", &anchors0, false),
+            anchor_acc: GpuArray::new(
+                c,
+                "anchor force sums",
+                &vec![0.0f32; 6 * model.anchors.len()],
+                false,
+            ),
+            segs: GpuArray::new(c, "element segments", &net.segs, false),
+            glist: GpuArray::new(c, "group element list", &net.glist, false),
+            eseg_out: GpuArray::new(
+                c,
+                "element segment sums",
+                &vec![ElemSegOut::default(); net.segs.len()],
+                false,
+            ),
+            sseg_out: GpuArray::new(
+                c,
+                "slot block sums",
+                &vec![SlotSegOut::default(); blocks(n)],
+                false,
+            ),
+            snap_hi: GpuArray::new(c, "snapshot q hi", &z3, false),
+            snap_lo: GpuArray::new(c, "snapshot q lo", &z3, false),
+            snap_v: GpuArray::new(c, "snapshot v", &z3, false),
+        };
+        let groups = ctx.checked("bind groups", || Groups {
+            element: kernels.element.bind(
+                c,
+                &ElementBuffers {
+                    params: &b.params,
+                    elems: &b.elems,
+                    q: &b.q_hi,
+                    v: &b.v,
+                    out: &b.out,
+                    diss: &b.ediss,
+                    bad: &b.bad,
+                },
+            ),
+            gather: kernels.gather.bind(
+                c,
+                &GatherBuffers {
+                    params: &b.params,
+                    slots: &b.slots,
+                    inc: &b.inc,
+                    out: &b.out,
+                    grav: &b.grav,
+                    loads: &b.loads,
+                    v: &b.v,
+                    f: &b.f,
+                    work: &b.work,
+                },
+            ),
+            integrate: kernels.integrate.bind(
+                c,
+                &IntegrateBuffers {
+                    params: &b.params,
+                    slots: &b.slots,
+                    pins: &b.pins,
+                    pin_table: &b.pin_table,
+                    anchors: &b.anchors,
+                    anchor_tg: &b.anchor_tg,
+                    f: &b.f,
+                    q_hi: &b.q_hi,
+                    q_lo: &b.q_lo,
+                    v: &b.v,
+                    accel: &b.accel,
+                    diss: &b.sdiss,
+                    anchor_acc: &b.anchor_acc,
+                },
+            ),
+            reduce_e: kernels.reduce_e.bind(
+                c,
+                &ReduceElementBuffers {
+                    segs: &b.segs,
+                    glist: &b.glist,
+                    out: &b.out,
+                    diss: &b.ediss,
+                    bad: &b.bad,
+                    seg_out: &b.eseg_out,
+                },
+            ),
+            reduce_s: kernels.reduce_s.bind(
+                c,
+                &ReduceSlotBuffers {
+                    params: &b.params,
+                    slots: &b.slots,
+                    pins: &b.pins,
+                    pin_table: &b.pin_table,
+                    anchors: &b.anchors,
+                    anchor_tg: &b.anchor_tg,
+                    q_hi: &b.q_hi,
+                    q_lo: &b.q_lo,
+                    v: &b.v,
+                    accel: &b.accel,
+                    grav: &b.grav,
+                    diss: &b.sdiss,
+                    work: &b.work,
+                    seg_out: &b.sseg_out,
+                },
+            ),
+        })?;
+        let rb = b.eseg_out.bytes() + b.sseg_out.bytes() + b.anchor_acc.bytes();
+        let readback = Staging::new(c, "reduction read-back", rb);
+        let download = Staging::new(c, "state download", (3 * 12 * n).max(64 * ne) as u64);
+        let mut group_counts = vec![0usize; model.groups.len()];
+        for e in &model.elements {
+            group_counts[e.group as usize] += 1;
+        }
+        let stats = group_counts
+            .iter()
+            .map(|&c| GroupStats {
+                mean: 0.0,
+                max: if c > 0 { 0.0 } else { 0.0 },
+                min: 0.0,
+            })
+            .collect();
+        let max_dim = ctx.limits.max_compute_workgroups_per_dimension;
+        Ok(GpuBackend {
+            anchor_target: model
+                .anchors
+                .iter()
+                .map(|a| (model.q0[a.slot as usize], [0.0; 3]))
+                .collect(),
+            anchor_sum: vec![[0.0; 3]; model.anchors.len()],
+            model: model.clone(),
+            ctx,
+            net,
+            kernels,
+            groups,
+            step,
+            b,
+            readback,
+            download,
+            cap,
+            max_dim,
+            params,
+            any_moving_pin,
+            dt,
+            t: 0.0,
+            steps: 0,
+            work_loads: 0.0,
+            dissipated: 0.0,
+            anchor_t0: 0.0,
+            anchor_count: 0,
+            stats,
+            group_counts,
+        })
+    }
+
+    /// The adapter in use.
+    pub fn adapter(&self) -> String {
+        self.ctx.adapter_name()
+    }
+
+    /// Time at local substep j of the next submission (the CPU backend's clock).
+    fn t_at(&self, j: u64) -> f64 {
+        if j == 0 {
+            self.t
+        } else {
+            (self.steps + j) as f64 * self.dt
+        }
+    }
+
+    /// Writes what depends on the clock for the next `k` substeps: the anchor time
+    /// origin, the point-load windows and the moving pins' targets.
+    fn upload_clock(&mut self, k: u32) {
+        self.params.anchor_dt0 = (self.t - self.anchor_t0) as f32;
+        self.b.params.write(&self.ctx, 0, &[self.params]);
+        if !self.net.loads.is_empty() {
+            let ks: Vec<u64> = (0..k as u64).collect();
+            let mut loads = Vec::with_capacity(self.net.loads.len());
+            for (i, l) in &self.net.loads {
+                let m = &self.model.loads[*i];
+                let first = ks.partition_point(|&j| self.t_at(j) < m.start) as u32;
+                let end = ks.partition_point(|&j| self.t_at(j) < m.end) as u32;
+                loads.push(LoadInfo {
+                    first,
+                    end: end.max(first),
+                    ..*l
+                });
+            }
+            self.b.loads.write(&self.ctx, 0, &loads);
+        }
+        if self.any_moving_pin {
+            let np = self.model.pins.len();
+            let mut rows = Vec::with_capacity(np * k as usize);
+            for j in 0..k as u64 {
+                for p in &self.model.pins {
+                    let t = match p.mode {
+                        PinMode::Fixed => self.t_at(j + 1),
+                        PinMode::Penalty { .. } => self.t_at(j),
+                    };
+                    let (x, xd, _) = p.target(t);
+                    rows.push(pin_target(x, xd));
+                }
+            }
+            self.b.pin_table.write(&self.ctx, 0, &rows);
+        }
+    }
+
+    fn substep(&self, pass: &mut wgpu::ComputePass<'_>, rec: u32) {
+        let (k, g, s, m) = (&self.kernels, &self.groups, &self.step, self.max_dim);
+        k.element
+            .dispatch(pass, &g.element, s, rec, &self.net.kinds, m);
+        k.gather
+            .dispatch(pass, &g.gather, s, rec, self.params.n_slots, m);
+        k.integrate
+            .dispatch(pass, &g.integrate, s, rec, self.params.n_slots, m);
+    }
+
+    fn reductions(&self, pass: &mut wgpu::ComputePass<'_>, rec: u32) {
+        let (k, g, s, m) = (&self.kernels, &self.groups, &self.step, self.max_dim);
+        k.reduce_e
+            .dispatch(pass, &g.reduce_e, s, rec, self.net.segs.len() as u32, m);
+        k.reduce_s
+            .dispatch(pass, &g.reduce_s, s, rec, self.params.n_slots, m);
+    }
+
+    /// Records the read-back copies of the reductions and submits `enc`.
+    fn submit_and_read(&self, mut enc: wgpu::CommandEncoder) -> Result<Reduced, GpuError> {
+        let b = &self.b;
+        let o1 = b.eseg_out.bytes();
+        let o2 = o1 + b.sseg_out.bytes();
+        b.eseg_out
+            .copy_to(&mut enc, 0..b.eseg_out.len(), &self.readback, 0);
+        b.sseg_out
+            .copy_to(&mut enc, 0..b.sseg_out.len(), &self.readback, o1);
+        b.anchor_acc
+            .copy_to(&mut enc, 0..b.anchor_acc.len(), &self.readback, o2);
+        if !b.anchor_acc.is_empty() {
+            b.anchor_acc.clear(&mut enc);
+        }
+        self.ctx.queue.submit([enc.finish()]);
+        let bytes = self.readback.read(&self.ctx, o2 + b.anchor_acc.bytes())?;
+        Ok(Reduced {
+            eseg: take(&bytes, 0, b.eseg_out.len()),
+            sseg: take(&bytes, o1 as usize, b.sseg_out.len()),
+            anchor: take(&bytes, o2 as usize, b.anchor_acc.len()),
+        })
+    }
+
+    fn encoder(&self, label: &str) -> wgpu::CommandEncoder {
+        self.ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) })
+    }
+
+    /// Group statistics from element segment sums (f64 across segments).
+    fn take_stats(&mut self, eseg: &[ElemSegOut]) {
+        let ng = self.model.groups.len();
+        let mut acc = vec![(0.0f64, f64::NEG_INFINITY, f64::INFINITY); ng];
+        for (s, r) in self.net.segs.iter().zip(eseg) {
+            let a = &mut acc[s.group as usize];
+            a.0 += r.t_sum as f64;
+            a.1 = a.1.max(r.t_max as f64);
+            a.2 = a.2.min(r.t_min as f64);
+        }
+        self.stats = (0..ng)
+            .map(|g| {
+                if self.group_counts[g] == 0 {
+                    GroupStats::default()
+                } else {
+                    GroupStats {
+                        mean: acc[g].0 / self.group_counts[g] as f64,
+                        max: acc[g].1,
+                        min: acc[g].2,
+                    }
+                }
+            })
+            .collect();
+    }
+
+    /// One submission of k <= cap substeps.
+    fn advance_chunk(&mut self, k: u32) -> Result<(), Divergence> {
+        self.upload_clock(k);
+        let mut enc = self.encoder("substeps");
+        self.b.q_hi.copy_into(&mut enc, &self.b.snap_hi);
+        self.b.q_lo.copy_into(&mut enc, &self.b.snap_lo);
+        self.b.v.copy_into(&mut enc, &self.b.snap_v);
+        {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("substeps"),
+                timestamp_writes: None,
+            });
+            for j in 0..k {
+                self.substep(&mut pass, j);
+            }
+            self.reductions(&mut pass, self.cap + 1);
+        }
+        let r = self.submit_and_read(enc).map_err(|e| self.gpu_failure(e))?;
+        let first_bad = r
+            .eseg
+            .iter()
+            .filter(|s| s.bad_step != NONE)
+            .map(|s| (s.bad_step, s.bad_elem))
+            .min();
+        if let Some((local, internal)) = first_bad {
+            return Err(self.replay_to_failure(local, internal));
+        }
+        self.dissipated += r.eseg.iter().map(|s| s.dissipated as f64).sum::<f64>()
+            + r.sseg.iter().map(|s| s.dissipated as f64).sum::<f64>();
+        self.work_loads += r.sseg.iter().map(|s| s.work as f64).sum::<f64>();
+        for (i, sum) in self.anchor_sum.iter_mut().enumerate() {
+            for c in 0..3 {
+                sum[c] += r.anchor[6 * i + c] as f64 - r.anchor[6 * i + 3 + c] as f64;
+            }
+        }
+        self.anchor_count += k as u64;
+        self.take_stats(&r.eseg);
+        self.steps += k as u64;
+        self.t = self.steps as f64 * self.dt;
+        Ok(())
+    }
+
+    fn gpu_failure(&self, e: GpuError) -> Divergence {
+        Divergence {
+            time: self.t,
+            step: self.steps,
+            element: 0,
+            reason: format!("GPU failure: {e}"),
+        }
+    }
+
+    /// Restores the submission's start state, replays `local` substeps and describes the
+    /// failing element exactly as the CPU backend's scan does.
+    fn replay_to_failure(&mut self, local: u32, internal: u32) -> Divergence {
+        let mut enc = self.encoder("restore");
+        self.b.snap_hi.copy_into(&mut enc, &self.b.q_hi);
+        self.b.snap_lo.copy_into(&mut enc, &self.b.q_lo);
+        self.b.snap_v.copy_into(&mut enc, &self.b.v);
+        self.ctx.queue.submit([enc.finish()]);
+        if local > 0
+            && let Err(d) = self.advance_chunk(local)
+        {
+            return d;
+        }
+        let me = self.net.order[internal as usize] as usize;
+        let o = match self
+            .evaluate()
+            .and_then(|_| self.download_out(internal as usize))
+        {
+            Ok(o) => o,
+            Err(e) => return self.gpu_failure(e),
+        };
+        let f0 = o.force[0] as f64 + o.force[3] as f64 + o.force[11] as f64;
+        let en = o.energy as f64;
+        let why = if en.is_finite() && f0.is_finite() {
+            format!("strain energy {en:.3e} J exceeds 50 EA L0 (strain of order 10)")
+        } else {
+            "non-finite force or energy".to_string()
+        };
+        let e = &self.model.elements[me];
+        let cable = self
+            .model
+            .cables
+            .iter()
+            .find(|c| c.elements.contains(&me))
+            .map_or("?", |c| c.name.as_str());
+        let g = &self.model.groups[e.group as usize];
+        Divergence {
+            time: self.t,
+            step: self.steps,
+            element: me,
+            reason: format!(
+                "element {me} (cable \"{cable}\", group \"{}\"): {why}",
+                g.name
+            ),
+        }
+    }
+
+    /// Evaluates forces, accelerations and energies at the current state (no update).
+    fn evaluate(&mut self) -> Result<Reduced, GpuError> {
+        self.upload_clock(1);
+        let mut enc = self.encoder("evaluate");
+        {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("evaluate"),
+                timestamp_writes: None,
+            });
+            self.substep(&mut pass, self.cap);
+            self.reductions(&mut pass, self.cap);
+        }
+        let r = self.submit_and_read(enc)?;
+        // The eval pass does not accumulate reactions; the copy cleared nothing new.
+        self.take_stats(&r.eseg);
+        Ok(r)
+    }
+
+    fn download_f32(
+        &self,
+        arrays: &[(&GpuArray<f32>, std::ops::Range<usize>)],
+    ) -> Result<Vec<Vec<f32>>, GpuError> {
+        let mut enc = self.encoder("download");
+        let mut at = 0u64;
+        let mut spans = Vec::new();
+        for (a, r) in arrays {
+            a.copy_to(&mut enc, r.clone(), &self.download, at);
+            spans.push((at as usize, r.len()));
+            at += 4 * r.len() as u64;
+        }
+        self.ctx.queue.submit([enc.finish()]);
+        let bytes = self.download.read(&self.ctx, at)?;
+        Ok(spans.iter().map(|&(o, n)| take(&bytes, o, n)).collect())
+    }
+
+    fn download_out(&self, i: usize) -> Result<ElemOut, GpuError> {
+        let mut enc = self.encoder("download element");
+        self.b.out.copy_to(&mut enc, i..i + 1, &self.download, 0);
+        self.ctx.queue.submit([enc.finish()]);
+        let bytes = self.download.read(&self.ctx, 64)?;
+        Ok(take::<ElemOut>(&bytes, 0, 1)[0])
+    }
+
+    fn download_state(&self, slots: std::ops::Range<usize>) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+        let r = 3 * slots.start..3 * slots.end;
+        let got = self
+            .download_f32(&[
+                (&self.b.q_hi, r.clone()),
+                (&self.b.q_lo, r.clone()),
+                (&self.b.v, r),
+            ])
+            .unwrap_or_else(|e| panic!("GPU state download failed: {e}"));
+        let n = slots.len();
+        let q = (0..n)
+            .map(|s| [0, 1, 2].map(|c| got[0][3 * s + c] as f64 + got[1][3 * s + c] as f64))
+            .collect();
+        let v = (0..n)
+            .map(|s| [0, 1, 2].map(|c| got[2][3 * s + c] as f64))
+            .collect();
+        (q, v)
+    }
+}
+
+impl NetBackend for GpuBackend {
+    fn advance(&mut self, steps: u64) -> Result<(), Divergence> {
+        let mut left = steps;
+        while left > 0 {
+            let k = left.min(self.cap as u64) as u32;
+            self.advance_chunk(k)?;
+            left -= k as u64;
+        }
+        Ok(())
+    }
+    fn time(&self) -> f64 {
+        self.t
+    }
+    fn steps_taken(&self) -> u64 {
+        self.steps
+    }
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+    fn positions(&self) -> Vec<[f64; 3]> {
+        self.download_state(0..self.model.n_nodes).0
+    }
+    fn slot(&self, slot: usize) -> ([f64; 3], [f64; 3]) {
+        let (q, v) = self.download_state(slot..slot + 1);
+        (q[0], v[0])
+    }
+    fn state(&self) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+        self.download_state(0..self.model.n_slots)
+    }
+    /// Energies at t_n with the synchronised velocity (as the CPU backend reports them).
+    fn energies(&mut self) -> Energies {
+        match self.evaluate() {
+            Ok(r) => Energies {
+                kinetic: r.sseg.iter().map(|s| s.kinetic as f64).sum(),
+                strain: r.eseg.iter().map(|s| s.energy as f64).sum(),
+                gravity: r.sseg.iter().map(|s| s.gravity as f64).sum(),
+                penalty: r.sseg.iter().map(|s| s.penalty as f64).sum(),
+                work_loads: self.work_loads,
+                dissipated: self.dissipated,
+            },
+            Err(e) => panic!("GPU evaluation failed: {e}"),
+        }
+    }
+    fn group_stats(&self) -> Vec<GroupStats> {
+        self.stats.clone()
+    }
+    fn element_tensions(&self) -> Vec<f64> {
+        let ne = self.net.elems.len();
+        let mut enc = self.encoder("download tensions");
+        self.b.out.copy_to(&mut enc, 0..ne, &self.download, 0);
+        self.ctx.queue.submit([enc.finish()]);
+        let bytes = self
+            .download
+            .read(&self.ctx, (64 * ne) as u64)
+            .unwrap_or_else(|e| panic!("GPU download failed: {e}"));
+        let out: Vec<ElemOut> = take(&bytes, 0, ne);
+        let mut t = vec![0.0; ne];
+        for (i, o) in out.iter().enumerate() {
+            t[self.net.order[i] as usize] = o.tension as f64;
+        }
+        t
+    }
+    fn describe(&self) -> String {
+        format!(
+            "gpu f32 (two-float positions), lumped mass, {}",
+            self.adapter()
+        )
+    }
+    fn set_anchor_motion(&mut self, positions: &[[f64; 3]], velocities: &[[f64; 3]]) {
+        let mut tg = Vec::with_capacity(positions.len());
+        for (i, t) in self.anchor_target.iter_mut().enumerate() {
+            *t = (positions[i], velocities[i]);
+            let p = pin_target(positions[i], velocities[i]);
+            tg.push(AnchorTarget {
+                p_hi: p.x_hi,
+                p_lo: p.x_lo,
+                pv: p.xd,
+            });
+        }
+        self.b.anchor_tg.write(&self.ctx, 0, &tg);
+        self.anchor_t0 = self.t;
+    }
+    fn take_anchor_reactions(&mut self) -> Vec<[f64; 3]> {
+        let k = self.anchor_count.max(1) as f64;
+        let out = self.anchor_sum.iter().map(|f| f.map(|x| x / k)).collect();
+        self.anchor_sum.iter_mut().for_each(|f| *f = [0.0; 3]);
+        self.anchor_count = 0;
+        out
+    }
+    fn set_state(&mut self, q: &[[f64; 3]], v: &[[f64; 3]], time: f64, steps: u64) {
+        let (hi, lo) = split_flat(q);
+        self.b.q_hi.write(&self.ctx, 0, &hi);
+        self.b.q_lo.write(&self.ctx, 0, &lo);
+        self.b.v.write(&self.ctx, 0, &flat(v));
+        self.t = time;
+        self.steps = steps;
+        self.anchor_t0 = time;
+    }
+    fn accumulators(&self) -> (f64, f64) {
+        (self.work_loads, self.dissipated)
+    }
+    fn set_accumulators(&mut self, work_loads: f64, dissipated: f64) {
+        self.work_loads = work_loads;
+        self.dissipated = dissipated;
+    }
+}

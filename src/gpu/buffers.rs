@@ -1,0 +1,368 @@
+//! Typed GPU buffers and the small binding helper every kernel uses.
+//!
+//! No raw `wgpu::Buffer` is passed between modules: a [`GpuArray<T>`] knows its element
+//! type and length, and kernels describe their bindings as a list of [`Access`] so bind
+//! group layouts and bind groups are built the same way everywhere.
+
+use super::context::{GpuContext, GpuError};
+use super::layout::StepRec;
+use bytemuck::Pod;
+use std::marker::PhantomData;
+
+/// How a kernel binds a buffer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Access {
+    /// `var<uniform>`.
+    Uniform,
+    /// `var<storage, read>`.
+    Read,
+    /// `var<storage, read_write>`.
+    ReadWrite,
+}
+
+/// A typed buffer of `len` elements of `T` (at least one is allocated: wgpu cannot bind
+/// an empty buffer, so an empty array holds one zeroed padding element).
+pub struct GpuArray<T: Pod> {
+    buffer: wgpu::Buffer,
+    len: usize,
+    _t: PhantomData<T>,
+}
+
+impl<T: Pod> GpuArray<T> {
+    /// Creates the array filled with `data`.
+    pub fn new(ctx: &GpuContext, label: &str, data: &[T], uniform: bool) -> GpuArray<T> {
+        let padded: Vec<T>;
+        let bytes: &[u8] = if data.is_empty() {
+            padded = vec![T::zeroed()];
+            bytemuck::cast_slice(&padded)
+        } else {
+            bytemuck::cast_slice(data)
+        };
+        let usage = wgpu::BufferUsages::COPY_DST
+            | wgpu::BufferUsages::COPY_SRC
+            | if uniform {
+                wgpu::BufferUsages::UNIFORM
+            } else {
+                wgpu::BufferUsages::STORAGE
+            };
+        let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: bytes.len() as u64,
+            usage,
+            mapped_at_creation: true,
+        });
+        buffer
+            .slice(..)
+            .get_mapped_range_mut()
+            .expect("mapped at creation")
+            .slice(..)
+            .copy_from_slice(bytes);
+        buffer.unmap();
+        GpuArray {
+            buffer,
+            len: data.len(),
+            _t: PhantomData,
+        }
+    }
+
+    /// Number of elements (0 for a padded empty array).
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether the array holds no element.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Size in bytes of the elements (not the padding).
+    pub fn bytes(&self) -> u64 {
+        (self.len * std::mem::size_of::<T>()) as u64
+    }
+
+    /// Overwrites elements from `offset` on (queued before the next submission).
+    pub fn write(&self, ctx: &GpuContext, offset: usize, data: &[T]) {
+        if !data.is_empty() {
+            let at = (offset * std::mem::size_of::<T>()) as u64;
+            ctx.queue
+                .write_buffer(&self.buffer, at, bytemuck::cast_slice(data));
+        }
+    }
+
+    /// The binding resource (whole buffer).
+    pub fn binding(&self) -> wgpu::BindingResource<'_> {
+        self.buffer.as_entire_binding()
+    }
+
+    /// Records a copy of elements `range` into `dst` at byte `dst_offset`.
+    pub fn copy_to(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        range: std::ops::Range<usize>,
+        dst: &Staging,
+        dst_offset: u64,
+    ) {
+        let size = std::mem::size_of::<T>() as u64;
+        let n = (range.end - range.start) as u64 * size;
+        if n > 0 {
+            enc.copy_buffer_to_buffer(
+                &self.buffer,
+                range.start as u64 * size,
+                &dst.buffer,
+                dst_offset,
+                n,
+            );
+        }
+    }
+
+    /// Records a whole-array copy into another array of the same type and length.
+    pub fn copy_into(&self, enc: &mut wgpu::CommandEncoder, dst: &GpuArray<T>) {
+        if self.bytes() > 0 {
+            enc.copy_buffer_to_buffer(&self.buffer, 0, &dst.buffer, 0, self.bytes());
+        }
+    }
+
+    /// Records a zero fill of the whole array.
+    pub fn clear(&self, enc: &mut wgpu::CommandEncoder) {
+        enc.clear_buffer(&self.buffer, 0, None);
+    }
+}
+
+/// A mappable read-back buffer.
+pub struct Staging {
+    buffer: wgpu::Buffer,
+    size: u64,
+}
+
+impl Staging {
+    /// A read-back buffer of `size` bytes (rounded up to 4).
+    pub fn new(ctx: &GpuContext, label: &str, size: u64) -> Staging {
+        let size = size.max(4).div_ceil(4) * 4;
+        let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        Staging { buffer, size }
+    }
+
+    /// Size in bytes.
+    pub fn size(&self) -> u64 {
+        self.size
+    }
+
+    /// Waits for the queue and returns the first `len` bytes.
+    pub fn read(&self, ctx: &GpuContext, len: u64) -> Result<Vec<u8>, GpuError> {
+        let len = len.div_ceil(4) * 4;
+        if len == 0 {
+            return Ok(Vec::new());
+        }
+        let slice = self.buffer.slice(..len);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        ctx.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        rx.recv()
+            .map_err(|e| GpuError::Readback(e.to_string()))?
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        let out = slice
+            .get_mapped_range()
+            .map_err(|e| GpuError::Readback(e.to_string()))?
+            .to_vec();
+        self.buffer.unmap();
+        Ok(out)
+    }
+}
+
+/// Reads `T`s out of read-back bytes at a byte offset.
+pub fn take<T: Pod>(bytes: &[u8], offset: usize, n: usize) -> Vec<T> {
+    let size = std::mem::size_of::<T>();
+    bytemuck::pod_collect_to_vec(&bytes[offset..offset + n * size])
+}
+
+/// A bind group layout with binding i = `entries[i]`, visible to compute.
+pub fn layout(ctx: &GpuContext, label: &str, entries: &[Access]) -> wgpu::BindGroupLayout {
+    let e: Vec<wgpu::BindGroupLayoutEntry> = entries
+        .iter()
+        .enumerate()
+        .map(|(i, a)| wgpu::BindGroupLayoutEntry {
+            binding: i as u32,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: match a {
+                    Access::Uniform => wgpu::BufferBindingType::Uniform,
+                    Access::Read => wgpu::BufferBindingType::Storage { read_only: true },
+                    Access::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
+                },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        })
+        .collect();
+    ctx.device
+        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some(label),
+            entries: &e,
+        })
+}
+
+/// A bind group with binding i = `resources[i]`.
+pub fn bind_group(
+    ctx: &GpuContext,
+    label: &str,
+    layout: &wgpu::BindGroupLayout,
+    resources: &[wgpu::BindingResource<'_>],
+) -> wgpu::BindGroup {
+    let e: Vec<wgpu::BindGroupEntry> = resources
+        .iter()
+        .enumerate()
+        .map(|(i, r)| wgpu::BindGroupEntry {
+            binding: i as u32,
+            resource: r.clone(),
+        })
+        .collect();
+    ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(label),
+        layout,
+        entries: &e,
+    })
+}
+
+/// The per-dispatch step records: one uniform buffer of `records` StepRecs, each at the
+/// device's dynamic-offset alignment, bound as group 1 with a dynamic offset.
+pub struct StepUniform {
+    buffer: wgpu::Buffer,
+    /// Layout of group 1 (shared by every kernel's pipeline).
+    pub layout: wgpu::BindGroupLayout,
+    /// The bind group.
+    pub group: wgpu::BindGroup,
+    stride: u64,
+    records: u32,
+}
+
+impl StepUniform {
+    /// Writes `records` once; they never change afterwards.
+    pub fn new(ctx: &GpuContext, records: &[StepRec]) -> StepUniform {
+        let stride = (ctx.limits.min_uniform_buffer_offset_alignment as u64)
+            .max(std::mem::size_of::<StepRec>() as u64);
+        let mut bytes = vec![0u8; stride as usize * records.len()];
+        for (i, r) in records.iter().enumerate() {
+            let at = i * stride as usize;
+            bytes[at..at + std::mem::size_of::<StepRec>()].copy_from_slice(bytemuck::bytes_of(r));
+        }
+        let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("step records"),
+            size: bytes.len() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        ctx.queue.write_buffer(&buffer, 0, &bytes);
+        let layout = ctx
+            .device
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("step record layout"),
+                entries: &[wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: true,
+                        min_binding_size: wgpu::BufferSize::new(
+                            std::mem::size_of::<StepRec>() as u64
+                        ),
+                    },
+                    count: None,
+                }],
+            });
+        let group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("step record group"),
+            layout: &layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: &buffer,
+                    offset: 0,
+                    size: wgpu::BufferSize::new(std::mem::size_of::<StepRec>() as u64),
+                }),
+            }],
+        });
+        StepUniform {
+            buffer,
+            layout,
+            group,
+            stride,
+            records: records.len() as u32,
+        }
+    }
+
+    /// Binds record `i` as group 1.
+    pub fn set(&self, pass: &mut wgpu::ComputePass<'_>, i: u32) {
+        assert!(i < self.records, "step record {i} of {}", self.records);
+        pass.set_bind_group(1, &self.group, &[(i as u64 * self.stride) as u32]);
+    }
+
+    /// Bytes of the records buffer (for memory reports).
+    pub fn size(&self) -> u64 {
+        self.buffer.size()
+    }
+}
+
+/// Workgroup counts (x, y) covering `groups` workgroups within the per-dimension limit;
+/// kernels rebuild the linear index as `gid.x + gid.y * nwg.x * WG`.
+pub fn grid(groups: u32, max_per_dim: u32) -> (u32, u32) {
+    if groups <= max_per_dim {
+        (groups.max(1), 1)
+    } else {
+        let y = groups.div_ceil(max_per_dim);
+        (groups.div_ceil(y), y)
+    }
+}
+
+/// Creates a compute pipeline of `shader` (prelude + shaders/<name>.wgsl) with the given
+/// group layouts and override constants, checked for validation errors.
+pub fn pipeline(
+    ctx: &GpuContext,
+    module: &wgpu::ShaderModule,
+    label: &str,
+    layouts: &[&wgpu::BindGroupLayout],
+    constants: &[(&str, f64)],
+) -> Result<wgpu::ComputePipeline, GpuError> {
+    ctx.checked(label, || {
+        let pl = ctx
+            .device
+            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some(label),
+                bind_group_layouts: &layouts.iter().map(|l| Some(*l)).collect::<Vec<_>>(),
+                immediate_size: 0,
+            });
+        ctx.device
+            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(label),
+                layout: Some(&pl),
+                module,
+                entry_point: Some("main"),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants,
+                    zero_initialize_workgroup_memory: true,
+                },
+                cache: None,
+            })
+    })
+}
+
+/// Compiles one kernel's shader module (runtime bounds checks on), checked.
+pub fn shader_module(ctx: &GpuContext, name: &str) -> Result<wgpu::ShaderModule, GpuError> {
+    let src = super::shaders::source(name);
+    ctx.checked(&format!("shader {name}.wgsl"), || {
+        ctx.device
+            .create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(name),
+                source: wgpu::ShaderSource::Wgsl(src.into()),
+            })
+    })
+}

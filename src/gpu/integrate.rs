@@ -1,0 +1,245 @@
+//! Integration kernel (shaders/integrate.wgsl) for the lumped mass: pipeline, dispatch and
+//! CPU twin.
+//!
+//! Positions are two-floats (hi + lo): with dt ~ 1e-5 s and |q| ~ 15 m, the increment
+//! dt v is near the f32 resolution of q, so plain f32 accumulation loses most of each
+//! increment's low bits every substep; the compensated sum keeps them (about 2^-48
+//! relative), and forces use the rounded hi part only.
+
+use super::buffers::{
+    Access, GpuArray, StepUniform, bind_group, grid, layout, pipeline, shader_module,
+};
+use super::context::{GpuContext, GpuError};
+use super::element::kahan_add;
+use super::layout::*;
+
+/// Bindings of group 0, in order.
+pub const BINDINGS: [Access; 13] = [
+    Access::Uniform,
+    Access::Read,
+    Access::Read,
+    Access::Read,
+    Access::Read,
+    Access::Read,
+    Access::Read,
+    Access::ReadWrite,
+    Access::ReadWrite,
+    Access::ReadWrite,
+    Access::ReadWrite,
+    Access::ReadWrite,
+    Access::ReadWrite,
+];
+
+/// The buffers the kernel reads and writes.
+pub struct IntegrateBuffers<'a> {
+    /// Net parameters.
+    pub params: &'a GpuArray<Params>,
+    /// Slot data (mass, pin, anchor).
+    pub slots: &'a GpuArray<SlotInfo>,
+    /// Pins.
+    pub pins: &'a GpuArray<PinInfo>,
+    /// Pin targets (a row per substep for moving pins).
+    pub pin_table: &'a GpuArray<PinTarget>,
+    /// Anchors.
+    pub anchors: &'a GpuArray<AnchorInfo>,
+    /// Anchor targets.
+    pub anchor_tg: &'a GpuArray<AnchorTarget>,
+    /// Slot forces from the gather.
+    pub f: &'a GpuArray<f32>,
+    /// Values, high part.
+    pub q_hi: &'a GpuArray<f32>,
+    /// Values, low part.
+    pub q_lo: &'a GpuArray<f32>,
+    /// Rates.
+    pub v: &'a GpuArray<f32>,
+    /// Accelerations (MODE_EVAL output).
+    pub accel: &'a GpuArray<f32>,
+    /// Mass and penalty damping dissipation accumulators.
+    pub diss: &'a GpuArray<[f32; 2]>,
+    /// Anchor force sums (3 sums + 3 carries per anchor).
+    pub anchor_acc: &'a GpuArray<f32>,
+}
+
+/// The integration pipeline.
+pub struct IntegrateKernel {
+    layout: wgpu::BindGroupLayout,
+    pipeline: wgpu::ComputePipeline,
+}
+
+impl IntegrateKernel {
+    /// Compiles the pipeline.
+    pub fn new(ctx: &GpuContext, step: &StepUniform) -> Result<IntegrateKernel, GpuError> {
+        let module = shader_module(ctx, "integrate")?;
+        let layout = layout(ctx, "integrate bindings", &BINDINGS);
+        let pipeline = pipeline(ctx, &module, "integrate", &[&layout, &step.layout], &[])?;
+        Ok(IntegrateKernel { layout, pipeline })
+    }
+
+    /// The bind group of a set of buffers.
+    pub fn bind(&self, ctx: &GpuContext, b: &IntegrateBuffers<'_>) -> wgpu::BindGroup {
+        bind_group(
+            ctx,
+            "integrate group",
+            &self.layout,
+            &[
+                b.params.binding(),
+                b.slots.binding(),
+                b.pins.binding(),
+                b.pin_table.binding(),
+                b.anchors.binding(),
+                b.anchor_tg.binding(),
+                b.f.binding(),
+                b.q_hi.binding(),
+                b.q_lo.binding(),
+                b.v.binding(),
+                b.accel.binding(),
+                b.diss.binding(),
+                b.anchor_acc.binding(),
+            ],
+        )
+    }
+
+    /// Records the dispatch over `n_slots` slots (step record `rec` of `step`).
+    pub fn dispatch(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        group: &wgpu::BindGroup,
+        step: &StepUniform,
+        rec: u32,
+        n_slots: u32,
+        max_per_dim: u32,
+    ) {
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, group, &[]);
+        step.set(pass, rec);
+        let (x, y) = grid(n_slots.div_ceil(WG), max_per_dim);
+        pass.dispatch_workgroups(x, y, 1);
+    }
+}
+
+/// Fast two-sum of (hi, lo) + d, renormalised (the shader's `two_float_add`).
+pub fn two_float_add(hi: f32, lo: f32, d: f32) -> (f32, f32) {
+    let s = hi + d;
+    let bp = s - hi;
+    let err = (hi - (s - bp)) + (d - bp);
+    let lo2 = lo + err;
+    let h = s + lo2;
+    (h, lo2 - (h - s))
+}
+
+/// The slot state the twin updates.
+pub struct SlotState<'a> {
+    /// Values, high part.
+    pub q_hi: &'a mut [f32],
+    /// Values, low part.
+    pub q_lo: &'a mut [f32],
+    /// Rates.
+    pub v: &'a mut [f32],
+    /// Accelerations (MODE_EVAL).
+    pub accel: &'a mut [f32],
+    /// Dissipation accumulators.
+    pub diss: &'a mut [[f32; 2]],
+    /// Anchor force sums.
+    pub anchor_acc: &'a mut [f32],
+}
+
+/// The constraint data the twin reads.
+pub struct Constraints<'a> {
+    /// Pins.
+    pub pins: &'a [PinInfo],
+    /// Pin targets.
+    pub pin_table: &'a [PinTarget],
+    /// Anchors.
+    pub anchors: &'a [AnchorInfo],
+    /// Anchor targets.
+    pub anchor_tg: &'a [AnchorTarget],
+}
+
+/// CPU twin of one dispatch.
+pub fn cpu_twin(
+    params: &Params,
+    slots: &[SlotInfo],
+    c: &Constraints<'_>,
+    f: &[f32],
+    st: &mut SlotState<'_>,
+    step: &StepRec,
+) {
+    for (s, info) in slots.iter().enumerate().take(params.n_slots as usize) {
+        let i = 3 * s;
+        let qh = [st.q_hi[i], st.q_hi[i + 1], st.q_hi[i + 2]];
+        let ql = [st.q_lo[i], st.q_lo[i + 1], st.q_lo[i + 2]];
+        let vel = [st.v[i], st.v[i + 1], st.v[i + 2]];
+        let mut force = [f[i], f[i + 1], f[i + 2]];
+        let mut pen_power = 0.0f32;
+        let mut fixed: Option<PinTarget> = None;
+        if info.pin != NONE {
+            let pin = c.pins[info.pin as usize];
+            let row = if pin.moving != 0 {
+                step.local * params.n_pins + info.pin
+            } else {
+                info.pin
+            };
+            let tg = c.pin_table[row as usize];
+            if pin.mode == PIN_FIXED {
+                fixed = Some(tg);
+            } else {
+                for k in 0..3 {
+                    let rel_v = tg.xd[k] - vel[k];
+                    let fc = pin.stiffness * ((tg.x_hi[k] - qh[k]) + (tg.x_lo[k] - ql[k]))
+                        + pin.damping * rel_v;
+                    force[k] += fc;
+                    pen_power += pin.damping * rel_v * rel_v;
+                }
+            }
+        }
+        if info.anchor != NONE {
+            let an = c.anchors[info.anchor as usize];
+            let tg = c.anchor_tg[info.anchor as usize];
+            let adt = params.anchor_dt0 + step.local as f32 * params.dt;
+            let mut fa = [0.0f32; 3];
+            for k in 0..3 {
+                let rel_v = tg.pv[k] - vel[k];
+                let d = (tg.p_hi[k] - qh[k]) + (tg.p_lo[k] - ql[k]) + tg.pv[k] * adt;
+                fa[k] = an.stiffness * d + an.damping * rel_v;
+                pen_power += an.damping * rel_v * rel_v;
+            }
+            for k in 0..3 {
+                force[k] += fa[k];
+            }
+            if step.mode == MODE_STEP {
+                let b = 6 * info.anchor as usize;
+                for k in 0..3 {
+                    let r = kahan_add([st.anchor_acc[b + k], st.anchor_acc[b + 3 + k]], fa[k]);
+                    st.anchor_acc[b + k] = r[0];
+                    st.anchor_acc[b + 3 + k] = r[1];
+                }
+            }
+        }
+        let a = force.map(|x| x * info.inv_mass);
+        if step.mode != MODE_STEP {
+            let w = if fixed.is_some() { [0.0; 3] } else { a };
+            st.accel[i..i + 3].copy_from_slice(&w);
+            continue;
+        }
+        let v2 = vel[0] * vel[0] + vel[1] * vel[1] + vel[2] * vel[2];
+        let damp_power = params.alpha * info.mass * v2 + pen_power;
+        if damp_power != 0.0 {
+            st.diss[s] = kahan_add(st.diss[s], damp_power * params.dt);
+        }
+        if let Some(tg) = fixed {
+            for k in 0..3 {
+                st.q_hi[i + k] = tg.x_hi[k];
+                st.q_lo[i + k] = tg.x_lo[k];
+                st.v[i + k] = tg.xd[k];
+            }
+            continue;
+        }
+        for k in 0..3 {
+            let vn = vel[k] + params.dt * (a[k] - params.alpha * vel[k]);
+            let (h, l) = two_float_add(qh[k], ql[k], params.dt * vn);
+            st.v[i + k] = vn;
+            st.q_hi[i + k] = h;
+            st.q_lo[i + k] = l;
+        }
+    }
+}

@@ -1,0 +1,24 @@
+//! The GPU backend: the cable net in WGSL compute shaders on headless wgpu.
+//!
+//! One WGSL file per kernel in shaders/, each with a Rust twin module here that owns its
+//! pipeline, its dispatch and a CPU twin of the same computation (for parity tests):
+//! [`element`] (ANCF element forces), [`gather`] (nodal assembly over a fixed incidence
+//! order, no atomics), [`integrate`] (lumped-mass symplectic Euler with two-float
+//! positions, pins, anchors), [`reduce_elements`] and [`reduce_slots`] (per macro step
+//! reductions). [`layout`] is the single source of the structs and constants both
+//! languages share; [`backend`] puts it together as a [`crate::solver::NetBackend`].
+
+pub mod backend;
+pub mod buffers;
+pub mod context;
+pub mod element;
+pub mod gather;
+pub mod integrate;
+pub mod layout;
+pub mod net_data;
+pub mod reduce_elements;
+pub mod reduce_slots;
+pub mod shaders;
+
+pub use backend::GpuBackend;
+pub use context::{GpuContext, GpuError};
