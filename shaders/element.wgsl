@@ -144,7 +144,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     o._pad = 0.0;
     out[i] = o;
     if step.mode == MODE_STEP {
-        diss_acc[i] = kahan_add(diss_acc[i], o.dissipation * params.dt);
+        diss_acc[i] = kahan_add(diss_acc[i], o.dissipation * params.dt, params.one);
         // The CPU backend's divergence test (scan_elements), remembered per element.
         let broken = !is_finite_f32(o.energy) || !is_finite_f32(f0.x) || !is_finite_f32(f1.x)
             || !is_finite_f32(f3.z) || o.energy > p.energy_limit;

@@ -45,6 +45,6 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     f[3u * s + 1u] = acc.y;
     f[3u * s + 2u] = acc.z;
     if step.mode == MODE_STEP && info.load_end > info.load_begin {
-        work_acc[s] = kahan_add(work_acc[s], power * params.dt);
+        work_acc[s] = kahan_add(work_acc[s], power * params.dt, params.one);
     }
 }

@@ -21,13 +21,17 @@
 @group(0) @binding(12) var<storage, read_write> anchor_acc: array<f32>;
 @group(1) @binding(0) var<uniform> step: StepRec;
 
-// Fast two-sum of (hi, lo) + d, renormalised so |lo| <= ulp(hi) / 2.
-fn two_float_add(hi: f32, lo: f32, d: f32) -> vec2<f32> {
-    let s = hi + d;
-    let bp = s - hi;
-    let err = (hi - (s - bp)) + (d - bp);
+// (hi, lo) + d as a two-float, renormalised so |lo| <= ulp(hi) / 2. Fast two-sum of the
+// larger and the smaller of (hi, d) gives the exact rounding error of hi + d; the sums
+// are multiplied by `one` (Params.one = 1.0, unknown to the compiler) so that no
+// driver can rewrite (a + b) - a as b and drop the compensation.
+fn two_float_add(hi: f32, lo: f32, d: f32, one: f32) -> vec2<f32> {
+    let big = select(d, hi, abs(hi) >= abs(d));
+    let small = select(hi, d, abs(hi) >= abs(d));
+    let s = (big + small) * one;
+    let err = small - (s - big);
     let lo2 = lo + err;
-    let h = s + lo2;
+    let h = (s + lo2) * one;
     return vec2<f32>(h, lo2 - (h - s));
 }
 
@@ -82,7 +86,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         if step.mode == MODE_STEP {
             let b = 6u * info.anchor;
             for (var c = 0u; c < 3u; c++) {
-                let r = kahan_add(vec2<f32>(anchor_acc[b + c], anchor_acc[b + 3u + c]), fa[c]);
+                let r = kahan_add(vec2<f32>(anchor_acc[b + c], anchor_acc[b + 3u + c]), fa[c], params.one);
                 anchor_acc[b + c] = r.x;
                 anchor_acc[b + 3u + c] = r.y;
             }
@@ -103,7 +107,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     }
     let damp_power = params.alpha * info.mass * (vel.x * vel.x + vel.y * vel.y + vel.z * vel.z) + pen_power;
     if damp_power != 0.0 {
-        slot_diss[s] = kahan_add(slot_diss[s], damp_power * params.dt);
+        slot_diss[s] = kahan_add(slot_diss[s], damp_power * params.dt, params.one);
     }
     if fixed {
         for (var c = 0u; c < 3u; c++) {
@@ -115,7 +119,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     }
     for (var c = 0u; c < 3u; c++) {
         let vn = vel[c] + params.dt * (a[c] - params.alpha * vel[c]);
-        let qn = two_float_add(qh[c], ql[c], params.dt * vn);
+        let qn = two_float_add(qh[c], ql[c], params.dt * vn, params.one);
         v[3u * s + c] = vn;
         q_hi[3u * s + c] = qn.x;
         q_lo[3u * s + c] = qn.y;

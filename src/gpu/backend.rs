@@ -194,6 +194,10 @@ impl GpuBackend {
             alpha: model.mass_damping as f32,
             half_dt: (0.5 * dt) as f32,
             anchor_dt0: 0.0,
+            one: 1.0,
+            _pad0: 0.0,
+            _pad1: 0.0,
+            _pad2: 0.0,
             kind_begin: Vec4U(net.kinds.map(|k| k.0)),
             kind_end: Vec4U(net.kinds.map(|k| k.1)),
         };

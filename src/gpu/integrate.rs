@@ -117,11 +117,16 @@ impl IntegrateKernel {
     }
 }
 
-/// Fast two-sum of (hi, lo) + d, renormalised (the shader's `two_float_add`).
+/// (hi, lo) + d as a renormalised two-float (the shader's `two_float_add`; Rust never
+/// rewrites float expressions, so the shader's `one` is not needed here).
 pub fn two_float_add(hi: f32, lo: f32, d: f32) -> (f32, f32) {
-    let s = hi + d;
-    let bp = s - hi;
-    let err = (hi - (s - bp)) + (d - bp);
+    let (big, small) = if hi.abs() >= d.abs() {
+        (hi, d)
+    } else {
+        (d, hi)
+    };
+    let s = big + small;
+    let err = small - (s - big);
     let lo2 = lo + err;
     let h = s + lo2;
     (h, lo2 - (h - s))

@@ -118,6 +118,17 @@ gpu_struct!(
         half_dt: f32,
         /// Time since the anchor targets were set, at local substep 0 [s].
         anchor_dt0: f32,
+        /// Always 1.0, but unknown to the shader compiler: multiplying a compensated
+        /// sum's intermediate by it keeps drivers that simplify (a + b) - a to b (Mesa's
+        /// inexact algebraic passes do, as naga emits no NoContraction) from deleting the
+        /// compensation.
+        one: f32,
+        /// Padding.
+        _pad0: f32,
+        /// Padding.
+        _pad1: f32,
+        /// Padding.
+        _pad2: f32,
         /// First internal element of each kind (green+bending, green, engineering+bending,
         /// engineering).
         kind_begin: Vec4U,
@@ -389,8 +400,9 @@ pub fn prelude() -> String {
         s += &decl;
     }
     s += "fn is_finite_f32(x: f32) -> bool {\n    return (bitcast<u32>(x) & 0x7f800000u) != 0x7f800000u;\n}\n";
-    s += "// Compensated (Kahan) accumulation of x into the two-float pair (sum, carry).\n";
-    s += "fn kahan_add(acc: vec2<f32>, x: f32) -> vec2<f32> {\n    let y = x - acc.y;\n    let t = acc.x + y;\n    return vec2<f32>(t, (t - acc.x) - y);\n}\n";
+    s += "// Compensated (Kahan) accumulation of x into the pair (sum, carry); value = sum - carry.\n";
+    s += "// `one` is Params.one (1.0 at run time): it hides t = sum + y from algebraic simplification.\n";
+    s += "fn kahan_add(acc: vec2<f32>, x: f32, one: f32) -> vec2<f32> {\n    let y = x - acc.y;\n    let t = (acc.x + y) * one;\n    return vec2<f32>(t, (t - acc.x) - y);\n}\n";
     s
 }
 

@@ -1,0 +1,16 @@
+//! GPU backend tests: kernel parity against the CPU twins, the closed forms end to end on
+//! the GPU, CPU/GPU trajectory agreement, long-horizon drift against f64, determinism,
+//! and the CLI's backend selection. Without an adapter every test reports itself skipped;
+//! with REQUIRE_GPU=1 (CI, after installing lavapipe) a missing adapter fails instead.
+#![allow(clippy::needless_range_loop)]
+
+#[path = "gpu/cli.rs"]
+mod cli;
+#[path = "gpu/common.rs"]
+mod common;
+#[path = "gpu/end_to_end.rs"]
+mod end_to_end;
+#[path = "gpu/kernels.rs"]
+mod kernels;
+#[path = "gpu/long_horizon.rs"]
+mod long_horizon;

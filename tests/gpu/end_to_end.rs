@@ -1,0 +1,1 @@
+//! End to end on the GPU backend (placeholder replaced below).

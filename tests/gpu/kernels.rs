@@ -1,0 +1,755 @@
+//! Kernel parity: every kernel on the GPU against its CPU twin, in f32, on random inputs.
+//!
+//! Why 1e-5 (normwise relative) holds. The WGSL ports follow the Rust kernels operation by
+//! operation, in the same order and with the same f32 constants (the Gauss coefficients
+//! are rounded from the same f64 values), so the two differ only where the driver may
+//! evaluate an operation differently: contracting a*b + c into one fused multiply-add
+//! (one rounding instead of two) and sqrt / division (Vulkan allows up to 2.5 ulp where
+//! Rust is correctly rounded). Each such site perturbs an intermediate by at most
+//! 3 u (u = 2^-24 = 6e-8). The element kernel has about 25 such sites per Gauss point on
+//! the longest dependency chain, and the perturbations enter the outputs linearly, each
+//! amplified by the conditioning of what follows: for the outputs below that is the strain
+//! measure, whose relative error is u / eps (Green: eps = (r_x.r_x - 1) / 2), so strains
+//! are drawn with |eps| >= 0.01 and the amplification stays <= 50 * (3 u) per site.
+//! Errors from independent sites add like a random walk: sqrt(25) * 50 * 3 u ~ 4.5e-6
+//! normwise, below 1e-5. The gather and the reductions only add (in the same order), so
+//! they agree to the last bit or to the few products they contain; the integration update
+//! is three multiply-adds per component plus exact two-sum steps.
+
+use super::common::*;
+use hoopsim::gpu::buffers::GpuArray;
+use hoopsim::gpu::element::{self, ElementBuffers, ElementKernel};
+use hoopsim::gpu::gather::{self, GatherBuffers, GatherKernel};
+use hoopsim::gpu::integrate::{self, Constraints, IntegrateBuffers, IntegrateKernel, SlotState};
+use hoopsim::gpu::layout::*;
+use hoopsim::gpu::reduce_elements::{self, ReduceElementBuffers, ReduceElementsKernel};
+use hoopsim::gpu::reduce_slots::{self, ReduceSlotBuffers, ReduceSlotsKernel, SlotView, blocks};
+
+const BOUND: f64 = 1e-5;
+
+/// Random elements of all four kinds: slots 4i..4i+3 per element, strains of either
+/// sign with |eps| in [0.01, 0.05], curvature, rates; returns (params, q, v).
+fn random_elements(
+    rng: &mut Rng,
+    per_kind: usize,
+) -> (Params, Vec<ElemParams>, Vec<f32>, Vec<f32>) {
+    let n = 4 * per_kind;
+    let mut elems = Vec::new();
+    let mut q = vec![0.0f32; 12 * n];
+    let mut v = vec![0.0f32; 12 * n];
+    for i in 0..n {
+        let l0 = rng.range(0.1, 1.0);
+        let mut d = rng.vec(1.0);
+        let nd = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        d = d.map(|x| x / nd);
+        let compress = i % 5 == 4;
+        let eps = rng.range(0.01, 0.05) * if compress { -1.0 } else { 1.0 };
+        let s = 1.0 + eps;
+        let ra = rng.vec(10.0);
+        let bend = rng.vec(0.02 * l0);
+        let rb = [0, 1, 2].map(|c| ra[c] + s * l0 * d[c] + bend[c]);
+        let ga = rng.vec(0.03).map(|x| x);
+        let gb = rng.vec(0.03);
+        let e = [
+            ra,
+            [0, 1, 2].map(|c| s * d[c] + ga[c]),
+            rb,
+            [0, 1, 2].map(|c| s * d[c] + gb[c]),
+        ];
+        for k in 0..4 {
+            let ed = rng.vec(if k % 2 == 0 { 1.0 } else { 0.5 });
+            for c in 0..3 {
+                q[(4 * i + k) * 3 + c] = e[k][c] as f32;
+                v[(4 * i + k) * 3 + c] = ed[c] as f32;
+            }
+        }
+        let ea = rng.range(1e3, 1e5);
+        let bending = (i / per_kind) % 2 == 0;
+        let ei = if bending { rng.range(1e-3, 1e-1) } else { 0.0 };
+        elems.push(ElemParams {
+            slots: [0, 1, 2, 3].map(|k| (4 * i + k) as u32),
+            l0: l0 as f32,
+            ea: ea as f32,
+            ei: ei as f32,
+            beta_axial: rng.range(0.0, 1e-3) as f32,
+            beta_bending: rng.range(0.0, 1e-3) as f32,
+            tension_only: if !compress && i % 3 == 0 { 1.0 } else { 0.0 },
+            energy_limit: (50.0 * (ea * l0 + ei / l0)) as f32,
+        });
+    }
+    let p = per_kind as u32;
+    let params = Params {
+        n_elements: n as u32,
+        n_slots: 4 * n as u32,
+        dt: 1e-5,
+        one: 1.0,
+        kind_begin: Vec4U([0, p, 2 * p, 3 * p]),
+        kind_end: Vec4U([p, 2 * p, 3 * p, 4 * p]),
+        ..Default::default()
+    };
+    (params, elems, q, v)
+}
+
+#[test]
+fn element_kernel_matches_cpu_twin() {
+    let Some(ctx) = gpu_or_skip("element_kernel_matches_cpu_twin") else {
+        return;
+    };
+    let mut rng = Rng::new(7);
+    let (params, elems, q, v) = random_elements(&mut rng, 256);
+    let n = elems.len();
+    let step = step_uniform(&ctx, 3, MODE_STEP);
+    let kernel = ElementKernel::new(&ctx, &step, [true; 4]).unwrap();
+    let diss0: Vec<[f32; 2]> = (0..n).map(|i| [i as f32 * 1e-3, 0.0]).collect();
+    let b = (
+        GpuArray::new(&ctx, "params", &[params], true),
+        GpuArray::new(&ctx, "elems", &elems, false),
+        GpuArray::new(&ctx, "q", &q, false),
+        GpuArray::new(&ctx, "v", &v, false),
+        GpuArray::new(&ctx, "out", &vec![ElemOut::default(); n], false),
+        GpuArray::new(&ctx, "diss", &diss0, false),
+        GpuArray::new(&ctx, "bad", &vec![NONE; n], false),
+    );
+    let group = kernel.bind(
+        &ctx,
+        &ElementBuffers {
+            params: &b.0,
+            elems: &b.1,
+            q: &b.2,
+            v: &b.3,
+            out: &b.4,
+            diss: &b.5,
+            bad: &b.6,
+        },
+    );
+    let kinds = [0, 1, 2, 3].map(|k| (params.kind_begin.0[k], params.kind_end.0[k]));
+    let got = run_and_read(
+        &ctx,
+        |pass| kernel.dispatch(pass, &group, &step, 0, &kinds, 65535),
+        &[&b.4, &b.5, &b.6],
+    );
+    let (g_out, g_diss, g_bad): (Vec<ElemOut>, Vec<[f32; 2]>, Vec<u32>) =
+        (cast(&got[0]), cast(&got[1]), cast(&got[2]));
+    let mut c_out = vec![ElemOut::default(); n];
+    let mut c_diss = diss0.clone();
+    let mut c_bad = vec![NONE; n];
+    let rec = StepRec {
+        local: 3,
+        mode: MODE_STEP,
+        ..Default::default()
+    };
+    element::cpu_twin(
+        &params,
+        &elems,
+        &q,
+        &v,
+        &mut c_out,
+        &mut c_diss,
+        &mut c_bad,
+        &rec,
+    );
+    let (mut worst_f, mut worst_s, mut exact) = (0.0f64, 0.0f64, 0usize);
+    for i in 0..n {
+        let (g, c) = (&g_out[i], &c_out[i]);
+        worst_f = worst_f.max(normwise(&g.force, &c.force));
+        for (a, b) in [
+            (g.tension, c.tension),
+            (g.energy, c.energy),
+            (g.dissipation, c.dissipation),
+        ] {
+            worst_s = worst_s.max(normwise(&[a], &[b]));
+        }
+        exact += (g == c) as usize;
+        assert_eq!(g_bad[i], c_bad[i], "element {i}: failure flag");
+        assert!(
+            normwise(&g_diss[i], &c_diss[i]) < BOUND,
+            "element {i}: dissipation sum"
+        );
+    }
+    eprintln!(
+        "element kernel: {n} elements, {exact} bit-identical, worst normwise force error {worst_f:.2e}, worst tension/energy/dissipation error {worst_s:.2e}"
+    );
+    assert!(worst_f < BOUND && worst_s < BOUND);
+}
+
+#[test]
+fn gather_kernel_matches_cpu_twin() {
+    let Some(ctx) = gpu_or_skip("gather_kernel_matches_cpu_twin") else {
+        return;
+    };
+    let mut rng = Rng::new(11);
+    // A chain of 300 elements sharing slots, plus random loads on a few slots.
+    let ne = 300;
+    let n_slots = 2 * (ne + 1);
+    let elems_slots: Vec<[u32; 4]> = (0..ne as u32)
+        .map(|e| [e, (ne as u32 + 1) + e, e + 1, (ne as u32 + 1) + e + 1])
+        .collect();
+    let out: Vec<ElemOut> = (0..ne)
+        .map(|_| ElemOut {
+            force: [0; 12].map(|_| rng.range(-100.0, 100.0) as f32),
+            ..Default::default()
+        })
+        .collect();
+    let mut inc_start = vec![0u32; n_slots + 1];
+    for s in &elems_slots {
+        for &x in s {
+            inc_start[x as usize + 1] += 1;
+        }
+    }
+    for k in 0..n_slots {
+        inc_start[k + 1] += inc_start[k];
+    }
+    let mut fill = inc_start.clone();
+    let mut inc = vec![0u32; inc_start[n_slots] as usize];
+    for (ie, s) in elems_slots.iter().enumerate() {
+        for (l, &x) in s.iter().enumerate() {
+            inc[fill[x as usize] as usize] = (ie * 4 + l) as u32;
+            fill[x as usize] += 1;
+        }
+    }
+    let mut loads = Vec::new();
+    let mut slots = Vec::new();
+    for s in 0..n_slots {
+        let lb = loads.len() as u32;
+        if s % 37 == 5 {
+            for w in 0..2 {
+                loads.push(LoadInfo {
+                    force: [0; 3].map(|_| rng.range(-5.0, 5.0) as f32),
+                    first: w,
+                    end: 4 + w,
+                });
+            }
+        }
+        slots.push(SlotInfo {
+            inc_begin: inc_start[s],
+            inc_end: inc_start[s + 1],
+            load_begin: lb,
+            load_end: loads.len() as u32,
+            ..Default::default()
+        });
+    }
+    let grav: Vec<f32> = (0..3 * n_slots)
+        .map(|_| rng.range(-1.0, 1.0) as f32)
+        .collect();
+    let v: Vec<f32> = (0..3 * n_slots)
+        .map(|_| rng.range(-1.0, 1.0) as f32)
+        .collect();
+    let params = Params {
+        n_slots: n_slots as u32,
+        dt: 1e-5,
+        one: 1.0,
+        ..Default::default()
+    };
+    let step = step_uniform(&ctx, 4, MODE_STEP);
+    let kernel = GatherKernel::new(&ctx, &step).unwrap();
+    let b = (
+        GpuArray::new(&ctx, "params", &[params], true),
+        GpuArray::new(&ctx, "slots", &slots, false),
+        GpuArray::new(&ctx, "inc", &inc, false),
+        GpuArray::new(&ctx, "out", &out, false),
+        GpuArray::new(&ctx, "grav", &grav, false),
+        GpuArray::new(&ctx, "loads", &loads, false),
+        GpuArray::new(&ctx, "v", &v, false),
+        GpuArray::new(&ctx, "f", &vec![0.0f32; 3 * n_slots], false),
+        GpuArray::new(&ctx, "work", &vec![[0.0f32; 2]; n_slots], false),
+    );
+    let group = kernel.bind(
+        &ctx,
+        &GatherBuffers {
+            params: &b.0,
+            slots: &b.1,
+            inc: &b.2,
+            out: &b.3,
+            grav: &b.4,
+            loads: &b.5,
+            v: &b.6,
+            f: &b.7,
+            work: &b.8,
+        },
+    );
+    let got = run_and_read(
+        &ctx,
+        |pass| kernel.dispatch(pass, &group, &step, 0, n_slots as u32, 65535),
+        &[&b.7, &b.8],
+    );
+    let (g_f, g_w): (Vec<f32>, Vec<[f32; 2]>) = (cast(&got[0]), cast(&got[1]));
+    let mut c_f = vec![0.0f32; 3 * n_slots];
+    let mut c_w = vec![[0.0f32; 2]; n_slots];
+    let rec = StepRec {
+        local: 4,
+        mode: MODE_STEP,
+        ..Default::default()
+    };
+    gather::cpu_twin(
+        &params, &slots, &inc, &out, &grav, &loads, &v, &mut c_f, &mut c_w, &rec,
+    );
+    // Additions only, in the same order: bit-identical.
+    assert_eq!(g_f, c_f, "slot forces");
+    let flat = |w: &[[f32; 2]]| w.iter().map(|p| p[0] - p[1]).collect::<Vec<f32>>();
+    let err = normwise(&flat(&g_w), &flat(&c_w));
+    eprintln!("gather kernel: {n_slots} slots bit-identical; load work normwise error {err:.2e}");
+    assert!(err < BOUND);
+}
+
+/// Slots with every constraint variant: free, fixed pin (moving), penalty pin, anchor.
+struct IntegrateCase {
+    params: Params,
+    slots: Vec<SlotInfo>,
+    pins: Vec<PinInfo>,
+    table: Vec<PinTarget>,
+    anchors: Vec<AnchorInfo>,
+    anchor_tg: Vec<AnchorTarget>,
+    f: Vec<f32>,
+    q_hi: Vec<f32>,
+    q_lo: Vec<f32>,
+    v: Vec<f32>,
+}
+
+fn integrate_case(rng: &mut Rng, n: usize) -> IntegrateCase {
+    let mut slots = Vec::new();
+    let (mut pins, mut anchors, mut anchor_tg) = (Vec::new(), Vec::new(), Vec::new());
+    let split = |x: f64| {
+        let h = x as f32;
+        (h, (x - h as f64) as f32)
+    };
+    let mut fixed_targets = Vec::new();
+    let (mut q_hi, mut q_lo) = (Vec::new(), Vec::new());
+    for s in 0..n {
+        let m = rng.range(0.01, 1.0);
+        let mut info = SlotInfo {
+            mass: m as f32,
+            inv_mass: (1.0 / m) as f32,
+            pin: NONE,
+            anchor: NONE,
+            ..Default::default()
+        };
+        let q = rng.vec(15.0);
+        for c in q {
+            let (h, l) = split(c);
+            q_hi.push(h);
+            q_lo.push(l);
+        }
+        match s % 4 {
+            1 => {
+                info.pin = pins.len() as u32;
+                info.inv_mass = 0.0;
+                pins.push(PinInfo {
+                    mode: PIN_FIXED,
+                    moving: 1,
+                    ..Default::default()
+                });
+                fixed_targets.push(true);
+            }
+            2 => {
+                info.pin = pins.len() as u32;
+                pins.push(PinInfo {
+                    mode: PIN_PENALTY,
+                    moving: 1,
+                    stiffness: rng.range(1e3, 1e5) as f32,
+                    damping: rng.range(0.0, 10.0) as f32,
+                });
+                fixed_targets.push(false);
+            }
+            3 => {
+                info.anchor = anchors.len() as u32;
+                anchors.push(AnchorInfo {
+                    stiffness: rng.range(1e3, 1e5) as f32,
+                    damping: rng.range(0.0, 10.0) as f32,
+                });
+                let p = [0, 1, 2].map(|c| q[c] + rng.range(-1e-3, 1e-3));
+                let (ph, pl): (Vec<f32>, Vec<f32>) = p.iter().map(|&x| split(x)).unzip();
+                anchor_tg.push(AnchorTarget {
+                    p_hi: [ph[0], ph[1], ph[2]],
+                    p_lo: [pl[0], pl[1], pl[2]],
+                    pv: rng.vec(0.1).map(|x| x as f32),
+                });
+            }
+            _ => {}
+        }
+        slots.push(info);
+    }
+    // Two rows per pin (local substeps 0 and 1), near the slots' values.
+    let np = pins.len();
+    let mut table = vec![PinTarget::default(); 2 * np];
+    for row in 0..2 {
+        for s in 0..n {
+            let p = slots[s].pin;
+            if p == NONE {
+                continue;
+            }
+            let x = [0, 1, 2].map(|c| q_hi[3 * s + c] as f64 + rng.range(-1e-3, 1e-3));
+            let (xh, xl): (Vec<f32>, Vec<f32>) = x.iter().map(|&y| split(y)).unzip();
+            table[row * np + p as usize] = PinTarget {
+                x_hi: [xh[0], xh[1], xh[2]],
+                x_lo: [xl[0], xl[1], xl[2]],
+                xd: rng.vec(0.1).map(|y| y as f32),
+            };
+        }
+    }
+    let _ = fixed_targets;
+    let params = Params {
+        n_slots: n as u32,
+        n_pins: np as u32,
+        n_anchors: anchors.len() as u32,
+        dt: 1.7e-5,
+        one: 1.0,
+        alpha: 0.7,
+        half_dt: 0.85e-5,
+        anchor_dt0: 3e-4,
+        ..Default::default()
+    };
+    IntegrateCase {
+        f: (0..3 * n).map(|_| rng.range(-50.0, 50.0) as f32).collect(),
+        v: (0..3 * n).map(|_| rng.range(-2.0, 2.0) as f32).collect(),
+        params,
+        slots,
+        pins,
+        table,
+        anchors,
+        anchor_tg,
+        q_hi,
+        q_lo,
+    }
+}
+
+#[test]
+fn integrate_kernel_matches_cpu_twin() {
+    let Some(ctx) = gpu_or_skip("integrate_kernel_matches_cpu_twin") else {
+        return;
+    };
+    let mut rng = Rng::new(23);
+    let n = 1000;
+    let c = integrate_case(&mut rng, n);
+    for mode in [MODE_STEP, MODE_EVAL] {
+        let step = step_uniform(&ctx, 1, mode);
+        let kernel = IntegrateKernel::new(&ctx, &step).unwrap();
+        let na = c.anchors.len();
+        let acc0: Vec<f32> = (0..6 * na)
+            .map(|i| if i % 6 < 3 { 1.0 } else { 0.0 })
+            .collect();
+        let b = (
+            GpuArray::new(&ctx, "params", &[c.params], true),
+            GpuArray::new(&ctx, "slots", &c.slots, false),
+            GpuArray::new(&ctx, "pins", &c.pins, false),
+            GpuArray::new(&ctx, "table", &c.table, false),
+            GpuArray::new(&ctx, "anchors", &c.anchors, false),
+            GpuArray::new(&ctx, "anchor targets", &c.anchor_tg, false),
+            GpuArray::new(&ctx, "f", &c.f, false),
+            GpuArray::new(&ctx, "q hi", &c.q_hi, false),
+            GpuArray::new(&ctx, "q lo", &c.q_lo, false),
+            GpuArray::new(&ctx, "v", &c.v, false),
+            GpuArray::new(&ctx, "accel", &vec![0.0f32; 3 * n], false),
+            GpuArray::new(&ctx, "diss", &vec![[0.0f32; 2]; n], false),
+            GpuArray::new(&ctx, "anchor acc", &acc0, false),
+        );
+        let group = kernel.bind(
+            &ctx,
+            &IntegrateBuffers {
+                params: &b.0,
+                slots: &b.1,
+                pins: &b.2,
+                pin_table: &b.3,
+                anchors: &b.4,
+                anchor_tg: &b.5,
+                f: &b.6,
+                q_hi: &b.7,
+                q_lo: &b.8,
+                v: &b.9,
+                accel: &b.10,
+                diss: &b.11,
+                anchor_acc: &b.12,
+            },
+        );
+        let got = run_and_read(
+            &ctx,
+            |pass| kernel.dispatch(pass, &group, &step, 0, n as u32, 65535),
+            &[&b.7, &b.8, &b.9, &b.10, &b.11, &b.12],
+        );
+        let (mut qh, mut ql, mut v, mut a) = (
+            c.q_hi.clone(),
+            c.q_lo.clone(),
+            c.v.clone(),
+            vec![0.0f32; 3 * n],
+        );
+        let mut diss = vec![[0.0f32; 2]; n];
+        let mut acc = acc0.clone();
+        let rec = StepRec {
+            local: 1,
+            mode,
+            ..Default::default()
+        };
+        integrate::cpu_twin(
+            &c.params,
+            &c.slots,
+            &Constraints {
+                pins: &c.pins,
+                pin_table: &c.table,
+                anchors: &c.anchors,
+                anchor_tg: &c.anchor_tg,
+            },
+            &c.f,
+            &mut SlotState {
+                q_hi: &mut qh,
+                q_lo: &mut ql,
+                v: &mut v,
+                accel: &mut a,
+                diss: &mut diss,
+                anchor_acc: &mut acc,
+            },
+            &rec,
+        );
+        let (g_qh, g_ql, g_v, g_a): (Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>) =
+            (cast(&got[0]), cast(&got[1]), cast(&got[2]), cast(&got[3]));
+        // Positions compared as the two-float value, relative to their magnitude.
+        let q2 = |h: &[f32], l: &[f32]| -> Vec<f64> {
+            h.iter()
+                .zip(l)
+                .map(|(a, b)| *a as f64 + *b as f64)
+                .collect()
+        };
+        let (gq, cq) = (q2(&g_qh, &g_ql), q2(&qh, &ql));
+        let q_err = gq
+            .iter()
+            .zip(&cq)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let v_err = normwise(&g_v, &v);
+        let a_err = normwise(&g_a, &a);
+        let g_d: Vec<[f32; 2]> = cast(&got[4]);
+        let flat = |w: &[[f32; 2]]| w.iter().map(|p| p[0] - p[1]).collect::<Vec<f32>>();
+        let d_err = normwise(&flat(&g_d), &flat(&diss));
+        let g_acc: Vec<f32> = cast(&got[5]);
+        let an_err = normwise(&g_acc, &acc);
+        eprintln!(
+            "integrate kernel (mode {mode}): max |q| error {q_err:.2e} m, v {v_err:.2e}, a {a_err:.2e}, dissipation {d_err:.2e}, anchor sums {an_err:.2e}"
+        );
+        // q: |dt v| <= 4e-5 m, so a relative 1e-5 of the increment is far below 1e-9 m.
+        assert!(q_err < 1e-9, "q");
+        assert!(v_err < BOUND && a_err < BOUND && d_err < BOUND && an_err < BOUND);
+    }
+}
+
+#[test]
+fn reduction_kernels_match_cpu_twins() {
+    let Some(ctx) = gpu_or_skip("reduction_kernels_match_cpu_twins") else {
+        return;
+    };
+    let mut rng = Rng::new(31);
+    // Elements: three groups of uneven sizes, segments of up to RWG.
+    let ne = 1500;
+    let groups: Vec<u32> = (0..ne).map(|i| ((i * 7) % 3) as u32).collect();
+    let out: Vec<ElemOut> = (0..ne)
+        .map(|_| ElemOut {
+            tension: rng.range(-10.0, 100.0) as f32,
+            energy: rng.range(0.0, 1.0) as f32,
+            ..Default::default()
+        })
+        .collect();
+    let mut glist: Vec<u32> = (0..ne as u32).collect();
+    glist.sort_by_key(|&i| (groups[i as usize], i));
+    let mut segs = Vec::new();
+    let mut k = 0;
+    while k < ne {
+        let g = groups[glist[k] as usize];
+        let mut e = k;
+        while e < ne && e - k < RWG as usize && groups[glist[e] as usize] == g {
+            e += 1;
+        }
+        segs.push(ElemSeg {
+            group: g,
+            begin: k as u32,
+            end: e as u32,
+            _pad: 0,
+        });
+        k = e;
+    }
+    let diss: Vec<[f32; 2]> = (0..ne)
+        .map(|_| [rng.range(0.0, 1e-3) as f32, 0.0])
+        .collect();
+    let bad: Vec<u32> = (0..ne)
+        .map(|i| {
+            if i == 777 || i == 1234 {
+                5
+            } else if i == 1400 {
+                9
+            } else {
+                NONE
+            }
+        })
+        .collect();
+    let step = step_uniform(&ctx, 0, MODE_CONSUME);
+    let kernel = ReduceElementsKernel::new(&ctx, &step).unwrap();
+    let b = (
+        GpuArray::new(&ctx, "segs", &segs, false),
+        GpuArray::new(&ctx, "glist", &glist, false),
+        GpuArray::new(&ctx, "out", &out, false),
+        GpuArray::new(&ctx, "diss", &diss, false),
+        GpuArray::new(&ctx, "bad", &bad, false),
+        GpuArray::new(
+            &ctx,
+            "seg out",
+            &vec![ElemSegOut::default(); segs.len()],
+            false,
+        ),
+    );
+    let group = kernel.bind(
+        &ctx,
+        &ReduceElementBuffers {
+            segs: &b.0,
+            glist: &b.1,
+            out: &b.2,
+            diss: &b.3,
+            bad: &b.4,
+            seg_out: &b.5,
+        },
+    );
+    let got = run_and_read(
+        &ctx,
+        |pass| kernel.dispatch(pass, &group, &step, 0, segs.len() as u32, 65535),
+        &[&b.3, &b.4, &b.5],
+    );
+    let (mut c_diss, mut c_bad) = (diss.clone(), bad.clone());
+    let mut c_seg = vec![ElemSegOut::default(); segs.len()];
+    let rec = StepRec {
+        local: 0,
+        mode: MODE_CONSUME,
+        ..Default::default()
+    };
+    reduce_elements::cpu_twin(
+        &segs,
+        &glist,
+        &out,
+        &mut c_diss,
+        &mut c_bad,
+        &mut c_seg,
+        &rec,
+    );
+    let g_seg: Vec<ElemSegOut> = cast(&got[2]);
+    assert_eq!(cast::<[f32; 2]>(&got[0]), c_diss, "accumulators consumed");
+    assert_eq!(cast::<u32>(&got[1]), c_bad, "failure flags reset");
+    assert_eq!(g_seg, c_seg, "segment sums (same tree, additions only)");
+    let first = c_seg
+        .iter()
+        .map(|s| (s.bad_step, s.bad_elem))
+        .min()
+        .unwrap();
+    assert_eq!(first, (5, 777), "earliest failure, lowest element");
+
+    // Slots: the integrate case's constraints, evaluated (energies) and consumed.
+    let n = 700;
+    let c = integrate_case(&mut rng, n);
+    let accel: Vec<f32> = (0..3 * n)
+        .map(|_| rng.range(-100.0, 100.0) as f32)
+        .collect();
+    let grav: Vec<f32> = (0..3 * n).map(|_| rng.range(-1.0, 1.0) as f32).collect();
+    let sd: Vec<[f32; 2]> = (0..n)
+        .map(|_| [rng.range(0.0, 1e-2) as f32, 1e-9])
+        .collect();
+    let wk: Vec<[f32; 2]> = (0..n)
+        .map(|_| [rng.range(-1e-2, 1e-2) as f32, -1e-9])
+        .collect();
+    for mode in [MODE_EVAL, MODE_CONSUME] {
+        let step = step_uniform(&ctx, 0, mode);
+        let kernel = ReduceSlotsKernel::new(&ctx, &step).unwrap();
+        let b = (
+            GpuArray::new(&ctx, "params", &[c.params], true),
+            GpuArray::new(&ctx, "slots", &c.slots, false),
+            GpuArray::new(&ctx, "pins", &c.pins, false),
+            GpuArray::new(&ctx, "table", &c.table, false),
+            GpuArray::new(&ctx, "anchors", &c.anchors, false),
+            GpuArray::new(&ctx, "anchor targets", &c.anchor_tg, false),
+            GpuArray::new(&ctx, "q hi", &c.q_hi, false),
+            GpuArray::new(&ctx, "q lo", &c.q_lo, false),
+            GpuArray::new(&ctx, "v", &c.v, false),
+            GpuArray::new(&ctx, "accel", &accel, false),
+            GpuArray::new(&ctx, "grav", &grav, false),
+            GpuArray::new(&ctx, "diss", &sd, false),
+            GpuArray::new(&ctx, "work", &wk, false),
+            GpuArray::new(
+                &ctx,
+                "seg out",
+                &vec![SlotSegOut::default(); blocks(n)],
+                false,
+            ),
+        );
+        let group = kernel.bind(
+            &ctx,
+            &ReduceSlotBuffers {
+                params: &b.0,
+                slots: &b.1,
+                pins: &b.2,
+                pin_table: &b.3,
+                anchors: &b.4,
+                anchor_tg: &b.5,
+                q_hi: &b.6,
+                q_lo: &b.7,
+                v: &b.8,
+                accel: &b.9,
+                grav: &b.10,
+                diss: &b.11,
+                work: &b.12,
+                seg_out: &b.13,
+            },
+        );
+        let got = run_and_read(
+            &ctx,
+            |pass| kernel.dispatch(pass, &group, &step, 0, n as u32, 65535),
+            &[&b.11, &b.12, &b.13],
+        );
+        let (mut d, mut w) = (sd.clone(), wk.clone());
+        let mut seg = vec![SlotSegOut::default(); blocks(n)];
+        let rec = StepRec {
+            local: 0,
+            mode,
+            ..Default::default()
+        };
+        reduce_slots::cpu_twin(
+            &c.params,
+            &c.slots,
+            &Constraints {
+                pins: &c.pins,
+                pin_table: &c.table,
+                anchors: &c.anchors,
+                anchor_tg: &c.anchor_tg,
+            },
+            &SlotView {
+                q_hi: &c.q_hi,
+                q_lo: &c.q_lo,
+                v: &c.v,
+                accel: &accel,
+                grav: &grav,
+            },
+            &mut d,
+            &mut w,
+            &mut seg,
+            &rec,
+        );
+        assert_eq!(
+            cast::<[f32; 2]>(&got[0]),
+            d,
+            "mode {mode}: dissipation accumulators"
+        );
+        assert_eq!(
+            cast::<[f32; 2]>(&got[1]),
+            w,
+            "mode {mode}: work accumulators"
+        );
+        let g_seg: Vec<SlotSegOut> = cast(&got[2]);
+        let fields = |s: &[SlotSegOut]| -> Vec<Vec<f32>> {
+            vec![
+                s.iter().map(|x| x.dissipated).collect(),
+                s.iter().map(|x| x.work).collect(),
+                s.iter().map(|x| x.kinetic).collect(),
+                s.iter().map(|x| x.gravity).collect(),
+                s.iter().map(|x| x.penalty).collect(),
+            ]
+        };
+        let worst = fields(&g_seg)
+            .iter()
+            .zip(fields(&seg).iter())
+            .map(|(a, b)| normwise(a, b))
+            .fold(0.0, f64::max);
+        eprintln!("reduce_slots (mode {mode}): worst normwise block error {worst:.2e}");
+        assert!(worst < BOUND);
+    }
+}
