@@ -78,7 +78,10 @@ fn taut_string_frequencies_on_gpu() {
         let z: Vec<f64> = s.iter().map(|x| x.1[2]).collect();
         let f = frequency(&tt, &z);
         let exact = mode as f64 / (2.0 * l) * (t / mu).sqrt();
-        eprintln!("GPU taut string mode {mode}: {f:.5} Hz vs {exact:.5} Hz, rel. error {:.2e}", rel(f, exact));
+        eprintln!(
+            "GPU taut string mode {mode}: {f:.5} Hz vs {exact:.5} Hz, rel. error {:.2e}",
+            rel(f, exact)
+        );
         assert!(rel(f, exact) < 5e-3);
     }
 }
@@ -96,7 +99,10 @@ fn axial_bar_frequency_on_gpu() {
     let x: Vec<f64> = s.iter().map(|x| x.1[0]).collect();
     let f = frequency(&tt, &x);
     let exact = 0.5 * (1.0e4f64 / 1.0).sqrt();
-    eprintln!("GPU axial bar: {f:.5} Hz vs {exact:.5} Hz, rel. error {:.2e}", rel(f, exact));
+    eprintln!(
+        "GPU axial bar: {f:.5} Hz vs {exact:.5} Hz, rel. error {:.2e}",
+        rel(f, exact)
+    );
     assert!(rel(f, exact) < 5e-3);
 }
 
@@ -122,12 +128,22 @@ fn catenary_sag_on_gpu() {
     let exact = w * l0 * l0 / (8.0 * ea) + h / w * ((1.0 + (vv / h).powi(2)).sqrt() - 1.0);
     let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
     // For comparison: the CPU in f32 has the same f32 noise floor on the settled speed.
-    let prep32 = prepare(&with_sim(&scenario_text("catenary.toml"), &format!("{LUMPED}\nprecision = \"f32\"")));
+    let prep32 = prepare(&with_sim(
+        &scenario_text("catenary.toml"),
+        &format!("{LUMPED}\nprecision = \"f32\""),
+    ));
     let mut c32 = prep32.cpu_backend().unwrap();
     let s32 = sample(&prep32, c32.as_mut(), probe(&prep32, "mid"), 500);
     let v32 = s32.last().unwrap().2;
-    eprintln!("CPU f32 catenary: settled speed {:.1e} m/s", (v32[0] * v32[0] + v32[1] * v32[1] + v32[2] * v32[2]).sqrt());
-    eprintln!("GPU catenary: sag {:.6} m vs {exact:.6} m, rel. error {:.2e}, speed {speed:.1e}", -x[2], rel(-x[2], exact));
+    eprintln!(
+        "CPU f32 catenary: settled speed {:.1e} m/s",
+        (v32[0] * v32[0] + v32[1] * v32[1] + v32[2] * v32[2]).sqrt()
+    );
+    eprintln!(
+        "GPU catenary: sag {:.6} m vs {exact:.6} m, rel. error {:.2e}, speed {speed:.1e}",
+        -x[2],
+        rel(-x[2], exact)
+    );
     assert!(speed < 1e-4);
     assert!(rel(-x[2], exact) < 5e-3);
 }
@@ -145,7 +161,10 @@ fn cantilever_on_gpu() {
     let s = sample(&prep, &mut b, node, 100);
     let defl = -s.last().unwrap().1[2];
     let exact = 0.01 / 3.0;
-    eprintln!("GPU cantilever: deflection {defl:.6e} m vs {exact:.6e} m, rel. error {:.2e}", rel(defl, exact));
+    eprintln!(
+        "GPU cantilever: deflection {defl:.6e} m vs {exact:.6e} m, rel. error {:.2e}",
+        rel(defl, exact)
+    );
     assert!(rel(defl, exact) < 1e-2);
     let undamped = text
         .replace("mass_damping = 7.0", "mass_damping = 0.0")
@@ -157,7 +176,10 @@ fn cantilever_on_gpu() {
     let z: Vec<f64> = s.iter().map(|x| x.1[2]).collect();
     let f = frequency(&tt, &z);
     let exact = 1.875_104_068_7f64.powi(2) / (2.0 * std::f64::consts::PI);
-    eprintln!("GPU cantilever: f1 {f:.6} Hz vs {exact:.6} Hz, rel. error {:.2e}", rel(f, exact));
+    eprintln!(
+        "GPU cantilever: f1 {f:.6} Hz vs {exact:.6} Hz, rel. error {:.2e}",
+        rel(f, exact)
+    );
     assert!(rel(f, exact) < 1e-2);
 }
 
@@ -203,7 +225,11 @@ fn cpu_f32_and_gpu_trajectories_agree() {
     let (qg, vg) = g.state();
     let (qc, vc) = c.state();
     let (qr, _) = r.state();
-    let sag = qr.iter().take(prep.model.n_nodes).map(|x| -x[2]).fold(0.0, f64::max);
+    let sag = qr
+        .iter()
+        .take(prep.model.n_nodes)
+        .map(|x| -x[2])
+        .fold(0.0, f64::max);
     let d = max_diff(&qg, &qc);
     let dv = max_diff(&vg, &vc);
     eprintln!(
@@ -214,14 +240,23 @@ fn cpu_f32_and_gpu_trajectories_agree() {
     assert!(sag > 1e-3, "the net must sag");
     assert!(d < 1.2e-3, "trajectories differ by {d} m");
     assert!(max_diff(&qg, &qr) < 5e-5, "GPU vs f64");
-    assert!(max_diff(&qg, &qr) < max_diff(&qc, &qr), "GPU closer to f64 than plain f32");
+    assert!(
+        max_diff(&qg, &qr) < max_diff(&qc, &qr),
+        "GPU closer to f64 than plain f32"
+    );
     // Energies and tensions agree too.
     let (eg, ec) = (g.energies(), c.energies());
     let rel_ke = (eg.kinetic - ec.kinetic).abs() / ec.kinetic.abs().max(1e-12);
-    eprintln!("kinetic energy GPU {:.6e} J, CPU f32 {:.6e} J", eg.kinetic, ec.kinetic);
+    eprintln!(
+        "kinetic energy GPU {:.6e} J, CPU f32 {:.6e} J",
+        eg.kinetic, ec.kinetic
+    );
     assert!(rel_ke < 1e-2);
     for (a, b) in g.group_stats().iter().zip(c.group_stats()) {
-        assert!((a.mean - b.mean).abs() <= 1e-3 * b.mean.abs().max(1.0), "{a:?} vs {b:?}");
+        assert!(
+            (a.mean - b.mean).abs() <= 1e-3 * b.mean.abs().max(1.0),
+            "{a:?} vs {b:?}"
+        );
     }
 }
 
@@ -237,8 +272,18 @@ fn gpu_runs_are_deterministic() {
         g.advance(3000).unwrap();
         let (q, v) = g.state();
         let e = g.energies();
-        let bits: Vec<u64> = q.iter().chain(v.iter()).flatten().map(|x| x.to_bits()).collect();
-        (bits, e.kinetic.to_bits(), e.dissipated.to_bits(), g.element_tensions())
+        let bits: Vec<u64> = q
+            .iter()
+            .chain(v.iter())
+            .flatten()
+            .map(|x| x.to_bits())
+            .collect();
+        (
+            bits,
+            e.kinetic.to_bits(),
+            e.dissipated.to_bits(),
+            g.element_tensions(),
+        )
     };
     let (a, b) = (run(), run());
     assert!(a == b, "two GPU runs differ");
@@ -261,10 +306,18 @@ fn divergence_is_reported_like_the_cpu() {
     let dg = g.advance(prep.steps).expect_err("must diverge");
     let dc = c.advance(prep.steps).expect_err("must diverge");
     eprintln!("GPU: {dg:?}\nCPU: {dc:?}");
-    assert!(dg.step.abs_diff(dc.step) <= 2, "steps {} vs {}", dg.step, dc.step);
+    assert!(
+        dg.step.abs_diff(dc.step) <= 2,
+        "steps {} vs {}",
+        dg.step,
+        dc.step
+    );
     assert_eq!(g.steps_taken(), dg.step);
     assert!((dg.time - dg.step as f64 * prep.dt).abs() < 1e-12);
     assert!(dg.reason.contains("element"), "{}", dg.reason);
     let (q, _) = g.state();
-    assert!(q.iter().flatten().all(|x| x.is_finite()), "state at the failing step is finite");
+    assert!(
+        q.iter().flatten().all(|x| x.is_finite()),
+        "state at the failing step is finite"
+    );
 }
