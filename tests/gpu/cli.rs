@@ -1,1 +1,139 @@
-//! CLI (placeholder replaced below).
+//! The CLI's backend selection: `hoopsim info`, `--backend gpu` without an adapter (exit
+//! 4), `auto` falling back to the CPU on one line, consistent mass refused on the GPU, and
+//! a real `--backend gpu` run when an adapter exists. WGPU_BACKEND=metal hides every
+//! adapter on Linux, which is how "no adapter" is tested on a machine that has one.
+
+use super::common::*;
+use std::process::Command;
+
+struct Out {
+    code: Option<i32>,
+    stdout: String,
+    stderr: String,
+}
+
+fn hoopsim(args: &[&str], hide_gpu: bool) -> Out {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_hoopsim"));
+    c.args(args).current_dir(env!("CARGO_MANIFEST_DIR"));
+    if hide_gpu {
+        c.env("WGPU_BACKEND", "metal");
+    }
+    let o = c.output().expect("run hoopsim");
+    Out {
+        code: o.status.code(),
+        stdout: String::from_utf8_lossy(&o.stdout).into(),
+        stderr: String::from_utf8_lossy(&o.stderr).into(),
+    }
+}
+
+fn lumped_file(tag: &str) -> std::path::PathBuf {
+    let text = with_sim(&scenario_text("taut_string.toml"), "mass = \"lumped\"")
+        .replace("duration = 0.2", "duration = 0.002");
+    let p = std::env::temp_dir().join(format!("hoopsim-gpu-{}-{tag}.toml", std::process::id()));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn gpu_backend_without_adapter_exits_4() {
+    let f = lumped_file("noadapter");
+    let o = hoopsim(
+        &[
+            "run",
+            f.to_str().unwrap(),
+            "--backend",
+            "gpu",
+            "--no-record",
+        ],
+        true,
+    );
+    let _ = std::fs::remove_file(&f);
+    assert_eq!(o.code, Some(4), "{}", o.stderr);
+    assert!(o.stderr.contains("no GPU adapter"), "{}", o.stderr);
+}
+
+#[test]
+fn auto_without_adapter_falls_back_on_one_line() {
+    let f = lumped_file("auto");
+    let o = hoopsim(&["run", f.to_str().unwrap(), "--no-record"], true);
+    let _ = std::fs::remove_file(&f);
+    assert_eq!(o.code, Some(0), "{}", o.stderr);
+    let lines: Vec<&str> = o
+        .stderr
+        .lines()
+        .filter(|l| l.starts_with("backend auto:"))
+        .collect();
+    assert_eq!(lines.len(), 1, "{}", o.stderr);
+    assert!(lines[0].contains("using the CPU"), "{}", lines[0]);
+    assert!(o.stdout.contains("backend             cpu"), "{}", o.stdout);
+}
+
+#[test]
+fn info_lists_adapters_and_the_pick() {
+    let o = hoopsim(&["info"], false);
+    assert_eq!(o.code, Some(0), "{}", o.stderr);
+    assert!(o.stdout.contains("auto picks"), "{}", o.stdout);
+    let hidden = hoopsim(&["info"], true);
+    assert!(
+        hidden.stdout.contains("no GPU adapter found"),
+        "{}",
+        hidden.stdout
+    );
+    assert!(
+        hidden.stdout.contains("auto picks the CPU backend"),
+        "{}",
+        hidden.stdout
+    );
+    if gpu_or_skip("info_lists_adapters_and_the_pick").is_some() {
+        assert!(o.stdout.contains("adapter 0:"), "{}", o.stdout);
+        assert!(o.stdout.contains("SHADER_F64"), "{}", o.stdout);
+        assert!(o.stdout.contains("auto picks adapter"), "{}", o.stdout);
+    }
+}
+
+#[test]
+fn consistent_mass_is_refused_on_the_gpu() {
+    let o = hoopsim(
+        &[
+            "run",
+            "scenarios/taut_string.toml",
+            "--backend",
+            "gpu",
+            "--no-record",
+        ],
+        false,
+    );
+    assert_eq!(o.code, Some(2), "{}", o.stderr);
+    assert!(o.stderr.contains("consistent mass"), "{}", o.stderr);
+    assert!(o.stderr.contains("mass = \"lumped\""), "{}", o.stderr);
+}
+
+#[test]
+fn gpu_run_from_the_cli() {
+    if gpu_or_skip("gpu_run_from_the_cli").is_none() {
+        return;
+    }
+    let f = lumped_file("run");
+    let out = std::env::temp_dir().join(format!("hoopsim-gpu-{}.mcap", std::process::id()));
+    let o = hoopsim(
+        &[
+            "run",
+            f.to_str().unwrap(),
+            "--backend",
+            "gpu",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        false,
+    );
+    let size = std::fs::metadata(&out).map_or(0, |m| m.len());
+    let _ = std::fs::remove_file(&f);
+    let _ = std::fs::remove_file(&out);
+    assert_eq!(o.code, Some(0), "{}", o.stderr);
+    assert!(
+        o.stdout.contains("backend             gpu f32"),
+        "{}",
+        o.stdout
+    );
+    assert!(size > 1000, "recording written ({size} bytes)");
+}
