@@ -1,19 +1,35 @@
-//! `hoopsim bench`: element-steps per second of the CPU backend on straight cables.
+//! `hoopsim bench`: element-steps per second on straight cables, CPU or GPU.
 //!
 //! A benchmark, not a test: each case runs a pretensioned straight cable, pinned at both
 //! ends and plucked, for at least `--seconds` of wall time after a warm-up, and reports
 //! element-steps per second. Cases run one after another in one process, so ratios
-//! between them are measured side by side.
+//! between them are measured side by side. With `--backend gpu` every size runs on the
+//! GPU and then on the CPU (f32, lumped, all cores) in the same process, and the GPU's
+//! wall time is split into command encoding and execution, with the fixed cost of a
+//! substep measured on a 16-element cable (dispatch and launch overhead, no real work).
 
 use crate::error::HoopError;
 use crate::solver::run::{Overrides, Prepared};
 use std::time::Instant;
 
+/// Backends `hoopsim bench` can measure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchBackend {
+    /// The CPU backend (every precision and thread count asked for).
+    Cpu,
+    /// The GPU backend, each size compared with the CPU (f32, lumped, all cores).
+    Gpu,
+}
+
 /// Options of `hoopsim bench`.
 #[derive(clap::Args, Clone, Debug)]
 pub struct BenchArgs {
-    /// Element counts of the straight cables.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![64usize, 1024, 16384])]
+    /// Backend to measure.
+    #[arg(long, value_enum, default_value_t = BenchBackend::Cpu)]
+    pub backend: BenchBackend,
+    /// Element counts of the straight cables (default 64,1024,16384 on the CPU and
+    /// 1650,26400,422400 on the GPU).
+    #[arg(long, value_delimiter = ',')]
     pub elements: Vec<usize>,
     /// Thread counts to measure.
     #[arg(long, value_delimiter = ',', default_values_t = vec![1usize, 2])]
@@ -164,8 +180,126 @@ pub fn bench_case(
     })
 }
 
+/// Measures the GPU backend on one case: the best of `args.repeat` repetitions, with the
+/// timing split of that repetition.
+pub fn bench_gpu_case(
+    n: usize,
+    bending: bool,
+    args: &BenchArgs,
+) -> Result<(BenchResult, crate::gpu::backend::GpuTiming, String), HoopError> {
+    use crate::solver::NetBackend;
+    let text = straight_cable_scenario(n, bending, "f32", "lumped", 0);
+    let prep = Prepared::from_text(&text, &Overrides::default())?;
+    let mut backend = crate::gpu::GpuBackend::new(&prep.model, prep.dt)?;
+    let diverged = |d: crate::solver::Divergence| HoopError::Backend(d.reason);
+    let warm = (200_000 / n.max(1)).max(10) as u64;
+    backend.advance(warm).map_err(diverged)?;
+    let batch = (2_000_000 / n.max(1)).clamp(10, 4096) as u64;
+    let mut best: Option<(u64, f64, crate::gpu::backend::GpuTiming)> = None;
+    for _ in 0..args.repeat.max(1) {
+        backend.reset_timing();
+        let mut steps = 0u64;
+        let start = Instant::now();
+        match args.steps {
+            Some(k) => {
+                backend.advance(k).map_err(diverged)?;
+                steps = k;
+            }
+            None => {
+                while start.elapsed().as_secs_f64() < args.seconds {
+                    backend.advance(batch).map_err(diverged)?;
+                    steps += batch;
+                }
+            }
+        }
+        let wall = start.elapsed().as_secs_f64();
+        if best.is_none_or(|(s, w, _)| steps as f64 / wall > s as f64 / w) {
+            best = Some((steps, wall, backend.timing()));
+        }
+    }
+    let (steps, wall, timing) = best.expect("at least one repetition");
+    Ok((
+        BenchResult {
+            elements: n,
+            threads: 0,
+            precision: "f32".into(),
+            bending,
+            steps,
+            wall,
+        },
+        timing,
+        backend.adapter(),
+    ))
+}
+
+/// GPU against CPU, size by size, and where the GPU's time goes.
+fn run_gpu_bench(args: &BenchArgs) -> Result<Vec<BenchResult>, HoopError> {
+    let sizes = if args.elements.is_empty() {
+        vec![1650, 26_400, 422_400]
+    } else {
+        args.elements.clone()
+    };
+    let mut cpu_args = args.clone();
+    cpu_args.mass = "lumped".into();
+    let (floor, floor_t, adapter) = bench_gpu_case(16, true, args)?;
+    let floor_us = floor.wall / floor.steps as f64 * 1e6;
+    println!("GPU adapter: {adapter}");
+    println!(
+        "fixed cost of one substep (16 elements, no real work): {floor_us:.1} us (encode {:.1} us, execute {:.1} us)",
+        floor_t.encode / floor_t.substeps as f64 * 1e6,
+        floor_t.execute / floor_t.substeps as f64 * 1e6
+    );
+    println!(
+        "{:>8} {:>7} {:>14} {:>14} {:>9} {:>10} {:>10} {:>10} {:>12}",
+        "elements",
+        "bending",
+        "GPU el-st/s",
+        "CPU el-st/s",
+        "GPU/CPU",
+        "GPU us/st",
+        "encode us",
+        "exec us",
+        "kernel us*"
+    );
+    let mut all = Vec::new();
+    for &n in &sizes {
+        for b in &args.bending {
+            let bending = b == "on";
+            let (g, t, _) = bench_gpu_case(n, bending, args)?;
+            let c = bench_case(n, bending, "f32", 0, &cpu_args)?;
+            let us = g.wall / g.steps as f64 * 1e6;
+            println!(
+                "{:>8} {:>7} {:>14.4e} {:>14.4e} {:>9.3} {:>10.1} {:>10.1} {:>10.1} {:>12.1}",
+                n,
+                b,
+                g.rate(),
+                c.rate(),
+                g.rate() / c.rate(),
+                us,
+                t.encode / t.substeps as f64 * 1e6,
+                t.execute / t.substeps as f64 * 1e6,
+                (us - floor_us).max(0.0)
+            );
+            all.push(g);
+            all.push(c);
+        }
+    }
+    println!(
+        "* kernel us = GPU us/step minus the fixed cost of a substep: the part that scales with the net"
+    );
+    Ok(all)
+}
+
 /// Runs every requested case and prints a table.
 pub fn run_bench(args: &BenchArgs) -> Result<Vec<BenchResult>, HoopError> {
+    if args.backend == BenchBackend::Gpu {
+        return run_gpu_bench(args);
+    }
+    let mut args = args.clone();
+    if args.elements.is_empty() {
+        args.elements = vec![64, 1024, 16384];
+    }
+    let args = &args;
     println!(
         "{:>8} {:>8} {:>5} {:>8} {:>14} {:>12}",
         "elements", "bending", "prec", "threads", "elem-steps/s", "us/step"

@@ -81,6 +81,20 @@ struct Reduced {
     anchor: Vec<f32>,
 }
 
+/// Where the wall time of `advance` went (host clock), summed over submissions.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct GpuTiming {
+    /// Submissions made.
+    pub submissions: u64,
+    /// Substeps recorded.
+    pub substeps: u64,
+    /// Recording the command buffer (host side: passes, dispatch records) [s].
+    pub encode: f64,
+    /// From submit to the reductions being readable: GPU execution plus the driver's
+    /// launch costs and the read-back [s].
+    pub execute: f64,
+}
+
 /// The GPU net integrator (f32, two-float positions, lumped mass).
 pub struct GpuBackend {
     ctx: GpuContext,
@@ -107,6 +121,7 @@ pub struct GpuBackend {
     anchor_count: u64,
     stats: Vec<GroupStats>,
     group_counts: Vec<usize>,
+    timing: GpuTiming,
 }
 
 fn flat(v: &[[f64; 3]]) -> Vec<f32> {
@@ -390,7 +405,18 @@ impl GpuBackend {
             anchor_count: 0,
             stats,
             group_counts,
+            timing: GpuTiming::default(),
         })
+    }
+
+    /// Time spent in `advance` so far, split into encoding and execution.
+    pub fn timing(&self) -> GpuTiming {
+        self.timing
+    }
+
+    /// Resets the timing counters.
+    pub fn reset_timing(&mut self) {
+        self.timing = GpuTiming::default();
     }
 
     /// The adapter in use.
@@ -518,6 +544,7 @@ impl GpuBackend {
 
     /// One submission of k <= cap substeps.
     fn advance_chunk(&mut self, k: u32) -> Result<(), Divergence> {
+        let t0 = std::time::Instant::now();
         self.upload_clock(k);
         let mut enc = self.encoder("substeps");
         self.b.q_hi.copy_into(&mut enc, &self.b.snap_hi);
@@ -533,7 +560,12 @@ impl GpuBackend {
             }
             self.reductions(&mut pass, self.cap + 1);
         }
+        let t1 = std::time::Instant::now();
         let r = self.submit_and_read(enc).map_err(|e| self.gpu_failure(e))?;
+        self.timing.encode += (t1 - t0).as_secs_f64();
+        self.timing.execute += t1.elapsed().as_secs_f64();
+        self.timing.submissions += 1;
+        self.timing.substeps += k as u64;
         let first_bad = r
             .eseg
             .iter()
