@@ -11,6 +11,7 @@
 pub mod antenna;
 pub mod bench;
 pub mod error;
+pub mod export;
 pub mod net;
 pub mod record;
 pub mod report;

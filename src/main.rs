@@ -86,6 +86,14 @@ enum Command {
     },
     /// Measure element-steps per second on straight cables.
     Bench(hoopsim::bench::BenchArgs),
+    /// Export the scalar topics of a recording as CSV files (one per topic, units in the header).
+    Export {
+        /// Recording (MCAP) to read; a killed run's file reads up to its last flush.
+        recording: PathBuf,
+        /// Directory for the CSV files (created if needed).
+        #[arg(long)]
+        csv: PathBuf,
+    },
 }
 
 fn main() {
@@ -248,6 +256,13 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 start.elapsed().as_secs_f64(),
                 out.display()
             );
+            Ok(EXIT_OK)
+        }
+        Command::Export { recording, csv } => {
+            let files = hoopsim::export::export_csv(&recording, &csv)?;
+            for f in &files {
+                println!("{:<40} {:>7} rows  {}", f.topic, f.rows, f.path.display());
+            }
             Ok(EXIT_OK)
         }
         Command::Bench(args) => {

@@ -39,6 +39,7 @@
 //! (`mcap recover` from the CLI rebuilds the index of such a file.)
 
 mod mcap_writer;
+pub mod read;
 
 pub use mcap_writer::{Recorder, TopicId};
 

@@ -1,0 +1,8 @@
+//! Recording and viewing: CSV export, plots, the Foxglove scene, crash safety of the
+//! recorder on a real child process, and the run summary. The modules live in tests/record/.
+
+#[allow(dead_code)] // each module uses its own subset
+#[path = "record/common.rs"]
+mod common;
+#[path = "record/export.rs"]
+mod export;

@@ -1,0 +1,183 @@
+//! Helpers of the recording tests: temp paths, running the binary, reading MCAP files.
+
+use std::ffi::OsStr;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// A path in the system temp dir, unique per process and call, removed (file or
+/// directory) on drop.
+pub struct TempPath {
+    pub path: PathBuf,
+}
+
+impl TempPath {
+    /// A fresh path (nothing created) named after `tag`.
+    pub fn new(tag: &str) -> TempPath {
+        static COUNTER: AtomicUsize = AtomicUsize::new(0);
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let name = format!("hoopsim-record-{}-{n}-{tag}", std::process::id());
+        let path = std::env::temp_dir().join(name);
+        let _ = std::fs::remove_dir_all(&path);
+        let _ = std::fs::remove_file(&path);
+        TempPath { path }
+    }
+
+    pub fn str(&self) -> &str {
+        self.path.to_str().expect("utf-8 temp path")
+    }
+}
+
+impl Drop for TempPath {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.path);
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// What one invocation of the binary gave.
+pub struct Run {
+    pub code: Option<i32>,
+    pub stdout: String,
+    pub stderr: String,
+}
+
+impl Run {
+    pub fn describe(&self) -> String {
+        format!(
+            "exit code {:?}\n--- stdout ---\n{}\n--- stderr ---\n{}",
+            self.code, self.stdout, self.stderr
+        )
+    }
+
+    /// Panics with the output unless the exit code is 0.
+    pub fn ok(self) -> Run {
+        assert_eq!(self.code, Some(0), "{}", self.describe());
+        assert!(!self.stderr.contains("panicked"), "{}", self.describe());
+        self
+    }
+}
+
+/// The `hoopsim` binary built with the tests.
+pub fn binary() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_hoopsim"));
+    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+/// Runs `hoopsim` with `args` from the crate root.
+pub fn hoopsim<I, S>(args: I) -> Run
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<OsStr>,
+{
+    let out = binary().args(args).output().expect("spawn hoopsim");
+    Run {
+        code: out.status.code(),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    }
+}
+
+/// A scenario shipped in `scenarios/`.
+pub fn scenario(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(name)
+        .to_str()
+        .expect("utf-8 path")
+        .to_string()
+}
+
+/// Records `scenario` up to `until` seconds into a temp file (extra CLI args appended).
+pub fn record(scenario_file: &str, until: &str, extra: &[&str]) -> (TempPath, Run) {
+    let out = TempPath::new("run.mcap");
+    let mut args = vec!["run", scenario_file, "--until", until, "--out", out.str()];
+    if scenario_file.contains("jiang") || scenario_file.contains("antenna") {
+        args.push("--no-fold-cache");
+    }
+    args.extend_from_slice(extra);
+    let run = hoopsim(&args).ok();
+    (out, run)
+}
+
+/// One message as the tests see it.
+pub struct Msg {
+    pub topic: String,
+    pub log_time: u64,
+    pub publish_time: u64,
+    pub data: Vec<u8>,
+}
+
+impl Msg {
+    pub fn json(&self) -> serde_json::Value {
+        serde_json::from_slice(&self.data).expect("JSON payload")
+    }
+
+    pub fn text(&self) -> &str {
+        std::str::from_utf8(&self.data).expect("utf-8 payload")
+    }
+}
+
+/// Every message of a finished MCAP file, in file order (the file must be indexed and
+/// every message must read).
+pub fn messages(path: &Path) -> Vec<Msg> {
+    let bytes = std::fs::read(path).expect("read recording");
+    mcap::Summary::read(&bytes)
+        .expect("summary")
+        .expect("finished file has a summary");
+    mcap::MessageStream::new(&bytes)
+        .expect("message stream")
+        .map(|m| {
+            let m = m.expect("message reads");
+            Msg {
+                topic: m.channel.topic.clone(),
+                log_time: m.log_time,
+                publish_time: m.publish_time,
+                data: m.data.into_owned(),
+            }
+        })
+        .collect()
+}
+
+/// The schemas of a finished file by topic: (schema name, encoding, schema JSON).
+pub fn schemas(
+    path: &Path,
+) -> std::collections::BTreeMap<String, (String, String, serde_json::Value)> {
+    let bytes = std::fs::read(path).expect("read recording");
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    summary
+        .channels
+        .values()
+        .map(|c| {
+            let s = c.schema.as_ref().expect("every channel has a schema");
+            let json = serde_json::from_slice(&s.data).unwrap_or(serde_json::Value::Null);
+            (c.topic.clone(), (s.name.clone(), s.encoding.clone(), json))
+        })
+        .collect()
+}
+
+/// The numbers of a payload of numbers only, in text order, parsed exactly by
+/// `str::parse` from the raw JSON text (keys skipped, `null` read as NaN).
+pub fn exact_numbers(text: &str) -> Vec<f64> {
+    text.split([',', ':', '[', ']', '{', '}'])
+        .map(str::trim)
+        .filter(|token| !token.is_empty() && !token.starts_with('"'))
+        .map(|token| match token {
+            "null" => f64::NAN,
+            _ => token
+                .parse()
+                .unwrap_or_else(|e| panic!("token {token:?}: {e}")),
+        })
+        .collect()
+}
+
+/// Whether a jsonschema describes an object of numbers only (a scalar topic).
+pub fn is_scalar_schema(schema: &serde_json::Value) -> bool {
+    schema["properties"].as_object().is_some_and(|p| {
+        p.values().all(|v| {
+            let t = &v["type"];
+            t == "number" || *t == serde_json::json!(["number", "null"])
+        })
+    })
+}
