@@ -276,6 +276,22 @@ pub fn validate_antenna(s: &Scenario, errors: &mut Vec<ScenarioError>) {
         ] {
             non_negative(errors, key, v);
         }
+        if n.form_finding {
+            // Force density q = T / l: a net without it is held by its ties alone, and
+            // form-finding pulls its free nodes onto the ties' other ends (zero-length ties).
+            for (key, v) in [
+                ("net.tension_front", n.tension_front),
+                ("net.tension_rear", n.tension_rear),
+            ] {
+                if v == 0.0 {
+                    push(
+                        errors,
+                        key,
+                        "value 0; must be > 0 with net.form_finding = true (without force density the net's free nodes are pulled onto the ties' other ends); set form_finding = false for a net stress-free as generated".into(),
+                    );
+                }
+            }
+        }
         positive(errors, "net.anchor_stiffness", n.anchor_stiffness);
         for (key, g) in [
             ("net.group_front", &n.group_front),

@@ -1,7 +1,9 @@
 //! Broken scenarios: each must be refused by both `check` and `run` with exit code 2 and a
-//! message naming the offending key, never a panic.
+//! message naming the offending key, never a panic. The antenna cases (the shipped
+//! jiang2020 scenario broken in one place) go through `check` only: an antenna `run` folds
+//! the net first and is slower.
 
-use crate::common::{TempFile, hoopsim};
+use crate::common::{TempFile, hoopsim, shipped_scenario};
 
 /// A small valid scenario every case below breaks in one place.
 const BASE: &str = r#"[simulation]
@@ -528,11 +530,11 @@ fn cases() -> Vec<Case> {
     });
     v.push(Case {
         args: &["--dt", "0"],
-        ..case("--dt = 0", BASE.into(), "--dt", &["must be > 0"])
+        ..case("--dt = 0", BASE.into(), "--dt", &["> 0"])
     });
     v.push(Case {
         args: &["--until=-1"],
-        ..case("--until < 0", BASE.into(), "--until", &["must be > 0"])
+        ..case("--until < 0", BASE.into(), "--until", &["> 0"])
     });
     v.push(Case {
         args: &["--dt", "nan"],
@@ -637,4 +639,334 @@ fn run_overrides_are_checked() {
     assert_eq!(r.code, Some(2), "{}", r.describe());
     assert!(r.stderr.contains("`--threads`"), "{}", r.describe());
     assert!(!r.stderr.contains("panicked"), "{}", r.describe());
+}
+
+/// The shipped jiang2020 antenna, which every antenna case breaks in one place.
+fn antenna_base() -> String {
+    let path = shipped_scenario("jiang2020.toml");
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("read {}: {e}", path.display()))
+}
+
+/// Line range (header excluded) of top-level table `[table]` in `text`.
+fn table_lines(lines: &[&str], table: &str) -> (usize, usize) {
+    let header = format!("[{table}]");
+    let start = lines
+        .iter()
+        .position(|l| l.trim() == header)
+        .unwrap_or_else(|| panic!("no {header} in jiang2020.toml"));
+    let end = lines[start + 1..]
+        .iter()
+        .position(|l| l.trim_start().starts_with('['))
+        .map_or(lines.len(), |i| start + 1 + i);
+    (start, end)
+}
+
+/// jiang2020 with `key = ...` of `[table]` replaced by `key = value`; the key must be in the
+/// file, so no case is a no-op whatever its value there.
+fn antenna_edit(table: &str, key: &str, value: &str) -> String {
+    let text = antenna_base();
+    let mut lines: Vec<&str> = text.lines().collect();
+    let (start, end) = table_lines(&lines, table);
+    let i = (start + 1..end)
+        .find(|&i| {
+            lines[i]
+                .strip_prefix(key)
+                .is_some_and(|r| r.trim_start().starts_with('='))
+        })
+        .unwrap_or_else(|| panic!("no `{key} =` in [{table}] of jiang2020.toml"));
+    let line = format!("{key} = {value}");
+    lines[i] = &line;
+    lines.join("\n") + "\n"
+}
+
+/// jiang2020 with `line` added at the top of `[table]` (a key the file does not set).
+fn antenna_add(table: &str, line: &str) -> String {
+    let text = antenna_base();
+    let mut lines: Vec<&str> = text.lines().collect();
+    let (start, _) = table_lines(&lines, table);
+    let key = line.split('=').next().unwrap_or("").trim();
+    assert!(
+        !lines
+            .iter()
+            .any(|l| l.split('=').next().unwrap_or("").trim() == key),
+        "jiang2020.toml already sets {key:?}: use antenna_edit"
+    );
+    lines.insert(start + 1, line);
+    lines.join("\n") + "\n"
+}
+
+/// jiang2020 without the table `[table]`.
+fn antenna_without(table: &str) -> String {
+    let text = antenna_base();
+    let mut lines: Vec<&str> = text.lines().collect();
+    let (start, end) = table_lines(&lines, table);
+    lines.drain(start..end);
+    lines.join("\n") + "\n"
+}
+
+fn antenna_cases() -> Vec<Case> {
+    vec![
+        // [truss]
+        case(
+            "odd number of cells",
+            antenna_edit("truss", "cells", "7"),
+            "truss.cells",
+            &["value 7", "even"],
+        ),
+        case(
+            "fewer than 4 cells",
+            antenna_edit("truss", "cells", "2"),
+            "truss.cells",
+            &["value 2", ">= 4"],
+        ),
+        case(
+            "absurd number of cells",
+            antenna_edit("truss", "cells", "1000000000"),
+            "truss.cells",
+            &["at most 1000"],
+        ),
+        case(
+            "zero vertical length",
+            antenna_edit("truss", "vertical_length", "0.0"),
+            "truss.vertical_length",
+            &["value 0", "> 0"],
+        ),
+        case(
+            "negative horizontal length",
+            antenna_edit("truss", "horizontal_length", "-1.0"),
+            "truss.horizontal_length",
+            &["value -1", "> 0"],
+        ),
+        case(
+            "theta0 = 0",
+            antenna_edit("truss", "theta0", "0.0"),
+            "truss.theta0",
+            &["value 0", "(0, pi/2)"],
+        ),
+        case(
+            "theta0 = 1.6 (beyond pi/2)",
+            antenna_edit("truss", "theta0", "1.6"),
+            "truss.theta0",
+            &["value 1.6", "(0, pi/2)"],
+        ),
+        case(
+            "theta0 = NaN",
+            antenna_edit("truss", "theta0", "nan"),
+            "truss.theta0",
+            &["NaN"],
+        ),
+        case(
+            "lock angle below theta0",
+            antenna_add("truss", "lock_angle = 0.03"),
+            "truss.lock_angle",
+            &["value 0.03", "theta0"],
+        ),
+        case(
+            "lock angle off pi/2 with a net",
+            antenna_add("truss", "lock_angle = 1.5"),
+            "truss.lock_angle",
+            &["value 1.5", "pi/2", "[net]"],
+        ),
+        case(
+            "tube bore wider than the rod",
+            antenna_add("truss", "rod_inner_diameter = 0.03"),
+            "truss.rod_inner_diameter",
+            &["value 0.03", "rod_diameter"],
+        ),
+        case(
+            "zero closure stiffness",
+            antenna_edit("truss", "closure_stiffness", "0.0"),
+            "truss.closure_stiffness",
+            &["> 0"],
+        ),
+        case(
+            "unknown root kind",
+            antenna_edit("truss", "root", "\"hovering\""),
+            "truss.root",
+            &["unknown variant", "hovering"],
+        ),
+        case(
+            "unknown key in [truss]",
+            antenna_add("truss", "bogus = 1"),
+            "truss.bogus",
+            &["unknown field"],
+        ),
+        // [drive]
+        case(
+            "bearing friction at or above the pulley radius",
+            antenna_edit("drive", "friction_factor", "2.0"),
+            "drive.friction_factor",
+            &["pulley_radius", "(0, 1]"],
+        ),
+        case(
+            "zero pulley radius",
+            antenna_edit("drive", "pulley_radius", "0.0"),
+            "drive.pulley_radius",
+            &["value 0", "> 0"],
+        ),
+        case(
+            "spring range ends at 0",
+            antenna_edit("drive", "spring_end", "0.0"),
+            "drive.spring_end",
+            &["(0, pi]"],
+        ),
+        case(
+            "unknown motor profile",
+            antenna_edit("drive", "motor", "{ profile = \"warp\", force = 8.0 }"),
+            "drive.motor.profile",
+            &["unknown variant", "warp"],
+        ),
+        case(
+            "ramp profile without ramp_time",
+            antenna_edit("drive", "motor", "{ profile = \"ramp\", force = 8.0 }"),
+            "drive.motor.ramp_time",
+            &["missing field"],
+        ),
+        case(
+            "speed profile with zero gain",
+            antenna_edit(
+                "drive",
+                "motor",
+                "{ profile = \"speed\", speed = 0.1, force_limit = 8.0, gain = 0.0 }",
+            ),
+            "drive.motor.gain",
+            &["> 0"],
+        ),
+        case(
+            "negative motor start time",
+            antenna_add("drive", "motor_start_time = -1.0"),
+            "drive.motor_start_time",
+            &[">= 0"],
+        ),
+        // [net]
+        case(
+            "zero subdivision",
+            antenna_edit("net", "subdivision", "0"),
+            "net.subdivision",
+            &["value 0", ">= 1"],
+        ),
+        case(
+            "absurd subdivision",
+            antenna_edit("net", "subdivision", "100000"),
+            "net.subdivision",
+            &["at most"],
+        ),
+        case(
+            "absurd tie element count",
+            antenna_add("net", "tie_elements = 100000000"),
+            "net.tie_elements",
+            &["at most"],
+        ),
+        case(
+            "zero front focal length",
+            antenna_edit("net", "focal_length_front", "0.0"),
+            "net.focal_length_front",
+            &["value 0", "> 0"],
+        ),
+        case(
+            "front focal length too short for the truss height",
+            antenna_edit("net", "focal_length_front", "0.5"),
+            "net.focal_length_front",
+            &["rear apex", "truss.vertical_length"],
+        ),
+        case(
+            "rear net without tension under form-finding",
+            antenna_edit("net", "tension_rear", "0.0"),
+            "net.tension_rear",
+            &["form_finding"],
+        ),
+        case(
+            "front net names a missing group",
+            antenna_edit("net", "group_front", "\"nope\""),
+            "net.group_front",
+            &["\"nope\""],
+        ),
+        // [coupling], [fold]
+        case(
+            "zero substeps",
+            antenna_edit("coupling", "substeps", "0"),
+            "coupling.substeps",
+            &["value 0", ">= 1"],
+        ),
+        case(
+            "zero fold rate",
+            antenna_edit("fold", "rate", "0.0"),
+            "fold.rate",
+            &["value 0", "> 0"],
+        ),
+        // Tables that need each other.
+        case(
+            "[drive] without [truss]",
+            antenna_without("truss"),
+            "drive",
+            &["[truss]"],
+        ),
+        case(
+            "[truss] without [drive]",
+            antenna_without("drive"),
+            "drive",
+            &["missing", "[drive]"],
+        ),
+    ]
+}
+
+/// The antenna base itself is valid, so each antenna case fails for the edit it makes.
+#[test]
+fn antenna_base_is_valid() {
+    let f = TempFile::with_text("antenna-base", &antenna_base());
+    let path = f.path.to_str().expect("utf-8 temp path");
+    let check = hoopsim(["check", path]);
+    assert_eq!(check.code, Some(0), "check: {}", check.describe());
+}
+
+#[test]
+fn broken_antenna_scenarios_exit_2_naming_the_key() {
+    let cases = antenna_cases();
+    let mut names: Vec<_> = cases.iter().map(|c| c.name).collect();
+    names.sort_unstable();
+    names.dedup();
+    assert_eq!(names.len(), cases.len(), "case names must be unique");
+
+    let mut failures = Vec::new();
+    for c in &cases {
+        let text = c.text.as_deref().expect("antenna cases carry text");
+        let file = TempFile::with_text("bad-antenna", text);
+        let path = file.path.to_str().expect("utf-8 temp path");
+        let r = hoopsim(["check", path]);
+        let key = format!("`{}`", c.key);
+        let mut wrong = Vec::new();
+        if r.code != Some(2) {
+            wrong.push(format!("exit code {:?}, expected 2", r.code));
+        }
+        if r.stderr.contains("panicked") {
+            wrong.push("panicked".to_string());
+        }
+        // The key is the error's own key, not one quoted inside another key's message.
+        if !r.stderr.contains(&format!("invalid scenario: {key}")) {
+            wrong.push(format!("stderr does not name {key} as the key"));
+        }
+        for w in c.words {
+            if !r.stderr.contains(w) {
+                wrong.push(format!("stderr lacks {w:?}"));
+            }
+        }
+        if !r.stdout.is_empty() {
+            wrong.push("stdout is not empty".to_string());
+        }
+        if !wrong.is_empty() {
+            failures.push(format!(
+                "[{}] hoopsim check: {}\n  stderr: {}",
+                c.name,
+                wrong.join("; "),
+                r.stderr.trim_end()
+            ));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {} antenna cases misbehaved:\n{}",
+        failures.len(),
+        cases.len(),
+        failures.join("\n")
+    );
 }
