@@ -13,6 +13,7 @@ pub mod bench;
 pub mod error;
 pub mod export;
 pub mod net;
+pub mod plot;
 pub mod record;
 pub mod report;
 pub mod scenario;

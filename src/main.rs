@@ -86,6 +86,24 @@ enum Command {
     },
     /// Measure element-steps per second on straight cables.
     Bench(hoopsim::bench::BenchArgs),
+    /// Draw the paper's figures from a recording (PNG and SVG).
+    Plot {
+        /// Recording (MCAP) to read.
+        recording: PathBuf,
+        /// Directory for the figures (created if needed).
+        #[arg(long)]
+        out: PathBuf,
+        /// Times of the configuration drawings [s], e.g. 0.2,1.2,3.1,4.1 (default: four
+        /// evenly spaced snapshots).
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        times: Vec<f64>,
+        /// Only PNG files.
+        #[arg(long, conflicts_with = "svg_only")]
+        png_only: bool,
+        /// Only SVG files.
+        #[arg(long)]
+        svg_only: bool,
+    },
     /// Export the scalar topics of a recording as CSV files (one per topic, units in the header).
     Export {
         /// Recording (MCAP) to read; a killed run's file reads up to its last flush.
@@ -256,6 +274,40 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 start.elapsed().as_secs_f64(),
                 out.display()
             );
+            Ok(EXIT_OK)
+        }
+        Command::Plot {
+            recording,
+            out,
+            times,
+            png_only,
+            svg_only,
+        } => {
+            if let Some(t) = times.iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
+                return Err(ScenarioError::new(
+                    "--times",
+                    format!("value {t}; must be finite and >= 0 s"),
+                )
+                .into());
+            }
+            let opts = hoopsim::plot::PlotOptions {
+                times,
+                png: !svg_only,
+                svg: !png_only,
+            };
+            let figures = hoopsim::plot::plot_recording(&recording, &out, &opts)?;
+            for f in &figures {
+                let files: Vec<String> = f.files.iter().map(|p| p.display().to_string()).collect();
+                println!(
+                    "{:<24} x [{:.4e}, {:.4e}]  y [{:.4e}, {:.4e}]  {}",
+                    f.name,
+                    f.x_range.0,
+                    f.x_range.1,
+                    f.y_range.0,
+                    f.y_range.1,
+                    files.join(" ")
+                );
+            }
             Ok(EXIT_OK)
         }
         Command::Export { recording, csv } => {

@@ -6,3 +6,5 @@
 mod common;
 #[path = "record/export.rs"]
 mod export;
+#[path = "record/plot.rs"]
+mod plot;

@@ -15,8 +15,8 @@ use mcap::records::{MessageHeader, Metadata};
 use serde_json::{Value, json};
 
 use super::{
-    CHUNK_SIZE, EVENTS_TOPIC, EventLevel, METADATA_NAME, POSITIONS_TOPIC, RESERVED_METADATA_KEYS,
-    RecordError, RunMetadata, sim_time_ns,
+    CHUNK_SIZE, EVENTS_TOPIC, EventLevel, LOG_SCHEMA, LOG_TOPIC, METADATA_NAME, POSITIONS_TOPIC,
+    RESERVED_METADATA_KEYS, RecordError, RunMetadata, sim_time_ns,
 };
 
 /// Gives every recorder its own number, so a [`TopicId`] of one recorder is refused by another
@@ -29,6 +29,14 @@ static NEXT_RECORDER: AtomicU32 = AtomicU32::new(0);
 /// is an error rather than a mislabelled series.
 #[derive(Clone, Copy, Debug)]
 pub struct TopicId {
+    recorder: u32,
+    index: u32,
+}
+
+/// Handle of a JSON topic with a schema of its own, registered with
+/// [`Recorder::add_json_topic`] (e.g. the foxglove.SceneUpdate scene).
+#[derive(Clone, Copy, Debug)]
+pub struct JsonTopicId {
     recorder: u32,
     index: u32,
 }
@@ -102,6 +110,8 @@ pub struct Recorder {
     scalars: Vec<ScalarTopic>,
     positions: Channel,
     events: Channel,
+    log: Channel,
+    json: Vec<Channel>,
 }
 
 /// The writing half of a recorder, apart from the topic tables so a message can be built while
@@ -141,6 +151,7 @@ impl Recorder {
         let mut out = Output::new(writer, path);
         let positions = out.add_channel(POSITIONS_TOPIC, &positions_schema())?;
         let events = out.add_channel(EVENTS_TOPIC, &events_schema())?;
+        let log = out.add_raw_channel(LOG_TOPIC, "foxglove.Log", LOG_SCHEMA.as_bytes())?;
         let id = NEXT_RECORDER.fetch_add(1, Ordering::Relaxed);
         let scalars = Vec::new();
         Ok(Self {
@@ -151,6 +162,8 @@ impl Recorder {
             scalars,
             positions,
             events,
+            log,
+            json: Vec::new(),
         })
     }
 
@@ -172,11 +185,7 @@ impl Recorder {
             topic: topic.to_string(),
             reason,
         };
-        let taken = [POSITIONS_TOPIC, EVENTS_TOPIC].contains(&topic)
-            || self.scalars.iter().any(|s| s.channel.topic == topic);
-        if taken {
-            return Err(RecordError::DuplicateTopic(topic.to_string()));
-        }
+        self.check_free(topic)?;
         let mut properties = serde_json::Map::new();
         properties.insert("t".into(), time_property());
         for &(name, description) in fields {
@@ -209,6 +218,78 @@ impl Recorder {
             recorder: self.id,
             index,
         })
+    }
+
+    /// Refuses a topic that is already registered.
+    fn check_free(&self, topic: &str) -> Result<(), RecordError> {
+        let taken = [POSITIONS_TOPIC, EVENTS_TOPIC, LOG_TOPIC].contains(&topic)
+            || self.scalars.iter().any(|s| s.channel.topic == topic)
+            || self.json.iter().any(|c| c.topic == topic);
+        if taken {
+            return Err(RecordError::DuplicateTopic(topic.to_string()));
+        }
+        Ok(())
+    }
+
+    /// Registers a JSON topic with a given schema (name and jsonschema text), for messages
+    /// of an external format such as foxglove.SceneUpdate. Such messages carry their own
+    /// timestamps and no `"t"` field; the caller builds the JSON ([`Self::write_json`]).
+    pub fn add_json_topic(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema: &str,
+    ) -> Result<JsonTopicId, RecordError> {
+        self.check_free(topic)?;
+        let index = u32::try_from(self.json.len()).map_err(|_| RecordError::InvalidTopic {
+            topic: topic.to_string(),
+            reason: "too many topics",
+        })?;
+        let channel = self
+            .out
+            .add_raw_channel(topic, schema_name, schema.as_bytes())?;
+        self.json.push(channel);
+        Ok(JsonTopicId {
+            recorder: self.id,
+            index,
+        })
+    }
+
+    /// Writes `json` (one complete JSON document, not checked) on a topic of
+    /// [`Self::add_json_topic`], stamped with `t_sim`.
+    pub fn write_json(
+        &mut self,
+        topic: JsonTopicId,
+        t_sim: f64,
+        json: &[u8],
+    ) -> Result<(), RecordError> {
+        let channel = match self.json.get_mut(topic.index as usize) {
+            Some(c) if topic.recorder == self.id => c,
+            _ => {
+                return Err(RecordError::UnknownTopic(TopicId {
+                    recorder: topic.recorder,
+                    index: topic.index,
+                }));
+            }
+        };
+        self.out.buf.clear();
+        self.out.buf.extend_from_slice(json);
+        self.out.emit(channel, t_sim)
+    }
+
+    /// Writes a metadata record (e.g. the net topology, the run summary). Metadata records
+    /// sit between chunks, so this closes the open chunk first.
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        metadata: BTreeMap<String, String>,
+    ) -> Result<(), RecordError> {
+        let out = &mut self.out;
+        let name = name.to_string();
+        let what = format!("writing the metadata record {name:?}");
+        out.writer
+            .write_metadata(&Metadata { name, metadata })
+            .map_err(|e| mcap_error(&out.path, what, e))
     }
 
     /// Writes one message `{"t": t_sim, field_i: values[i], ...}` stamped with `t_sim`.
@@ -264,7 +345,9 @@ impl Recorder {
         self.out.emit(&mut self.positions, t_sim)
     }
 
-    /// Event on "/events": `{"t": t, "level": "info"|"warning"|"error", "message": "..."}`.
+    /// Event on "/events": `{"t": t, "level": "info"|"warning"|"error", "message": "..."}`,
+    /// and the same event as a foxglove.Log message on "/log" (level INFO = 2,
+    /// WARNING = 3, ERROR = 4; name "hoopsim").
     pub fn log_event(
         &mut self,
         t_sim: f64,
@@ -275,7 +358,27 @@ impl Recorder {
         buf.extend_from_slice(format!(",\"level\":\"{}\",\"message\":", level.as_str()).as_bytes());
         serde_json::to_writer(&mut *buf, message).map_err(RecordError::Json)?;
         buf.push(b'}');
-        self.out.emit(&mut self.events, t_sim)
+        self.out.emit(&mut self.events, t_sim)?;
+
+        let ns = sim_time_ns(t_sim);
+        let code = match level {
+            EventLevel::Info => 2,
+            EventLevel::Warning => 3,
+            EventLevel::Error => 4,
+        };
+        let buf = &mut self.out.buf;
+        buf.clear();
+        buf.extend_from_slice(
+            format!(
+                "{{\"timestamp\":{{\"sec\":{},\"nsec\":{}}},\"level\":{code},\"message\":",
+                ns / 1_000_000_000,
+                ns % 1_000_000_000
+            )
+            .as_bytes(),
+        );
+        serde_json::to_writer(&mut *buf, message).map_err(RecordError::Json)?;
+        buf.extend_from_slice(b",\"name\":\"hoopsim\",\"file\":\"\",\"line\":0}");
+        self.out.emit(&mut self.log, t_sim)
     }
 
     /// Ends the current chunk and hands all bytes to the OS, so a reader of a killed run sees
@@ -347,6 +450,26 @@ impl Output {
         let writer = &mut self.writer;
         let schema_id = writer
             .add_schema(&name, "jsonschema", &data)
+            .map_err(fail)?;
+        let id = (writer.add_channel(schema_id, topic, "json", &BTreeMap::new())).map_err(fail)?;
+        Ok(Channel {
+            id,
+            topic: topic.to_string(),
+            sequence: 0,
+        })
+    }
+
+    /// Registers a schema given as bytes (encoding "jsonschema") and a "json" channel.
+    fn add_raw_channel(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema: &[u8],
+    ) -> Result<Channel, RecordError> {
+        let fail = |e| mcap_error(&self.path, format!("registering topic {topic}"), e);
+        let writer = &mut self.writer;
+        let schema_id = writer
+            .add_schema(schema_name, "jsonschema", schema)
             .map_err(fail)?;
         let id = (writer.add_channel(schema_id, topic, "json", &BTreeMap::new())).map_err(fail)?;
         Ok(Channel {

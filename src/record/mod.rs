@@ -6,11 +6,18 @@
 //! - Header, then one metadata record named [`METADATA_NAME`] holding the [`RunMetadata`].
 //! - Every message is JSON (message encoding `"json"`) with a `"jsonschema"` schema whose name
 //!   is the topic with '/' replaced by '.' ("/hoopsim/energy" → "hoopsim.energy").
-//! - Every message carries `"t"`, the simulated time \[s\]; its log_time and publish_time are the
-//!   same instant in nanoseconds ([`sim_time_ns`]), one clock for all topics. Sequence numbers
-//!   count from 0 per channel.
-//! - Fixed topics [`POSITIONS_TOPIC`] and [`EVENTS_TOPIC`] exist from creation; scalar topics
-//!   are added with [`Recorder::add_scalar_topic`].
+//! - Every hoopsim message carries `"t"`, the simulated time \[s\]; its log_time and
+//!   publish_time are the same instant in nanoseconds ([`sim_time_ns`]), one clock for all
+//!   topics. Sequence numbers count from 0 per channel.
+//! - Fixed topics [`POSITIONS_TOPIC`], [`EVENTS_TOPIC`] and [`LOG_TOPIC`] exist from
+//!   creation; scalar topics are added with [`Recorder::add_scalar_topic`].
+//! - Foxglove messages ([`LOG_TOPIC`]: foxglove.Log, [`SCENE_TOPIC`]: foxglove.SceneUpdate)
+//!   use Foxglove's official JSON schemas ([`LOG_SCHEMA`], [`SCENE_UPDATE_SCHEMA`]) under
+//!   the schema names "foxglove.Log" and "foxglove.SceneUpdate", so Foxglove recognises
+//!   them; they carry the time in their own `timestamp` fields (sec, nsec) instead of "t",
+//!   with log_time and publish_time on the same clock.
+//! - Metadata records: [`METADATA_NAME`] (the run), [`NET_METADATA_NAME`] (the net
+//!   topology), and [`SUMMARY_METADATA_NAME`] (the run summary, written at the end).
 //! - Messages go into zstd chunks of about [`CHUNK_SIZE`] uncompressed bytes; `finish` writes
 //!   the summary (statistics, chunk and metadata indexes).
 //! - Numbers are written in shortest round-trip form, so an exact parser (Python's `json`,
@@ -41,7 +48,7 @@
 mod mcap_writer;
 pub mod read;
 
-pub use mcap_writer::{Recorder, TopicId};
+pub use mcap_writer::{JsonTopicId, Recorder, TopicId};
 
 use std::path::PathBuf;
 
@@ -50,6 +57,28 @@ pub const POSITIONS_TOPIC: &str = "/net/positions";
 
 /// Topic of run events, registered at creation (a later change moves it to foxglove.Log).
 pub const EVENTS_TOPIC: &str = "/events";
+
+/// Topic of the events as foxglove.Log messages, registered at creation.
+pub const LOG_TOPIC: &str = "/log";
+
+/// Topic of the 3D scene (foxglove.SceneUpdate, JSON), registered when the scene is on.
+pub const SCENE_TOPIC: &str = "/scene";
+
+/// Foxglove's official JSON schema of foxglove.SceneUpdate (from the @foxglove/schemas
+/// package, version 2.1.0), stored as the schema of [`SCENE_TOPIC`].
+pub const SCENE_UPDATE_SCHEMA: &str = include_str!("../../foxglove/schemas/SceneUpdate.json");
+
+/// Foxglove's official JSON schema of foxglove.Log (same source), the schema of [`LOG_TOPIC`].
+pub const LOG_SCHEMA: &str = include_str!("../../foxglove/schemas/Log.json");
+
+/// Name of the metadata record of the net topology: keys "nodes" (count), "groups" (JSON
+/// array of group names), "edges" (JSON array [a0, b0, a1, b1, ...] of the end nodes of
+/// every element, indices into the `/net/positions` nodes) and "edge_groups" (JSON array,
+/// group index of every element).
+pub const NET_METADATA_NAME: &str = "net";
+
+/// Name of the metadata record of the run summary, written at the end of a run.
+pub const SUMMARY_METADATA_NAME: &str = "summary";
 
 /// Name of the MCAP metadata record holding the [`RunMetadata`].
 pub const METADATA_NAME: &str = "hoopsim";
@@ -303,6 +332,7 @@ mod tests {
             ("/truss/angle", 25),
             (POSITIONS_TOPIC, 5),
             (EVENTS_TOPIC, 1),
+            (LOG_TOPIC, 1),
         ];
         assert_eq!(summary.channels.len(), expected.len());
         for (topic, count) in expected {
@@ -313,11 +343,15 @@ mod tests {
                 .unwrap();
             let schema = channel.schema.as_ref().expect("schema");
             assert_eq!(schema.encoding, "jsonschema");
-            assert_eq!(schema.name, topic.replace('/', ".").trim_matches('.'));
+            let name = match topic {
+                LOG_TOPIC => "foxglove.Log".to_string(),
+                _ => topic.replace('/', ".").trim_matches('.').to_string(),
+            };
+            assert_eq!(schema.name, name);
             assert_eq!(channel.message_encoding, "json");
             assert_eq!(stats.channel_message_counts[&channel.id], count, "{topic}");
         }
-        assert_eq!(stats.message_count, 81);
+        assert_eq!(stats.message_count, 82);
 
         let energy_schema = summary
             .schemas
@@ -350,8 +384,8 @@ mod tests {
 
         let by_topic = read_linear(&bytes);
         let total: usize = by_topic.values().map(Vec::len).sum();
-        assert_eq!(total, 81);
-        for (topic, messages) in &by_topic {
+        assert_eq!(total, 82);
+        for (topic, messages) in by_topic.iter().filter(|(t, _)| *t != LOG_TOPIC) {
             for (seq, m) in messages.iter().enumerate() {
                 assert_eq!(m.sequence as usize, seq, "{topic}");
                 assert_eq!(m.publish_time, m.log_time);
@@ -389,6 +423,20 @@ mod tests {
         assert_eq!(event["level"], "warning");
         assert_eq!(event["message"], "line \"one\"\nline two");
         assert_eq!(by_topic[EVENTS_TOPIC][0].log_time, 49_000_000);
+        // The same event as foxglove.Log, stamped in its own timestamp field.
+        let log = &by_topic[LOG_TOPIC][0];
+        assert_eq!(log.log_time, 49_000_000);
+        assert_eq!(
+            payload(log),
+            serde_json::json!({
+                "timestamp": {"sec": 0, "nsec": 49_000_000},
+                "level": 3,
+                "message": "line \"one\"\nline two",
+                "name": "hoopsim",
+                "file": "",
+                "line": 0,
+            })
+        );
     }
 
     /// Counts per topic of a linear read.
@@ -425,7 +473,7 @@ mod tests {
         assert_eq!(seen[EVENTS_TOPIC], 1);
         let opts = mcap::read::Options::IgnoreEndMagic.into();
         let strict = mcap::MessageStream::new_with_options(&bytes, opts).unwrap();
-        assert_eq!(strict.collect::<Result<Vec<_>, _>>().unwrap().len(), 101);
+        assert_eq!(strict.collect::<Result<Vec<_>, _>>().unwrap().len(), 102);
 
         // Messages after the flush sit in an open chunk: a reader still gets the flushed prefix.
         for i in 100..150 {
@@ -441,7 +489,7 @@ mod tests {
         let summary = mcap::Summary::read(&bytes)
             .unwrap()
             .expect("summary after drop");
-        assert_eq!(summary.stats.unwrap().message_count, 151);
+        assert_eq!(summary.stats.unwrap().message_count, 152);
         assert_eq!(counts(&bytes)["/energy"], 150);
         assert!(mcap::MessageStream::new(&bytes).unwrap().all(|m| m.is_ok()));
     }

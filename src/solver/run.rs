@@ -313,6 +313,16 @@ pub fn execute_with(
             )
             .into());
         }
+        if st.dt != prep.dt {
+            return Err(ScenarioError::new(
+                "--resume",
+                format!(
+                    "the state was computed with dt = {:e} s and this run would use {:e} s; pass --dt {:e} to continue it exactly",
+                    st.dt, prep.dt, st.dt
+                ),
+            )
+            .into());
+        }
         if st.q.len() != prep.model.n_slots || st.truss.is_some() != prep.antenna.is_some() {
             return Err(ScenarioError::new(
                 "--resume",
@@ -345,7 +355,9 @@ pub fn execute_with(
                 dt: prep.dt,
                 extra,
             };
-            Some(Recorder::create(p, &meta)?)
+            let mut r = Recorder::create(p, &meta)?;
+            r.write_metadata(crate::record::NET_METADATA_NAME, net_topology(model))?;
+            Some(r)
         }
         None => None,
     };
@@ -416,6 +428,35 @@ pub fn execute_with(
         lock_times,
         outcome,
     })
+}
+
+/// The "net" metadata record: node count, group names, and the end nodes and group of
+/// every element, so a viewer can draw the net from `/net/positions`.
+pub fn net_topology(model: &NetModel) -> std::collections::BTreeMap<String, String> {
+    let mut edges = String::from("[");
+    let mut groups = String::from("[");
+    for (i, e) in model.elements.iter().enumerate() {
+        if i > 0 {
+            edges.push(',');
+            groups.push(',');
+        }
+        edges.push_str(&format!("{},{}", e.slots[0], e.slots[2]));
+        groups.push_str(&e.group.to_string());
+    }
+    edges.push(']');
+    groups.push(']');
+    let names: Vec<&str> = model.groups.iter().map(|g| g.name.as_str()).collect();
+    [
+        ("nodes".to_string(), model.n_nodes.to_string()),
+        (
+            "groups".to_string(),
+            serde_json::to_string(&names).unwrap_or_default(),
+        ),
+        ("edges".to_string(), edges),
+        ("edge_groups".to_string(), groups),
+    ]
+    .into_iter()
+    .collect()
 }
 
 /// What the run loop drives: a plain net, or the antenna schedule.
@@ -629,6 +670,8 @@ impl Sim for NetSim<'_> {
         let (q, v) = self.backend.state();
         crate::state::SimState {
             scenario_hash,
+            dt: self.prep.dt,
+            version: env!("CARGO_PKG_VERSION").to_string(),
             time: self.backend.time(),
             net_steps: self.backend.steps_taken(),
             q,
