@@ -10,7 +10,7 @@ use std::io::{Read, Write};
 use std::path::Path;
 
 const MAGIC: &[u8; 13] = b"HOOPSIM-STATE";
-const VERSION: u32 = 1;
+const VERSION: u32 = 2;
 
 /// Host-side antenna state at a macro-step boundary.
 #[derive(Clone, Debug, PartialEq)]
@@ -30,6 +30,10 @@ pub struct TrussSnapshot {
 pub struct SimState {
     /// FNV-1a hash of the scenario text the state belongs to.
     pub scenario_hash: u64,
+    /// Net substep the state was computed with [s].
+    pub dt: f64,
+    /// hoopsim version that wrote it (a fold cache from another version is not reused).
+    pub version: String,
     /// Simulated time [s].
     pub time: f64,
     /// Net substeps taken.
@@ -136,6 +140,9 @@ impl SimState {
         w.0.extend_from_slice(MAGIC);
         w.0.extend_from_slice(&VERSION.to_le_bytes());
         w.u(self.scenario_hash);
+        w.f(self.dt);
+        w.u(self.version.len() as u64);
+        w.0.extend_from_slice(self.version.as_bytes());
         w.f(self.time);
         w.u(self.net_steps);
         w.vecs(&self.q);
@@ -188,6 +195,9 @@ impl SimState {
         }
         let mut r = Reader { b, at: 17 };
         let scenario_hash = r.u()?;
+        let dt = r.f()?;
+        let vlen = r.len(64)?;
+        let version = String::from_utf8(r.take(vlen)?.to_vec()).map_err(|_| "state file: version is not UTF-8")?;
         let time = r.f()?;
         let net_steps = r.u()?;
         let q = r.vecs()?;
@@ -232,6 +242,8 @@ impl SimState {
         };
         Ok(SimState {
             scenario_hash,
+            dt,
+            version,
             time,
             net_steps,
             q,

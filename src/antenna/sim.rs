@@ -64,7 +64,11 @@ impl<'a> AntennaSim<'a> {
             .filter(|p| p.exists())
             .and_then(|p| SimState::read(p).ok())
             .filter(|s| {
-                s.scenario_hash == hash && s.q.len() == prep.model.n_slots && s.time == 0.0
+                s.scenario_hash == hash
+                    && s.dt == prep.dt
+                    && s.version == env!("CARGO_PKG_VERSION")
+                    && s.q.len() == prep.model.n_slots
+                    && s.time == 0.0
             });
         let start = match resume.cloned().or(cached) {
             Some(st) => st,
@@ -339,6 +343,8 @@ impl Sim for AntennaSim<'_> {
         let (q, v) = self.backend.state();
         SimState {
             scenario_hash,
+            dt: self.prep.dt,
+            version: env!("CARGO_PKG_VERSION").to_string(),
             time: self.backend.time(),
             net_steps: self.backend.steps_taken(),
             q,
@@ -381,6 +387,8 @@ pub fn fold_state(
         let (q, v) = fb.state();
         return Ok(SimState {
             scenario_hash: hash,
+            dt: prep.dt,
+            version: env!("CARGO_PKG_VERSION").to_string(),
             time: 0.0,
             net_steps: 0,
             q,
@@ -398,6 +406,8 @@ pub fn fold_state(
     let (q, v) = (prep.model.q0.clone(), vec![[0.0; 3]; prep.model.n_slots]);
     Ok(SimState {
         scenario_hash: hash,
+        dt: prep.dt,
+        version: env!("CARGO_PKG_VERSION").to_string(),
         time: 0.0,
         net_steps: 0,
         q,
