@@ -61,6 +61,10 @@ enum Command {
         /// Always fold anew instead of reusing out/<scenario name>.fold.state.
         #[arg(long)]
         no_fold_cache: bool,
+        /// Interval of the 3D scene updates on /scene [s] instead of output.scene_interval
+        /// (0 disables the scene).
+        #[arg(long)]
+        scene_interval: Option<f64>,
     },
     /// Fold an antenna scenario from its deployed design state and save the initial state.
     Fold {
@@ -140,6 +144,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             resume,
             checkpoint,
             no_fold_cache,
+            scene_interval,
         } => {
             let ov = Overrides {
                 until,
@@ -147,7 +152,17 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 force_dt,
                 threads,
             };
-            let prep = Prepared::from_file(&scenario, &ov)?;
+            let mut prep = Prepared::from_file(&scenario, &ov)?;
+            if let Some(s) = scene_interval {
+                if !(s.is_finite() && s >= 0.0) {
+                    return Err(ScenarioError::new(
+                        "--scene-interval",
+                        format!("value {s}; must be a finite number >= 0 s (0 disables the scene)"),
+                    )
+                    .into());
+                }
+                prep.scenario.output.scene_interval = s;
+            }
             let out = if no_record {
                 None
             } else {

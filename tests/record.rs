@@ -8,3 +8,5 @@ mod common;
 mod export;
 #[path = "record/plot.rs"]
 mod plot;
+#[path = "record/scene.rs"]
+mod scene;

@@ -5,6 +5,7 @@ use super::build::AntennaModel;
 use super::fold::fold;
 use super::schedule::AntennaRun;
 use crate::error::HoopError;
+use crate::record::scene::RodSet;
 use crate::record::{Recorder, TopicId};
 use crate::solver::run::{NetTopics, Prepared, Sim, record_net_topics, register_net_topics};
 use crate::solver::{Divergence, NetBackend};
@@ -338,6 +339,46 @@ impl Sim for AntennaSim<'_> {
     }
     fn lock_times(&self) -> Vec<Option<f64>> {
         self.run.state.lock_time.clone()
+    }
+    fn element_tensions(&self) -> Vec<f64> {
+        self.backend.element_tensions()
+    }
+    fn rods(&self) -> Vec<RodSet> {
+        let g = &self.model.truss.geom;
+        let s = &self.run.state;
+        let c = g.configure(&s.theta);
+        let at = |p: [f64; 3]| [p[0] + s.base[0], p[1] + s.base[1], p[2] + s.base[2]];
+        let verticals = (0..=g.n)
+            .map(|j| [at(c.upper[j]), at(c.lower[j])])
+            .collect();
+        let horizontals = (0..g.n)
+            .flat_map(|k| {
+                [
+                    [at(c.upper[k]), at(c.upper[k + 1])],
+                    [at(c.lower[k]), at(c.lower[k + 1])],
+                ]
+            })
+            .collect();
+        let diagonals = (0..g.n)
+            .map(|k| {
+                let (a, b) = g.diagonal_ends(&c, k);
+                [at(a), at(b)]
+            })
+            .collect();
+        vec![
+            RodSet {
+                name: "verticals",
+                segments: verticals,
+            },
+            RodSet {
+                name: "horizontals",
+                segments: horizontals,
+            },
+            RodSet {
+                name: "diagonals",
+                segments: diagonals,
+            },
+        ]
     }
     fn snapshot(&self, scenario_hash: u64) -> SimState {
         let (q, v) = self.backend.state();

@@ -47,6 +47,7 @@
 
 mod mcap_writer;
 pub mod read;
+pub mod scene;
 
 pub use mcap_writer::{JsonTopicId, Recorder, TopicId};
 

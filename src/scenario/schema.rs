@@ -123,6 +123,9 @@ pub struct Output {
     /// Interval between node-position snapshots [s]; 0 disables them.
     #[serde(default = "default_positions_interval")]
     pub positions_interval: f64,
+    /// Interval between 3D scene updates (foxglove.SceneUpdate on /scene) [s]; 0 disables them.
+    #[serde(default = "default_scene_interval")]
+    pub scene_interval: f64,
 }
 
 fn default_interval() -> f64 {
@@ -131,12 +134,16 @@ fn default_interval() -> f64 {
 fn default_positions_interval() -> f64 {
     0.05
 }
+fn default_scene_interval() -> f64 {
+    0.05
+}
 
 impl Default for Output {
     fn default() -> Self {
         Output {
             interval: default_interval(),
             positions_interval: default_positions_interval(),
+            scene_interval: default_scene_interval(),
         }
     }
 }

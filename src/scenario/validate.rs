@@ -258,6 +258,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         "output.positions_interval".into(),
         s.output.positions_interval,
     );
+    c.non_negative("output.scene_interval".into(), s.output.scene_interval);
 
     let mut names = Vec::new();
     for (i, m) in s.materials.iter().enumerate() {

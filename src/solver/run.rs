@@ -483,6 +483,12 @@ pub trait Sim {
     fn take_events(&mut self) -> Vec<(f64, String)>;
     /// Lock time of each cell (antenna runs).
     fn lock_times(&self) -> Vec<Option<f64>>;
+    /// Tension of every element (model order) at the last force evaluation [N].
+    fn element_tensions(&self) -> Vec<f64>;
+    /// Truss rods as line segments by kind, root translation included (antenna runs).
+    fn rods(&self) -> Vec<crate::record::scene::RodSet> {
+        Vec::new()
+    }
     /// Everything needed to continue exactly from here.
     fn snapshot(&self, scenario_hash: u64) -> crate::state::SimState;
 }
@@ -666,6 +672,9 @@ impl Sim for NetSim<'_> {
     fn lock_times(&self) -> Vec<Option<f64>> {
         Vec::new()
     }
+    fn element_tensions(&self) -> Vec<f64> {
+        self.backend.element_tensions()
+    }
     fn snapshot(&self, scenario_hash: u64) -> crate::state::SimState {
         let (q, v) = self.backend.state();
         crate::state::SimState {
@@ -683,6 +692,56 @@ impl Sim for NetSim<'_> {
     }
 }
 
+/// The /scene topic of a run: its handle, the element end nodes, and a reused buffer.
+struct Scene {
+    topic: crate::record::JsonTopicId,
+    edges: Vec<(u32, u32)>,
+    probes: Vec<(String, u32)>,
+    buf: Vec<u8>,
+}
+
+impl Scene {
+    fn new(rec: &mut Recorder, model: &NetModel) -> Result<Scene, HoopError> {
+        let topic = rec.add_json_topic(
+            crate::record::SCENE_TOPIC,
+            "foxglove.SceneUpdate",
+            crate::record::SCENE_UPDATE_SCHEMA,
+        )?;
+        Ok(Scene {
+            topic,
+            edges: model
+                .elements
+                .iter()
+                .map(|e| (e.slots[0], e.slots[2]))
+                .collect(),
+            probes: model
+                .probes
+                .iter()
+                .map(|p| (p.name.clone(), p.node))
+                .collect(),
+            buf: Vec::with_capacity(1 << 16),
+        })
+    }
+
+    fn write(&mut self, rec: &mut Recorder, sim: &dyn Sim) -> Result<(), HoopError> {
+        let t = sim.time();
+        let nodes = sim.positions();
+        let tensions = sim.element_tensions();
+        let rods = sim.rods();
+        let frame = crate::record::scene::SceneFrame {
+            t,
+            nodes: &nodes,
+            edges: &self.edges,
+            tensions: &tensions,
+            rods: &rods,
+            probes: &self.probes,
+        };
+        crate::record::scene::scene_update_json(&frame, &mut self.buf);
+        rec.write_json(self.topic, t, &self.buf)?;
+        Ok(())
+    }
+}
+
 fn run_loop(
     prep: &Prepared,
     sim: &mut dyn Sim,
@@ -697,9 +756,15 @@ fn run_loop(
     let scalar_every = every(prep.scenario.output.interval);
     let pos_every = (prep.scenario.output.positions_interval > 0.0)
         .then(|| every(prep.scenario.output.positions_interval));
+    let scene_every = (prep.scenario.output.scene_interval > 0.0)
+        .then(|| every(prep.scenario.output.scene_interval));
     let flush_every = every(1.0);
+    let mut scene = None;
     if let Some(r) = rec.as_deref_mut() {
         sim.register(r)?;
+        if scene_every.is_some() {
+            scene = Some(Scene::new(r, &prep.model)?);
+        }
     }
     let start = Instant::now();
     let mut last_flush = Instant::now();
@@ -710,6 +775,9 @@ fn run_loop(
         (residual, scale) = sim.record(r)?;
         if pos_every.is_some() {
             r.write_positions(0.0, &sim.positions())?;
+        }
+        if let Some(sc) = scene.as_mut() {
+            sc.write(r, sim)?;
         }
     }
     let chunk_cap = (2000.0 * prep.dt / unit).ceil().max(1.0) as u64;
@@ -722,6 +790,9 @@ fn run_loop(
         let next_boundary = |k: u64| (s / k + 1) * k;
         let mut target = next_boundary(scalar_every).min(s + chunk_cap).min(total);
         if let Some(p) = pos_every {
+            target = target.min(next_boundary(p));
+        }
+        if let Some(p) = scene_every {
             target = target.min(next_boundary(p));
         }
         let step_result = sim.advance(target - s);
@@ -745,6 +816,11 @@ fn run_loop(
                 && (s.is_multiple_of(p) || s == total)
             {
                 r.write_positions(sim.time(), &sim.positions())?;
+            }
+            if let (Some(p), Some(sc)) = (scene_every, scene.as_mut())
+                && (s.is_multiple_of(p) || s == total)
+            {
+                sc.write(r, sim)?;
             }
             if s.is_multiple_of(flush_every) || last_flush.elapsed() > Duration::from_secs(2) {
                 r.flush()?;
