@@ -4,6 +4,8 @@
 #[allow(dead_code)] // each module uses its own subset
 #[path = "record/common.rs"]
 mod common;
+#[path = "record/crash.rs"]
+mod crash;
 #[path = "record/export.rs"]
 mod export;
 #[path = "record/plot.rs"]

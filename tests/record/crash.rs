@@ -1,0 +1,175 @@
+//! Crash safety on a real child process: SIGKILL mid-run leaves a file whose messages up
+//! to the last flush read linearly; SIGINT leaves a complete, indexed file and exit 130.
+
+use crate::common::{TempPath, binary, hoopsim, scenario};
+use std::collections::BTreeMap;
+use std::process::{Child, Stdio};
+use std::time::{Duration, Instant};
+
+/// Starts a long jiang2020 run (30 s simulated, several seconds of wall time) recording to
+/// `out`, and returns once the recording exists and has been flushed a few times.
+fn start_long_run(out: &TempPath) -> Child {
+    let mut child = binary()
+        .args([
+            "run",
+            &scenario("jiang2020.toml"),
+            "--until",
+            "30",
+            "--no-fold-cache",
+        ])
+        .args(["--out", out.str()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn hoopsim");
+    let start = Instant::now();
+    while !out.path.exists() {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "no recording after 60 s"
+        );
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before writing"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // Flushes happen every simulated second and every 2 s of wall time.
+    let seen = Instant::now();
+    while seen.elapsed() < Duration::from_millis(2500)
+        || std::fs::metadata(&out.path).map_or(0, |m| m.len()) < 200_000
+    {
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "recording does not grow"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the run ended before the signal: make it longer"
+    );
+    child
+}
+
+/// Messages of a linear read that stops at the first damaged record: (topic, sequence,
+/// log_time, payload).
+fn linear(bytes: &[u8]) -> Vec<(String, u32, u64, serde_json::Value)> {
+    let opts = mcap::read::Options::IgnoreEndMagic.into();
+    let mut out = Vec::new();
+    for m in mcap::MessageStream::new_with_options(bytes, opts).expect("header reads") {
+        let Ok(m) = m else { break };
+        let v = serde_json::from_slice(&m.data).expect("JSON payload");
+        out.push((m.channel.topic.clone(), m.sequence, m.log_time, v));
+    }
+    out
+}
+
+#[test]
+fn sigkill_leaves_the_flushed_prefix_readable() {
+    let out = TempPath::new("killed.mcap");
+    let mut child = start_long_run(&out);
+    child.kill().expect("SIGKILL");
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), None, "killed by a signal");
+
+    let bytes = std::fs::read(&out.path).unwrap();
+    assert!(
+        !matches!(mcap::Summary::read(&bytes), Ok(Some(_))),
+        "a killed run cannot have written its summary"
+    );
+    let msgs = linear(&bytes);
+    let mut seq: BTreeMap<&str, u32> = BTreeMap::new();
+    let mut last: BTreeMap<&str, u64> = BTreeMap::new();
+    for (topic, s, t, _) in &msgs {
+        // Per channel the readable messages are a prefix: sequences 0, 1, 2, ...
+        let next = seq.entry(topic).or_insert(0);
+        assert_eq!(*s, *next, "{topic}: sequence gap");
+        *next += 1;
+        let l = last.entry(topic).or_insert(0);
+        assert!(*t >= *l, "{topic}: time goes back");
+        *l = *t;
+    }
+    // At least one simulated second was flushed, on every scalar topic alike.
+    let t_energy = msgs
+        .iter()
+        .filter(|m| m.0 == "/energy")
+        .map(|m| m.3["t"].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    assert!(t_energy >= 1.0, "only {t_energy} s readable");
+    for topic in [
+        "/truss/theta",
+        "/tension/tie",
+        "/probe/outer",
+        "/net/positions",
+        "/scene",
+    ] {
+        assert!(
+            seq.get(topic).is_some_and(|&n| n > 0),
+            "nothing readable on {topic}"
+        );
+    }
+    // export reads the killed file too, up to the same point.
+    let csv = TempPath::new("killed-csv");
+    hoopsim(["export", out.str(), "--csv", csv.str()]).ok();
+    let theta = std::fs::read_to_string(csv.path.join("truss.theta.csv")).unwrap();
+    assert_eq!(theta.lines().count() - 1, seq["/truss/theta"] as usize);
+}
+
+#[test]
+fn sigint_finishes_an_indexed_file_and_exits_130() {
+    let out = TempPath::new("interrupted.mcap");
+    let mut child = start_long_run(&out);
+    let pid = child.id().to_string();
+    let kill = std::process::Command::new("kill")
+        .args(["-INT", &pid])
+        .status()
+        .expect("run kill");
+    assert!(kill.success());
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "no exit after SIGINT"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert_eq!(status.code(), Some(130));
+
+    let bytes = std::fs::read(&out.path).unwrap();
+    let summary = mcap::Summary::read(&bytes)
+        .expect("summary reads")
+        .expect("an interrupted run finishes its file");
+    assert!(!summary.chunk_indexes.is_empty());
+    let stats = summary.stats.expect("statistics");
+    let strict: Vec<_> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .collect::<Result<_, _>>()
+        .expect("every message reads, end magic included");
+    assert_eq!(strict.len() as u64, stats.message_count);
+    let texts: Vec<String> = strict
+        .iter()
+        .filter(|m| m.channel.topic == "/events" || m.channel.topic == "/log")
+        .map(|m| String::from_utf8_lossy(&m.data).into_owned())
+        .collect();
+    assert!(texts.iter().any(|t| t.contains("interrupted")), "{texts:?}");
+    let last_t = strict
+        .iter()
+        .filter(|m| m.channel.topic == "/energy")
+        .map(|m| m.log_time)
+        .max()
+        .unwrap();
+    assert!(
+        last_t > 1_000_000_000 && last_t < 30_000_000_000,
+        "{last_t} ns"
+    );
+    let meta = summary
+        .metadata_indexes
+        .iter()
+        .map(|m| m.name.as_str())
+        .collect::<Vec<_>>();
+    assert!(meta.contains(&"hoopsim"), "{meta:?}");
+}
