@@ -108,6 +108,19 @@ enum Command {
         #[arg(long)]
         svg_only: bool,
     },
+    /// Measure the cost of recording: a scenario run with recording off, with the scalar
+    /// topics only, and with everything (scene included), interleaved in one process.
+    BenchRecording {
+        /// Scenario file (default: scenarios/jiang2020.toml).
+        #[arg(default_value = "scenarios/jiang2020.toml")]
+        scenario: PathBuf,
+        /// Stop at this simulated time [s] instead of simulation.duration.
+        #[arg(long)]
+        until: Option<f64>,
+        /// Repetitions of each case; the best wall time is compared.
+        #[arg(long, default_value_t = 3)]
+        repeat: usize,
+    },
     /// Export the scalar topics of a recording as CSV files (one per topic, units in the header).
     Export {
         /// Recording (MCAP) to read; a killed run's file reads up to its last flush.
@@ -216,22 +229,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 true,
                 &opts,
             )?;
-            println!("simulated time      {:.6} s", s.sim_time);
-            println!("wall time           {:.3} s", s.wall);
-            println!("real-time factor    {:.4}", s.sim_time / s.wall.max(1e-12));
-            println!("element-steps/s     {:.3e}", s.element_steps_per_second());
-            println!("backend             {}", s.backend);
-            println!(
-                "energy residual     {:.3e} J (scale {:.3e} J)",
-                s.energy_residual, s.energy_scale
-            );
-            if let Some(p) = &s.output {
-                println!(
-                    "recording           {} ({} bytes)",
-                    p.display(),
-                    s.output_bytes
-                );
-            }
+            print!("{}", s.report());
             Ok(match s.outcome {
                 Outcome::Completed => EXIT_OK,
                 Outcome::Interrupted => {
@@ -321,6 +319,43 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                     f.y_range.0,
                     f.y_range.1,
                     files.join(" ")
+                );
+            }
+            Ok(EXIT_OK)
+        }
+        Command::BenchRecording {
+            scenario,
+            until,
+            repeat,
+        } => {
+            let ov = Overrides {
+                until,
+                ..Default::default()
+            };
+            let mut prep = Prepared::from_file(&scenario, &ov)?;
+            let dir = std::env::temp_dir().join(format!("hoopsim-bench-{}", std::process::id()));
+            std::fs::create_dir_all(&dir).map_err(|source| HoopError::Io {
+                context: format!("cannot create {}", dir.display()),
+                source,
+            })?;
+            let cases = hoopsim::solver::run::recording_overhead(&mut prep, &dir, repeat);
+            let _ = std::fs::remove_dir_all(&dir);
+            let cases = cases?;
+            let base = cases[0].best();
+            println!(
+                "{} for {:.3} s simulated, best of {repeat}:",
+                scenario.display(),
+                prep.duration
+            );
+            for c in &cases {
+                let walls: Vec<String> = c.walls.iter().map(|w| format!("{w:.3}")).collect();
+                println!(
+                    "{:<20} best {:.3} s  ratio {:.3}  file {:>10} bytes  (all: {} s)",
+                    c.name,
+                    c.best(),
+                    c.best() / base,
+                    c.bytes,
+                    walls.join(" ")
                 );
             }
             Ok(EXIT_OK)

@@ -12,3 +12,5 @@ mod export;
 mod plot;
 #[path = "record/scene.rs"]
 mod scene;
+#[path = "record/summary.rs"]
+mod summary;

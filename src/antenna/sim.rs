@@ -343,6 +343,9 @@ impl Sim for AntennaSim<'_> {
     fn element_tensions(&self) -> Vec<f64> {
         self.backend.element_tensions()
     }
+    fn group_stats(&self) -> Vec<crate::solver::backend::GroupStats> {
+        self.backend.group_stats()
+    }
     fn rods(&self) -> Vec<RodSet> {
         let g = &self.model.truss.geom;
         let s = &self.run.state;

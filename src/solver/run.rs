@@ -254,12 +254,137 @@ pub struct RunSummary {
     pub energy_scale: f64,
     /// Lock time of each cell (antenna runs; empty otherwise).
     pub lock_times: Vec<Option<f64>>,
+    /// Largest element tension seen at the chunk ends of the run, per group (name, N).
+    pub peak_tensions: Vec<(String, f64)>,
 }
 
 impl RunSummary {
     /// Element-steps per wall second.
     pub fn element_steps_per_second(&self) -> f64 {
         self.elements as f64 * self.steps as f64 / self.wall.max(1e-12)
+    }
+
+    /// Simulated seconds per wall second.
+    pub fn real_time_factor(&self) -> f64 {
+        self.sim_time / self.wall.max(1e-12)
+    }
+
+    /// Deployment time: when the last cell locked, if every cell did (antenna runs).
+    pub fn deployment_time(&self) -> Option<f64> {
+        if self.lock_times.is_empty() {
+            return None;
+        }
+        self.lock_times
+            .iter()
+            .try_fold(f64::NEG_INFINITY, |m, t| t.map(|t| m.max(t)))
+    }
+
+    /// How the run ended, in one word: "completed", "interrupted" or "diverged".
+    pub fn outcome_name(&self) -> &'static str {
+        match self.outcome {
+            Outcome::Completed => "completed",
+            Outcome::Interrupted => "interrupted",
+            Outcome::Diverged(_) => "diverged",
+        }
+    }
+
+    /// The summary as the key/value pairs of the MCAP metadata record "summary": numbers
+    /// in shortest round-trip form (units in the key names), lists as JSON.
+    pub fn metadata(&self) -> std::collections::BTreeMap<String, String> {
+        let num = |x: f64| x.to_string();
+        let mut m = std::collections::BTreeMap::new();
+        m.insert("outcome".into(), self.outcome_name().into());
+        m.insert("sim_time_s".into(), num(self.sim_time));
+        m.insert("wall_time_s".into(), num(self.wall));
+        m.insert("real_time_factor".into(), num(self.real_time_factor()));
+        m.insert(
+            "element_steps_per_s".into(),
+            num(self.element_steps_per_second()),
+        );
+        m.insert("steps".into(), self.steps.to_string());
+        m.insert("elements".into(), self.elements.to_string());
+        m.insert("backend".into(), self.backend.clone());
+        m.insert("energy_residual_J".into(), num(self.energy_residual));
+        m.insert("energy_scale_J".into(), num(self.energy_scale));
+        let locks: Vec<Option<f64>> = self.lock_times.clone();
+        m.insert(
+            "lock_times_s".into(),
+            serde_json::to_string(&locks).unwrap_or_default(),
+        );
+        if let Some(t) = self.deployment_time() {
+            m.insert("deployment_time_s".into(), num(t));
+        }
+        let peaks: serde_json::Map<String, serde_json::Value> = self
+            .peak_tensions
+            .iter()
+            .map(|(g, t)| (g.clone(), serde_json::json!(t)))
+            .collect();
+        m.insert(
+            "peak_tension_N".into(),
+            serde_json::Value::Object(peaks).to_string(),
+        );
+        if let Some(p) = &self.output {
+            m.insert("output_path".into(), p.display().to_string());
+            // Written before the summary section exists: the final size is a little larger.
+            m.insert("output_bytes_so_far".into(), self.output_bytes.to_string());
+        }
+        m
+    }
+
+    /// The summary as printed at the end of `hoopsim run`.
+    pub fn report(&self) -> String {
+        let mut s = String::new();
+        let mut line = |k: &str, v: String| s.push_str(&format!("{k:<20}{v}\n"));
+        line("outcome", self.outcome_name().to_string());
+        line("simulated time", format!("{:.6} s", self.sim_time));
+        line("wall time", format!("{:.3} s", self.wall));
+        line(
+            "real-time factor",
+            format!("{:.4}", self.real_time_factor()),
+        );
+        line(
+            "element-steps/s",
+            format!("{:.3e}", self.element_steps_per_second()),
+        );
+        line("backend", self.backend.clone());
+        if !self.lock_times.is_empty() {
+            let locked = self.lock_times.iter().flatten().count();
+            line(
+                "cells locked",
+                format!("{locked} of {}", self.lock_times.len()),
+            );
+            if let Some(t) = self.deployment_time() {
+                line("deployment time", format!("{t:.4} s (last cell locked)"));
+            }
+            let times: Vec<String> = self
+                .lock_times
+                .iter()
+                .map(|t| t.map_or("-".to_string(), |t| format!("{t:.3}")))
+                .collect();
+            line("lock times", format!("{} s", times.join(" ")));
+        }
+        if !self.peak_tensions.is_empty() {
+            let peaks: Vec<String> = self
+                .peak_tensions
+                .iter()
+                .map(|(g, t)| format!("{g} {t:.4} N"))
+                .collect();
+            line("peak tensions", peaks.join(", "));
+        }
+        line(
+            "energy residual",
+            format!(
+                "{:.3e} J (scale {:.3e} J)",
+                self.energy_residual, self.energy_scale
+            ),
+        );
+        if let Some(p) = &self.output {
+            line(
+                "recording",
+                format!("{} ({} bytes)", p.display(), self.output_bytes),
+            );
+        }
+        s
     }
 }
 
@@ -380,7 +505,7 @@ pub fn execute_with(
         progress,
         checkpoint,
     );
-    let (outcome, residual, scale, wall) = match result {
+    let (outcome, residual, scale, wall, peaks) = match result {
         Ok(r) => r,
         Err(e) => {
             if let Some(r) = rec {
@@ -393,9 +518,27 @@ pub fn execute_with(
     let steps = sim.substeps_done();
     let lock_times = sim.lock_times();
     drop(sim);
-    let mut output_bytes = 0;
+    let mut summary = RunSummary {
+        sim_time,
+        wall,
+        steps,
+        elements: model.elements.len(),
+        backend: describe,
+        output: out.map(Path::to_path_buf),
+        output_bytes: 0,
+        energy_residual: residual,
+        energy_scale: scale,
+        lock_times,
+        peak_tensions: model
+            .groups
+            .iter()
+            .map(|g| g.name.clone())
+            .zip(peaks)
+            .collect(),
+        outcome,
+    };
     if let Some(mut r) = rec {
-        match &outcome {
+        match &summary.outcome {
             Outcome::Completed => r.log_event(sim_time, EventLevel::Info, "run completed")?,
             Outcome::Interrupted => {
                 r.log_event(sim_time, EventLevel::Warning, "interrupted (Ctrl-C)")?
@@ -409,25 +552,77 @@ pub fn execute_with(
                 ),
             )?,
         }
-        output_bytes = r.bytes_written();
+        r.flush()?;
+        summary.output_bytes = r.bytes_written();
+        r.write_metadata(crate::record::SUMMARY_METADATA_NAME, summary.metadata())?;
         r.finish()?;
         if let Some(p) = out {
-            output_bytes = std::fs::metadata(p).map_or(output_bytes, |m| m.len());
+            summary.output_bytes = std::fs::metadata(p).map_or(summary.output_bytes, |m| m.len());
         }
     }
-    Ok(RunSummary {
-        sim_time,
-        wall,
-        steps,
-        elements: model.elements.len(),
-        backend: describe,
-        output: out.map(Path::to_path_buf),
-        output_bytes,
-        energy_residual: residual,
-        energy_scale: scale,
-        lock_times,
-        outcome,
-    })
+    Ok(summary)
+}
+
+/// Wall times of one recording configuration in [`recording_overhead`].
+#[derive(Clone, Debug)]
+pub struct OverheadCase {
+    /// "off", "scalars+positions" or "full (with scene)".
+    pub name: String,
+    /// Wall time of the run loop of every repetition [s].
+    pub walls: Vec<f64>,
+    /// Recording size [bytes] (0 when off).
+    pub bytes: u64,
+}
+
+impl OverheadCase {
+    /// Best (least disturbed) wall time [s].
+    pub fn best(&self) -> f64 {
+        self.walls.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// Measures what recording costs: runs `prep` `repeat` times each with recording off,
+/// with the scalar and position topics only (scene off), and with everything at the
+/// scenario's cadences, interleaved in one process, recording into `dir`. The fold of an
+/// antenna scenario is done once up front (fold cache in `dir`) and is not timed; the
+/// times are the run loop's wall time.
+pub fn recording_overhead(
+    prep: &mut Prepared,
+    dir: &Path,
+    repeat: usize,
+) -> Result<Vec<OverheadCase>, HoopError> {
+    let scene = prep.scenario.output.scene_interval;
+    let fold_cache = prep.antenna.is_some().then(|| dir.join("bench.fold.state"));
+    let opts = RunOptions {
+        fold_cache,
+        ..Default::default()
+    };
+    let interrupt = AtomicBool::new(false);
+    let mut cases: Vec<OverheadCase> = ["off", "scalars+positions", "full (with scene)"]
+        .iter()
+        .map(|n| OverheadCase {
+            name: n.to_string(),
+            walls: Vec::new(),
+            bytes: 0,
+        })
+        .collect();
+    let path = dir.join("bench.mcap");
+    // A warm-up run (also writes the fold cache).
+    let mut backend = prep.cpu_backend()?;
+    execute_with(prep, backend.as_mut(), None, &interrupt, false, &opts)?;
+    for _ in 0..repeat.max(1) {
+        for (i, case) in cases.iter_mut().enumerate() {
+            prep.scenario.output.scene_interval = if i == 2 { scene } else { 0.0 };
+            let mut backend = prep.cpu_backend()?;
+            let out = (i > 0).then_some(path.as_path());
+            let s = execute_with(prep, backend.as_mut(), out, &interrupt, false, &opts)?;
+            case.walls.push(s.wall);
+            case.bytes = s.output_bytes;
+        }
+    }
+    prep.scenario.output.scene_interval = scene;
+    let _ = std::fs::remove_file(&path);
+    Ok(cases)
 }
 
 /// The "net" metadata record: node count, group names, and the end nodes and group of
@@ -485,6 +680,8 @@ pub trait Sim {
     fn lock_times(&self) -> Vec<Option<f64>>;
     /// Tension of every element (model order) at the last force evaluation [N].
     fn element_tensions(&self) -> Vec<f64>;
+    /// Tension statistics per group at the last force evaluation.
+    fn group_stats(&self) -> Vec<super::backend::GroupStats>;
     /// Truss rods as line segments by kind, root translation included (antenna runs).
     fn rods(&self) -> Vec<crate::record::scene::RodSet> {
         Vec::new()
@@ -595,6 +792,19 @@ impl<'a> NetSim<'a> {
     }
 }
 
+impl NetSim<'_> {
+    /// (energy balance residual E - E0 - W + D, energy scale) of energies `e` [J].
+    fn balance(&self, e: &super::backend::Energies) -> (f64, f64) {
+        let residual = e.mechanical() - self.e0 - e.work_loads + e.dissipated;
+        let scale = e.kinetic.abs()
+            + e.strain.abs()
+            + e.work_loads.abs()
+            + e.dissipated.abs()
+            + e.penalty.abs();
+        (residual, scale)
+    }
+}
+
 impl Sim for NetSim<'_> {
     fn time(&self) -> f64 {
         self.backend.time()
@@ -629,8 +839,9 @@ impl Sim for NetSim<'_> {
         Ok(())
     }
     fn record(&mut self, rec: &mut Recorder) -> Result<(f64, f64), HoopError> {
-        let (residual, scale) = self.energy_check();
+        // One energy evaluation (it costs a force evaluation) for the residual and the record.
         let e = self.backend.energies();
+        let (residual, scale) = self.balance(&e);
         let t = self.backend.time();
         if let Some(id) = self.energy {
             rec.write_scalars(
@@ -655,13 +866,7 @@ impl Sim for NetSim<'_> {
     }
     fn energy_check(&mut self) -> (f64, f64) {
         let e = self.backend.energies();
-        let residual = e.mechanical() - self.e0 - e.work_loads + e.dissipated;
-        let scale = e.kinetic.abs()
-            + e.strain.abs()
-            + e.work_loads.abs()
-            + e.dissipated.abs()
-            + e.penalty.abs();
-        (residual, scale)
+        self.balance(&e)
     }
     fn positions(&self) -> Vec<[f64; 3]> {
         self.backend.positions()
@@ -674,6 +879,9 @@ impl Sim for NetSim<'_> {
     }
     fn element_tensions(&self) -> Vec<f64> {
         self.backend.element_tensions()
+    }
+    fn group_stats(&self) -> Vec<super::backend::GroupStats> {
+        self.backend.group_stats()
     }
     fn snapshot(&self, scenario_hash: u64) -> crate::state::SimState {
         let (q, v) = self.backend.state();
@@ -749,7 +957,7 @@ fn run_loop(
     interrupt: &AtomicBool,
     progress: bool,
     checkpoint: Option<(&Path, u64)>,
-) -> Result<(Outcome, f64, f64, f64), HoopError> {
+) -> Result<(Outcome, f64, f64, f64, Vec<f64>), HoopError> {
     let unit = sim.unit();
     let every = |interval: f64| ((interval / unit).round() as u64).max(1);
     let total = ((prep.duration / unit) - 1e-9).ceil().max(1.0) as u64;
@@ -781,6 +989,13 @@ fn run_loop(
         }
     }
     let chunk_cap = (2000.0 * prep.dt / unit).ceil().max(1.0) as u64;
+    let mut peaks = vec![f64::NEG_INFINITY; prep.model.groups.len()];
+    let mut track_peaks = |sim: &dyn Sim| {
+        for (p, g) in peaks.iter_mut().zip(sim.group_stats()) {
+            *p = p.max(g.max);
+        }
+    };
+    track_peaks(sim);
     while sim.units_done() < total {
         if interrupt.load(Ordering::Relaxed) {
             outcome = Outcome::Interrupted;
@@ -805,6 +1020,7 @@ fn run_loop(
             outcome = Outcome::Diverged(d);
             break;
         }
+        track_peaks(sim);
         let s = sim.units_done();
         if let Some(r) = rec.as_deref_mut() {
             if s.is_multiple_of(scalar_every) || s == total {
@@ -861,5 +1077,11 @@ fn run_loop(
     {
         write_checkpoint(sim, path, hash)?;
     }
-    Ok((outcome, residual, scale, start.elapsed().as_secs_f64()))
+    Ok((
+        outcome,
+        residual,
+        scale,
+        start.elapsed().as_secs_f64(),
+        peaks,
+    ))
 }

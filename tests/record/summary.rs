@@ -1,0 +1,76 @@
+//! The run summary: printed at the end of `run` and stored as the MCAP metadata record
+//! "summary".
+
+use crate::common::{record, scenario};
+use std::collections::BTreeMap;
+
+fn summary_record(path: &std::path::Path) -> BTreeMap<String, String> {
+    let bytes = std::fs::read(path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let index = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == "summary")
+        .expect("a summary metadata record");
+    mcap::read::metadata(&bytes, index).unwrap().metadata
+}
+
+#[test]
+fn summary_is_printed_and_stored() {
+    let (mcap, run) = record(&scenario("taut_string.toml"), "0.01", &[]);
+    for label in [
+        "outcome             completed",
+        "simulated time",
+        "wall time",
+        "real-time factor",
+        "element-steps/s",
+        "backend             cpu",
+        "peak tensions       string",
+        "energy residual",
+        "recording",
+    ] {
+        assert!(
+            run.stdout.contains(label),
+            "{label:?} missing:\n{}",
+            run.stdout
+        );
+    }
+    let m = summary_record(&mcap.path);
+    let num = |k: &str| -> f64 { m[k].parse().unwrap_or_else(|e| panic!("{k}: {e}")) };
+    assert_eq!(m["outcome"], "completed");
+    assert!((num("sim_time_s") - 0.01).abs() < 1e-4);
+    assert!(num("wall_time_s") > 0.0);
+    let rtf = num("sim_time_s") / num("wall_time_s");
+    assert!((num("real_time_factor") - rtf).abs() <= 1e-12 * rtf);
+    assert!(num("element_steps_per_s") > 0.0);
+    assert_eq!(m["elements"], "16");
+    assert!(m["backend"].starts_with("cpu"));
+    assert!(num("energy_residual_J").abs() < 1e-2 * num("energy_scale_J"));
+    let peaks: serde_json::Value = serde_json::from_str(&m["peak_tension_N"]).unwrap();
+    let peak = peaks["string"].as_f64().unwrap();
+    assert!(
+        peak > 99.0 && peak < 102.0,
+        "peak string tension {peak} N (design 100 N)"
+    );
+    assert_eq!(m["output_path"], mcap.str());
+    assert!(num("output_bytes_so_far") > 1000.0);
+    assert_eq!(m["lock_times_s"], "[]");
+    assert!(!m.contains_key("deployment_time_s"));
+}
+
+#[test]
+fn antenna_summary_has_lock_times() {
+    let (mcap, run) = record(&scenario("jiang2020.toml"), "0.3", &[]);
+    assert!(
+        run.stdout.contains("cells locked        0 of 12"),
+        "{}",
+        run.stdout
+    );
+    let m = summary_record(&mcap.path);
+    let locks: Vec<Option<f64>> = serde_json::from_str(&m["lock_times_s"]).unwrap();
+    assert_eq!(locks, vec![None; 12], "nothing locks in 0.3 s");
+    let peaks: serde_json::Value = serde_json::from_str(&m["peak_tension_N"]).unwrap();
+    for g in ["front", "rear", "tie", "boundary"] {
+        assert!(peaks[g].as_f64().is_some_and(|t| t > 0.0), "{g}: {peaks}");
+    }
+}
