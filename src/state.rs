@@ -197,7 +197,8 @@ impl SimState {
         let scenario_hash = r.u()?;
         let dt = r.f()?;
         let vlen = r.len(64)?;
-        let version = String::from_utf8(r.take(vlen)?.to_vec()).map_err(|_| "state file: version is not UTF-8")?;
+        let version = String::from_utf8(r.take(vlen)?.to_vec())
+            .map_err(|_| "state file: version is not UTF-8")?;
         let time = r.f()?;
         let net_steps = r.u()?;
         let q = r.vecs()?;
