@@ -29,7 +29,8 @@ enum BackendChoice {
 enum Command {
     /// Run a scenario and record it to MCAP.
     Run {
-        /// Scenario file (TOML).
+        /// Scenario file (TOML); the paper's antenna when omitted.
+        #[arg(default_value = "scenarios/jiang2020.toml")]
         scenario: PathBuf,
         /// Recording path (default: out/<scenario name>.mcap).
         #[arg(long)]

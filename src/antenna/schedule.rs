@@ -112,11 +112,11 @@ impl AntennaRun {
     ) -> Result<(), Divergence> {
         let t = self.time();
         let c = m.truss.geom.configure(&self.state.theta);
+        // The anchor targets of this macro step were set from the current state at the end
+        // of the previous one (or when the run was set up), see below.
         let q_net = if m.anchor_joints.is_empty() {
             vec![0.0; m.truss.dofs()]
         } else {
-            let (p, v) = anchor_motion(m, &c, &self.state);
-            net.set_anchor_motion(&p, &v);
             net.advance(substeps)?;
             Self::net_forces(m, &c, &net.take_anchor_reactions())
         };
@@ -151,6 +151,14 @@ impl AntennaRun {
             });
         }
         self.macro_steps += 1;
+        if !m.anchor_joints.is_empty() {
+            // Targets for the next macro step, set now so that a record taken between
+            // macro steps sees the anchors where the joints are (and the net backend can
+            // reuse the force evaluation of that record for its next substep).
+            let c_new = m.truss.geom.configure(&self.state.theta);
+            let (p, v) = anchor_motion(m, &c_new, &self.state);
+            net.set_anchor_motion(&p, &v);
+        }
         if self.motor_started.is_none() && m.drive.should_start(t_new, &self.state) {
             self.motor_started = Some(t_new);
             self.pending_events.push(Event {

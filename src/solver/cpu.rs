@@ -77,6 +77,12 @@ pub struct CpuBackend<T: Scalar> {
     /// Sum of anchor forces on the net over the substeps since the last take.
     anchor_sum: Vec<[f64; 3]>,
     anchor_count: u64,
+    /// Anchor forces of the last acceleration evaluation.
+    anchor_last: Vec<[f64; 3]>,
+    /// Set when `a` (and `anchor_last`) hold the acceleration of the current step's state,
+    /// computed by `energies()`: the next substep reuses it instead of evaluating the same
+    /// forces again (same bits). Cleared by anything that changes the state or the anchors.
+    fresh: Option<(u64, f64, f64)>,
 }
 
 impl<T: Scalar> CpuBackend<T> {
@@ -236,6 +242,8 @@ impl<T: Scalar> CpuBackend<T> {
             anchor_t0: 0.0,
             anchor_sum: vec![[0.0; 3]; model.anchors.len()],
             anchor_count: 0,
+            anchor_last: vec![[0.0; 3]; model.anchors.len()],
+            fresh: None,
             model,
         })
     }
@@ -380,24 +388,35 @@ impl<T: Scalar> CpuBackend<T> {
                 self.f[s][c] += T::splat(force[c]);
                 power_pen_diss += an.damping * rel_v * rel_v;
             }
-            if accumulate {
-                for c in 0..3 {
-                    self.anchor_sum[i][c] += force[c];
-                }
-            }
+            self.anchor_last[i] = force;
         }
         if accumulate {
-            self.anchor_count += 1;
+            self.accumulate_anchor_forces();
         }
         self.mass.subtract_coupling(&self.a, &mut self.f);
         self.mass.solve(&self.f, &mut self.a, &mut self.scratch);
         Ok((diss + power_pen_diss, power_loads))
     }
 
+    fn accumulate_anchor_forces(&mut self) {
+        for (sum, f) in self.anchor_sum.iter_mut().zip(&self.anchor_last) {
+            for c in 0..3 {
+                sum[c] += f[c];
+            }
+        }
+        self.anchor_count += 1;
+    }
+
     /// One substep.
     fn step(&mut self) -> Result<(), Divergence> {
         let dt = self.dt;
-        let (diss, power_loads) = self.compute_acceleration(self.t, true)?;
+        let (diss, power_loads) = match self.fresh.take() {
+            Some((steps, diss, power)) if steps == self.steps => {
+                self.accumulate_anchor_forces();
+                (diss, power)
+            }
+            _ => self.compute_acceleration(self.t, true)?,
+        };
         let alpha = self.model.mass_damping;
         if alpha > 0.0 {
             self.dissipated += alpha * 2.0 * self.kinetic_energy(&self.v) * dt;
@@ -563,7 +582,8 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
     fn energies(&mut self) -> Energies {
         let t = self.t;
         let synced = match self.compute_acceleration(t, false) {
-            Ok(_) => {
+            Ok((diss, power)) => {
+                self.fresh = Some((self.steps, diss, power));
                 let h = T::splat(0.5 * self.dt);
                 let alpha = T::splat(self.model.mass_damping);
                 (0..self.v.len())
@@ -645,6 +665,7 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
         t
     }
     fn set_anchor_motion(&mut self, positions: &[[f64; 3]], velocities: &[[f64; 3]]) {
+        self.fresh = None;
         for (i, t) in self.anchor_target.iter_mut().enumerate() {
             *t = (positions[i], velocities[i]);
         }
@@ -663,6 +684,7 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
         self.t = time;
         self.steps = steps;
         self.anchor_t0 = time;
+        self.fresh = None;
     }
     fn accumulators(&self) -> (f64, f64) {
         (self.work_loads, self.dissipated)

@@ -78,8 +78,9 @@ fn antenna_recording_topics_times_counts_and_scene() {
             assert_eq!(m.log_time, own, "{topic}");
         }
     }
-    // Counts: scalars every macro step (H = 10 dt ~ 5.1 ms > the 5 ms interval) from t = 0,
-    // positions and scene every 0.05 s from t = 0 plus the end.
+    // Counts: scalars every second macro step (the 10 ms interval over H = 10 dt ~ 5.1 ms,
+    // rounded to 2 macro steps) from t = 0, positions and scene every 0.05 s from t = 0
+    // plus the end.
     let n_scalar = by_topic["/energy"].len();
     let last_t = by_topic["/energy"].last().unwrap().json()["t"]
         .as_f64()
@@ -89,7 +90,7 @@ fn antenna_recording_topics_times_counts_and_scene() {
         assert_eq!(by_topic[topic].len(), n_scalar, "{topic}");
     }
     assert!(
-        (90..=110).contains(&n_scalar),
+        (45..=55).contains(&n_scalar),
         "{n_scalar} scalar records in 0.5 s"
     );
     let n_scene = by_topic["/scene"].len();
