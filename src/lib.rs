@@ -11,8 +11,10 @@
 pub mod antenna;
 pub mod bench;
 pub mod error;
+pub mod export;
 pub mod gpu;
 pub mod net;
+pub mod plot;
 pub mod record;
 pub mod report;
 pub mod scenario;

@@ -23,7 +23,8 @@ struct Cli {
 enum Command {
     /// Run a scenario and record it to MCAP.
     Run {
-        /// Scenario file (TOML).
+        /// Scenario file (TOML); the paper's antenna when omitted.
+        #[arg(default_value = "scenarios/jiang2020.toml")]
         scenario: PathBuf,
         /// Recording path (default: out/<scenario name>.mcap).
         #[arg(long)]
@@ -56,6 +57,10 @@ enum Command {
         /// Always fold anew instead of reusing out/<scenario name>.fold.state.
         #[arg(long)]
         no_fold_cache: bool,
+        /// Interval of the 3D scene updates on /scene [s] instead of output.scene_interval
+        /// (0 disables the scene).
+        #[arg(long)]
+        scene_interval: Option<f64>,
     },
     /// Fold an antenna scenario from its deployed design state and save the initial state.
     Fold {
@@ -81,6 +86,45 @@ enum Command {
     },
     /// Measure element-steps per second on straight cables.
     Bench(hoopsim::bench::BenchArgs),
+    /// Draw the paper's figures from a recording (PNG and SVG).
+    Plot {
+        /// Recording (MCAP) to read.
+        recording: PathBuf,
+        /// Directory for the figures (created if needed).
+        #[arg(long)]
+        out: PathBuf,
+        /// Times of the configuration drawings [s], e.g. 0.2,1.2,3.1,4.1 (default: four
+        /// evenly spaced snapshots).
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        times: Vec<f64>,
+        /// Only PNG files.
+        #[arg(long, conflicts_with = "svg_only")]
+        png_only: bool,
+        /// Only SVG files.
+        #[arg(long)]
+        svg_only: bool,
+    },
+    /// Measure the cost of recording: a scenario run with recording off, with the scalar
+    /// topics only, and with everything (scene included), interleaved in one process.
+    BenchRecording {
+        /// Scenario file (default: scenarios/jiang2020.toml).
+        #[arg(default_value = "scenarios/jiang2020.toml")]
+        scenario: PathBuf,
+        /// Stop at this simulated time [s] instead of simulation.duration.
+        #[arg(long)]
+        until: Option<f64>,
+        /// Repetitions of each case; the best wall time is compared.
+        #[arg(long, default_value_t = 3)]
+        repeat: usize,
+    },
+    /// Export the scalar topics of a recording as CSV files (one per topic, units in the header).
+    Export {
+        /// Recording (MCAP) to read; a killed run's file reads up to its last flush.
+        recording: PathBuf,
+        /// Directory for the CSV files (created if needed).
+        #[arg(long)]
+        csv: PathBuf,
+    },
     /// List every GPU adapter (name, backend, type, key limits, f64 support) and the one
     /// `--backend auto` picks.
     Info,
@@ -112,6 +156,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             resume,
             checkpoint,
             no_fold_cache,
+            scene_interval,
         } => {
             let ov = Overrides {
                 until,
@@ -119,7 +164,17 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 force_dt,
                 threads,
             };
-            let prep = Prepared::from_file(&scenario, &ov)?;
+            let mut prep = Prepared::from_file(&scenario, &ov)?;
+            if let Some(s) = scene_interval {
+                if !(s.is_finite() && s >= 0.0) {
+                    return Err(ScenarioError::new(
+                        "--scene-interval",
+                        format!("value {s}; must be a finite number >= 0 s (0 disables the scene)"),
+                    )
+                    .into());
+                }
+                prep.scenario.output.scene_interval = s;
+            }
             let out = if no_record {
                 None
             } else {
@@ -177,22 +232,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 true,
                 &opts,
             )?;
-            println!("simulated time      {:.6} s", s.sim_time);
-            println!("wall time           {:.3} s", s.wall);
-            println!("real-time factor    {:.4}", s.sim_time / s.wall.max(1e-12));
-            println!("element-steps/s     {:.3e}", s.element_steps_per_second());
-            println!("backend             {}", s.backend);
-            println!(
-                "energy residual     {:.3e} J (scale {:.3e} J)",
-                s.energy_residual, s.energy_scale
-            );
-            if let Some(p) = &s.output {
-                println!(
-                    "recording           {} ({} bytes)",
-                    p.display(),
-                    s.output_bytes
-                );
-            }
+            print!("{}", s.report());
             Ok(match s.outcome {
                 Outcome::Completed => EXIT_OK,
                 Outcome::Interrupted => {
@@ -250,6 +290,84 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 start.elapsed().as_secs_f64(),
                 out.display()
             );
+            Ok(EXIT_OK)
+        }
+        Command::Plot {
+            recording,
+            out,
+            times,
+            png_only,
+            svg_only,
+        } => {
+            if let Some(t) = times.iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
+                return Err(ScenarioError::new(
+                    "--times",
+                    format!("value {t}; must be finite and >= 0 s"),
+                )
+                .into());
+            }
+            let opts = hoopsim::plot::PlotOptions {
+                times,
+                png: !svg_only,
+                svg: !png_only,
+            };
+            let figures = hoopsim::plot::plot_recording(&recording, &out, &opts)?;
+            for f in &figures {
+                let files: Vec<String> = f.files.iter().map(|p| p.display().to_string()).collect();
+                println!(
+                    "{:<24} x [{:.4e}, {:.4e}]  y [{:.4e}, {:.4e}]  {}",
+                    f.name,
+                    f.x_range.0,
+                    f.x_range.1,
+                    f.y_range.0,
+                    f.y_range.1,
+                    files.join(" ")
+                );
+            }
+            Ok(EXIT_OK)
+        }
+        Command::BenchRecording {
+            scenario,
+            until,
+            repeat,
+        } => {
+            let ov = Overrides {
+                until,
+                ..Default::default()
+            };
+            let mut prep = Prepared::from_file(&scenario, &ov)?;
+            let dir = std::env::temp_dir().join(format!("hoopsim-bench-{}", std::process::id()));
+            std::fs::create_dir_all(&dir).map_err(|source| HoopError::Io {
+                context: format!("cannot create {}", dir.display()),
+                source,
+            })?;
+            let cases = hoopsim::solver::run::recording_overhead(&mut prep, &dir, repeat);
+            let _ = std::fs::remove_dir_all(&dir);
+            let cases = cases?;
+            let base = cases[0].best();
+            println!(
+                "{} for {:.3} s simulated, best of {repeat}:",
+                scenario.display(),
+                prep.duration
+            );
+            for c in &cases {
+                let walls: Vec<String> = c.walls.iter().map(|w| format!("{w:.3}")).collect();
+                println!(
+                    "{:<20} best {:.3} s  ratio {:.3}  file {:>10} bytes  (all: {} s)",
+                    c.name,
+                    c.best(),
+                    c.best() / base,
+                    c.bytes,
+                    walls.join(" ")
+                );
+            }
+            Ok(EXIT_OK)
+        }
+        Command::Export { recording, csv } => {
+            let files = hoopsim::export::export_csv(&recording, &csv)?;
+            for f in &files {
+                println!("{:<40} {:>7} rows  {}", f.topic, f.rows, f.path.display());
+            }
             Ok(EXIT_OK)
         }
         Command::Info => {
