@@ -153,17 +153,22 @@ fn pin_target(x: [f64; 3], xd: [f64; 3]) -> PinTarget {
 impl GpuBackend {
     /// Opens the GPU (the adapter `auto` picks) and uploads the model's initial state.
     pub fn new(model: &NetModel, dt: f64) -> Result<GpuBackend, GpuError> {
-        let net = NetData::new(model)?;
-        let ctx = GpuContext::new()?;
-        GpuBackend::with_context(ctx, model, net, dt)
+        NetData::new(model)?;
+        GpuBackend::with_context(GpuContext::new()?, model, dt)
     }
 
-    fn with_context(
+    /// Refuses, with the reason, a model the GPU backend does not implement.
+    pub fn supports(model: &NetModel) -> Result<(), GpuError> {
+        NetData::new(model).map(|_| ())
+    }
+
+    /// Uploads the model to an opened device.
+    pub fn with_context(
         ctx: GpuContext,
         model: &NetModel,
-        net: NetData,
         dt: f64,
     ) -> Result<GpuBackend, GpuError> {
+        let net = NetData::new(model)?;
         let n = model.n_slots;
         let ne = net.elems.len();
         let largest = (ne * std::mem::size_of::<ElemOut>()).max(n * 12) as u64;

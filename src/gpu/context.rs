@@ -86,10 +86,14 @@ impl fmt::Display for AdapterReport {
     }
 }
 
-/// A new headless instance. Backends follow WGPU_BACKEND when it is set (e.g.
-/// `WGPU_BACKEND=vulkan`), which is also how tests hide every adapter.
-pub fn instance() -> wgpu::Instance {
-    wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env())
+/// A new headless instance over `backends`, or over WGPU_BACKEND when it is set (e.g.
+/// `WGPU_BACKEND=vulkan`; `WGPU_BACKEND=metal` hides every adapter on Linux, which is how
+/// tests check the no-adapter paths).
+pub fn instance(backends: wgpu::Backends) -> wgpu::Instance {
+    wgpu::Instance::new(wgpu::InstanceDescriptor {
+        backends: backends.with_env(),
+        ..wgpu::InstanceDescriptor::new_without_display_handle_from_env()
+    })
 }
 
 fn why_unusable(adapter: &wgpu::Adapter) -> Option<String> {
@@ -153,7 +157,7 @@ fn is_gl(a: &wgpu::Adapter) -> bool {
 
 /// Every adapter found, and the index of the one `auto` picks (None: none usable).
 pub fn survey() -> (Vec<AdapterReport>, Option<usize>) {
-    let inst = instance();
+    let inst = instance(wgpu::Backends::all());
     let adapters = pollster::block_on(inst.enumerate_adapters(wgpu::Backends::all()));
     let reports: Vec<AdapterReport> = adapters.iter().map(report).collect();
     let pick = (0..adapters.len())
@@ -183,33 +187,36 @@ pub struct GpuContext {
 impl GpuContext {
     /// Opens the adapter `auto` picks (see [`survey`]).
     pub fn new() -> Result<GpuContext, GpuError> {
-        let inst = instance();
-        let adapters = pollster::block_on(inst.enumerate_adapters(wgpu::Backends::all()));
-        if adapters.is_empty() {
-            return Err(GpuError::NoAdapter(
-                "wgpu found no adapter (no Vulkan/Metal/DX12/GL driver; on Debian install mesa-vulkan-drivers for lavapipe)".into(),
-            ));
-        }
         let mut why = Vec::new();
-        let mut best: Option<((u8, bool), usize)> = None;
-        for (i, a) in adapters.iter().enumerate() {
-            match why_unusable(a) {
-                Some(w) => why.push(format!("{}: {w}", a.get_info().name)),
-                None => {
-                    let r = (rank(a.get_info().device_type), is_gl(a));
-                    if best.is_none_or(|(b, _)| r < b) {
-                        best = Some((r, i));
+        let mut chosen = None;
+        // Vulkan / Metal / DX12 first; GL is only enumerated when none of them is usable.
+        for set in [wgpu::Backends::PRIMARY, wgpu::Backends::SECONDARY] {
+            let inst = instance(set);
+            let adapters = pollster::block_on(inst.enumerate_adapters(set.with_env()));
+            let mut best: Option<(u8, usize)> = None;
+            for (i, a) in adapters.iter().enumerate() {
+                match why_unusable(a) {
+                    Some(w) => why.push(format!("{}: {w}", a.get_info().name)),
+                    None => {
+                        let r = rank(a.get_info().device_type);
+                        if best.is_none_or(|(b, _)| r < b) {
+                            best = Some((r, i));
+                        }
                     }
                 }
             }
+            if let Some((_, i)) = best {
+                chosen = adapters.into_iter().nth(i);
+                break;
+            }
         }
-        let Some((_, i)) = best else {
-            return Err(GpuError::NoAdapter(format!(
-                "no adapter is usable ({})",
-                why.join("; ")
-            )));
+        let Some(adapter) = chosen else {
+            return Err(GpuError::NoAdapter(if why.is_empty() {
+                "wgpu found no adapter (no Vulkan/Metal/DX12/GL driver; on Debian install mesa-vulkan-drivers libvulkan1 for lavapipe)".into()
+            } else {
+                format!("no adapter is usable ({})", why.join("; "))
+            }));
         };
-        let adapter = adapters.into_iter().nth(i).expect("index from enumerate");
         let limits = adapter.limits();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("hoopsim device"),
@@ -226,6 +233,12 @@ impl GpuContext {
             info: adapter.get_info(),
             limits,
         })
+    }
+
+    /// Whether the device is a software rasteriser on the host CPU (lavapipe, llvmpipe,
+    /// WARP): correct but slower than the CPU backend, so `auto` does not take it.
+    pub fn is_software(&self) -> bool {
+        self.info.device_type == wgpu::DeviceType::Cpu
     }
 
     /// "name (backend)" for reports.
@@ -259,6 +272,12 @@ pub fn info_report() -> String {
         s += &format!("adapter {i}: {r}");
     }
     match pick {
+        Some(i) if reports[i].device_type == "Cpu" => {
+            s += &format!(
+                "auto picks the CPU backend: the best adapter, {i}: {} ({}), is a software rasteriser, slower than the CPU backend (--backend gpu uses it)\n",
+                reports[i].name, reports[i].backend
+            );
+        }
         Some(i) => {
             s += &format!(
                 "auto picks adapter {i}: {} ({})\n",

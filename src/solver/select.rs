@@ -1,13 +1,17 @@
 //! Backend selection: `--backend cpu|gpu|auto`.
 //!
-//! `auto` (the default) takes the GPU when an adapter usable for compute exists and the
-//! model is one the GPU backend implements (lumped mass); otherwise it falls back to the
-//! CPU and says why on one line. `gpu` never falls back: no adapter is exit code 4.
+//! `auto` (the default) takes the GPU when a hardware adapter usable for compute exists
+//! and the model is one the GPU backend implements (lumped mass); otherwise it falls back
+//! to the CPU and says why on one line. A software adapter (Mesa lavapipe / llvmpipe) is
+//! not taken by `auto`: it runs the same kernels on the same CPU cores, slower than the
+//! CPU backend (jiang2020, 0.5 s simulated on this 2-core machine: 0.65 s wall on lavapipe
+//! against 0.10 s on the CPU backend). `gpu` never falls back: no adapter is exit code 4,
+//! and it does use a software adapter (that is how CI tests the GPU code).
 
 use super::backend::NetBackend;
 use super::run::Prepared;
 use crate::error::HoopError;
-use crate::gpu::{GpuBackend, GpuError};
+use crate::gpu::{GpuBackend, GpuContext, GpuError};
 use crate::net::model::NetModel;
 
 /// Net backends the CLI can select.
@@ -50,25 +54,38 @@ impl Prepared {
                 backend: Box::new(GpuBackend::new(model, self.dt)?),
                 note: None,
             }),
-            BackendChoice::Auto => match GpuBackend::new(model, self.dt) {
-                Ok(g) => {
-                    let note = format!("backend auto: GPU {}", g.adapter());
-                    Ok(Selected {
-                        backend: Box::new(g),
-                        note: Some(note),
-                    })
-                }
-                Err(
-                    e @ (GpuError::NoAdapter(_) | GpuError::Unsupported(_) | GpuError::Device(_)),
-                ) => {
-                    let why = e.to_string();
+            BackendChoice::Auto => {
+                let cpu = |why: String| -> Result<Selected, HoopError> {
                     Ok(Selected {
                         backend: self.cpu_backend_for(model)?,
                         note: Some(format!("backend auto: using the CPU ({why})")),
                     })
+                };
+                if let Err(e) = GpuBackend::supports(model) {
+                    return cpu(e.to_string());
                 }
-                Err(e) => Err(e.into()),
-            },
+                let ctx = match GpuContext::new() {
+                    Ok(c) => c,
+                    Err(e) => return cpu(e.to_string()),
+                };
+                if ctx.is_software() {
+                    return cpu(format!(
+                        "the only GPU adapter, {}, is a software rasteriser, slower than the CPU backend; --backend gpu uses it",
+                        ctx.adapter_name()
+                    ));
+                }
+                match GpuBackend::with_context(ctx, model, self.dt) {
+                    Ok(g) => {
+                        let note = format!("backend auto: GPU {}", g.adapter());
+                        Ok(Selected {
+                            backend: Box::new(g),
+                            note: Some(note),
+                        })
+                    }
+                    Err(e @ (GpuError::Unsupported(_) | GpuError::Device(_))) => cpu(e.to_string()),
+                    Err(e) => Err(e.into()),
+                }
+            }
         }
     }
 }

@@ -87,7 +87,32 @@ fn info_lists_adapters_and_the_pick() {
     if gpu_or_skip("info_lists_adapters_and_the_pick").is_some() {
         assert!(o.stdout.contains("adapter 0:"), "{}", o.stdout);
         assert!(o.stdout.contains("SHADER_F64"), "{}", o.stdout);
-        assert!(o.stdout.contains("auto picks adapter"), "{}", o.stdout);
+    }
+}
+
+/// With only a software adapter (lavapipe, as in CI), `auto` runs the CPU backend and
+/// says why; with a hardware GPU it names the adapter.
+#[test]
+fn auto_with_an_adapter_says_which_backend() {
+    let Some(ctx) = gpu_or_skip("auto_with_an_adapter_says_which_backend") else {
+        return;
+    };
+    let f = lumped_file("auto-real");
+    let o = hoopsim(&["run", f.to_str().unwrap(), "--no-record"], false);
+    let _ = std::fs::remove_file(&f);
+    assert_eq!(o.code, Some(0), "{}", o.stderr);
+    let lines: Vec<&str> = o
+        .stderr
+        .lines()
+        .filter(|l| l.starts_with("backend auto:"))
+        .collect();
+    assert_eq!(lines.len(), 1, "{}", o.stderr);
+    if ctx.is_software() {
+        assert!(lines[0].contains("software rasteriser"), "{}", lines[0]);
+        assert!(o.stdout.contains("backend             cpu"), "{}", o.stdout);
+    } else {
+        assert!(lines[0].contains("backend auto: GPU"), "{}", lines[0]);
+        assert!(o.stdout.contains("backend             gpu"), "{}", o.stdout);
     }
 }
 
