@@ -4,6 +4,8 @@
 //! with REQUIRE_GPU=1 (CI, after installing lavapipe) a missing adapter fails instead.
 #![allow(clippy::needless_range_loop)]
 
+#[path = "gpu/antenna.rs"]
+mod antenna;
 #[path = "gpu/cli.rs"]
 mod cli;
 #[path = "gpu/common.rs"]
