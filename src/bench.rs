@@ -5,8 +5,10 @@
 //! element-steps per second. Cases run one after another in one process, so ratios
 //! between them are measured side by side. With `--backend gpu` every size runs on the
 //! GPU and then on the CPU (f32, lumped, all cores) in the same process, and the GPU's
-//! wall time is split into command encoding and execution, with the fixed cost of a
-//! substep measured on a 16-element cable (dispatch and launch overhead, no real work).
+//! wall time is split into command recording, `finish` (wgpu validation) and execution
+//! (submit to read-back: wgpu's translation into driver commands, the driver's launches
+//! and the kernels), with the fixed cost of a substep measured on a 16-element cable
+//! (dispatch and launch overhead, no real work).
 
 use crate::error::HoopError;
 use crate::solver::run::{Overrides, Prepared};
@@ -245,12 +247,13 @@ fn run_gpu_bench(args: &BenchArgs) -> Result<Vec<BenchResult>, HoopError> {
     let floor_us = floor.wall / floor.steps as f64 * 1e6;
     println!("GPU adapter: {adapter}");
     println!(
-        "fixed cost of one substep (16 elements, no real work): {floor_us:.1} us (encode {:.1} us, execute {:.1} us)",
+        "fixed cost of one substep (16 elements, no real work): {floor_us:.1} us (encode {:.1} us, finish {:.1} us, execute {:.1} us)",
         floor_t.encode / floor_t.substeps as f64 * 1e6,
+        floor_t.finish / floor_t.substeps as f64 * 1e6,
         floor_t.execute / floor_t.substeps as f64 * 1e6
     );
     println!(
-        "{:>8} {:>7} {:>14} {:>14} {:>9} {:>10} {:>10} {:>10} {:>12}",
+        "{:>8} {:>7} {:>14} {:>14} {:>9} {:>10} {:>10} {:>10} {:>10} {:>12}",
         "elements",
         "bending",
         "GPU el-st/s",
@@ -258,6 +261,7 @@ fn run_gpu_bench(args: &BenchArgs) -> Result<Vec<BenchResult>, HoopError> {
         "GPU/CPU",
         "GPU us/st",
         "encode us",
+        "finish us",
         "exec us",
         "kernel us*"
     );
@@ -269,7 +273,7 @@ fn run_gpu_bench(args: &BenchArgs) -> Result<Vec<BenchResult>, HoopError> {
             let c = bench_case(n, bending, "f32", 0, &cpu_args)?;
             let us = g.wall / g.steps as f64 * 1e6;
             println!(
-                "{:>8} {:>7} {:>14.4e} {:>14.4e} {:>9.3} {:>10.1} {:>10.1} {:>10.1} {:>12.1}",
+                "{:>8} {:>7} {:>14.4e} {:>14.4e} {:>9.3} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>12.1}",
                 n,
                 b,
                 g.rate(),
@@ -277,6 +281,7 @@ fn run_gpu_bench(args: &BenchArgs) -> Result<Vec<BenchResult>, HoopError> {
                 g.rate() / c.rate(),
                 us,
                 t.encode / t.substeps as f64 * 1e6,
+                t.finish / t.substeps as f64 * 1e6,
                 t.execute / t.substeps as f64 * 1e6,
                 (us - floor_us).max(0.0)
             );

@@ -90,8 +90,11 @@ pub struct GpuTiming {
     pub substeps: u64,
     /// Recording the command buffer (host side: passes, dispatch records) [s].
     pub encode: f64,
-    /// From submit to the reductions being readable: GPU execution plus the driver's
-    /// launch costs and the read-back [s].
+    /// `CommandEncoder::finish`: wgpu's validation and translation of the recorded
+    /// commands into the driver's (host side) [s].
+    pub finish: f64,
+    /// From submit to the reductions being readable: the driver's launches, the kernels
+    /// and the read-back [s].
     pub execute: f64,
 }
 
@@ -122,6 +125,8 @@ pub struct GpuBackend {
     stats: Vec<GroupStats>,
     group_counts: Vec<usize>,
     timing: GpuTiming,
+    /// Duration of the last `finish` in `submit_and_read` [s].
+    last_finish: std::cell::Cell<f64>,
 }
 
 fn flat(v: &[[f64; 3]]) -> Vec<f32> {
@@ -172,7 +177,7 @@ impl GpuBackend {
         let n = model.n_slots;
         let ne = net.elems.len();
         let largest = (ne * std::mem::size_of::<ElemOut>()).max(n * 12) as u64;
-        if largest > ctx.limits.max_storage_buffer_binding_size as u64 {
+        if largest > ctx.limits.max_storage_buffer_binding_size {
             return Err(GpuError::Unsupported(format!(
                 "the net needs a {largest}-byte storage buffer; the adapter allows {}",
                 ctx.limits.max_storage_buffer_binding_size
@@ -372,14 +377,8 @@ impl GpuBackend {
         for e in &model.elements {
             group_counts[e.group as usize] += 1;
         }
-        let stats = group_counts
-            .iter()
-            .map(|&c| GroupStats {
-                mean: 0.0,
-                max: if c > 0 { 0.0 } else { 0.0 },
-                min: 0.0,
-            })
-            .collect();
+        // Before any evaluation the element outputs are zero, as on the CPU backend.
+        let stats = vec![GroupStats::default(); group_counts.len()];
         let max_dim = ctx.limits.max_compute_workgroups_per_dimension;
         Ok(GpuBackend {
             anchor_target: model
@@ -411,6 +410,7 @@ impl GpuBackend {
             stats,
             group_counts,
             timing: GpuTiming::default(),
+            last_finish: std::cell::Cell::new(0.0),
         })
     }
 
@@ -568,7 +568,9 @@ impl GpuBackend {
         let t1 = std::time::Instant::now();
         let r = self.submit_and_read(enc).map_err(|e| self.gpu_failure(e))?;
         self.timing.encode += (t1 - t0).as_secs_f64();
-        self.timing.execute += t1.elapsed().as_secs_f64();
+        let finish = self.last_finish.get();
+        self.timing.finish += finish;
+        self.timing.execute += t1.elapsed().as_secs_f64() - finish;
         self.timing.submissions += 1;
         self.timing.substeps += k as u64;
         let first_bad = r

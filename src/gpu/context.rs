@@ -131,7 +131,7 @@ fn report(adapter: &wgpu::Adapter) -> AdapterReport {
             .to_string(),
         f64: adapter.features().contains(wgpu::Features::SHADER_F64),
         max_storage_buffers: l.max_storage_buffers_per_shader_stage,
-        max_storage_binding: l.max_storage_buffer_binding_size as u64,
+        max_storage_binding: l.max_storage_buffer_binding_size,
         max_buffer: l.max_buffer_size,
         max_invocations: l.max_compute_invocations_per_workgroup,
         max_workgroups_per_dim: l.max_compute_workgroups_per_dimension,

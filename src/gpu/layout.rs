@@ -349,15 +349,27 @@ fn f32_array(name: &str, v: impl Iterator<Item = f64>) -> String {
     )
 }
 
+/// One shared struct as both languages see it.
+pub struct StructDecl {
+    /// Name.
+    pub name: &'static str,
+    /// WGSL declaration.
+    pub wgsl: String,
+    /// Rust (field, offset) pairs.
+    pub offsets: Vec<(&'static str, usize)>,
+    /// Rust size.
+    pub size: usize,
+}
+
 /// Declarations of every shared struct, in dependency order.
-pub fn struct_decls() -> Vec<(&'static str, String, Vec<(&'static str, usize)>, usize)> {
-    fn one<T: GpuStruct>() -> (&'static str, String, Vec<(&'static str, usize)>, usize) {
-        (
-            T::NAME,
-            T::wgsl_decl(),
-            T::field_offsets(),
-            std::mem::size_of::<T>(),
-        )
+pub fn struct_decls() -> Vec<StructDecl> {
+    fn one<T: GpuStruct>() -> StructDecl {
+        StructDecl {
+            name: T::NAME,
+            wgsl: T::wgsl_decl(),
+            offsets: T::field_offsets(),
+            size: std::mem::size_of::<T>(),
+        }
     }
     vec![
         one::<Params>(),
@@ -396,8 +408,8 @@ pub fn prelude() -> String {
     s += &f32_array("GBA", xi.iter().map(|&x| 12.0 * x - 6.0));
     s += &f32_array("GBB", xi.iter().map(|&x| 6.0 * x - 4.0));
     s += &f32_array("GBC", xi.iter().map(|&x| 6.0 * x - 2.0));
-    for (_, decl, _, _) in struct_decls() {
-        s += &decl;
+    for d in struct_decls() {
+        s += &d.wgsl;
     }
     s += "fn is_finite_f32(x: f32) -> bool {\n    return (bitcast<u32>(x) & 0x7f800000u) != 0x7f800000u;\n}\n";
     s += "// Compensated (Kahan) accumulation of x into the pair (sum, carry); value = sum - carry.\n";

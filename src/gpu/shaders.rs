@@ -61,7 +61,8 @@ mod tests {
     fn pod_structs_match_naga_reflection() {
         let module = validate("element").expect("valid");
         let mut seen = 0;
-        for (name, _, offsets, size) in struct_decls() {
+        for d in struct_decls() {
+            let (name, offsets, size) = (d.name, d.offsets, d.size);
             let (_, ty) = module
                 .types
                 .iter()

@@ -48,7 +48,7 @@ fn random_elements(
         let ra = rng.vec(10.0);
         let bend = rng.vec(0.02 * l0);
         let rb = [0, 1, 2].map(|c| ra[c] + s * l0 * d[c] + bend[c]);
-        let ga = rng.vec(0.03).map(|x| x);
+        let ga = rng.vec(0.03);
         let gb = rng.vec(0.03);
         let e = [
             ra,
@@ -64,7 +64,7 @@ fn random_elements(
             }
         }
         let ea = rng.range(1e3, 1e5);
-        let bending = (i / per_kind) % 2 == 0;
+        let bending = (i / per_kind).is_multiple_of(2);
         let ei = if bending { rng.range(1e-3, 1e-1) } else { 0.0 };
         elems.push(ElemParams {
             slots: [0, 1, 2, 3].map(|k| (4 * i + k) as u32),
@@ -312,7 +312,6 @@ fn integrate_case(rng: &mut Rng, n: usize) -> IntegrateCase {
         let h = x as f32;
         (h, (x - h as f64) as f32)
     };
-    let mut fixed_targets = Vec::new();
     let (mut q_hi, mut q_lo) = (Vec::new(), Vec::new());
     for s in 0..n {
         let m = rng.range(0.01, 1.0);
@@ -338,7 +337,6 @@ fn integrate_case(rng: &mut Rng, n: usize) -> IntegrateCase {
                     moving: 1,
                     ..Default::default()
                 });
-                fixed_targets.push(true);
             }
             2 => {
                 info.pin = pins.len() as u32;
@@ -348,7 +346,6 @@ fn integrate_case(rng: &mut Rng, n: usize) -> IntegrateCase {
                     stiffness: rng.range(1e3, 1e5) as f32,
                     damping: rng.range(0.0, 10.0) as f32,
                 });
-                fixed_targets.push(false);
             }
             3 => {
                 info.anchor = anchors.len() as u32;
@@ -386,7 +383,6 @@ fn integrate_case(rng: &mut Rng, n: usize) -> IntegrateCase {
             };
         }
     }
-    let _ = fixed_targets;
     let params = Params {
         n_slots: n as u32,
         n_pins: np as u32,
