@@ -47,7 +47,7 @@ enum Command {
         /// Net backend.
         #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
         backend: BackendChoice,
-        /// Worker threads (0 = all cores) instead of simulation.threads.
+        /// Worker threads (0 = auto: all cores for large nets, one for small) instead of simulation.threads.
         #[arg(long)]
         threads: Option<usize>,
         /// Do not record.

@@ -73,7 +73,7 @@ pub struct Simulation {
     /// Number type of the CPU backend.
     #[serde(default)]
     pub precision: Precision,
-    /// Worker threads (0 = all cores).
+    /// Worker threads (0 = auto, see `solver::cpu::auto_threads`).
     #[serde(default)]
     pub threads: usize,
     /// Gravitational acceleration [m/s^2].

@@ -22,6 +22,21 @@ const WORK_ITEM: usize = 256;
 /// Slots per parallel gather item.
 const GATHER_ITEM: usize = 512;
 
+/// Below this many elements `threads = 0` (auto) runs on one thread: a substep then takes
+/// well under 0.1 ms and waking the pool's second worker twice per substep (element pass,
+/// gather) costs more than it saves. Measured with `hoopsim bench`: at 1024 elements two
+/// threads ran 0.8x the speed of one, at 16384 elements 1.3x.
+pub const AUTO_PARALLEL_ELEMENTS: usize = 8192;
+
+/// Thread count for `threads = 0`: all cores for large nets, one for small ones.
+pub fn auto_threads(elements: usize) -> usize {
+    if elements < AUTO_PARALLEL_ELEMENTS {
+        1
+    } else {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    }
+}
+
 /// One evaluated element, in internal (kind-sorted) order.
 #[derive(Clone, Copy, Debug)]
 struct ElemOut<T> {
@@ -90,7 +105,7 @@ impl<T: Scalar> CpuBackend<T> {
     pub fn new(model: &NetModel, dt: f64, threads: usize) -> Result<Self, String> {
         let model = model.clone();
         let threads = if threads == 0 {
-            std::thread::available_parallelism().map_or(1, |n| n.get())
+            auto_threads(model.elements.len())
         } else {
             threads
         };
