@@ -42,7 +42,7 @@ enum Command {
         /// supported (lumped mass), else the CPU, and says so on one line.
         #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
         backend: BackendChoice,
-        /// Worker threads (0 = all cores) instead of simulation.threads.
+        /// Worker threads (0 = auto: all cores for large nets, one for small) instead of simulation.threads.
         #[arg(long)]
         threads: Option<usize>,
         /// Do not record.
