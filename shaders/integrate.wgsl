@@ -1,10 +1,15 @@
-// Integration update for the lumped (diagonal) mass: one invocation per slot.
-// Adds the penalty pin and anchor forces, then symplectic Euler
+// Integration update: one invocation per slot. PHASE 0 (lumped mass) adds the penalty
+// pin and anchor forces, then symplectic Euler
 //   v += dt (f / m - alpha v);   q += dt v
 // with q held as a two-float (q_hi + q_lo) so that increments below the f32 resolution of
 // q are not lost over long horizons. Fixed pins take their prescribed value and rate at
 // t_{n+1}. In MODE_EVAL only the acceleration is written (energies, diagnostics).
+// The consistent mass splits this around the Chebyshev solve: PHASE 1 adds the penalty
+// and anchor forces into f (the right-hand side) and writes the prescribed accelerations
+// of fixed slots into `accel`; PHASE 2 applies the update with the solved `accel`.
 // Prefixed by the generated prelude (src/gpu/layout.rs). Twin: src/gpu/integrate.rs.
+
+override PHASE: u32 = 0u;
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> slots: array<SlotInfo>;
@@ -12,13 +17,14 @@
 @group(0) @binding(3) var<storage, read> pin_table: array<PinTarget>;
 @group(0) @binding(4) var<storage, read> anchors: array<AnchorInfo>;
 @group(0) @binding(5) var<storage, read> anchor_tg: array<AnchorTarget>;
-@group(0) @binding(6) var<storage, read> f: array<f32>;
+@group(0) @binding(6) var<storage, read_write> f: array<f32>;
 @group(0) @binding(7) var<storage, read_write> q_hi: array<f32>;
 @group(0) @binding(8) var<storage, read_write> q_lo: array<f32>;
 @group(0) @binding(9) var<storage, read_write> v: array<f32>;
 @group(0) @binding(10) var<storage, read_write> accel: array<f32>;
 @group(0) @binding(11) var<storage, read_write> slot_diss: array<vec2<f32>>;
 @group(0) @binding(12) var<storage, read_write> anchor_acc: array<f32>;
+@group(0) @binding(13) var<storage, read> mv: array<f32>;
 @group(1) @binding(0) var<uniform> step: StepRec;
 
 // (hi, lo) + d as a two-float, renormalised so |lo| <= ulp(hi) / 2. Fast two-sum of the
@@ -42,6 +48,24 @@ fn pin_row(p: u32) -> u32 {
     return p;
 }
 
+fn update(s: u32, qh: vec3<f32>, ql: vec3<f32>, vel: vec3<f32>, a: vec3<f32>) {
+    for (var c = 0u; c < 3u; c++) {
+        let vn = vel[c] + params.dt * (a[c] - params.alpha * vel[c]);
+        let qn = two_float_add(qh[c], ql[c], params.dt * vn, params.one);
+        v[3u * s + c] = vn;
+        q_hi[3u * s + c] = qn.x;
+        q_lo[3u * s + c] = qn.y;
+    }
+}
+
+fn hold(s: u32, tg: PinTarget) {
+    for (var c = 0u; c < 3u; c++) {
+        q_hi[3u * s + c] = tg.x_hi[c];
+        q_lo[3u * s + c] = tg.x_lo[c];
+        v[3u * s + c] = tg.xd[c];
+    }
+}
+
 @compute @workgroup_size(WG)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let s = gid.x + gid.y * nwg.x * WG;
@@ -52,23 +76,33 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let qh = vec3<f32>(q_hi[3u * s], q_hi[3u * s + 1u], q_hi[3u * s + 2u]);
     let ql = vec3<f32>(q_lo[3u * s], q_lo[3u * s + 1u], q_lo[3u * s + 2u]);
     let vel = vec3<f32>(v[3u * s], v[3u * s + 1u], v[3u * s + 2u]);
-    var force = vec3<f32>(f[3u * s], f[3u * s + 1u], f[3u * s + 2u]);
-    var pen_power = 0.0;
     var fixed = false;
     var fixed_target: PinTarget;
-    if info.pin != NONE {
+    if info.pin != NONE && pins[info.pin].mode == PIN_FIXED {
+        fixed = true;
+        fixed_target = pin_table[pin_row(info.pin)];
+    }
+    if PHASE == 2u {
+        if step.mode != MODE_STEP {
+            return;
+        }
+        if fixed {
+            hold(s, fixed_target);
+        } else {
+            update(s, qh, ql, vel, vec3<f32>(accel[3u * s], accel[3u * s + 1u], accel[3u * s + 2u]));
+        }
+        return;
+    }
+    var force = vec3<f32>(f[3u * s], f[3u * s + 1u], f[3u * s + 2u]);
+    var pen_power = 0.0;
+    if info.pin != NONE && !fixed {
         let pin = pins[info.pin];
         let tg = pin_table[pin_row(info.pin)];
-        if pin.mode == PIN_FIXED {
-            fixed = true;
-            fixed_target = tg;
-        } else {
-            for (var c = 0u; c < 3u; c++) {
-                let rel_v = tg.xd[c] - vel[c];
-                let fc = pin.stiffness * ((tg.x_hi[c] - qh[c]) + (tg.x_lo[c] - ql[c])) + pin.damping * rel_v;
-                force[c] += fc;
-                pen_power += pin.damping * rel_v * rel_v;
-            }
+        for (var c = 0u; c < 3u; c++) {
+            let rel_v = tg.xd[c] - vel[c];
+            let fc = pin.stiffness * ((tg.x_hi[c] - qh[c]) + (tg.x_lo[c] - ql[c])) + pin.damping * rel_v;
+            force[c] += fc;
+            pen_power += pin.damping * rel_v * rel_v;
         }
     }
     if info.anchor != NONE {
@@ -92,6 +126,27 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             }
         }
     }
+    if PHASE == 1u {
+        f[3u * s] = force.x;
+        f[3u * s + 1u] = force.y;
+        f[3u * s + 2u] = force.z;
+        if fixed {
+            accel[3u * s] = fixed_target.xdd[0];
+            accel[3u * s + 1u] = fixed_target.xdd[1];
+            accel[3u * s + 2u] = fixed_target.xdd[2];
+        }
+        if step.mode == MODE_STEP {
+            var damp_power = pen_power;
+            if params.alpha != 0.0 {
+                let m = vec3<f32>(mv[3u * s], mv[3u * s + 1u], mv[3u * s + 2u]);
+                damp_power += params.alpha * (vel.x * m.x + vel.y * m.y + vel.z * m.z);
+            }
+            if damp_power != 0.0 {
+                slot_diss[s] = kahan_add(slot_diss[s], damp_power * params.dt, params.one);
+            }
+        }
+        return;
+    }
     let a = force * info.inv_mass;
     if step.mode != MODE_STEP {
         if fixed {
@@ -110,18 +165,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         slot_diss[s] = kahan_add(slot_diss[s], damp_power * params.dt, params.one);
     }
     if fixed {
-        for (var c = 0u; c < 3u; c++) {
-            q_hi[3u * s + c] = fixed_target.x_hi[c];
-            q_lo[3u * s + c] = fixed_target.x_lo[c];
-            v[3u * s + c] = fixed_target.xd[c];
-        }
+        hold(s, fixed_target);
         return;
     }
-    for (var c = 0u; c < 3u; c++) {
-        let vn = vel[c] + params.dt * (a[c] - params.alpha * vel[c]);
-        let qn = two_float_add(qh[c], ql[c], params.dt * vn, params.one);
-        v[3u * s + c] = vn;
-        q_hi[3u * s + c] = qn.x;
-        q_lo[3u * s + c] = qn.y;
-    }
+    update(s, qh, ql, vel, a);
 }

@@ -1,8 +1,9 @@
 // Per-block reduction over RWG consecutive slots, fixed-order tree, no atomics.
 // MODE_CONSUME: dissipated energy (mass and penalty damping) and load work accumulated
 // since the last consume, then reset. MODE_EVAL: kinetic energy with the synchronised
-// velocity v + dt/2 (a - alpha v) (a from integrate in MODE_EVAL), gravity potential
-// -f_g . q, and the penalty energy of pins and anchors at the current time.
+// velocity v + dt/2 (a - alpha v) (a from integrate in MODE_EVAL; consistent mass:
+// 1/2 vs . (M vs) with M vs from mass_matvec), gravity potential -f_g . q, and the
+// penalty energy of pins and anchors at the current time.
 // Prefixed by the generated prelude (src/gpu/layout.rs). Twin: src/gpu/reduce_slots.rs.
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -19,6 +20,7 @@
 @group(0) @binding(11) var<storage, read_write> slot_diss: array<vec2<f32>>;
 @group(0) @binding(12) var<storage, read_write> work_acc: array<vec2<f32>>;
 @group(0) @binding(13) var<storage, read_write> seg_out: array<SlotSegOut>;
+@group(0) @binding(14) var<storage, read> mvs: array<f32>;
 @group(1) @binding(0) var<uniform> step: StepRec;
 
 var<workgroup> w_diss: array<f32, RWG>;
@@ -72,7 +74,13 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec
             if !fixed {
                 vs = vel + params.half_dt * (a - params.alpha * vel);
             }
-            ke = 0.5 * info.mass * sq(vs);
+            if params.consistent != 0u {
+                // mvs = M vs, formed by mass_matvec from chebyshev's STAGE 2 output.
+                let m = vec3<f32>(mvs[3u * s], mvs[3u * s + 1u], mvs[3u * s + 2u]);
+                ke = 0.5 * (vs.x * m.x + vs.y * m.y + vs.z * m.z);
+            } else {
+                ke = 0.5 * info.mass * sq(vs);
+            }
             let q = qh + ql;
             gp = -(grav[3u * s] * q.x + grav[3u * s + 1u] * q.y + grav[3u * s + 2u] * q.z);
             if info.anchor != NONE {

@@ -42,9 +42,10 @@ pub struct BenchArgs {
     /// Bending settings to measure (on, off).
     #[arg(long, value_delimiter = ',', default_values_t = vec!["on".to_string(), "off".to_string()])]
     pub bending: Vec<String>,
-    /// Mass option (consistent or lumped).
-    #[arg(long, default_value = "consistent")]
-    pub mass: String,
+    /// Mass option (consistent or lumped; default consistent on the CPU, lumped with
+    /// `--backend gpu`).
+    #[arg(long)]
+    pub mass: Option<String>,
     /// Minimum wall time per repetition [s].
     #[arg(long, default_value_t = 0.3)]
     pub seconds: f64,
@@ -143,7 +144,8 @@ pub fn bench_case(
     threads: usize,
     args: &BenchArgs,
 ) -> Result<BenchResult, HoopError> {
-    let text = straight_cable_scenario(n, bending, precision, &args.mass, threads);
+    let mass = args.mass.as_deref().unwrap_or("consistent");
+    let text = straight_cable_scenario(n, bending, precision, mass, threads);
     let prep = Prepared::from_text(&text, &Overrides::default())?;
     let mut backend = prep.cpu_backend()?;
     let diverged = |d: crate::solver::Divergence| HoopError::Backend(d.reason);
@@ -190,7 +192,8 @@ pub fn bench_gpu_case(
     args: &BenchArgs,
 ) -> Result<(BenchResult, crate::gpu::backend::GpuTiming, String), HoopError> {
     use crate::solver::NetBackend;
-    let text = straight_cable_scenario(n, bending, "f32", "lumped", 0);
+    let mass = args.mass.as_deref().unwrap_or("lumped");
+    let text = straight_cable_scenario(n, bending, "f32", mass, 0);
     let prep = Prepared::from_text(&text, &Overrides::default())?;
     let mut backend = crate::gpu::GpuBackend::new(&prep.model, prep.dt)?;
     let diverged = |d: crate::solver::Divergence| HoopError::Backend(d.reason);
@@ -234,7 +237,8 @@ pub fn bench_gpu_case(
     ))
 }
 
-/// GPU against CPU, size by size, and where the GPU's time goes.
+/// GPU against CPU (f32, the same mass option, all cores), size by size, and where the
+/// GPU's time goes.
 fn run_gpu_bench(args: &BenchArgs) -> Result<Vec<BenchResult>, HoopError> {
     let sizes = if args.elements.is_empty() {
         vec![1650, 26_400, 422_400]
@@ -242,7 +246,11 @@ fn run_gpu_bench(args: &BenchArgs) -> Result<Vec<BenchResult>, HoopError> {
         args.elements.clone()
     };
     let mut cpu_args = args.clone();
-    cpu_args.mass = "lumped".into();
+    cpu_args.mass = Some(args.mass.clone().unwrap_or_else(|| "lumped".into()));
+    println!(
+        "mass: {} (GPU and CPU alike)",
+        cpu_args.mass.as_deref().unwrap_or("lumped")
+    );
     let (floor, floor_t, adapter) = bench_gpu_case(16, true, args)?;
     let floor_us = floor.wall / floor.steps as f64 * 1e6;
     println!("GPU adapter: {adapter}");

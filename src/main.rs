@@ -38,8 +38,8 @@ enum Command {
         /// Accept a dt above the stable bound.
         #[arg(long)]
         force_dt: bool,
-        /// Net backend: auto takes the GPU when an adapter exists and the model is
-        /// supported (lumped mass), else the CPU, and says so on one line.
+        /// Net backend: auto takes the GPU when a hardware adapter exists and the model is
+        /// supported, else the CPU, and says so on one line.
         #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
         backend: BackendChoice,
         /// Worker threads (0 = auto: all cores for large nets, one for small) instead of simulation.threads.

@@ -10,6 +10,8 @@ mod antenna;
 mod cli;
 #[path = "gpu/common.rs"]
 mod common;
+#[path = "gpu/consistent.rs"]
+mod consistent;
 #[path = "gpu/end_to_end.rs"]
 mod end_to_end;
 #[path = "gpu/kernels.rs"]

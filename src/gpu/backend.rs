@@ -6,22 +6,37 @@
 //! submission, then reads back only the reduction results (segment sums, anchor force
 //! sums). Full state comes back only when `state`, `positions` or `slot` is called.
 //!
+//! With the consistent mass each substep also runs the Jacobi-Chebyshev solve (one mass
+//! matvec and one update per iteration, warm-started from the last accelerations), so
+//! its results depend, at the solve tolerance (~1e-7 relative), on where energies were
+//! evaluated and on resumes: both restart the warm start from a different solution.
+//!
 //! A divergence is detected per element inside the substeps (the CPU backend's test) and
 //! reported at the end of the submission; the backend then restores the state saved at
 //! the start of the submission and replays up to the failing substep, so it stops in the
 //! same state, at the same step, naming the same element as the CPU backend.
 
-use super::buffers::{GpuArray, Staging, StepUniform, take};
+use super::buffers::{DynamicUniform, GpuArray, Staging, StepUniform, take};
+use super::chebyshev::{
+    ChebyshevBuffers, ChebyshevKernel, ChebyshevPlan, IterUniform, STAGE_INIT, STAGE_ITERATE,
+    STAGE_SYNC,
+};
 use super::context::{GpuContext, GpuError};
 use super::element::{ElementBuffers, ElementKernel};
 use super::gather::{GatherBuffers, GatherKernel};
 use super::integrate::{IntegrateBuffers, IntegrateKernel};
+use super::integrate::{PHASE_LUMPED, PHASE_RHS, PHASE_UPDATE};
 use super::layout::*;
+use super::mass_matvec::{MatvecBuffers, MatvecKernel};
 use super::net_data::{NetData, split};
 use super::reduce_elements::{ReduceElementBuffers, ReduceElementsKernel};
 use super::reduce_slots::{ReduceSlotBuffers, ReduceSlotsKernel, blocks};
 use crate::net::model::{NetModel, PinMode};
+use crate::scenario::MassKind;
 use crate::solver::backend::{Divergence, Energies, GroupStats, NetBackend};
+
+/// One 3-vector per slot.
+pub type SlotVectors = Vec<[f64; 3]>;
 
 /// Substeps recorded into one submission at most (longer advances use several).
 pub const MAX_SUBSTEPS_PER_SUBMISSION: u32 = 4096;
@@ -56,6 +71,17 @@ struct Buffers {
     snap_hi: GpuArray<f32>,
     snap_lo: GpuArray<f32>,
     snap_v: GpuArray<f32>,
+    /// Consistent mass: residual (and the synchronised velocity for energies).
+    res: GpuArray<f32>,
+    /// Consistent mass: Chebyshev direction.
+    dir: GpuArray<f32>,
+    /// Consistent mass: the last M x / M d / M vs.
+    mx: GpuArray<f32>,
+    /// Consistent mass: M v (mass-damping dissipation).
+    mv: GpuArray<f32>,
+    /// Snapshot of the accelerations (the consistent solve's warm start), so a replay
+    /// after a divergence repeats the same iterations.
+    snap_a: GpuArray<f32>,
 }
 
 struct Kernels {
@@ -64,6 +90,22 @@ struct Kernels {
     integrate: IntegrateKernel,
     reduce_e: ReduceElementsKernel,
     reduce_s: ReduceSlotsKernel,
+    /// The consistent-mass solve (None for lumped mass).
+    solve: Option<(MatvecKernel, ChebyshevKernel)>,
+}
+
+/// Bind groups of the consistent-mass solve.
+struct SolveGroups {
+    /// M accel -> mx (Chebyshev init).
+    m_accel: wgpu::BindGroup,
+    /// M dir -> mx (each iteration).
+    m_dir: wgpu::BindGroup,
+    /// M v -> mv (dissipation).
+    m_v: wgpu::BindGroup,
+    /// M res -> mx (kinetic energy of the synchronised velocity).
+    m_res: wgpu::BindGroup,
+    /// The Chebyshev stages.
+    cheb: wgpu::BindGroup,
 }
 
 struct Groups {
@@ -72,6 +114,7 @@ struct Groups {
     integrate: wgpu::BindGroup,
     reduce_e: wgpu::BindGroup,
     reduce_s: wgpu::BindGroup,
+    solve: Option<SolveGroups>,
 }
 
 /// What one reduction read-back holds.
@@ -98,7 +141,7 @@ pub struct GpuTiming {
     pub execute: f64,
 }
 
-/// The GPU net integrator (f32, two-float positions, lumped mass).
+/// The GPU net integrator (f32, two-float positions, lumped or consistent mass).
 pub struct GpuBackend {
     ctx: GpuContext,
     model: NetModel,
@@ -106,6 +149,8 @@ pub struct GpuBackend {
     kernels: Kernels,
     groups: Groups,
     step: StepUniform,
+    iter: IterUniform,
+    plan: Option<ChebyshevPlan>,
     b: Buffers,
     readback: Staging,
     download: Staging,
@@ -152,6 +197,7 @@ fn pin_target(x: [f64; 3], xd: [f64; 3]) -> PinTarget {
         x_hi: s.map(|p| p.0),
         x_lo: s.map(|p| p.1),
         xd: xd.map(|y| y as f32),
+        xdd: [0.0; 3],
     }
 }
 
@@ -202,13 +248,25 @@ impl GpuBackend {
             ..Default::default()
         });
         let step = StepUniform::new(&ctx, &records);
+        let consistent = model.mass_kind == MassKind::Consistent;
+        let plan = consistent.then(|| super::chebyshev::plan(model, &net.diag, &net.fixed));
+        let iter_records = plan
+            .as_ref()
+            .map_or(vec![IterRec::default()], |p| p.records.clone());
+        let iter = DynamicUniform::with_slot(&ctx, "chebyshev coefficients", &iter_records, 2);
         let present = [0, 1, 2, 3].map(|k| net.kinds[k].1 > net.kinds[k].0);
+        let solve = if consistent {
+            Some((MatvecKernel::new(&ctx)?, ChebyshevKernel::new(&ctx, &iter)?))
+        } else {
+            None
+        };
         let kernels = Kernels {
             element: ElementKernel::new(&ctx, &step, present)?,
             gather: GatherKernel::new(&ctx, &step)?,
-            integrate: IntegrateKernel::new(&ctx, &step)?,
+            integrate: IntegrateKernel::new(&ctx, &step, consistent)?,
             reduce_e: ReduceElementsKernel::new(&ctx, &step)?,
             reduce_s: ReduceSlotsKernel::new(&ctx, &step)?,
+            solve,
         };
         let params = Params {
             n_elements: ne as u32,
@@ -220,9 +278,9 @@ impl GpuBackend {
             half_dt: (0.5 * dt) as f32,
             anchor_dt0: 0.0,
             one: 1.0,
+            consistent: consistent as u32,
+            inv_theta: plan.as_ref().map_or(0.0, |p| (1.0 / p.theta) as f32),
             _pad0: 0.0,
-            _pad1: 0.0,
-            _pad2: 0.0,
             kind_begin: Vec4U(net.kinds.map(|k| k.0)),
             kind_end: Vec4U(net.kinds.map(|k| k.1)),
         };
@@ -230,8 +288,11 @@ impl GpuBackend {
         let table_rows = if any_moving_pin { cap as usize } else { 1 };
         let mut table = vec![PinTarget::default(); model.pins.len() * table_rows];
         for (i, p) in model.pins.iter().enumerate() {
-            let (x, xd, _) = p.target(0.0);
-            table[i] = pin_target(x, xd);
+            let (x, xd, xdd) = p.target(0.0);
+            table[i] = PinTarget {
+                xdd: xdd.map(|y| y as f32),
+                ..pin_target(x, xd)
+            };
         }
         let (q_hi, q_lo) = split_flat(&model.q0);
         let z3 = vec![0.0f32; 3 * n];
@@ -293,6 +354,11 @@ impl GpuBackend {
             snap_hi: GpuArray::new(c, "snapshot q hi", &z3, false),
             snap_lo: GpuArray::new(c, "snapshot q lo", &z3, false),
             snap_v: GpuArray::new(c, "snapshot v", &z3, false),
+            res: GpuArray::new(c, "chebyshev residual", &z3, false),
+            dir: GpuArray::new(c, "chebyshev direction", &z3, false),
+            mx: GpuArray::new(c, "mass product", &z3, false),
+            mv: GpuArray::new(c, "mass times v", &z3, false),
+            snap_a: GpuArray::new(c, "snapshot accelerations", &z3, false),
         };
         let groups = ctx.checked("bind groups", || Groups {
             element: kernels.element.bind(
@@ -337,6 +403,7 @@ impl GpuBackend {
                     accel: &b.accel,
                     diss: &b.sdiss,
                     anchor_acc: &b.anchor_acc,
+                    mv: &b.mv,
                 },
             ),
             reduce_e: kernels.reduce_e.bind(
@@ -367,8 +434,43 @@ impl GpuBackend {
                     diss: &b.sdiss,
                     work: &b.work,
                     seg_out: &b.sseg_out,
+                    mvs: &b.mx,
                 },
             ),
+            solve: kernels.solve.as_ref().map(|(mk, ck)| {
+                let mvb = |x: &GpuArray<f32>, y: &GpuArray<f32>| {
+                    mk.bind(
+                        c,
+                        &MatvecBuffers {
+                            params: &b.params,
+                            slots: &b.slots,
+                            inc: &b.inc,
+                            elems: &b.elems,
+                            x,
+                            y,
+                        },
+                    )
+                };
+                SolveGroups {
+                    m_accel: mvb(&b.accel, &b.mx),
+                    m_dir: mvb(&b.dir, &b.mx),
+                    m_v: mvb(&b.v, &b.mv),
+                    m_res: mvb(&b.res, &b.mx),
+                    cheb: ck.bind(
+                        c,
+                        &ChebyshevBuffers {
+                            params: &b.params,
+                            slots: &b.slots,
+                            b: &b.f,
+                            mx: &b.mx,
+                            v: &b.v,
+                            x: &b.accel,
+                            r: &b.res,
+                            d: &b.dir,
+                        },
+                    ),
+                }
+            }),
         })?;
         let rb = b.eseg_out.bytes() + b.sseg_out.bytes() + b.anchor_acc.bytes();
         let readback = Staging::new(c, "reduction read-back", rb);
@@ -393,6 +495,8 @@ impl GpuBackend {
             kernels,
             groups,
             step,
+            iter,
+            plan,
             b,
             readback,
             download,
@@ -422,6 +526,27 @@ impl GpuBackend {
     /// Resets the timing counters.
     pub fn reset_timing(&mut self) {
         self.timing = GpuTiming::default();
+    }
+
+    /// The consistent-mass solve plan (None for lumped mass).
+    pub fn solve_plan(&self) -> Option<&ChebyshevPlan> {
+        self.plan.as_ref()
+    }
+
+    /// Diagnostics: (right-hand side, accelerations) at the current state, as the last
+    /// evaluation left them. The right-hand side is the gathered force plus, for the
+    /// consistent mass, the penalty and anchor forces; fixed slots carry the prescribed
+    /// accelerations (consistent) or zero (lumped).
+    pub fn forces_and_accelerations(&mut self) -> Result<(SlotVectors, SlotVectors), GpuError> {
+        self.evaluate()?;
+        let n = 3 * self.model.n_slots;
+        let got = self.download_f32(&[(&self.b.f, 0..n), (&self.b.accel, 0..n)])?;
+        let to3 = |v: &[f32]| -> Vec<[f64; 3]> {
+            v.chunks(3)
+                .map(|c| [c[0] as f64, c[1] as f64, c[2] as f64])
+                .collect()
+        };
+        Ok((to3(&got[0]), to3(&got[1])))
     }
 
     /// The adapter in use.
@@ -463,12 +588,16 @@ impl GpuBackend {
             let mut rows = Vec::with_capacity(np * k as usize);
             for j in 0..k as u64 {
                 for p in &self.model.pins {
+                    let (_, _, xdd) = p.target(self.t_at(j));
                     let t = match p.mode {
                         PinMode::Fixed => self.t_at(j + 1),
                         PinMode::Penalty { .. } => self.t_at(j),
                     };
                     let (x, xd, _) = p.target(t);
-                    rows.push(pin_target(x, xd));
+                    rows.push(PinTarget {
+                        xdd: xdd.map(|y| y as f32),
+                        ..pin_target(x, xd)
+                    });
                 }
             }
             self.b.pin_table.write(&self.ctx, 0, &rows);
@@ -477,12 +606,37 @@ impl GpuBackend {
 
     fn substep(&self, pass: &mut wgpu::ComputePass<'_>, rec: u32) {
         let (k, g, s, m) = (&self.kernels, &self.groups, &self.step, self.max_dim);
+        let n = self.params.n_slots;
         k.element
             .dispatch(pass, &g.element, s, rec, &self.net.kinds, m);
-        k.gather
-            .dispatch(pass, &g.gather, s, rec, self.params.n_slots, m);
+        k.gather.dispatch(pass, &g.gather, s, rec, n, m);
+        let (Some((mk, ck)), Some(sg), Some(plan)) = (&k.solve, &g.solve, &self.plan) else {
+            k.integrate
+                .dispatch(pass, &g.integrate, s, rec, PHASE_LUMPED, n, m);
+            return;
+        };
+        if self.params.alpha != 0.0 && rec < self.cap {
+            mk.dispatch(pass, &sg.m_v, n, m);
+        }
         k.integrate
-            .dispatch(pass, &g.integrate, s, rec, self.params.n_slots, m);
+            .dispatch(pass, &g.integrate, s, rec, PHASE_RHS, n, m);
+        mk.dispatch(pass, &sg.m_accel, n, m);
+        ck.dispatch(pass, &sg.cheb, &self.iter, STAGE_INIT, 0, n, m);
+        for it in 0..plan.iterations {
+            mk.dispatch(pass, &sg.m_dir, n, m);
+            ck.dispatch(pass, &sg.cheb, &self.iter, STAGE_ITERATE, it, n, m);
+        }
+        k.integrate
+            .dispatch(pass, &g.integrate, s, rec, PHASE_UPDATE, n, m);
+    }
+
+    /// Consistent mass, energies: M times the synchronised velocity into `mx`.
+    fn sync_velocity(&self, pass: &mut wgpu::ComputePass<'_>) {
+        if let (Some((mk, ck)), Some(sg)) = (&self.kernels.solve, &self.groups.solve) {
+            let (n, m) = (self.params.n_slots, self.max_dim);
+            ck.dispatch(pass, &sg.cheb, &self.iter, STAGE_SYNC, 0, n, m);
+            mk.dispatch(pass, &sg.m_res, n, m);
+        }
     }
 
     fn reductions(&self, pass: &mut wgpu::ComputePass<'_>, rec: u32) {
@@ -555,6 +709,7 @@ impl GpuBackend {
         self.b.q_hi.copy_into(&mut enc, &self.b.snap_hi);
         self.b.q_lo.copy_into(&mut enc, &self.b.snap_lo);
         self.b.v.copy_into(&mut enc, &self.b.snap_v);
+        self.b.accel.copy_into(&mut enc, &self.b.snap_a);
         {
             let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("substeps"),
@@ -613,6 +768,7 @@ impl GpuBackend {
         self.b.snap_hi.copy_into(&mut enc, &self.b.q_hi);
         self.b.snap_lo.copy_into(&mut enc, &self.b.q_lo);
         self.b.snap_v.copy_into(&mut enc, &self.b.v);
+        self.b.snap_a.copy_into(&mut enc, &self.b.accel);
         self.ctx.queue.submit([enc.finish()]);
         if local > 0
             && let Err(d) = self.advance_chunk(local)
@@ -663,6 +819,7 @@ impl GpuBackend {
                 timestamp_writes: None,
             });
             self.substep(&mut pass, self.cap);
+            self.sync_velocity(&mut pass);
             self.reductions(&mut pass, self.cap);
         }
         let r = self.submit_and_read(enc)?;
@@ -779,10 +936,15 @@ impl NetBackend for GpuBackend {
         t
     }
     fn describe(&self) -> String {
-        format!(
-            "gpu f32 (two-float positions), lumped mass, {}",
-            self.adapter()
-        )
+        let mass = match &self.plan {
+            None => "lumped mass".to_string(),
+            Some(p) => format!(
+                "consistent mass (Jacobi-Chebyshev, {} iterations, kappa {:.1})",
+                p.iterations,
+                p.lambda_max / p.lambda_min
+            ),
+        };
+        format!("gpu f32 (two-float positions), {mass}, {}", self.adapter())
     }
     fn set_anchor_motion(&mut self, positions: &[[f64; 3]], velocities: &[[f64; 3]]) {
         let mut tg = Vec::with_capacity(positions.len());

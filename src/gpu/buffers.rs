@@ -233,30 +233,36 @@ pub fn bind_group(
     })
 }
 
-/// The per-dispatch step records: one uniform buffer of `records` StepRecs, each at the
-/// device's dynamic-offset alignment, bound as group 1 with a dynamic offset.
-pub struct StepUniform {
+/// Per-dispatch records in one uniform buffer, each at the device's dynamic-offset
+/// alignment, bound with a dynamic offset (group 1: step records, group 2: Chebyshev
+/// iteration coefficients).
+pub struct DynamicUniform<T: Pod> {
     buffer: wgpu::Buffer,
-    /// Layout of group 1 (shared by every kernel's pipeline).
+    /// Layout of the group (shared by every pipeline that binds these records).
     pub layout: wgpu::BindGroupLayout,
     /// The bind group.
     pub group: wgpu::BindGroup,
     stride: u64,
     records: u32,
+    slot: u32,
+    _t: PhantomData<T>,
 }
 
-impl StepUniform {
-    /// Writes `records` once; they never change afterwards.
-    pub fn new(ctx: &GpuContext, records: &[StepRec]) -> StepUniform {
-        let stride = (ctx.limits.min_uniform_buffer_offset_alignment as u64)
-            .max(std::mem::size_of::<StepRec>() as u64);
-        let mut bytes = vec![0u8; stride as usize * records.len()];
+/// The step records (group 1 of every kernel that needs the substep and mode).
+pub type StepUniform = DynamicUniform<StepRec>;
+
+impl<T: Pod> DynamicUniform<T> {
+    /// Writes `records` once (bound as group `slot`); they never change afterwards.
+    pub fn with_slot(ctx: &GpuContext, label: &str, records: &[T], slot: u32) -> DynamicUniform<T> {
+        let size = std::mem::size_of::<T>() as u64;
+        let stride = (ctx.limits.min_uniform_buffer_offset_alignment as u64).max(size);
+        let mut bytes = vec![0u8; stride as usize * records.len().max(1)];
         for (i, r) in records.iter().enumerate() {
             let at = i * stride as usize;
-            bytes[at..at + std::mem::size_of::<StepRec>()].copy_from_slice(bytemuck::bytes_of(r));
+            bytes[at..at + size as usize].copy_from_slice(bytemuck::bytes_of(r));
         }
         let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("step records"),
+            label: Some(label),
             size: bytes.len() as u64,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
@@ -265,50 +271,57 @@ impl StepUniform {
         let layout = ctx
             .device
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("step record layout"),
+                label: Some(label),
                 entries: &[wgpu::BindGroupLayoutEntry {
                     binding: 0,
                     visibility: wgpu::ShaderStages::COMPUTE,
                     ty: wgpu::BindingType::Buffer {
                         ty: wgpu::BufferBindingType::Uniform,
                         has_dynamic_offset: true,
-                        min_binding_size: wgpu::BufferSize::new(
-                            std::mem::size_of::<StepRec>() as u64
-                        ),
+                        min_binding_size: wgpu::BufferSize::new(size),
                     },
                     count: None,
                 }],
             });
         let group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("step record group"),
+            label: Some(label),
             layout: &layout,
             entries: &[wgpu::BindGroupEntry {
                 binding: 0,
                 resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
                     buffer: &buffer,
                     offset: 0,
-                    size: wgpu::BufferSize::new(std::mem::size_of::<StepRec>() as u64),
+                    size: wgpu::BufferSize::new(size),
                 }),
             }],
         });
-        StepUniform {
+        DynamicUniform {
             buffer,
             layout,
             group,
             stride,
             records: records.len() as u32,
+            slot,
+            _t: PhantomData,
         }
     }
 
-    /// Binds record `i` as group 1.
+    /// Binds record `i` at this uniform's group index.
     pub fn set(&self, pass: &mut wgpu::ComputePass<'_>, i: u32) {
-        assert!(i < self.records, "step record {i} of {}", self.records);
-        pass.set_bind_group(1, &self.group, &[(i as u64 * self.stride) as u32]);
+        assert!(i < self.records, "record {i} of {}", self.records);
+        pass.set_bind_group(self.slot, &self.group, &[(i as u64 * self.stride) as u32]);
     }
 
     /// Bytes of the records buffer (for memory reports).
     pub fn size(&self) -> u64 {
         self.buffer.size()
+    }
+}
+
+impl DynamicUniform<StepRec> {
+    /// The step records, bound as group 1.
+    pub fn new(ctx: &GpuContext, records: &[StepRec]) -> StepUniform {
+        DynamicUniform::with_slot(ctx, "step records", records, 1)
     }
 }
 

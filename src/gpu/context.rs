@@ -33,7 +33,7 @@ pub enum GpuError {
 }
 
 /// Storage buffers the largest kernel binds in one stage (reduce_slots).
-pub const NEEDED_STORAGE_BUFFERS: u32 = 13;
+pub const NEEDED_STORAGE_BUFFERS: u32 = 14;
 
 /// One adapter as `hoopsim info` reports it.
 #[derive(Clone, Debug)]

@@ -14,20 +14,21 @@ use super::element::kahan_add;
 use super::layout::*;
 
 /// Bindings of group 0, in order.
-pub const BINDINGS: [Access; 13] = [
+pub const BINDINGS: [Access; 14] = [
     Access::Uniform,
     Access::Read,
     Access::Read,
     Access::Read,
     Access::Read,
     Access::Read,
+    Access::ReadWrite,
+    Access::ReadWrite,
+    Access::ReadWrite,
+    Access::ReadWrite,
+    Access::ReadWrite,
+    Access::ReadWrite,
+    Access::ReadWrite,
     Access::Read,
-    Access::ReadWrite,
-    Access::ReadWrite,
-    Access::ReadWrite,
-    Access::ReadWrite,
-    Access::ReadWrite,
-    Access::ReadWrite,
 ];
 
 /// The buffers the kernel reads and writes.
@@ -44,7 +45,7 @@ pub struct IntegrateBuffers<'a> {
     pub anchors: &'a GpuArray<AnchorInfo>,
     /// Anchor targets.
     pub anchor_tg: &'a GpuArray<AnchorTarget>,
-    /// Slot forces from the gather.
+    /// Slot forces from the gather (phase 1 adds the penalty and anchor forces).
     pub f: &'a GpuArray<f32>,
     /// Values, high part.
     pub q_hi: &'a GpuArray<f32>,
@@ -58,21 +59,48 @@ pub struct IntegrateBuffers<'a> {
     pub diss: &'a GpuArray<[f32; 2]>,
     /// Anchor force sums (3 sums + 3 carries per anchor).
     pub anchor_acc: &'a GpuArray<f32>,
+    /// M v (consistent mass, for the mass-damping dissipation).
+    pub mv: &'a GpuArray<f32>,
 }
 
-/// The integration pipeline.
+/// Lumped mass: everything in one pass.
+pub const PHASE_LUMPED: u32 = 0;
+/// Consistent mass, before the solve: right-hand side and prescribed accelerations.
+pub const PHASE_RHS: u32 = 1;
+/// Consistent mass, after the solve: the update.
+pub const PHASE_UPDATE: u32 = 2;
+
+/// The integration pipelines (one per phase in use).
 pub struct IntegrateKernel {
     layout: wgpu::BindGroupLayout,
-    pipeline: wgpu::ComputePipeline,
+    pipelines: [Option<wgpu::ComputePipeline>; 3],
 }
 
 impl IntegrateKernel {
-    /// Compiles the pipeline.
-    pub fn new(ctx: &GpuContext, step: &StepUniform) -> Result<IntegrateKernel, GpuError> {
+    /// Compiles the lumped pipeline, or the two consistent-mass phases.
+    pub fn new(
+        ctx: &GpuContext,
+        step: &StepUniform,
+        consistent: bool,
+    ) -> Result<IntegrateKernel, GpuError> {
         let module = shader_module(ctx, "integrate")?;
         let layout = layout(ctx, "integrate bindings", &BINDINGS);
-        let pipeline = pipeline(ctx, &module, "integrate", &[&layout, &step.layout], &[])?;
-        Ok(IntegrateKernel { layout, pipeline })
+        let mut pipelines = [None, None, None];
+        let phases: &[u32] = if consistent {
+            &[PHASE_RHS, PHASE_UPDATE]
+        } else {
+            &[PHASE_LUMPED]
+        };
+        for &p in phases {
+            pipelines[p as usize] = Some(pipeline(
+                ctx,
+                &module,
+                &format!("integrate phase {p}"),
+                &[&layout, &step.layout],
+                &[("PHASE", p as f64)],
+            )?);
+        }
+        Ok(IntegrateKernel { layout, pipelines })
     }
 
     /// The bind group of a set of buffers.
@@ -95,21 +123,27 @@ impl IntegrateKernel {
                 b.accel.binding(),
                 b.diss.binding(),
                 b.anchor_acc.binding(),
+                b.mv.binding(),
             ],
         )
     }
 
-    /// Records the dispatch over `n_slots` slots (step record `rec` of `step`).
+    /// Records the dispatch of `phase` over `n_slots` slots (step record `rec` of `step`).
+    #[allow(clippy::too_many_arguments)]
     pub fn dispatch(
         &self,
         pass: &mut wgpu::ComputePass<'_>,
         group: &wgpu::BindGroup,
         step: &StepUniform,
         rec: u32,
+        phase: u32,
         n_slots: u32,
         max_per_dim: u32,
     ) {
-        pass.set_pipeline(&self.pipeline);
+        let p = self.pipelines[phase as usize]
+            .as_ref()
+            .expect("pipeline compiled for the phases in use");
+        pass.set_pipeline(p);
         pass.set_bind_group(0, group, &[]);
         step.set(pass, rec);
         let (x, y) = grid(n_slots.div_ceil(WG), max_per_dim);
@@ -160,41 +194,83 @@ pub struct Constraints<'a> {
     pub anchor_tg: &'a [AnchorTarget],
 }
 
-/// CPU twin of one dispatch.
+fn update(
+    st: &mut SlotState<'_>,
+    params: &Params,
+    i: usize,
+    qh: [f32; 3],
+    ql: [f32; 3],
+    vel: [f32; 3],
+    a: [f32; 3],
+) {
+    for k in 0..3 {
+        let vn = vel[k] + params.dt * (a[k] - params.alpha * vel[k]);
+        let (h, l) = two_float_add(qh[k], ql[k], params.dt * vn);
+        st.v[i + k] = vn;
+        st.q_hi[i + k] = h;
+        st.q_lo[i + k] = l;
+    }
+}
+
+fn hold(st: &mut SlotState<'_>, i: usize, tg: &PinTarget) {
+    for k in 0..3 {
+        st.q_hi[i + k] = tg.x_hi[k];
+        st.q_lo[i + k] = tg.x_lo[k];
+        st.v[i + k] = tg.xd[k];
+    }
+}
+
+/// CPU twin of one dispatch of `phase`.
+#[allow(clippy::too_many_arguments)]
 pub fn cpu_twin(
     params: &Params,
     slots: &[SlotInfo],
     c: &Constraints<'_>,
-    f: &[f32],
+    f: &mut [f32],
+    mv: &[f32],
     st: &mut SlotState<'_>,
     step: &StepRec,
+    phase: u32,
 ) {
     for (s, info) in slots.iter().enumerate().take(params.n_slots as usize) {
         let i = 3 * s;
         let qh = [st.q_hi[i], st.q_hi[i + 1], st.q_hi[i + 2]];
         let ql = [st.q_lo[i], st.q_lo[i + 1], st.q_lo[i + 2]];
         let vel = [st.v[i], st.v[i + 1], st.v[i + 2]];
+        let row = |p: u32| {
+            if c.pins[p as usize].moving != 0 {
+                step.local * params.n_pins + p
+            } else {
+                p
+            }
+        };
+        let fixed: Option<PinTarget> = (info.pin != NONE
+            && c.pins[info.pin as usize].mode == PIN_FIXED)
+            .then(|| c.pin_table[row(info.pin) as usize]);
+        if phase == PHASE_UPDATE {
+            if step.mode != MODE_STEP {
+                continue;
+            }
+            match &fixed {
+                Some(tg) => hold(st, i, tg),
+                None => {
+                    let a = [st.accel[i], st.accel[i + 1], st.accel[i + 2]];
+                    update(st, params, i, qh, ql, vel, a);
+                }
+            }
+            continue;
+        }
         let mut force = [f[i], f[i + 1], f[i + 2]];
         let mut pen_power = 0.0f32;
-        let mut fixed: Option<PinTarget> = None;
-        if info.pin != NONE {
+        if info.pin != NONE && fixed.is_none() {
             let pin = c.pins[info.pin as usize];
-            let row = if pin.moving != 0 {
-                step.local * params.n_pins + info.pin
-            } else {
-                info.pin
-            };
-            let tg = c.pin_table[row as usize];
-            if pin.mode == PIN_FIXED {
-                fixed = Some(tg);
-            } else {
-                for k in 0..3 {
-                    let rel_v = tg.xd[k] - vel[k];
-                    let fc = pin.stiffness * ((tg.x_hi[k] - qh[k]) + (tg.x_lo[k] - ql[k]))
-                        + pin.damping * rel_v;
-                    force[k] += fc;
-                    pen_power += pin.damping * rel_v * rel_v;
-                }
+            let tg = c.pin_table[row(info.pin) as usize];
+            for k in 0..3 {
+                let rel_v = tg.xd[k] - vel[k];
+                let fc = pin.stiffness * ((tg.x_hi[k] - qh[k]) + (tg.x_lo[k] - ql[k]))
+                    + pin.damping * rel_v;
+                force[k] += fc;
+                pen_power += pin.damping * rel_v * rel_v;
             }
         }
         if info.anchor != NONE {
@@ -220,6 +296,23 @@ pub fn cpu_twin(
                 }
             }
         }
+        if phase == PHASE_RHS {
+            f[i..i + 3].copy_from_slice(&force);
+            if let Some(tg) = &fixed {
+                st.accel[i..i + 3].copy_from_slice(&tg.xdd);
+            }
+            if step.mode == MODE_STEP {
+                let mut damp_power = pen_power;
+                if params.alpha != 0.0 {
+                    damp_power +=
+                        params.alpha * (vel[0] * mv[i] + vel[1] * mv[i + 1] + vel[2] * mv[i + 2]);
+                }
+                if damp_power != 0.0 {
+                    st.diss[s] = kahan_add(st.diss[s], damp_power * params.dt);
+                }
+            }
+            continue;
+        }
         let a = force.map(|x| x * info.inv_mass);
         if step.mode != MODE_STEP {
             let w = if fixed.is_some() { [0.0; 3] } else { a };
@@ -231,20 +324,9 @@ pub fn cpu_twin(
         if damp_power != 0.0 {
             st.diss[s] = kahan_add(st.diss[s], damp_power * params.dt);
         }
-        if let Some(tg) = fixed {
-            for k in 0..3 {
-                st.q_hi[i + k] = tg.x_hi[k];
-                st.q_lo[i + k] = tg.x_lo[k];
-                st.v[i + k] = tg.xd[k];
-            }
-            continue;
-        }
-        for k in 0..3 {
-            let vn = vel[k] + params.dt * (a[k] - params.alpha * vel[k]);
-            let (h, l) = two_float_add(qh[k], ql[k], params.dt * vn);
-            st.v[i + k] = vn;
-            st.q_hi[i + k] = h;
-            st.q_lo[i + k] = l;
+        match &fixed {
+            Some(tg) => hold(st, i, tg),
+            None => update(st, params, i, qh, ql, vel, a),
         }
     }
 }

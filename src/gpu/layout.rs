@@ -123,12 +123,12 @@ gpu_struct!(
         /// inexact algebraic passes do, as naga emits no NoContraction) from deleting the
         /// compensation.
         one: f32,
+        /// 1 when the mass is consistent (Chebyshev solve), 0 for lumped.
+        consistent: u32,
+        /// 1 / theta of the Chebyshev iteration (theta: centre of the spectrum bounds).
+        inv_theta: f32,
         /// Padding.
         _pad0: f32,
-        /// Padding.
-        _pad1: f32,
-        /// Padding.
-        _pad2: f32,
         /// First internal element of each kind (green+bending, green, engineering+bending,
         /// engineering).
         kind_begin: Vec4U,
@@ -170,6 +170,8 @@ gpu_struct!(
         tension_only: f32,
         /// Strain energy above which the step counts as diverged [J] (50 (EA L0 + EI/L0)).
         energy_limit: f32,
+        /// rhoA L0 / 420: the factor of the element's consistent mass matrix [kg].
+        mass_m: f32,
     }
 );
 
@@ -192,9 +194,11 @@ gpu_struct!(
 gpu_struct!(
     /// Per-slot static data.
     SlotInfo {
-        /// Lumped mass [kg or kg m^2] (also at fixed slots, for the kinetic energy).
+        /// Lumped mass [kg or kg m^2] (also at fixed slots, for the kinetic energy); for the
+        /// consistent mass the diagonal of M.
         mass: f32,
-        /// 1 / mass at free slots, 0 at fixed slots.
+        /// 1 / mass at free slots, 0 at fixed slots (consistent mass: the Jacobi
+        /// preconditioner 1 / M_ss).
         inv_mass: f32,
         /// Pin index or NONE.
         pin: u32,
@@ -247,6 +251,22 @@ gpu_struct!(
         x_lo: [f32; 3],
         /// Rate.
         xd: [f32; 3],
+        /// Second rate at t_n (fixed pins: the prescribed acceleration).
+        xdd: [f32; 3],
+    }
+);
+
+gpu_struct!(
+    /// Coefficients of one Chebyshev iteration: d <- c1 d + c2 z.
+    IterRec {
+        /// Weight of the previous direction.
+        c1: f32,
+        /// Weight of the preconditioned residual.
+        c2: f32,
+        /// Padding.
+        _pad0: f32,
+        /// Padding.
+        _pad1: f32,
     }
 );
 
@@ -380,6 +400,7 @@ pub fn struct_decls() -> Vec<StructDecl> {
         one::<LoadInfo>(),
         one::<PinInfo>(),
         one::<PinTarget>(),
+        one::<IterRec>(),
         one::<AnchorInfo>(),
         one::<AnchorTarget>(),
         one::<ElemSeg>(),

@@ -4,17 +4,19 @@
 //! pipeline, its dispatch and a CPU twin of the same computation (for parity tests):
 //! [`element`] (ANCF element forces), [`gather`] (nodal assembly over a fixed incidence
 //! order, no atomics), [`integrate`] (lumped-mass symplectic Euler with two-float
-//! positions, pins, anchors), [`reduce_elements`] and [`reduce_slots`] (per macro step
-//! reductions). [`layout`] is the single source of the structs and constants both
+//! positions, pins, anchors), [`mass_matvec`] and [`chebyshev`] (the consistent-mass
+//! solve), [`reduce_elements`] and [`reduce_slots`] (per macro step reductions). [`layout`] is the single source of the structs and constants both
 //! languages share; [`backend`] puts it together as a [`crate::solver::NetBackend`].
 
 pub mod backend;
 pub mod buffers;
+pub mod chebyshev;
 pub mod context;
 pub mod element;
 pub mod gather;
 pub mod integrate;
 pub mod layout;
+pub mod mass_matvec;
 pub mod net_data;
 pub mod reduce_elements;
 pub mod reduce_slots;

@@ -1,12 +1,12 @@
 //! Host-side static arrays of a net in the GPU layout, built once from the model.
 //!
-//! The element order, the incidence list and the mass are the CPU backend's: elements
+//! The element order, the incidence list and the lumped mass are the CPU backend's: elements
 //! sorted by (kind, model index), so the per-slot gather sums the same terms in the same
 //! order on both backends; slot -> (internal element * 4 + local) in CSR form.
 
 use super::context::GpuError;
 use super::layout::*;
-use crate::net::element::{StrainMeasure, lumped_mass};
+use crate::net::element::{StrainMeasure, consistent_mass, lumped_mass};
 use crate::net::model::{NetModel, PinMode};
 use crate::scenario::MassKind;
 
@@ -34,6 +34,10 @@ pub struct NetData {
     pub segs: Vec<ElemSeg>,
     /// Internal element indices sorted by group.
     pub glist: Vec<u32>,
+    /// Per-slot mass (lumped) or mass diagonal (consistent), f64.
+    pub diag: Vec<f64>,
+    /// Fixed slots.
+    pub fixed: Vec<bool>,
 }
 
 /// Kind index of a group, as the CPU backend sorts: (engineering) * 2 + (no bending).
@@ -51,11 +55,6 @@ pub fn split(x: f64) -> (f32, f32) {
 impl NetData {
     /// Builds the arrays; refuses what the GPU backend does not implement.
     pub fn new(model: &NetModel) -> Result<NetData, GpuError> {
-        if model.mass_kind == MassKind::Consistent {
-            return Err(GpuError::Unsupported(
-                "consistent mass: the GPU backend integrates the lumped (HRZ) mass only; set [simulation] mass = \"lumped\" or use --backend cpu".into(),
-            ));
-        }
         let n = model.n_slots;
         let mut order: Vec<u32> = (0..model.elements.len() as u32).collect();
         order.sort_by_key(|&i| (kind_of(model, i as usize), i));
@@ -79,6 +78,7 @@ impl NetData {
                     beta_bending: g.beta_bending as f32,
                     tension_only: if g.tension_only { 1.0 } else { 0.0 },
                     energy_limit: (50.0 * (g.ea * e.l0 + g.ei / e.l0)) as f32,
+                    mass_m: (g.rho_a * e.l0 / 420.0) as f32,
                 }
             })
             .collect();
@@ -100,10 +100,18 @@ impl NetData {
                 fill[x as usize] += 1;
             }
         }
-        // Lumped mass per slot (also at fixed slots: the kinetic energy counts them).
+        // Lumped mass per slot (also at fixed slots: the kinetic energy counts them), or
+        // the diagonal of the consistent mass (the Jacobi preconditioner).
+        let consistent = model.mass_kind == MassKind::Consistent;
         let mut mass = vec![0.0f64; n];
         for e in &model.elements {
-            let m = lumped_mass(model.groups[e.group as usize].rho_a, e.l0);
+            let rho_a = model.groups[e.group as usize].rho_a;
+            let m = if consistent {
+                let c = consistent_mass(rho_a, e.l0);
+                [c[0][0], c[1][1], c[2][2], c[3][3]]
+            } else {
+                lumped_mass(rho_a, e.l0)
+            };
             for a in 0..4 {
                 mass[e.slots[a] as usize] += m[a];
             }
@@ -229,6 +237,8 @@ impl NetData {
             anchors,
             segs,
             glist,
+            diag: mass,
+            fixed,
         })
     }
 }

@@ -13,7 +13,7 @@ use super::layout::*;
 use super::reduce_elements::tree;
 
 /// Bindings of group 0, in order.
-pub const BINDINGS: [Access; 14] = [
+pub const BINDINGS: [Access; 15] = [
     Access::Uniform,
     Access::Read,
     Access::Read,
@@ -28,6 +28,7 @@ pub const BINDINGS: [Access; 14] = [
     Access::ReadWrite,
     Access::ReadWrite,
     Access::ReadWrite,
+    Access::Read,
 ];
 
 /// The buffers the kernel reads and writes.
@@ -60,6 +61,8 @@ pub struct ReduceSlotBuffers<'a> {
     pub work: &'a GpuArray<[f32; 2]>,
     /// Block results.
     pub seg_out: &'a GpuArray<SlotSegOut>,
+    /// M vs, the consistent mass times the synchronised velocity (MODE_EVAL).
+    pub mvs: &'a GpuArray<f32>,
 }
 
 /// The reduction pipeline.
@@ -98,6 +101,7 @@ impl ReduceSlotsKernel {
                 b.diss.binding(),
                 b.work.binding(),
                 b.seg_out.binding(),
+                b.mvs.binding(),
             ],
         )
     }
@@ -141,6 +145,8 @@ pub struct SlotView<'a> {
     pub accel: &'a [f32],
     /// Gravity load.
     pub grav: &'a [f32],
+    /// M vs (consistent mass).
+    pub mvs: &'a [f32],
 }
 
 /// CPU twin of one dispatch.
@@ -192,7 +198,12 @@ pub fn cpu_twin(
             }
             let q = [0, 1, 2].map(|k| qh[k] + ql[k]);
             let g = v3(sv.grav, s);
-            lane[2] = 0.5 * info.mass * sq(vs);
+            lane[2] = if params.consistent != 0 {
+                let m = v3(sv.mvs, s);
+                0.5 * (vs[0] * m[0] + vs[1] * m[1] + vs[2] * m[2])
+            } else {
+                0.5 * info.mass * sq(vs)
+            };
             lane[3] = -(g[0] * q[0] + g[1] * q[1] + g[2] * q[2]);
             if info.anchor != NONE {
                 let an = c.anchors[info.anchor as usize];

@@ -2,10 +2,12 @@
 //! their validation by naga (no GPU needed, so it runs in every test build).
 
 /// Every kernel, by file stem under shaders/.
-pub const KERNELS: [&str; 5] = [
+pub const KERNELS: [&str; 7] = [
     "element",
     "gather",
     "integrate",
+    "mass_matvec",
+    "chebyshev",
     "reduce_elements",
     "reduce_slots",
 ];
@@ -15,6 +17,8 @@ fn body(name: &str) -> &'static str {
         "element" => include_str!("../../shaders/element.wgsl"),
         "gather" => include_str!("../../shaders/gather.wgsl"),
         "integrate" => include_str!("../../shaders/integrate.wgsl"),
+        "mass_matvec" => include_str!("../../shaders/mass_matvec.wgsl"),
+        "chebyshev" => include_str!("../../shaders/chebyshev.wgsl"),
         "reduce_elements" => include_str!("../../shaders/reduce_elements.wgsl"),
         "reduce_slots" => include_str!("../../shaders/reduce_slots.wgsl"),
         other => panic!("no shader named {other}"),

@@ -1,7 +1,7 @@
 //! Backend selection: `--backend cpu|gpu|auto`.
 //!
 //! `auto` (the default) takes the GPU when a hardware adapter usable for compute exists
-//! and the model is one the GPU backend implements (lumped mass); otherwise it falls back
+//! and the model is one the GPU backend implements; otherwise it falls back
 //! to the CPU and says why on one line. A software adapter (Mesa lavapipe / llvmpipe) is
 //! not taken by `auto`: it runs the same kernels on the same CPU cores, slower than the
 //! CPU backend (jiang2020, 0.5 s simulated on this 2-core machine: 0.65 s wall on lavapipe
@@ -17,11 +17,11 @@ use crate::net::model::NetModel;
 /// Net backends the CLI can select.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum BackendChoice {
-    /// GPU when an adapter exists and the model is supported, else CPU.
+    /// GPU when a hardware adapter exists and the model is supported, else CPU.
     Auto,
     /// The CPU reference integrator (f64 or f32 per the scenario).
     Cpu,
-    /// The wgpu compute-shader integrator (f32, two-float positions, lumped mass).
+    /// The wgpu compute-shader integrator (f32, two-float positions).
     Gpu,
 }
 

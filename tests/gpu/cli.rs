@@ -1,6 +1,6 @@
 //! The CLI's backend selection: `hoopsim info`, `--backend gpu` without an adapter (exit
-//! 4), `auto` falling back to the CPU on one line, consistent mass refused on the GPU, and
-//! a real `--backend gpu` run when an adapter exists. WGPU_BACKEND=metal hides every
+//! 4), `auto` falling back to the CPU on one line, and real `--backend gpu` runs (lumped
+//! and consistent mass) when an adapter exists. WGPU_BACKEND=metal hides every
 //! adapter on Linux, which is how "no adapter" is tested on a machine that has one.
 
 use super::common::*;
@@ -117,20 +117,28 @@ fn auto_with_an_adapter_says_which_backend() {
 }
 
 #[test]
-fn consistent_mass_is_refused_on_the_gpu() {
+fn consistent_mass_runs_on_the_gpu() {
+    if gpu_or_skip("consistent_mass_runs_on_the_gpu").is_none() {
+        return;
+    }
     let o = hoopsim(
         &[
             "run",
             "scenarios/taut_string.toml",
             "--backend",
             "gpu",
+            "--until",
+            "0.0005",
             "--no-record",
         ],
         false,
     );
-    assert_eq!(o.code, Some(2), "{}", o.stderr);
-    assert!(o.stderr.contains("consistent mass"), "{}", o.stderr);
-    assert!(o.stderr.contains("mass = \"lumped\""), "{}", o.stderr);
+    assert_eq!(o.code, Some(0), "{}", o.stderr);
+    assert!(
+        o.stdout.contains("consistent mass (Jacobi-Chebyshev"),
+        "{}",
+        o.stdout
+    );
 }
 
 #[test]

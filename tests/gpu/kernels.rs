@@ -75,6 +75,7 @@ fn random_elements(
             beta_bending: rng.range(0.0, 1e-3) as f32,
             tension_only: if !compress && i % 3 == 0 { 1.0 } else { 0.0 },
             energy_limit: (50.0 * (ea * l0 + ei / l0)) as f32,
+            mass_m: (rng.range(0.01, 1.0) * l0 / 420.0) as f32,
         });
     }
     let p = per_kind as u32;
@@ -292,6 +293,7 @@ fn gather_kernel_matches_cpu_twin() {
 }
 
 /// Slots with every constraint variant: free, fixed pin (moving), penalty pin, anchor.
+#[derive(Clone)]
 struct IntegrateCase {
     params: Params,
     slots: Vec<SlotInfo>,
@@ -380,6 +382,7 @@ fn integrate_case(rng: &mut Rng, n: usize) -> IntegrateCase {
                 x_hi: [xh[0], xh[1], xh[2]],
                 x_lo: [xl[0], xl[1], xl[2]],
                 xd: rng.vec(0.1).map(|y| y as f32),
+                xdd: rng.vec(3.0).map(|y| y as f32),
             };
         }
     }
@@ -416,9 +419,18 @@ fn integrate_kernel_matches_cpu_twin() {
     let mut rng = Rng::new(23);
     let n = 1000;
     let c = integrate_case(&mut rng, n);
-    for mode in [MODE_STEP, MODE_EVAL] {
+    let mv: Vec<f32> = (0..3 * n).map(|_| rng.range(-1.0, 1.0) as f32).collect();
+    let accel0: Vec<f32> = (0..3 * n).map(|_| rng.range(-10.0, 10.0) as f32).collect();
+    let cases = [
+        (integrate::PHASE_LUMPED, MODE_STEP),
+        (integrate::PHASE_LUMPED, MODE_EVAL),
+        (integrate::PHASE_RHS, MODE_STEP),
+        (integrate::PHASE_RHS, MODE_EVAL),
+        (integrate::PHASE_UPDATE, MODE_STEP),
+    ];
+    for (phase, mode) in cases {
         let step = step_uniform(&ctx, 1, mode);
-        let kernel = IntegrateKernel::new(&ctx, &step).unwrap();
+        let kernel = IntegrateKernel::new(&ctx, &step, phase != integrate::PHASE_LUMPED).unwrap();
         let na = c.anchors.len();
         let acc0: Vec<f32> = (0..6 * na)
             .map(|i| if i % 6 < 3 { 1.0 } else { 0.0 })
@@ -434,9 +446,10 @@ fn integrate_kernel_matches_cpu_twin() {
             GpuArray::new(&ctx, "q hi", &c.q_hi, false),
             GpuArray::new(&ctx, "q lo", &c.q_lo, false),
             GpuArray::new(&ctx, "v", &c.v, false),
-            GpuArray::new(&ctx, "accel", &vec![0.0f32; 3 * n], false),
+            GpuArray::new(&ctx, "accel", &accel0, false),
             GpuArray::new(&ctx, "diss", &vec![[0.0f32; 2]; n], false),
             GpuArray::new(&ctx, "anchor acc", &acc0, false),
+            GpuArray::new(&ctx, "mv", &mv, false),
         );
         let group = kernel.bind(
             &ctx,
@@ -454,19 +467,17 @@ fn integrate_kernel_matches_cpu_twin() {
                 accel: &b.10,
                 diss: &b.11,
                 anchor_acc: &b.12,
+                mv: &b.13,
             },
         );
         let got = run_and_read(
             &ctx,
-            |pass| kernel.dispatch(pass, &group, &step, 0, n as u32, 65535),
-            &[&b.7, &b.8, &b.9, &b.10, &b.11, &b.12],
+            |pass| kernel.dispatch(pass, &group, &step, 0, phase, n as u32, 65535),
+            &[&b.7, &b.8, &b.9, &b.10, &b.11, &b.12, &b.6],
         );
-        let (mut qh, mut ql, mut v, mut a) = (
-            c.q_hi.clone(),
-            c.q_lo.clone(),
-            c.v.clone(),
-            vec![0.0f32; 3 * n],
-        );
+        let (mut qh, mut ql, mut v, mut a) =
+            (c.q_hi.clone(), c.q_lo.clone(), c.v.clone(), accel0.clone());
+        let mut f = c.f.clone();
         let mut diss = vec![[0.0f32; 2]; n];
         let mut acc = acc0.clone();
         let rec = StepRec {
@@ -483,7 +494,8 @@ fn integrate_kernel_matches_cpu_twin() {
                 anchors: &c.anchors,
                 anchor_tg: &c.anchor_tg,
             },
-            &c.f,
+            &mut f,
+            &mv,
             &mut SlotState {
                 q_hi: &mut qh,
                 q_lo: &mut ql,
@@ -493,10 +505,11 @@ fn integrate_kernel_matches_cpu_twin() {
                 anchor_acc: &mut acc,
             },
             &rec,
+            phase,
         );
         let (g_qh, g_ql, g_v, g_a): (Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>) =
             (cast(&got[0]), cast(&got[1]), cast(&got[2]), cast(&got[3]));
-        // Positions compared as the two-float value, relative to their magnitude.
+        // Positions compared as the two-float value.
         let q2 = |h: &[f32], l: &[f32]| -> Vec<f64> {
             h.iter()
                 .zip(l)
@@ -516,12 +529,177 @@ fn integrate_kernel_matches_cpu_twin() {
         let d_err = normwise(&flat(&g_d), &flat(&diss));
         let g_acc: Vec<f32> = cast(&got[5]);
         let an_err = normwise(&g_acc, &acc);
+        let f_err = normwise(&cast::<f32>(&got[6]), &f);
         eprintln!(
-            "integrate kernel (mode {mode}): max |q| error {q_err:.2e} m, v {v_err:.2e}, a {a_err:.2e}, dissipation {d_err:.2e}, anchor sums {an_err:.2e}"
+            "integrate kernel (phase {phase}, mode {mode}): max |q| error {q_err:.2e} m, v {v_err:.2e}, a {a_err:.2e}, f {f_err:.2e}, dissipation {d_err:.2e}, anchor sums {an_err:.2e}"
         );
         // q: |dt v| <= 4e-5 m, so a relative 1e-5 of the increment is far below 1e-9 m.
         assert!(q_err < 1e-9, "q");
-        assert!(v_err < BOUND && a_err < BOUND && d_err < BOUND && an_err < BOUND);
+        assert!(v_err < BOUND && a_err < BOUND && f_err < BOUND && d_err < BOUND && an_err < BOUND);
+    }
+}
+
+/// The consistent-mass product and the Chebyshev stages against their twins.
+#[test]
+fn mass_matvec_and_chebyshev_match_cpu_twins() {
+    use hoopsim::gpu::buffers::DynamicUniform;
+    use hoopsim::gpu::chebyshev::{self, ChebyshevBuffers, ChebyshevKernel};
+    use hoopsim::gpu::mass_matvec::{self, MatvecBuffers, MatvecKernel};
+    let Some(ctx) = gpu_or_skip("mass_matvec_and_chebyshev_match_cpu_twins") else {
+        return;
+    };
+    let mut rng = Rng::new(41);
+    // A chain of 400 elements (slots: positions 0..=400, gradients after).
+    let ne = 400u32;
+    let elems: Vec<ElemParams> = (0..ne)
+        .map(|e| ElemParams {
+            slots: [e, ne + 1 + e, e + 1, ne + 2 + e],
+            l0: rng.range(0.05, 0.5) as f32,
+            mass_m: rng.range(1e-5, 1e-3) as f32,
+            ..Default::default()
+        })
+        .collect();
+    let n = 2 * (ne as usize + 1);
+    let mut start = vec![0u32; n + 1];
+    for e in &elems {
+        for &x in &e.slots {
+            start[x as usize + 1] += 1;
+        }
+    }
+    for k in 0..n {
+        start[k + 1] += start[k];
+    }
+    let mut fill = start.clone();
+    let mut inc = vec![0u32; start[n] as usize];
+    for (ie, e) in elems.iter().enumerate() {
+        for (l, &x) in e.slots.iter().enumerate() {
+            inc[fill[x as usize] as usize] = (ie * 4 + l) as u32;
+            fill[x as usize] += 1;
+        }
+    }
+    let slots: Vec<SlotInfo> = (0..n)
+        .map(|s| SlotInfo {
+            inv_mass: if s == 0 {
+                0.0
+            } else {
+                rng.range(10.0, 1000.0) as f32
+            },
+            inc_begin: start[s],
+            inc_end: start[s + 1],
+            pin: NONE,
+            anchor: NONE,
+            ..Default::default()
+        })
+        .collect();
+    let params = Params {
+        n_slots: n as u32,
+        dt: 1e-5,
+        half_dt: 0.5e-5,
+        alpha: 0.3,
+        inv_theta: 0.7,
+        one: 1.0,
+        consistent: 1,
+        ..Default::default()
+    };
+    let rand = |rng: &mut Rng, r: f64| {
+        (0..3 * n)
+            .map(|_| rng.range(-r, r) as f32)
+            .collect::<Vec<f32>>()
+    };
+    let (x0, b0, mx0, v0, r0, d0) = (
+        rand(&mut rng, 1.0),
+        rand(&mut rng, 1.0),
+        rand(&mut rng, 1e-3),
+        rand(&mut rng, 1.0),
+        rand(&mut rng, 1.0),
+        rand(&mut rng, 1.0),
+    );
+    // Matvec.
+    let mk = MatvecKernel::new(&ctx).unwrap();
+    let bm = (
+        GpuArray::new(&ctx, "params", &[params], true),
+        GpuArray::new(&ctx, "slots", &slots, false),
+        GpuArray::new(&ctx, "inc", &inc, false),
+        GpuArray::new(&ctx, "elems", &elems, false),
+        GpuArray::new(&ctx, "x", &x0, false),
+        GpuArray::new(&ctx, "y", &vec![0.0f32; 3 * n], false),
+    );
+    let gm = mk.bind(
+        &ctx,
+        &MatvecBuffers {
+            params: &bm.0,
+            slots: &bm.1,
+            inc: &bm.2,
+            elems: &bm.3,
+            x: &bm.4,
+            y: &bm.5,
+        },
+    );
+    let got = run_and_read(
+        &ctx,
+        |pass| mk.dispatch(pass, &gm, n as u32, 65535),
+        &[&bm.5],
+    );
+    let mut y = vec![0.0f32; 3 * n];
+    mass_matvec::cpu_twin(&params, &slots, &inc, &elems, &x0, &mut y);
+    let m_err = normwise(&cast::<f32>(&got[0]), &y);
+    eprintln!("mass_matvec: {n} slots, normwise error {m_err:.2e}");
+    assert!(m_err < BOUND);
+    // Chebyshev stages.
+    let it = IterRec {
+        c1: 0.37,
+        c2: 1.9,
+        ..Default::default()
+    };
+    let iter = DynamicUniform::with_slot(&ctx, "iter", &[it], 2);
+    let ck = ChebyshevKernel::new(&ctx, &iter).unwrap();
+    for stage in [
+        chebyshev::STAGE_INIT,
+        chebyshev::STAGE_ITERATE,
+        chebyshev::STAGE_SYNC,
+    ] {
+        let bc = (
+            GpuArray::new(&ctx, "params", &[params], true),
+            GpuArray::new(&ctx, "slots", &slots, false),
+            GpuArray::new(&ctx, "b", &b0, false),
+            GpuArray::new(&ctx, "mx", &mx0, false),
+            GpuArray::new(&ctx, "v", &v0, false),
+            GpuArray::new(&ctx, "x", &x0, false),
+            GpuArray::new(&ctx, "r", &r0, false),
+            GpuArray::new(&ctx, "d", &d0, false),
+        );
+        let gc = ck.bind(
+            &ctx,
+            &ChebyshevBuffers {
+                params: &bc.0,
+                slots: &bc.1,
+                b: &bc.2,
+                mx: &bc.3,
+                v: &bc.4,
+                x: &bc.5,
+                r: &bc.6,
+                d: &bc.7,
+            },
+        );
+        let got = run_and_read(
+            &ctx,
+            |pass| ck.dispatch(pass, &gc, &iter, stage, 0, n as u32, 65535),
+            &[&bc.5, &bc.6, &bc.7],
+        );
+        let (mut x, mut r, mut d) = (x0.clone(), r0.clone(), d0.clone());
+        chebyshev::cpu_twin(
+            &params, &slots, &b0, &mx0, &v0, &mut x, &mut r, &mut d, &it, stage,
+        );
+        let e = [
+            normwise(&cast::<f32>(&got[0]), &x),
+            normwise(&cast::<f32>(&got[1]), &r),
+            normwise(&cast::<f32>(&got[2]), &d),
+        ];
+        eprintln!(
+            "chebyshev stage {stage}: normwise errors x {:.2e}, r {:.2e}, d {:.2e}",
+            e[0], e[1], e[2]
+        );
+        assert!(e.iter().all(|&x| x < BOUND));
     }
 }
 
@@ -644,7 +822,10 @@ fn reduction_kernels_match_cpu_twins() {
     let wk: Vec<[f32; 2]> = (0..n)
         .map(|_| [rng.range(-1e-2, 1e-2) as f32, -1e-9])
         .collect();
-    for mode in [MODE_EVAL, MODE_CONSUME] {
+    let mvs: Vec<f32> = (0..3 * n).map(|_| rng.range(-1.0, 1.0) as f32).collect();
+    for (mode, consistent) in [(MODE_EVAL, 0), (MODE_EVAL, 1), (MODE_CONSUME, 0)] {
+        let mut c = c.clone();
+        c.params.consistent = consistent;
         let step = step_uniform(&ctx, 0, mode);
         let kernel = ReduceSlotsKernel::new(&ctx, &step).unwrap();
         let b = (
@@ -667,6 +848,7 @@ fn reduction_kernels_match_cpu_twins() {
                 &vec![SlotSegOut::default(); blocks(n)],
                 false,
             ),
+            GpuArray::new(&ctx, "mvs", &mvs, false),
         );
         let group = kernel.bind(
             &ctx,
@@ -685,6 +867,7 @@ fn reduction_kernels_match_cpu_twins() {
                 diss: &b.11,
                 work: &b.12,
                 seg_out: &b.13,
+                mvs: &b.14,
             },
         );
         let got = run_and_read(
@@ -714,6 +897,7 @@ fn reduction_kernels_match_cpu_twins() {
                 v: &c.v,
                 accel: &accel,
                 grav: &grav,
+                mvs: &mvs,
             },
             &mut d,
             &mut w,
@@ -745,7 +929,9 @@ fn reduction_kernels_match_cpu_twins() {
             .zip(fields(&seg).iter())
             .map(|(a, b)| normwise(a, b))
             .fold(0.0, f64::max);
-        eprintln!("reduce_slots (mode {mode}): worst normwise block error {worst:.2e}");
+        eprintln!(
+            "reduce_slots (mode {mode}, consistent {consistent}): worst normwise block error {worst:.2e}"
+        );
         assert!(worst < BOUND);
     }
 }
