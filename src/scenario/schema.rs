@@ -135,7 +135,7 @@ fn default_positions_interval() -> f64 {
     0.05
 }
 fn default_scene_interval() -> f64 {
-    0.05
+    0.1
 }
 
 impl Default for Output {

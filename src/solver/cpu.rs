@@ -278,38 +278,44 @@ impl<T: Scalar> CpuBackend<T> {
             jobs.push((*w, head));
             rest = tail;
         }
-        self.pool.install(|| {
-            jobs.into_par_iter()
-                .for_each(|(w, out)| match (w.green, w.bending) {
-                    (true, true) => eval_item::<T, true, true>(w, q, v, slots, params, out),
-                    (true, false) => eval_item::<T, true, false>(w, q, v, slots, params, out),
-                    (false, true) => eval_item::<T, false, true>(w, q, v, slots, params, out),
-                    (false, false) => eval_item::<T, false, false>(w, q, v, slots, params, out),
-                })
-        });
+        let run = |(w, out): (WorkItem, &mut [ElemOut<T>])| match (w.green, w.bending) {
+            (true, true) => eval_item::<T, true, true>(w, q, v, slots, params, out),
+            (true, false) => eval_item::<T, true, false>(w, q, v, slots, params, out),
+            (false, true) => eval_item::<T, false, true>(w, q, v, slots, params, out),
+            (false, false) => eval_item::<T, false, false>(w, q, v, slots, params, out),
+        };
+        // One thread: run in place (no pool hand-off). The work items and their order are
+        // the same either way, so the results are too.
+        if self.threads == 1 {
+            jobs.into_iter().for_each(run);
+        } else {
+            self.pool.install(|| jobs.into_par_iter().for_each(run));
+        }
     }
 
     /// Gathers element forces into slot forces (fixed order), adds gravity.
     fn gather(&mut self) {
         let (out, inc, start, grav) = (&self.out, &self.inc, &self.inc_start, &self.gravity);
-        self.pool.install(|| {
-            self.f
-                .par_chunks_mut(GATHER_ITEM)
-                .enumerate()
-                .for_each(|(c, chunk)| {
-                    for (k, fs) in chunk.iter_mut().enumerate() {
-                        let s = c * GATHER_ITEM + k;
-                        let mut acc = grav[s];
-                        for &e in &inc[start[s] as usize..start[s + 1] as usize] {
-                            let fe = out[(e >> 2) as usize].force[(e & 3) as usize];
-                            acc[0] += fe[0];
-                            acc[1] += fe[1];
-                            acc[2] += fe[2];
-                        }
-                        *fs = acc;
-                    }
-                })
-        });
+        let run = |(c, chunk): (usize, &mut [[T; 3]])| {
+            for (k, fs) in chunk.iter_mut().enumerate() {
+                let s = c * GATHER_ITEM + k;
+                let mut acc = grav[s];
+                for &e in &inc[start[s] as usize..start[s + 1] as usize] {
+                    let fe = out[(e >> 2) as usize].force[(e & 3) as usize];
+                    acc[0] += fe[0];
+                    acc[1] += fe[1];
+                    acc[2] += fe[2];
+                }
+                *fs = acc;
+            }
+        };
+        if self.threads == 1 {
+            self.f.chunks_mut(GATHER_ITEM).enumerate().for_each(run);
+        } else {
+            let f = &mut self.f;
+            self.pool
+                .install(|| f.par_chunks_mut(GATHER_ITEM).enumerate().for_each(run));
+        }
     }
 
     /// Sum of element dissipation and the first element whose energy is unphysical.
@@ -555,13 +561,15 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
         // The whole loop runs on a pool worker, so the serial parts (mass solve, update)
         // and the parallel ones share threads without a hand-off to the caller's thread
         // every substep.
+        let single = self.threads == 1;
         let pool = self.pool.clone();
-        pool.install(|| {
+        let mut all = || {
             for _ in 0..steps {
                 self.step()?;
             }
             Ok(())
-        })
+        };
+        if single { all() } else { pool.install(all) }
     }
     fn time(&self) -> f64 {
         self.t

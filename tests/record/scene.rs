@@ -79,8 +79,8 @@ fn antenna_recording_topics_times_counts_and_scene() {
         }
     }
     // Counts: scalars every second macro step (the 10 ms interval over H = 10 dt ~ 5.1 ms,
-    // rounded to 2 macro steps) from t = 0, positions and scene every 0.05 s from t = 0
-    // plus the end.
+    // rounded to 2 macro steps) from t = 0, positions every 0.05 s and the scene every
+    // 0.1 s (the defaults) from t = 0 plus the end.
     let n_scalar = by_topic["/energy"].len();
     let last_t = by_topic["/energy"].last().unwrap().json()["t"]
         .as_f64()
@@ -95,10 +95,14 @@ fn antenna_recording_topics_times_counts_and_scene() {
     );
     let n_scene = by_topic["/scene"].len();
     assert!(
-        (10..=12).contains(&n_scene),
+        (5..=7).contains(&n_scene),
         "{n_scene} scene updates in 0.5 s"
     );
-    assert_eq!(by_topic["/net/positions"].len(), n_scene);
+    let n_pos = by_topic["/net/positions"].len();
+    assert!(
+        (10..=12).contains(&n_pos),
+        "{n_pos} position snapshots in 0.5 s"
+    );
     assert_eq!(by_topic["/log"].len(), by_topic["/events"].len());
     let theta = by_topic["/truss/theta"][0].json();
     assert_eq!(theta.as_object().unwrap().len(), cells + 1);
