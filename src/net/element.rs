@@ -238,16 +238,6 @@ pub fn element_forces_dyn<T: Real>(
     }
 }
 
-/// Position r(xi) on the element, for curvature and geometry checks.
-pub fn position_at(e: &[[f64; 3]; 4], l0: f64, xi: f64) -> [f64; 3] {
-    let s = shape_functions(xi, l0);
-    let mut r = [0.0; 3];
-    for (k, sk) in s.iter().enumerate() {
-        axpy(&mut r, *sk, e[k]);
-    }
-    r
-}
-
 /// Hermite shape functions S1..S4 at xi (model.md section 3).
 pub fn shape_functions(xi: f64, l0: f64) -> [f64; 4] {
     let (x2, x3) = (xi * xi, xi * xi * xi);

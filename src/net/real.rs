@@ -139,8 +139,6 @@ pub trait Scalar: Real + PartialOrd + std::fmt::Debug + Default {
     fn unpack(lanes: Self::Lanes, out: &mut [Self]);
     /// Widens to f64 (exact).
     fn to_f64(self) -> f64;
-    /// Whether the value is finite (divergence detection).
-    fn is_finite_value(self) -> bool;
     /// Name for reports: "f64" or "f32".
     const NAME: &'static str;
 }
@@ -164,9 +162,6 @@ impl Scalar for f64 {
     fn to_f64(self) -> f64 {
         self
     }
-    fn is_finite_value(self) -> bool {
-        self.is_finite()
-    }
 }
 
 impl Scalar for f32 {
@@ -187,9 +182,6 @@ impl Scalar for f32 {
     }
     fn to_f64(self) -> f64 {
         self as f64
-    }
-    fn is_finite_value(self) -> bool {
-        self.is_finite()
     }
 }
 
