@@ -185,30 +185,32 @@ pub fn attach_anchors(
     Ok(())
 }
 
-/// Largest stable macro step of the truss alone [s]: the closure spring seen through the
-/// mass matrix (lambda_max of k_c J_n M^-1 J_n^T) and the lock stops (k_l (M^-1)_kk),
-/// evaluated over the range of theta, with the damping correction of the explicit scheme.
+/// Largest macro step of the truss alone [s]. The closure penalty and the lock stops are
+/// integrated linearly implicitly (`TrussModel::step`), so the closure stiffness does not
+/// bound the step at all. The lock stop still must be resolved, not just stable: the
+/// step is kept at the explicit bound of the stop, 2 / omega_l with omega_l^2 =
+/// k_l (M^-1)_kk and the damping correction, so that an impact's contact half-period
+/// pi / omega_l spans at least pi/2 steps. Hinge damping (explicit) enters the same
+/// correction. Evaluated over the range of theta.
 pub fn truss_stable_step(truss: &TrussModel, theta0: f64) -> f64 {
     let n = truss.geom.n;
     let mut best = f64::INFINITY;
     for i in 0..=8 {
         let th = theta0 + (truss.lock_angle - theta0) * i as f64 / 8.0;
         let c = truss.geom.configure(&vec![th; n]);
-        let m = truss.mass_matrix(&c);
-        let Some(minv) = m.clone().try_inverse() else {
+        let Some(minv) = truss.mass_matrix(&c).try_inverse() else {
             continue;
         };
-        // The closure Jacobian (3 x dofs): columns a_k for the angles, zero for the root
-        // translation (the gap does not change when the whole ring translates).
-        let j =
-            nalgebra::DMatrix::from_fn(3, truss.dofs(), |r, k| if k < n { c.a[k][r] } else { 0.0 });
-        let jmj = &j * &minv * j.transpose();
-        let lam_c = nalgebra::SymmetricEigen::new(jmj).eigenvalues.max();
         let diag_max = (0..n).map(|k| minv[(k, k)]).fold(0.0f64, f64::max);
-        let omega2 = truss.closure_stiffness * lam_c + truss.lock_stiffness * diag_max;
-        let gamma =
-            truss.closure_damping * lam_c + (truss.lock_damping + truss.joint_damping) * diag_max;
-        let h = (-gamma + (gamma * gamma + 4.0 * omega2).sqrt()) / omega2;
+        let omega2 = truss.lock_stiffness * diag_max;
+        let gamma = (truss.lock_damping + truss.joint_damping) * diag_max;
+        let h = if omega2 > 0.0 {
+            (-gamma + (gamma * gamma + 4.0 * omega2).sqrt()) / omega2
+        } else if gamma > 0.0 {
+            2.0 / gamma
+        } else {
+            f64::INFINITY
+        };
         best = best.min(h);
     }
     best

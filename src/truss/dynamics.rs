@@ -238,6 +238,18 @@ impl TrussModel {
     /// Advances theta by one symplectic-Euler step of size h under the generalized force
     /// `q_total` (everything: internal, drive, net reactions), latching cells that reach
     /// the lock angle at time `t_new`. Returns the accelerations used.
+    ///
+    /// The closure penalty and the engaged lock stops are the stiff internal springs; they
+    /// are taken linearly implicitly so that their stiffness does not bound the step: with
+    /// the new-time forces -K (x + h v_new) - C v_new linearised about the step start,
+    /// (M + h C + h^2 K) dv = h (q - h_v) - h^2 K v. The other forces stay explicit, and
+    /// with K = C = 0 this is plain symplectic Euler. The lock stops are diagonal (cell k:
+    /// k_l, c_l while engaged); the closure is w J^T J with w = h^2 k_c + h c_c and J = dg/dq
+    /// (3 rows). That rank-3 part is applied through the Woodbury identity,
+    /// dv = y - Y (I/w + J Y)^-1 J y with A y = r, A Y = J^T, so a near-rigid closure
+    /// (w / m up to ~1e10 and beyond) costs no accuracy to ill-conditioning; the 3 x 3
+    /// system stays regular at full deployment, where the in-plane rows of J vanish, because
+    /// of the I/w term (the compliance).
     pub fn step(
         &self,
         c: &Configuration,
@@ -246,14 +258,47 @@ impl TrussModel {
         h: f64,
         t_new: f64,
     ) -> Vec<f64> {
-        let m = self.mass_matrix(c);
+        let dofs = self.dofs();
+        let n = self.geom.n;
         let hv = self.velocity_term(c, &s.theta_dot);
-        let rhs = DVector::from_iterator(self.dofs(), q_total.iter().zip(&hv).map(|(q, h)| q - h));
-        let acc = m
+        let v = DVector::from_iterator(
+            dofs,
+            s.theta_dot
+                .iter()
+                .copied()
+                .chain(self.floating.then_some(s.base_vel).into_iter().flatten()),
+        );
+        // The gap does not depend on the root translation: zero columns there.
+        let j = DMatrix::from_fn(3, dofs, |r, k| if k < n { c.a[k][r] } else { 0.0 });
+        let mut a = self.mass_matrix(c);
+        let mut rhs =
+            DVector::from_iterator(dofs, q_total.iter().zip(&hv).map(|(q, hh)| h * (q - hh)));
+        for k in 0..n {
+            if s.latched[k] || s.theta[k] > self.lock_angle {
+                a[(k, k)] += h * self.lock_damping + h * h * self.lock_stiffness;
+                rhs[k] -= h * h * self.lock_stiffness * v[k];
+            }
+        }
+        let gdot = &j * &v;
+        rhs -= j.transpose() * gdot * (h * h * self.closure_stiffness);
+        let a = a
             .cholesky()
-            .expect("truss mass matrix is SPD for theta in (0, pi)")
-            .solve(&rhs);
-        for k in 0..self.geom.n {
+            .expect("M + h C_l + h^2 K_l is SPD: M is for theta in (0, pi)");
+        let y = a.solve(&rhs);
+        let w = h * h * self.closure_stiffness + h * self.closure_damping;
+        let dv = if w > 0.0 {
+            let yj = a.solve(&j.transpose());
+            let schur = DMatrix::<f64>::identity(3, 3) / w + &j * &yj;
+            let mu = schur
+                .lu()
+                .solve(&(&j * &y))
+                .expect("I/w + J A^-1 J^T is SPD for a finite compliance");
+            &y - yj * mu
+        } else {
+            y
+        };
+        let acc = dv / h;
+        for k in 0..n {
             s.theta_dot[k] += h * acc[k];
             s.theta[k] += h * s.theta_dot[k];
             if !s.latched[k] && s.theta[k] >= self.lock_angle {
@@ -262,7 +307,6 @@ impl TrussModel {
             }
         }
         if self.floating {
-            let n = self.geom.n;
             for i in 0..3 {
                 s.base_vel[i] += h * acc[n + i];
                 s.base[i] += h * s.base_vel[i];

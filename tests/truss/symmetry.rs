@@ -1,13 +1,16 @@
 //! Symmetry of the truss alone without friction, from a synchronous start.
 //!
 //! The floating chain cut at vertical 1 is mirror-symmetric (cell k <-> cell n+1-k), so
-//! theta_k = theta_{n+1-k} must hold to rounding (bound 1e-9 rad). Full synchrony (all
-//! theta equal) holds for the ideal closed ring only: synchronous expansion needs a hoop
-//! force through every vertical, and the compliant closure at the cut can carry it only by
-//! opening by about F_hoop / k_c, which breaks the cyclic symmetry by O(1/k_c). The test
-//! states that bound at the scenario's k_c (spread < 5e-3 rad, gap < 1e-3 m) and checks
-//! that both shrink as k_c grows (tenfold stiffer closure: spread at least 3x smaller,
-//! gap at least 5x smaller), i.e. the deviation is the closure's compliance, not a bug.
+//! theta_k = theta_{n+1-k} must hold to rounding (bound 1e-9 rad) at any closure stiffness.
+//! Full synchrony (all theta equal) is a property of the closed ring: synchronous expansion
+//! needs a hoop force through every vertical, and the compliant closure at the cut carries
+//! it only by opening by about F_hoop / k_c, which breaks the cyclic symmetry by O(1/k_c).
+//! The closure is integrated implicitly (Woodbury, no ill-conditioning), so a near-rigid
+//! ring is affordable at the same step: at k_c = 2e12 N/m all theta stay equal to 1e-9 rad
+//! through the whole deployment, and the spread falls as 1/k_c (a hundredfold stiffer
+//! closure: spread 100x smaller within a factor 2), i.e. the model converges to the ideal
+//! closed ring and the spread at the scenario's k_c (stated: < 5e-3 rad, gap < 1e-3 m) is
+//! the closure's compliance, not a bug.
 
 use super::common::*;
 use hoopsim::antenna::schedule::AntennaRun;
@@ -55,18 +58,21 @@ fn run(kc: &str) -> (f64, f64, f64, f64) {
 #[test]
 fn frictionless_synchronous_start_keeps_the_symmetries() {
     let (mirror, spread, gap, t) = run("2.0e4");
-    let (mirror_stiff, spread_stiff, gap_stiff, _) = run("2.0e5");
+    let (mirror_10, spread_10, gap_10, _) = run("2.0e10");
+    let (mirror_12, spread_12, gap_12, _) = run("2.0e12");
     eprintln!(
-        "k_c 2e4: locked at {t:.3} s, mirror asymmetry {mirror:.2e} rad, spread {spread:.2e} rad, gap {gap:.2e} m; k_c 2e5: mirror {mirror_stiff:.2e}, spread {spread_stiff:.2e}, gap {gap_stiff:.2e}"
+        "k_c 2e4: locked at {t:.3} s, mirror {mirror:.2e} rad, spread {spread:.2e} rad, gap {gap:.2e} m; \
+         k_c 2e10: mirror {mirror_10:.2e}, spread {spread_10:.2e}, gap {gap_10:.2e}; \
+         k_c 2e12: mirror {mirror_12:.2e}, spread {spread_12:.2e}, gap {gap_12:.2e}"
     );
-    assert!(mirror < 1e-9 && mirror_stiff < 1e-9);
-    assert!(spread < 5e-3 && gap < 1e-3);
+    assert!(mirror < 1e-9 && mirror_10 < 1e-9 && mirror_12 < 1e-9);
+    assert!(spread < 5e-3 && gap < 1e-3, "scenario closure: stated bounds");
+    assert!(spread_12 < 1e-9, "near-rigid ring: all theta equal to 1e-9 rad");
+    // The hoop force is a few newtons: the gap of a 2e12 N/m closure is ~1e-12 m.
+    assert!(gap_12 < 1e-10, "near-rigid ring: closure gap");
+    let order = spread_10 / spread_12;
     assert!(
-        spread_stiff < spread / 3.0,
-        "spread must shrink with a stiffer closure"
-    );
-    assert!(
-        gap_stiff < gap / 5.0,
-        "gap must shrink with a stiffer closure"
+        (50.0..200.0).contains(&order),
+        "spread must fall as 1/k_c: ratio {order:.1} for 100x k_c"
     );
 }
