@@ -66,8 +66,14 @@ fn frictionless_synchronous_start_keeps_the_symmetries() {
          k_c 2e12: mirror {mirror_12:.2e}, spread {spread_12:.2e}, gap {gap_12:.2e}"
     );
     assert!(mirror < 1e-9 && mirror_10 < 1e-9 && mirror_12 < 1e-9);
-    assert!(spread < 5e-3 && gap < 1e-3, "scenario closure: stated bounds");
-    assert!(spread_12 < 1e-9, "near-rigid ring: all theta equal to 1e-9 rad");
+    assert!(
+        spread < 5e-3 && gap < 1e-3,
+        "scenario closure: stated bounds"
+    );
+    assert!(
+        spread_12 < 1e-9,
+        "near-rigid ring: all theta equal to 1e-9 rad"
+    );
     // The hoop force is a few newtons: the gap of a 2e12 N/m closure is ~1e-12 m.
     assert!(gap_12 < 1e-10, "near-rigid ring: closure gap");
     let order = spread_10 / spread_12;
