@@ -19,6 +19,9 @@ pub struct AntennaModel {
     pub drive: DriveModel,
     /// Joint of each net anchor (same order as `NetModel::anchors`).
     pub anchor_joints: Vec<Joint>,
+    /// Per anchor, how far below its joint (along the vertical rod) the anchor point sits
+    /// [m]: the standoffs of an offset front net, else 0.
+    pub anchor_drops: Vec<f64>,
     /// Net substeps per macro step.
     pub substeps: usize,
     /// Initial cell angle [rad].
@@ -110,11 +113,13 @@ pub fn expand_scenario(
     let drive = drive_model(&d);
     let deployed = truss.geom.configure(&vec![t.lock_angle; t.cells]);
     let mut anchors = Vec::new();
+    let mut drops = Vec::new();
     let mut counts = None;
     if let Some(net) = s.net.clone() {
         let design = NetDesign {
             focal_length_front: net.focal_length_front,
             focal_length_rear: net.focal_length_rear,
+            offset: net.offset,
             subdivision: net.subdivision,
             tie_elements: net.tie_elements,
             tension_front: net.tension_front,
@@ -149,6 +154,7 @@ pub fn expand_scenario(
                 });
             }
         }
+        drops = g.anchors.iter().map(|a| a.drop).collect();
         anchors = g.anchors.into_iter().map(|a| (a.node, a.joint)).collect();
         counts = Some(g.counts);
     }
@@ -157,6 +163,7 @@ pub fn expand_scenario(
             truss,
             drive,
             anchor_joints: anchors.iter().map(|(_, j)| *j).collect(),
+            anchor_drops: drops,
             substeps: s.coupling.substeps,
             theta0: t.theta0,
             net_counts: counts,

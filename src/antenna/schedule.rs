@@ -60,12 +60,16 @@ pub fn anchor_motion(
 ) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
     let mut p = Vec::with_capacity(m.anchor_joints.len());
     let mut v = Vec::with_capacity(m.anchor_joints.len());
-    for j in &m.anchor_joints {
+    // A dropped anchor point sits on the vertical rod below its joint; verticals stay
+    // parallel to z, so it has the joint's velocity and Jacobian (reactions map unchanged).
+    for (j, drop) in m.anchor_joints.iter().zip(&m.anchor_drops) {
         let (idx, upper) = match *j {
             Joint::Upper(i) => (i, true),
             Joint::Lower(i) => (i, false),
         };
-        p.push(m.truss.joint_position(c, s, idx, upper));
+        let mut at = m.truss.joint_position(c, s, idx, upper);
+        at[2] -= drop;
+        p.push(at);
         v.push(m.truss.joint_velocity(c, s, idx));
     }
     (p, v)

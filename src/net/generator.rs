@@ -10,6 +10,14 @@
 //!
 //! - Front net: the paraboloid opening towards +z through the upper rim,
 //!   z = z_u - (R^2 - r^2) / (4 F_f); its apex lies R^2 / (4 F_f) below the rim.
+//!   With an offset d > 0 the front net is the offset section of a parent paraboloid of
+//!   focal length F_f whose axis (parallel to z, like the verticals) passes through
+//!   C - d e_x: z = z_u - ((R + d)^2 - ((x - c_x + d)^2 + (y - c_y)^2)) / (4 F_f). The
+//!   aperture's rim then lies on a tilted plane, highest at x - c_x = +R (where it touches
+//!   z_u) and lower by s = d (R - (x - c_x)) / (2 F_f) elsewhere: each front corner node
+//!   hangs that standoff s_j below its upper joint, on the vertical rod's line (verticals
+//!   stay parallel to z, so such a point moves exactly like the joint). d = 0 is the
+//!   centred net above.
 //! - Rear net: its mirror through the lower rim, z = z_l + (R^2 - r^2) / (4 F_r).
 //!
 //! Both bulge towards the middle, so the gap between them is smallest at the centre; the
@@ -53,6 +61,9 @@ pub struct NetDesign {
     pub focal_length_front: f64,
     /// Focal length F_r of the rear paraboloid [m], > 0.
     pub focal_length_rear: f64,
+    /// Offset d >= 0 of the front net's parent paraboloid axis from the ring axis, towards
+    /// -x [m] (0: a centred reflector).
+    pub offset: f64,
     /// m >= 1: each fan sector triangle (C, U_j, U_{j+1}) is split into m^2 triangles.
     pub subdivision: usize,
     /// Elements per tie cable (>= 1), so ties can vibrate laterally.
@@ -85,12 +96,15 @@ pub enum Joint {
 }
 
 /// A net node that the coupling ties to a truss joint (model.md section 4).
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct NetAnchor {
     /// Node name, as in [`GeneratedNet::nodes`].
     pub node: String,
     /// The joint it follows.
     pub joint: Joint,
+    /// How far below the joint, along its vertical rod, the node is held [m]: the
+    /// standoff of an offset front net (0 for the centred nets and the rear net).
+    pub drop: f64,
 }
 
 /// Sizes of the generated net, per group, so `hoopsim check` and the tests can compare
@@ -176,10 +190,24 @@ pub fn expected_counts(n: usize, m: usize, tie_elements: usize) -> NetCounts {
     }
 }
 
-/// Design surface of the front net, z at horizontal radius r from the polygon centre:
-/// z_u - (R^2 - r^2) / (4 F_f), R the rim radius. For tests and reports.
-pub fn front_surface_z(design: &NetDesign, z_u: f64, rim_radius: f64, r: f64) -> f64 {
-    z_u - (rim_radius * rim_radius - r * r) / (4.0 * design.focal_length_front)
+/// Design surface of the front net at (dx, dy) from the polygon centre:
+/// z_u - ((R + d)^2 - ((dx + d)^2 + dy^2)) / (4 F_f), R the rim radius, d the offset
+/// (d = 0: z_u - (R^2 - r^2) / (4 F_f)). For tests and reports.
+pub fn front_surface_z(design: &NetDesign, z_u: f64, rim_radius: f64, dx: f64, dy: f64) -> f64 {
+    let d = design.offset;
+    let reach = rim_radius + d;
+    z_u - (reach * reach - ((dx + d) * (dx + d) + dy * dy)) / (4.0 * design.focal_length_front)
+}
+
+/// Lowest point of front minus rear surface over the aperture disc (r <= R), as (value,
+/// dx) at dy = 0: the tie length there must stay positive. The difference is a convex
+/// quadratic, least at dx = -d F_r / (F_f + F_r) clamped to the disc.
+pub fn least_net_gap(design: &NetDesign, z_u: f64, z_l: f64, rim_radius: f64) -> (f64, f64) {
+    let (ff, fr) = (design.focal_length_front, design.focal_length_rear);
+    let dx = (-design.offset * fr / (ff + fr)).max(-rim_radius);
+    let gap = front_surface_z(design, z_u, rim_radius, dx, 0.0)
+        - rear_surface_z(design, z_l, rim_radius, dx.abs());
+    (gap, dx)
 }
 
 /// Design surface of the rear net, z at horizontal radius r from the polygon centre:
@@ -278,9 +306,15 @@ pub fn generate(
     let rim = rim(upper, lower)?;
     let n = upper.len();
     let (big_r, c0) = (rim.radius, rim.centre);
-    let front_apex = front_surface_z(design, rim.z_u, big_r, 0.0);
+    if !(design.offset.is_finite() && design.offset >= 0.0) {
+        return Err(format!(
+            "`net.offset`: value {}; must be a finite distance >= 0 m",
+            design.offset
+        ));
+    }
+    let front_apex = front_surface_z(design, rim.z_u, big_r, 0.0, 0.0);
     let rear_apex = rear_surface_z(design, rim.z_l, big_r, 0.0);
-    if front_apex <= rear_apex {
+    if design.offset == 0.0 && front_apex <= rear_apex {
         let need =
             big_r * big_r / (4.0 * (rim.z_u - rim.z_l) - big_r * big_r / design.focal_length_rear);
         let hint = if need > 0.0 {
@@ -293,6 +327,19 @@ pub fn generate(
              front apex (z = {front_apex:.6} m) at or below the rear apex (z = {rear_apex:.6} m): \
              the sags R^2/(4 F_f) + R^2/(4 F_r) must stay below the truss height {:.6} m \
              (R = {big_r:.6} m); {hint}",
+            design.focal_length_front,
+            design.focal_length_rear,
+            rim.z_u - rim.z_l
+        ));
+    }
+    let (gap, at) = least_net_gap(design, rim.z_u, rim.z_l, big_r);
+    if gap <= 0.0 {
+        return Err(format!(
+            "`net.offset`: value {} m (focal lengths {} and {} m, rim radius {big_r:.6} m, truss \
+             height {:.6} m) brings the front net down to the rear net (least front - rear \
+             height {gap:.6} m at {at:.6} m from the centre along x); lower the offset or \
+             lengthen the focal lengths",
+            design.offset,
             design.focal_length_front,
             design.focal_length_rear,
             rim.z_u - rim.z_l
@@ -325,18 +372,26 @@ pub fn generate(
             let name = key.name(if front { "f" } else { "r" });
             let position = if let Some(j) = corner(key) {
                 let node = name.clone();
-                let joint = match front {
-                    true => Joint::Upper(j),
-                    false => Joint::Lower(j),
+                let p = joints[j];
+                // The standoff d (R - dx) / (2 F_f): the front surface's depth below z_u
+                // at a rim point, exactly 0 for a centred net.
+                let (joint, drop) = match front {
+                    true => (
+                        Joint::Upper(j),
+                        (design.offset * (big_r - (p[0] - c0[0]))
+                            / (2.0 * design.focal_length_front))
+                            .max(0.0),
+                    ),
+                    false => (Joint::Lower(j), 0.0),
                 };
-                anchors.push(NetAnchor { node, joint });
-                joints[j]
+                anchors.push(NetAnchor { node, joint, drop });
+                [p[0], p[1], p[2] - drop]
             } else {
                 let [x, y] = xy(key);
-                let r = (x - c0[0]).hypot(y - c0[1]);
+                let (dx, dy) = (x - c0[0], y - c0[1]);
                 let z = match front {
-                    true => front_surface_z(design, rim.z_u, big_r, r),
-                    false => rear_surface_z(design, rim.z_l, big_r, r),
+                    true => front_surface_z(design, rim.z_u, big_r, dx, dy),
+                    false => rear_surface_z(design, rim.z_l, big_r, dx.hypot(dy)),
                 };
                 [x, y, z]
             };

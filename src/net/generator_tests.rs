@@ -36,6 +36,7 @@ fn design(m: usize, tie_elements: usize) -> NetDesign {
     NetDesign {
         focal_length_front: 2.3,
         focal_length_rear: 3.1,
+        offset: 0.0,
         subdivision: m,
         tie_elements,
         tension_front: 5.0,
@@ -125,7 +126,7 @@ fn every_node_lies_on_its_paraboloid() {
         for node in &net.nodes {
             let (p, r) = (node.position, radius(node.position));
             let z = match &node.name[..2] {
-                "f_" => front_surface_z(&d, Z_U, big_r, r),
+                "f_" => front_surface_z(&d, Z_U, big_r, p[0] - CENTRE[0], p[1] - CENTRE[1]),
                 "r_" => rear_surface_z(&d, Z_U - L1, big_r, r),
                 _ => panic!("node {} has no net prefix", node.name),
             };
@@ -476,4 +477,110 @@ fn the_generated_net_passes_scenario_validation_as_text() {
         model.q0[..net.nodes.len()],
         net.nodes.iter().map(|n| n.position).collect::<Vec<_>>()[..]
     );
+}
+
+/// An offset front net is a section of its parent paraboloid (axis parallel to z through
+/// C - d e_x): z - ((x - a_x)^2 + (y - a_y)^2) / (4 F_f) is one constant over every front
+/// node, corners included; the corners hang the standoff d (R - dx) / (2 F_f) below their
+/// joints (so the rim lies on a tilted plane, touching z_u only at dx = +R); the rear net
+/// is untouched; and d = 0 reproduces the centred net bit for bit.
+#[test]
+fn offset_front_net_is_a_section_of_its_parent_paraboloid() {
+    let big_r = 1.9;
+    let d_off = 0.4;
+    for (n, m) in [(4, 2), (12, 6)] {
+        let (up, lo) = joints(n, big_r, false);
+        let mut d = design(m, 1);
+        let centred = generate(&d, &up, &lo).unwrap();
+        d.offset = 0.0;
+        let again = generate(&d, &up, &lo).unwrap();
+        for (a, b) in again.nodes.iter().zip(&centred.nodes) {
+            assert!(
+                a.name == b.name && a.position == b.position,
+                "{} changed",
+                a.name
+            );
+        }
+        d.offset = d_off;
+        let net = generate(&d, &up, &lo).unwrap();
+        let axis = [CENTRE[0] - d_off, CENTRE[1]];
+        let parent = |p: [f64; 3]| {
+            p[2] - ((p[0] - axis[0]).powi(2) + (p[1] - axis[1]).powi(2))
+                / (4.0 * d.focal_length_front)
+        };
+        let c0 = parent(net.nodes[0].position);
+        for (node, plain) in net.nodes.iter().zip(&centred.nodes) {
+            if node.name.starts_with("f_") {
+                let off = parent(node.position) - c0;
+                assert!(
+                    off.abs() < 1e-9,
+                    "{} off the parent paraboloid by {off:e}",
+                    node.name
+                );
+            } else {
+                assert_eq!(
+                    node.position, plain.position,
+                    "rear node {} moved",
+                    node.name
+                );
+            }
+        }
+        let pos = position_map(&net);
+        let mut max_drop = 0.0f64;
+        for a in &net.anchors {
+            let p = pos[a.node.as_str()];
+            match a.joint {
+                Joint::Upper(j) => {
+                    let want =
+                        d_off * (big_r - (up[j][0] - CENTRE[0])) / (2.0 * d.focal_length_front);
+                    assert!(
+                        (a.drop - want).abs() < 1e-12,
+                        "{}: drop {} vs {want}",
+                        a.node,
+                        a.drop
+                    );
+                    assert!(horizontal(p, up[j]) < 1e-12);
+                    assert!(
+                        (up[j][2] - a.drop - p[2]).abs() < 1e-12,
+                        "{} is not drop below U_{j}",
+                        a.node
+                    );
+                    max_drop = max_drop.max(a.drop);
+                }
+                Joint::Lower(j) => {
+                    assert_eq!(a.drop, 0.0);
+                    assert_eq!(p, lo[j]);
+                }
+            }
+        }
+        // The joint farthest along -x drops nearly d R / F_f (exactly at dx = -R).
+        assert!(max_drop > 0.9 * d_off * big_r / d.focal_length_front);
+        assert!(max_drop <= d_off * big_r / d.focal_length_front * (1.0 + 1e-12));
+    }
+}
+
+#[test]
+fn offsets_that_cross_the_nets_are_refused() {
+    let (up, lo) = joints(12, 1.9, false);
+    let mut d = design(3, 1);
+    d.offset = -0.1;
+    assert!(generate(&d, &up, &lo).unwrap_err().contains("net.offset"));
+    // Least front - rear height L1 - ((R+d)^2 - (dx+d)^2)/(4 F_f) - (R^2 - dx^2)/(4 F_r),
+    // dx = -d F_r / (F_f + F_r): find where it reaches 0 by bisection, then check both sides.
+    let gap = |off: f64| {
+        let mut dd = d.clone();
+        dd.offset = off;
+        least_net_gap(&dd, Z_U, Z_U - L1, 1.9).0
+    };
+    let (mut a, mut b) = (0.0, 10.0);
+    assert!(gap(a) > 0.0 && gap(b) < 0.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (a + b);
+        if gap(mid) > 0.0 { a = mid } else { b = mid }
+    }
+    d.offset = a * 0.999;
+    assert!(generate(&d, &up, &lo).is_ok());
+    d.offset = b * 1.001;
+    let e = generate(&d, &up, &lo).unwrap_err();
+    assert!(e.contains("net.offset") && e.contains("rear net"), "{e}");
 }

@@ -144,6 +144,10 @@ pub struct NetSpec {
     pub focal_length_front: f64,
     /// Focal length of the rear paraboloid [m].
     pub focal_length_rear: f64,
+    /// Offset of the front net's parent paraboloid axis from the ring axis, towards -x [m]
+    /// (0: centred reflector).
+    #[serde(default)]
+    pub offset: f64,
     /// Subdivision m of each of the n fan sectors.
     pub subdivision: usize,
     /// Elements per tie.

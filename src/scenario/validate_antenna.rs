@@ -256,6 +256,22 @@ pub fn validate_antenna(s: &Scenario, errors: &mut Vec<ScenarioError>) {
             if valid {
                 let r = l2 / (2.0 * (PI / t.cells as f64).sin());
                 let (sag_f, sag_r) = (r * r / (4.0 * ff), r * r / (4.0 * fr));
+                let d = n.offset;
+                // Offset front net: the least front - rear height over the aperture (a
+                // convex quadratic along x, least at -d F_r / (F_f + F_r) on the disc).
+                let dx = (-d * fr / (ff + fr)).max(-r);
+                let least = l1
+                    - ((r + d) * (r + d) - (dx + d) * (dx + d)) / (4.0 * ff)
+                    - (r * r - dx * dx) / (4.0 * fr);
+                if d.is_finite() && d > 0.0 && least <= 0.0 {
+                    push(
+                        errors,
+                        "net.offset",
+                        format!(
+                            "value {d} m brings the offset front net down to the rear net (least front - rear height {least:.6} m at {dx:.6} m from the centre along x; rim radius {r:.6} m, truss height truss.vertical_length = {l1} m, focal lengths {ff} and {fr} m); lower the offset or lengthen the focal lengths"
+                        ),
+                    );
+                }
                 if sag_f + sag_r >= l1 {
                     push(
                         errors,
@@ -266,6 +282,16 @@ pub fn validate_antenna(s: &Scenario, errors: &mut Vec<ScenarioError>) {
                     );
                 }
             }
+        }
+        if !(n.offset.is_finite() && n.offset >= 0.0) {
+            push(
+                errors,
+                "net.offset",
+                format!(
+                    "value {}; must be a finite distance >= 0 m (0: a centred reflector)",
+                    n.offset
+                ),
+            );
         }
         for (key, v) in [
             ("net.tension_front", n.tension_front),

@@ -864,6 +864,18 @@ fn antenna_cases() -> Vec<Case> {
             &["value 0", "> 0"],
         ),
         case(
+            "negative net offset",
+            antenna_add("net", "offset = -0.5"),
+            "net.offset",
+            &["value -0.5", ">= 0"],
+        ),
+        case(
+            "net offset bringing the front net down to the rear net",
+            antenna_add("net", "offset = 4.0"),
+            "net.offset",
+            &["value 4", "rear net", "truss.vertical_length"],
+        ),
+        case(
             "front focal length too short for the truss height",
             antenna_edit("net", "focal_length_front", "0.5"),
             "net.focal_length_front",
