@@ -39,7 +39,9 @@ fn run_truss(
 /// Euler keeps the energy error bounded and first order in H (the kinetic energy uses the
 /// mid-step rates): stated bound 2% of the spring work at the default step, and halving
 /// the step must shrink the error at least 1.6x (first order), which separates
-/// discretisation error from an energy leak.
+/// discretisation error from an energy leak. (The closure is integrated linearly
+/// implicitly, which damps the closure mode numerically by O(H); that too is first order
+/// and inside the bound: measured 1.5% of the work, ratio 1.87 on halving H.)
 #[test]
 fn undamped_springs_conserve_energy() {
     let (w1, e1) = undamped_error(1.0);
