@@ -345,6 +345,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             let _ = std::fs::remove_dir_all(&dir);
             let cases = cases?;
             let base = cases[0].best();
+            let base_total = cases[0].best_total();
             println!(
                 "{} for {:.3} s simulated, best of {repeat}:",
                 scenario.display(),
@@ -353,10 +354,12 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             for c in &cases {
                 let walls: Vec<String> = c.walls.iter().map(|w| format!("{w:.3}")).collect();
                 println!(
-                    "{:<20} best {:.3} s  ratio {:.3}  file {:>10} bytes  (all: {} s)",
+                    "{:<20} loop best {:.3} s  ratio {:.3}  whole run best {:.3} s  ratio {:.3}  file {:>10} bytes  (loop, all: {} s)",
                     c.name,
                     c.best(),
                     c.best() / base,
+                    c.best_total(),
+                    c.best_total() / base_total,
                     c.bytes,
                     walls.join(" ")
                 );

@@ -570,6 +570,10 @@ pub struct OverheadCase {
     pub name: String,
     /// Wall time of the run loop of every repetition [s].
     pub walls: Vec<f64>,
+    /// Wall time of the whole run of every repetition [s]: recorder creation, the loop,
+    /// and the final flush, summary and `finish` (so recording work still queued when the
+    /// loop ends is counted too).
+    pub totals: Vec<f64>,
     /// Recording size [bytes] (0 when off).
     pub bytes: u64,
 }
@@ -579,13 +583,18 @@ impl OverheadCase {
     pub fn best(&self) -> f64 {
         self.walls.iter().copied().fold(f64::INFINITY, f64::min)
     }
+
+    /// Best wall time of the whole run [s] (see `totals`).
+    pub fn best_total(&self) -> f64 {
+        self.totals.iter().copied().fold(f64::INFINITY, f64::min)
+    }
 }
 
 /// Measures what recording costs: runs `prep` `repeat` times each with recording off,
 /// with the scalar and position topics only (scene off), and with everything at the
 /// scenario's cadences, interleaved in one process, recording into `dir`. The fold of an
 /// antenna scenario is done once up front (fold cache in `dir`) and is not timed; the
-/// times are the run loop's wall time.
+/// times are the run loop's wall time and the whole run's (`execute_with`).
 pub fn recording_overhead(
     prep: &mut Prepared,
     dir: &Path,
@@ -603,6 +612,7 @@ pub fn recording_overhead(
         .map(|n| OverheadCase {
             name: n.to_string(),
             walls: Vec::new(),
+            totals: Vec::new(),
             bytes: 0,
         })
         .collect();
@@ -615,7 +625,9 @@ pub fn recording_overhead(
             prep.scenario.output.scene_interval = if i == 2 { scene } else { 0.0 };
             let mut backend = prep.cpu_backend()?;
             let out = (i > 0).then_some(path.as_path());
+            let begin = Instant::now();
             let s = execute_with(prep, backend.as_mut(), out, &interrupt, false, &opts)?;
+            case.totals.push(begin.elapsed().as_secs_f64());
             case.walls.push(s.wall);
             case.bytes = s.output_bytes;
         }
