@@ -27,7 +27,8 @@
 //!
 //! # Killed runs
 //!
-//! [`Recorder::flush`] closes the open chunk and hands every byte to the OS. A file whose run
+//! [`Recorder::flush`] closes the open chunk and hands every byte to the OS (a round trip to
+//! the writer thread: it returns once that is done, see `mcap_writer`). A file whose run
 //! was killed afterwards has no summary or end magic, but everything up to the last flush reads
 //! linearly:
 //!
@@ -49,7 +50,9 @@ mod mcap_writer;
 pub mod read;
 pub mod scene;
 
-pub use mcap_writer::{JsonTopicId, Recorder, TopicId};
+pub use mcap_writer::{
+    BATCH_BYTES, BATCH_COMMANDS, JsonEncoder, JsonTopicId, QUEUE_BATCHES, Recorder, TopicId,
+};
 
 use std::path::PathBuf;
 
@@ -186,6 +189,15 @@ pub enum RecordError {
     /// A key of `RunMetadata::extra` repeats a fixed key or another extra key.
     #[error("metadata key {0:?} is given twice (or is reserved)")]
     DuplicateMetadataKey(String),
+    /// The writer thread stopped: it panicked, or an earlier error (reported by the call
+    /// that first saw it) ended it, so nothing more can be recorded.
+    #[error("recording {}: the writer thread {reason}", path.display())]
+    Writer {
+        /// The recording file.
+        path: PathBuf,
+        /// "panicked: <message>" or "stopped after an earlier error".
+        reason: String,
+    },
     /// JSON encoding failed (not expected in practice: only numbers and strings are encoded).
     #[error("encoding a message as JSON failed")]
     Json(#[source] serde_json::Error),
@@ -563,6 +575,131 @@ mod tests {
             "{err}"
         );
         assert!(std::error::Error::source(&err).is_some());
+    }
+
+    /// Writes a fixed sequence of calls (registrations, scalars, positions, a closure-built
+    /// JSON message, events, metadata, flushes) and returns the file's bytes.
+    fn scripted_recording(path: &Path, n: u64) -> Vec<u8> {
+        let mut rec = Recorder::create(path, &meta()).unwrap();
+        let e = rec
+            .add_scalar_topic("/energy", &[("a", "a [J]"), ("b", "b [J]")])
+            .unwrap();
+        let j = rec.add_json_topic("/doc", "doc", "{}").unwrap();
+        for i in 0..n {
+            let t = i as f64 * 1e-3;
+            rec.write_scalars(e, t, &energy(i)).unwrap();
+            if i % 100 == 0 {
+                let nodes: Vec<_> = (0..50).map(|k| node(i, k)).collect();
+                rec.write_positions(t, &nodes).unwrap();
+                rec.write_json_with(j, t, move |buf| {
+                    buf.extend_from_slice(format!("{{\"i\":{i}}}").as_bytes())
+                })
+                .unwrap();
+                rec.write_json(j, t, b"{\"raw\":true}").unwrap();
+            }
+            if i % 1000 == 999 {
+                rec.log_event(t, EventLevel::Info, "tick").unwrap();
+                rec.flush().unwrap();
+            }
+        }
+        let summary = [("k".to_string(), "v".to_string())].into_iter().collect();
+        rec.write_metadata(SUMMARY_METADATA_NAME, summary).unwrap();
+        rec.finish().unwrap();
+        let bytes = std::fs::read(path).unwrap();
+        std::fs::remove_file(path).unwrap();
+        bytes
+    }
+
+    #[test]
+    fn file_content_does_not_depend_on_thread_timing() {
+        // Far more messages than the queue holds, so the writer lags and back-pressure acts
+        // differently in the two runs; the bytes must still be the same.
+        let n = 4 * (QUEUE_BATCHES * BATCH_COMMANDS) as u64;
+        let a = scripted_recording(&temp_path("det-a"), n);
+        let b = scripted_recording(&temp_path("det-b"), n);
+        assert!(a == b, "two recordings of the same calls differ");
+
+        // Every message arrived, in call order, with gap-free sequences.
+        let summary = mcap::Summary::read(&a).unwrap().expect("summary");
+        let by_topic = read_linear(&a);
+        assert_eq!(by_topic["/energy"].len() as u64, n);
+        assert_eq!(by_topic["/doc"].len() as u64, 2 * n.div_ceil(100));
+        for (topic, messages) in &by_topic {
+            for (seq, m) in messages.iter().enumerate() {
+                assert_eq!(m.sequence as usize, seq, "{topic}");
+            }
+        }
+        for (i, m) in by_topic["/energy"].iter().enumerate() {
+            assert_same(&exact_numbers(m)[1..], &energy(i as u64));
+        }
+        let docs: Vec<Value> = by_topic["/doc"].iter().map(payload).collect();
+        assert_eq!(docs[0], serde_json::json!({"i": 0}));
+        assert_eq!(docs[1], serde_json::json!({"raw": true}));
+        assert_eq!(docs[2], serde_json::json!({"i": 100}));
+        assert!(
+            summary.chunk_indexes.len() >= 4,
+            "one chunk per flush at least"
+        );
+        assert!(
+            summary
+                .metadata_indexes
+                .iter()
+                .any(|m| m.name == SUMMARY_METADATA_NAME)
+        );
+    }
+
+    #[test]
+    #[cfg(target_os = "linux")]
+    fn a_write_error_on_the_writer_thread_is_reported_at_the_next_call() {
+        // /dev/full accepts the open and fails every write with ENOSPC; the header sits in
+        // the file buffer, so the failure happens on the writer thread, later.
+        let full = Path::new("/dev/full");
+        if !full.exists() {
+            return;
+        }
+        let mut rec = Recorder::create(full, &meta()).unwrap();
+        let e = rec.add_scalar_topic("/e", &[("a", "a [J]")]).unwrap();
+        let mut first = None;
+        for i in 0..100_000 {
+            if let Err(err) = rec.write_scalars(e, i as f64, &[i as f64]) {
+                first = Some(err);
+                break;
+            }
+            if i % 1000 == 0
+                && let Err(err) = rec.flush()
+            {
+                first = Some(err);
+                break;
+            }
+        }
+        let err = first.expect("the full device is reported");
+        assert!(matches!(err, RecordError::Mcap { .. }), "{err:?}");
+        assert!(err.to_string().contains("/dev/full"), "{err}");
+        // Reported once; later calls say the writer has stopped, without hanging.
+        let later = rec.write_scalars(e, 0.0, &[0.0]).unwrap_err();
+        assert!(matches!(later, RecordError::Writer { .. }), "{later:?}");
+        assert!(matches!(rec.flush(), Err(RecordError::Writer { .. })));
+        assert!(rec.finish().is_err());
+    }
+
+    #[test]
+    fn a_writer_panic_is_an_error_not_a_hang() {
+        let path = temp_path("panic");
+        let mut rec = Recorder::create(&path, &meta()).unwrap();
+        let j = rec.add_json_topic("/doc", "doc", "{}").unwrap();
+        rec.write_json_with(j, 0.0, |_| panic!("encoder exploded"))
+            .unwrap();
+        let err = rec.flush().unwrap_err();
+        assert!(
+            matches!(&err, RecordError::Writer { reason, .. } if reason.contains("encoder exploded")),
+            "{err:?}"
+        );
+        assert!(matches!(
+            rec.write_json(j, 0.0, b"{}"),
+            Err(RecordError::Writer { .. })
+        ));
+        drop(rec);
+        std::fs::remove_file(&path).unwrap();
     }
 
     #[test]

@@ -912,12 +912,12 @@ impl Sim for NetSim<'_> {
     }
 }
 
-/// The /scene topic of a run: its handle, the element end nodes, and a reused buffer.
+/// The /scene topic of a run: its handle, the element end nodes and the probes, shared
+/// with the writer thread's encoder closures.
 struct Scene {
     topic: crate::record::JsonTopicId,
-    edges: Vec<(u32, u32)>,
-    probes: Vec<(String, u32)>,
-    buf: Vec<u8>,
+    edges: std::sync::Arc<[(u32, u32)]>,
+    probes: std::sync::Arc<[(String, u32)]>,
 }
 
 impl Scene {
@@ -939,25 +939,29 @@ impl Scene {
                 .iter()
                 .map(|p| (p.name.clone(), p.node))
                 .collect(),
-            buf: Vec::with_capacity(1 << 16),
         })
     }
 
+    /// Queues one scene update: this thread only gathers the positions, tensions and rods;
+    /// the JSON (the bulk of the cost) is built on the recorder's writer thread.
     fn write(&mut self, rec: &mut Recorder, sim: &dyn Sim) -> Result<(), HoopError> {
         let t = sim.time();
         let nodes = sim.positions();
         let tensions = sim.element_tensions();
         let rods = sim.rods();
-        let frame = crate::record::scene::SceneFrame {
-            t,
-            nodes: &nodes,
-            edges: &self.edges,
-            tensions: &tensions,
-            rods: &rods,
-            probes: &self.probes,
-        };
-        crate::record::scene::scene_update_json(&frame, &mut self.buf);
-        rec.write_json(self.topic, t, &self.buf)?;
+        let edges = std::sync::Arc::clone(&self.edges);
+        let probes = std::sync::Arc::clone(&self.probes);
+        rec.write_json_with(self.topic, t, move |buf| {
+            let frame = crate::record::scene::SceneFrame {
+                t,
+                nodes: &nodes,
+                edges: &edges,
+                tensions: &tensions,
+                rods: &rods,
+                probes: &probes,
+            };
+            crate::record::scene::scene_update_json(&frame, buf);
+        })?;
         Ok(())
     }
 }
