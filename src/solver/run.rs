@@ -570,6 +570,10 @@ pub struct OverheadCase {
     pub name: String,
     /// Wall time of the run loop of every repetition [s].
     pub walls: Vec<f64>,
+    /// Wall time of the whole run of every repetition [s]: recorder creation, the loop,
+    /// and the final flush, summary and `finish` (so recording work still queued when the
+    /// loop ends is counted too).
+    pub totals: Vec<f64>,
     /// Recording size [bytes] (0 when off).
     pub bytes: u64,
 }
@@ -579,13 +583,18 @@ impl OverheadCase {
     pub fn best(&self) -> f64 {
         self.walls.iter().copied().fold(f64::INFINITY, f64::min)
     }
+
+    /// Best wall time of the whole run [s] (see `totals`).
+    pub fn best_total(&self) -> f64 {
+        self.totals.iter().copied().fold(f64::INFINITY, f64::min)
+    }
 }
 
 /// Measures what recording costs: runs `prep` `repeat` times each with recording off,
 /// with the scalar and position topics only (scene off), and with everything at the
 /// scenario's cadences, interleaved in one process, recording into `dir`. The fold of an
 /// antenna scenario is done once up front (fold cache in `dir`) and is not timed; the
-/// times are the run loop's wall time.
+/// times are the run loop's wall time and the whole run's (`execute_with`).
 pub fn recording_overhead(
     prep: &mut Prepared,
     dir: &Path,
@@ -603,6 +612,7 @@ pub fn recording_overhead(
         .map(|n| OverheadCase {
             name: n.to_string(),
             walls: Vec::new(),
+            totals: Vec::new(),
             bytes: 0,
         })
         .collect();
@@ -615,7 +625,9 @@ pub fn recording_overhead(
             prep.scenario.output.scene_interval = if i == 2 { scene } else { 0.0 };
             let mut backend = prep.cpu_backend()?;
             let out = (i > 0).then_some(path.as_path());
+            let begin = Instant::now();
             let s = execute_with(prep, backend.as_mut(), out, &interrupt, false, &opts)?;
+            case.totals.push(begin.elapsed().as_secs_f64());
             case.walls.push(s.wall);
             case.bytes = s.output_bytes;
         }
@@ -900,12 +912,12 @@ impl Sim for NetSim<'_> {
     }
 }
 
-/// The /scene topic of a run: its handle, the element end nodes, and a reused buffer.
+/// The /scene topic of a run: its handle, the element end nodes and the probes, shared
+/// with the writer thread's encoder closures.
 struct Scene {
     topic: crate::record::JsonTopicId,
-    edges: Vec<(u32, u32)>,
-    probes: Vec<(String, u32)>,
-    buf: Vec<u8>,
+    edges: std::sync::Arc<[(u32, u32)]>,
+    probes: std::sync::Arc<[(String, u32)]>,
 }
 
 impl Scene {
@@ -927,25 +939,29 @@ impl Scene {
                 .iter()
                 .map(|p| (p.name.clone(), p.node))
                 .collect(),
-            buf: Vec::with_capacity(1 << 16),
         })
     }
 
+    /// Queues one scene update: this thread only gathers the positions, tensions and rods;
+    /// the JSON (the bulk of the cost) is built on the recorder's writer thread.
     fn write(&mut self, rec: &mut Recorder, sim: &dyn Sim) -> Result<(), HoopError> {
         let t = sim.time();
         let nodes = sim.positions();
         let tensions = sim.element_tensions();
         let rods = sim.rods();
-        let frame = crate::record::scene::SceneFrame {
-            t,
-            nodes: &nodes,
-            edges: &self.edges,
-            tensions: &tensions,
-            rods: &rods,
-            probes: &self.probes,
-        };
-        crate::record::scene::scene_update_json(&frame, &mut self.buf);
-        rec.write_json(self.topic, t, &self.buf)?;
+        let edges = std::sync::Arc::clone(&self.edges);
+        let probes = std::sync::Arc::clone(&self.probes);
+        rec.write_json_with(self.topic, t, move |buf| {
+            let frame = crate::record::scene::SceneFrame {
+                t,
+                nodes: &nodes,
+                edges: &edges,
+                tensions: &tensions,
+                rods: &rods,
+                probes: &probes,
+            };
+            crate::record::scene::scene_update_json(&frame, buf);
+        })?;
         Ok(())
     }
 }
