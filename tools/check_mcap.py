@@ -88,10 +88,49 @@ def check(path, expect_topics):
           f"({counts.get('/scene', 0)} scene updates; metadata {sorted(metadata)})")
 
 
+def schema_fields(paths):
+    """Topic -> set of top-level schema properties, over all the given files."""
+    fields = {}
+    for path in paths:
+        with open(path, "rb") as f:
+            summary = make_reader(f).get_summary()
+            for channel in summary.channels.values():
+                own = json.loads(summary.schemas[channel.schema_id].data)
+                fields.setdefault(channel.topic, set()).update(own.get("properties", {}))
+    return fields
+
+
+def check_layout(layout_path, paths):
+    """Every topic and message path the Foxglove layout shows exists in the recordings:
+    Plot panels' "/topic.field" values (the field a property of the topic's schema),
+    RawMessages panels' topicPath, and the 3D panels' subscribed topics."""
+    with open(layout_path) as f:
+        layout = json.load(f)
+    fields = schema_fields(paths)
+    wanted = []
+    for panel, cfg in layout["configById"].items():
+        kind = panel.split("!")[0]
+        if kind == "Plot":
+            for p in cfg["paths"]:
+                topic, _, field = p["value"].partition(".")
+                wanted.append((panel, topic, field))
+        elif kind == "RawMessages":
+            wanted.append((panel, cfg["topicPath"], ""))
+        elif kind == "3D":
+            wanted.extend((panel, t, "") for t in cfg.get("topics", {}))
+    assert wanted, "the layout shows nothing"
+    for panel, topic, field in wanted:
+        assert topic in fields, f"layout panel {panel}: topic {topic} is in no recording"
+        assert not field or field in fields[topic], (
+            f"layout panel {panel}: {topic} has no field {field!r} ({sorted(fields[topic])})")
+    print(f"{layout_path}: {len(wanted)} topic paths of {len(layout['configById'])} panels found")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("files", nargs="+")
     ap.add_argument("--expect-topic", action="append", default=[])
+    ap.add_argument("--layout", help="Foxglove layout whose topic paths must exist in the files")
     args = ap.parse_args()
     failed = 0
     for path in args.files:
@@ -100,7 +139,13 @@ def main():
         except AssertionError as e:
             failed += 1
             print(f"{path}: FAILED: {e}", file=sys.stderr)
-    print(f"{len(args.files) - failed} passed, {failed} failed")
+    print(f"{len(args.files) - failed} recordings passed, {failed} failed")
+    if args.layout:
+        try:
+            check_layout(args.layout, args.files)
+        except AssertionError as e:
+            failed += 1
+            print(f"{args.layout}: FAILED: {e}", file=sys.stderr)
     return 1 if failed else 0
 
 
