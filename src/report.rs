@@ -53,6 +53,37 @@ pub fn check_report(p: &Prepared) -> String {
             }
         );
     }
+    if let (Some(a), Some(c), Some(net)) = (&p.antenna, &a_counts(p), &p.scenario.net) {
+        let want = crate::net::generator::expected_counts(
+            a.truss.geom.n,
+            net.subdivision,
+            net.tie_elements,
+        );
+        let agree = if *c == want {
+            format!(
+                "as the closed formulas give for n = {}, m = {}",
+                a.truss.geom.n, net.subdivision
+            )
+        } else {
+            format!("the closed formulas give {want:?}")
+        };
+        let _ = writeln!(
+            s,
+            "generated net       {} nodes per net; elements: front {}, rear {}, boundary {}, ties {} = {} ({agree})",
+            c.nodes_per_net,
+            c.front_elements,
+            c.rear_elements,
+            c.boundary_elements,
+            c.tie_elements,
+            c.total_elements,
+        );
+        let drop = a.anchor_drops.iter().cloned().fold(0.0f64, f64::max);
+        let _ = writeln!(
+            s,
+            "net surfaces        F_front {} m, F_rear {} m, offset {} m (largest front standoff {:.6} m), form-finding {}",
+            net.focal_length_front, net.focal_length_rear, net.offset, drop, net.form_finding
+        );
+    }
     let mass = crate::net::mass::MassSolver::<f64>::new(m, m.mass_kind, &m.fixed_mask());
     let _ = writeln!(
         s,
@@ -89,4 +120,9 @@ pub fn check_report(p: &Prepared) -> String {
         p.memory_estimate() as f64 / 1048576.0
     );
     s
+}
+
+/// The generated net's counts, when the scenario has an antenna with a net.
+fn a_counts(p: &Prepared) -> Option<crate::net::generator::NetCounts> {
+    p.antenna.as_ref().and_then(|a| a.net_counts)
 }

@@ -169,3 +169,52 @@ fn check_reports_counts_mass_and_step() {
         1e-6,
     );
 }
+
+/// `check` on an antenna prints the generated net's counts, which equal the closed
+/// formulas (jiang2020: n = 12, m = 6, 1609 elements), and the surfaces with the largest
+/// front standoff d (R - dx_min) / (2 F_f): 0 for the centred net; with an offset, the
+/// joint farthest along -x has dx_min between -R and -R cos(pi/12) whatever the polygon's
+/// rotation, which brackets the standoff.
+#[test]
+fn check_reports_the_generated_net() {
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/jiang2020.toml"),
+    )
+    .unwrap();
+    for offset in [0.0, 0.3] {
+        let t = text.replace(
+            "anchor_stiffness = 1.0e4",
+            &format!("anchor_stiffness = 1.0e4\noffset = {offset}"),
+        );
+        let f = TempFile::with_text("jiang-offset", &t);
+        let r = hoopsim(["check", f.path.to_str().unwrap()]);
+        assert_eq!(r.code, Some(0), "{}", r.describe());
+        let line = r
+            .stdout
+            .lines()
+            .find(|l| l.starts_with("generated net"))
+            .unwrap_or_else(|| panic!("no generated-net line:\n{}", r.stdout));
+        assert!(
+            line.contains("= 1609 (as the closed formulas give for n = 12, m = 6)"),
+            "{line}"
+        );
+        let surf = r
+            .stdout
+            .lines()
+            .find(|l| l.starts_with("net surfaces"))
+            .unwrap();
+        let drop: f64 = surf
+            .split("largest front standoff ")
+            .nth(1)
+            .and_then(|x| x.split(' ').next())
+            .and_then(|x| x.parse().ok())
+            .unwrap_or_else(|| panic!("{surf}"));
+        let r_rim = 1.0 / (2.0 * (std::f64::consts::PI / 12.0).sin());
+        let most = offset * 2.0 * r_rim / (2.0 * 2.32);
+        assert!(drop <= most + 1e-6, "{surf}");
+        assert!(
+            drop >= most * (1.0 + (std::f64::consts::PI / 12.0).cos()) / 2.0 - 1e-6,
+            "{surf}"
+        );
+    }
+}
