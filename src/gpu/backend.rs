@@ -26,6 +26,7 @@ use super::element::{ElementBuffers, ElementKernel};
 use super::gather::{GatherBuffers, GatherKernel};
 use super::integrate::{IntegrateBuffers, IntegrateKernel};
 use super::integrate::{PHASE_LUMPED, PHASE_RHS, PHASE_UPDATE};
+use super::kernel::Records;
 use super::layout::*;
 use super::mass_matvec::{MatvecBuffers, MatvecKernel};
 use super::net_data::{NetData, split};
@@ -155,7 +156,6 @@ pub struct GpuBackend {
     readback: Staging,
     download: Staging,
     cap: u32,
-    max_dim: u32,
     params: Params,
     any_moving_pin: bool,
     dt: f64,
@@ -481,7 +481,6 @@ impl GpuBackend {
         }
         // Before any evaluation the element outputs are zero, as on the CPU backend.
         let stats = vec![GroupStats::default(); group_counts.len()];
-        let max_dim = ctx.limits.max_compute_workgroups_per_dimension;
         Ok(GpuBackend {
             anchor_target: model
                 .anchors
@@ -501,7 +500,6 @@ impl GpuBackend {
             readback,
             download,
             cap,
-            max_dim,
             params,
             any_moving_pin,
             dt,
@@ -605,46 +603,48 @@ impl GpuBackend {
     }
 
     fn substep(&self, pass: &mut wgpu::ComputePass<'_>, rec: u32) {
-        let (k, g, s, m) = (&self.kernels, &self.groups, &self.step, self.max_dim);
+        let (k, g) = (&self.kernels, &self.groups);
+        let step = Some((&self.step as &dyn Records, rec));
         let n = self.params.n_slots;
         k.element
-            .dispatch(pass, &g.element, s, rec, &self.net.kinds, m);
-        k.gather.dispatch(pass, &g.gather, s, rec, n, m);
+            .dispatch_kinds(pass, &g.element, &self.step, rec, &self.net.kinds);
+        k.gather.dispatch(pass, 0, &g.gather, step, n);
         let (Some((mk, ck)), Some(sg), Some(plan)) = (&k.solve, &g.solve, &self.plan) else {
             k.integrate
-                .dispatch(pass, &g.integrate, s, rec, PHASE_LUMPED, n, m);
+                .dispatch(pass, PHASE_LUMPED, &g.integrate, step, n);
             return;
         };
+        let iter = |i: u32| Some((&self.iter as &dyn Records, i));
         if self.params.alpha != 0.0 && rec < self.cap {
-            mk.dispatch(pass, &sg.m_v, n, m);
+            mk.dispatch(pass, 0, &sg.m_v, None, n);
         }
-        k.integrate
-            .dispatch(pass, &g.integrate, s, rec, PHASE_RHS, n, m);
-        mk.dispatch(pass, &sg.m_accel, n, m);
-        ck.dispatch(pass, &sg.cheb, &self.iter, STAGE_INIT, 0, n, m);
+        k.integrate.dispatch(pass, PHASE_RHS, &g.integrate, step, n);
+        mk.dispatch(pass, 0, &sg.m_accel, None, n);
+        ck.dispatch(pass, STAGE_INIT, &sg.cheb, iter(0), n);
         for it in 0..plan.iterations {
-            mk.dispatch(pass, &sg.m_dir, n, m);
-            ck.dispatch(pass, &sg.cheb, &self.iter, STAGE_ITERATE, it, n, m);
+            mk.dispatch(pass, 0, &sg.m_dir, None, n);
+            ck.dispatch(pass, STAGE_ITERATE, &sg.cheb, iter(it), n);
         }
         k.integrate
-            .dispatch(pass, &g.integrate, s, rec, PHASE_UPDATE, n, m);
+            .dispatch(pass, PHASE_UPDATE, &g.integrate, step, n);
     }
 
     /// Consistent mass, energies: M times the synchronised velocity into `mx`.
     fn sync_velocity(&self, pass: &mut wgpu::ComputePass<'_>) {
         if let (Some((mk, ck)), Some(sg)) = (&self.kernels.solve, &self.groups.solve) {
-            let (n, m) = (self.params.n_slots, self.max_dim);
-            ck.dispatch(pass, &sg.cheb, &self.iter, STAGE_SYNC, 0, n, m);
-            mk.dispatch(pass, &sg.m_res, n, m);
+            let n = self.params.n_slots;
+            ck.dispatch(pass, STAGE_SYNC, &sg.cheb, Some((&self.iter, 0)), n);
+            mk.dispatch(pass, 0, &sg.m_res, None, n);
         }
     }
 
     fn reductions(&self, pass: &mut wgpu::ComputePass<'_>, rec: u32) {
-        let (k, g, s, m) = (&self.kernels, &self.groups, &self.step, self.max_dim);
+        let (k, g) = (&self.kernels, &self.groups);
+        let step = Some((&self.step as &dyn Records, rec));
         k.reduce_e
-            .dispatch(pass, &g.reduce_e, s, rec, self.net.segs.len() as u32, m);
+            .dispatch(pass, 0, &g.reduce_e, step, self.net.segs.len() as u32);
         k.reduce_s
-            .dispatch(pass, &g.reduce_s, s, rec, self.params.n_slots, m);
+            .dispatch(pass, 0, &g.reduce_s, step, self.params.n_slots);
     }
 
     /// Records the read-back copies of the reductions and submits `enc`.

@@ -1,8 +1,8 @@
-//! Typed GPU buffers and the small binding helper every kernel uses.
+//! Typed GPU buffers.
 //!
 //! No raw `wgpu::Buffer` is passed between modules: a [`GpuArray<T>`] knows its element
-//! type and length, and kernels describe their bindings as a list of [`Access`] so bind
-//! group layouts and bind groups are built the same way everywhere.
+//! type and length, and kernels describe their bindings as a list of [`Access`] (see
+//! [`super::kernel`], which builds every bind group layout and bind group from it).
 
 use super::context::{GpuContext, GpuError};
 use super::layout::StepRec;
@@ -184,55 +184,6 @@ pub fn take<T: Pod>(bytes: &[u8], offset: usize, n: usize) -> Vec<T> {
     bytemuck::pod_collect_to_vec(&bytes[offset..offset + n * size])
 }
 
-/// A bind group layout with binding i = `entries[i]`, visible to compute.
-pub fn layout(ctx: &GpuContext, label: &str, entries: &[Access]) -> wgpu::BindGroupLayout {
-    let e: Vec<wgpu::BindGroupLayoutEntry> = entries
-        .iter()
-        .enumerate()
-        .map(|(i, a)| wgpu::BindGroupLayoutEntry {
-            binding: i as u32,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty: match a {
-                    Access::Uniform => wgpu::BufferBindingType::Uniform,
-                    Access::Read => wgpu::BufferBindingType::Storage { read_only: true },
-                    Access::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
-                },
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        })
-        .collect();
-    ctx.device
-        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some(label),
-            entries: &e,
-        })
-}
-
-/// A bind group with binding i = `resources[i]`.
-pub fn bind_group(
-    ctx: &GpuContext,
-    label: &str,
-    layout: &wgpu::BindGroupLayout,
-    resources: &[wgpu::BindingResource<'_>],
-) -> wgpu::BindGroup {
-    let e: Vec<wgpu::BindGroupEntry> = resources
-        .iter()
-        .enumerate()
-        .map(|(i, r)| wgpu::BindGroupEntry {
-            binding: i as u32,
-            resource: r.clone(),
-        })
-        .collect();
-    ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some(label),
-        layout,
-        entries: &e,
-    })
-}
-
 /// Per-dispatch records in one uniform buffer, each at the device's dynamic-offset
 /// alignment, bound with a dynamic offset (group 1: step records, group 2: Chebyshev
 /// iteration coefficients).
@@ -323,59 +274,4 @@ impl DynamicUniform<StepRec> {
     pub fn new(ctx: &GpuContext, records: &[StepRec]) -> StepUniform {
         DynamicUniform::with_slot(ctx, "step records", records, 1)
     }
-}
-
-/// Workgroup counts (x, y) covering `groups` workgroups within the per-dimension limit;
-/// kernels rebuild the linear index as `gid.x + gid.y * nwg.x * WG`.
-pub fn grid(groups: u32, max_per_dim: u32) -> (u32, u32) {
-    if groups <= max_per_dim {
-        (groups.max(1), 1)
-    } else {
-        let y = groups.div_ceil(max_per_dim);
-        (groups.div_ceil(y), y)
-    }
-}
-
-/// Creates a compute pipeline of `shader` (prelude + shaders/<name>.wgsl) with the given
-/// group layouts and override constants, checked for validation errors.
-pub fn pipeline(
-    ctx: &GpuContext,
-    module: &wgpu::ShaderModule,
-    label: &str,
-    layouts: &[&wgpu::BindGroupLayout],
-    constants: &[(&str, f64)],
-) -> Result<wgpu::ComputePipeline, GpuError> {
-    ctx.checked(label, || {
-        let pl = ctx
-            .device
-            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some(label),
-                bind_group_layouts: &layouts.iter().map(|l| Some(*l)).collect::<Vec<_>>(),
-                immediate_size: 0,
-            });
-        ctx.device
-            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(label),
-                layout: Some(&pl),
-                module,
-                entry_point: Some("main"),
-                compilation_options: wgpu::PipelineCompilationOptions {
-                    constants,
-                    zero_initialize_workgroup_memory: true,
-                },
-                cache: None,
-            })
-    })
-}
-
-/// Compiles one kernel's shader module (runtime bounds checks on), checked.
-pub fn shader_module(ctx: &GpuContext, name: &str) -> Result<wgpu::ShaderModule, GpuError> {
-    let src = super::shaders::source(name);
-    ctx.checked(&format!("shader {name}.wgsl"), || {
-        ctx.device
-            .create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(name),
-                source: wgpu::ShaderSource::Wgsl(src.into()),
-            })
-    })
 }

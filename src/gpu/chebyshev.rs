@@ -10,24 +10,13 @@
 //! Chebyshev diverges above it), the smallest by inverse iteration with the exact
 //! skyline factor of the CPU backend.
 
-use super::buffers::{Access, DynamicUniform, GpuArray, bind_group, grid, layout, shader_module};
+use super::buffers::DynamicUniform;
 use super::context::{GpuContext, GpuError};
+use super::kernel::{Kernel, Spec, bindings};
 use super::layout::*;
 use crate::net::mass::{MassSolver, assemble};
 use crate::net::model::NetModel;
 use crate::scenario::MassKind;
-
-/// Bindings of group 0, in order.
-pub const BINDINGS: [Access; 8] = [
-    Access::Uniform,
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::ReadWrite,
-    Access::ReadWrite,
-    Access::ReadWrite,
-];
 
 /// Init stage: r = b - M x0, d = D^-1 r / theta.
 pub const STAGE_INIT: u32 = 0;
@@ -36,107 +25,47 @@ pub const STAGE_ITERATE: u32 = 1;
 /// Synchronised velocity for the kinetic energy (into r).
 pub const STAGE_SYNC: u32 = 2;
 
-/// The buffers of the solve.
-pub struct ChebyshevBuffers<'a> {
-    /// Net parameters (1 / theta, dt / 2, alpha).
-    pub params: &'a GpuArray<Params>,
-    /// Slot data (Jacobi inverse in `inv_mass`).
-    pub slots: &'a GpuArray<SlotInfo>,
-    /// Right-hand side (forces with penalties and anchors).
-    pub b: &'a GpuArray<f32>,
-    /// The last matvec: M x0 (init) or M d (iteration).
-    pub mx: &'a GpuArray<f32>,
-    /// Rates (for the synchronised velocity).
-    pub v: &'a GpuArray<f32>,
-    /// The solution (accelerations), warm-started from the last substep.
-    pub x: &'a GpuArray<f32>,
-    /// Residual.
-    pub r: &'a GpuArray<f32>,
-    /// Direction.
-    pub d: &'a GpuArray<f32>,
+bindings! {
+    /// The buffers of the solve (group 0, in binding order).
+    pub struct ChebyshevBuffers {
+        /// Net parameters (1 / theta, dt / 2, alpha).
+        params: Uniform<Params>,
+        /// Slot data (Jacobi inverse in `inv_mass`).
+        slots: Read<SlotInfo>,
+        /// Right-hand side (forces with penalties and anchors).
+        b: Read<f32>,
+        /// The last matvec: M x0 (init) or M d (iteration).
+        mx: Read<f32>,
+        /// Rates (for the synchronised velocity).
+        v: Read<f32>,
+        /// The solution (accelerations), warm-started from the last substep.
+        x: ReadWrite<f32>,
+        /// Residual.
+        r: ReadWrite<f32>,
+        /// Direction.
+        d: ReadWrite<f32>,
+    }
 }
 
 /// The iteration records (group 2).
 pub type IterUniform = DynamicUniform<IterRec>;
 
-/// The Chebyshev pipelines.
-pub struct ChebyshevKernel {
-    layout: wgpu::BindGroupLayout,
-    pipelines: [wgpu::ComputePipeline; 3],
-}
+/// The Chebyshev pipelines (one per stage, the `STAGE` override), a thread per slot.
+pub type ChebyshevKernel = Kernel<ChebyshevBuffers<'static>>;
 
 impl ChebyshevKernel {
     /// Compiles the three stages.
     pub fn new(ctx: &GpuContext, iter: &IterUniform) -> Result<ChebyshevKernel, GpuError> {
-        let module = shader_module(ctx, "chebyshev")?;
-        let layout = layout(ctx, "chebyshev bindings", &BINDINGS);
-        // Group 1 (the step records) is not used: the layout leaves it empty.
-        let pl = ctx.checked("chebyshev layout", || {
-            ctx.device
-                .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                    label: Some("chebyshev layout"),
-                    bind_group_layouts: &[Some(&layout), None, Some(&iter.layout)],
-                    immediate_size: 0,
-                })
-        })?;
-        let make = |stage: u32| {
-            ctx.checked(&format!("chebyshev stage {stage}"), || {
-                ctx.device
-                    .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                        label: Some(&format!("chebyshev stage {stage}")),
-                        layout: Some(&pl),
-                        module: &module,
-                        entry_point: Some("main"),
-                        compilation_options: wgpu::PipelineCompilationOptions {
-                            constants: &[("STAGE", stage as f64)],
-                            zero_initialize_workgroup_memory: true,
-                        },
-                        cache: None,
-                    })
-            })
-        };
-        Ok(ChebyshevKernel {
-            pipelines: [make(0)?, make(1)?, make(2)?],
-            layout,
-        })
-    }
-
-    /// The bind group of the solve's buffers.
-    pub fn bind(&self, ctx: &GpuContext, b: &ChebyshevBuffers<'_>) -> wgpu::BindGroup {
-        bind_group(
+        Kernel::compile(
             ctx,
-            "chebyshev group",
-            &self.layout,
-            &[
-                b.params.binding(),
-                b.slots.binding(),
-                b.b.binding(),
-                b.mx.binding(),
-                b.v.binding(),
-                b.x.binding(),
-                b.r.binding(),
-                b.d.binding(),
-            ],
+            Spec {
+                name: "chebyshev",
+                // Group 1 (the step records) is not used: the layout leaves it empty.
+                groups: &[None, Some(&iter.layout)],
+                variants: Some(("STAGE", &[STAGE_INIT, STAGE_ITERATE, STAGE_SYNC])),
+                per_workgroup: WG,
+            },
         )
-    }
-
-    /// Records one stage (iteration `k` selects the coefficients).
-    #[allow(clippy::too_many_arguments)]
-    pub fn dispatch(
-        &self,
-        pass: &mut wgpu::ComputePass<'_>,
-        group: &wgpu::BindGroup,
-        iter: &IterUniform,
-        stage: u32,
-        k: u32,
-        n_slots: u32,
-        max_per_dim: u32,
-    ) {
-        pass.set_pipeline(&self.pipelines[stage as usize]);
-        pass.set_bind_group(0, group, &[]);
-        iter.set(pass, k);
-        let (x, y) = grid(n_slots.div_ceil(WG), max_per_dim);
-        pass.dispatch_workgroups(x, y, 1);
     }
 }
 

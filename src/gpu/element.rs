@@ -5,47 +5,35 @@
 //! over its contiguous range of the kind-sorted elements. The CPU twin calls the very
 //! kernel the CPU backend uses, `element_forces::<f32, GREEN, BENDING>`.
 
-use super::buffers::{
-    Access, GpuArray, StepUniform, bind_group, grid, layout, pipeline, shader_module,
-};
+use super::buffers::StepUniform;
 use super::context::{GpuContext, GpuError};
+use super::kernel::{Kernel, Spec, bindings};
 use super::layout::*;
 use crate::net::element::{ElementParams, element_forces};
 
-/// Bindings of group 0, in order.
-pub const BINDINGS: [Access; 7] = [
-    Access::Uniform,
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::ReadWrite,
-    Access::ReadWrite,
-    Access::ReadWrite,
-];
-
-/// The buffers the kernel reads and writes.
-pub struct ElementBuffers<'a> {
-    /// Net parameters (kind ranges, dt).
-    pub params: &'a GpuArray<Params>,
-    /// Element parameters.
-    pub elems: &'a GpuArray<ElemParams>,
-    /// Slot values (high part of the two-float), xyz flattened.
-    pub q: &'a GpuArray<f32>,
-    /// Slot rates.
-    pub v: &'a GpuArray<f32>,
-    /// Element outputs.
-    pub out: &'a GpuArray<ElemOut>,
-    /// Dissipated energy accumulators (Kahan pairs).
-    pub diss: &'a GpuArray<[f32; 2]>,
-    /// First failing local substep per element.
-    pub bad: &'a GpuArray<u32>,
+bindings! {
+    /// The buffers the kernel reads and writes (group 0, in binding order).
+    pub struct ElementBuffers {
+        /// Net parameters (kind ranges, dt).
+        params: Uniform<Params>,
+        /// Element parameters.
+        elems: Read<ElemParams>,
+        /// Slot values (high part of the two-float), xyz flattened.
+        q: Read<f32>,
+        /// Slot rates.
+        v: Read<f32>,
+        /// Element outputs.
+        out: ReadWrite<ElemOut>,
+        /// Dissipated energy accumulators (Kahan pairs).
+        diss: ReadWrite<[f32; 2]>,
+        /// First failing local substep per element.
+        bad: ReadWrite<u32>,
+    }
 }
 
-/// Pipelines of the element kernel.
-pub struct ElementKernel {
-    layout: wgpu::BindGroupLayout,
-    pipelines: [Option<wgpu::ComputePipeline>; 4],
-}
+/// Pipelines of the element kernel, one per kind present (the `KIND` override), a
+/// thread per element.
+pub type ElementKernel = Kernel<ElementBuffers<'static>>;
 
 impl ElementKernel {
     /// Compiles the pipelines of the kinds present (`present[k]`).
@@ -54,61 +42,31 @@ impl ElementKernel {
         step: &StepUniform,
         present: [bool; 4],
     ) -> Result<ElementKernel, GpuError> {
-        let module = shader_module(ctx, "element")?;
-        let layout = layout(ctx, "element bindings", &BINDINGS);
-        let mut pipelines = [None, None, None, None];
-        for k in 0..4 {
-            if present[k] {
-                pipelines[k] = Some(pipeline(
-                    ctx,
-                    &module,
-                    &format!("element kind {k}"),
-                    &[&layout, &step.layout],
-                    &[("KIND", k as f64)],
-                )?);
-            }
-        }
-        Ok(ElementKernel { layout, pipelines })
-    }
-
-    /// The bind group of a set of buffers (built once per backend).
-    pub fn bind(&self, ctx: &GpuContext, b: &ElementBuffers<'_>) -> wgpu::BindGroup {
-        bind_group(
+        let kinds: Vec<u32> = (0..4).filter(|&k| present[k as usize]).collect();
+        Kernel::compile(
             ctx,
-            "element group",
-            &self.layout,
-            &[
-                b.params.binding(),
-                b.elems.binding(),
-                b.q.binding(),
-                b.v.binding(),
-                b.out.binding(),
-                b.diss.binding(),
-                b.bad.binding(),
-            ],
+            Spec {
+                name: "element",
+                groups: &[Some(&step.layout)],
+                variants: Some(("KIND", &kinds)),
+                per_workgroup: WG,
+            },
         )
     }
 
-    /// Records the dispatches of every non-empty kind (step record `rec` of `step`).
-    pub fn dispatch(
+    /// Records the dispatches of every non-empty kind over its range of the kind-sorted
+    /// elements (step record `rec` of `step`).
+    pub fn dispatch_kinds(
         &self,
         pass: &mut wgpu::ComputePass<'_>,
         group: &wgpu::BindGroup,
         step: &StepUniform,
         rec: u32,
         kinds: &[(u32, u32); 4],
-        max_per_dim: u32,
     ) {
         for (k, &(b, e)) in kinds.iter().enumerate() {
             if e > b {
-                let p = self.pipelines[k]
-                    .as_ref()
-                    .expect("pipeline compiled for every kind present");
-                pass.set_pipeline(p);
-                pass.set_bind_group(0, group, &[]);
-                step.set(pass, rec);
-                let (x, y) = grid((e - b).div_ceil(WG), max_per_dim);
-                pass.dispatch_workgroups(x, y, 1);
+                self.dispatch(pass, k as u32, group, Some((step, rec)), e - b);
             }
         }
     }

@@ -4,98 +4,51 @@
 //! does not depend on scheduling (WGSL has no float atomics, and determinism matters more
 //! than the few percent an atomic scatter might save).
 
-use super::buffers::{
-    Access, GpuArray, StepUniform, bind_group, grid, layout, pipeline, shader_module,
-};
+use super::buffers::StepUniform;
 use super::context::{GpuContext, GpuError};
 use super::element::kahan_add;
+use super::kernel::{Kernel, Spec, bindings};
 use super::layout::*;
 
-/// Bindings of group 0, in order.
-pub const BINDINGS: [Access; 9] = [
-    Access::Uniform,
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::ReadWrite,
-    Access::ReadWrite,
-];
-
-/// The buffers the kernel reads and writes.
-pub struct GatherBuffers<'a> {
-    /// Net parameters.
-    pub params: &'a GpuArray<Params>,
-    /// Slot data (incidence and load ranges).
-    pub slots: &'a GpuArray<SlotInfo>,
-    /// Incidence list.
-    pub inc: &'a GpuArray<u32>,
-    /// Element outputs.
-    pub out: &'a GpuArray<ElemOut>,
-    /// Gravity load per slot.
-    pub grav: &'a GpuArray<f32>,
-    /// Point loads.
-    pub loads: &'a GpuArray<LoadInfo>,
-    /// Slot rates (load power).
-    pub v: &'a GpuArray<f32>,
-    /// Slot forces (output).
-    pub f: &'a GpuArray<f32>,
-    /// Load work accumulators.
-    pub work: &'a GpuArray<[f32; 2]>,
+bindings! {
+    /// The buffers the kernel reads and writes (group 0, in binding order).
+    pub struct GatherBuffers {
+        /// Net parameters.
+        params: Uniform<Params>,
+        /// Slot data (incidence and load ranges).
+        slots: Read<SlotInfo>,
+        /// Incidence list.
+        inc: Read<u32>,
+        /// Element outputs.
+        out: Read<ElemOut>,
+        /// Gravity load per slot.
+        grav: Read<f32>,
+        /// Point loads.
+        loads: Read<LoadInfo>,
+        /// Slot rates (load power).
+        v: Read<f32>,
+        /// Slot forces (output).
+        f: ReadWrite<f32>,
+        /// Load work accumulators.
+        work: ReadWrite<[f32; 2]>,
+    }
 }
 
-/// The gather pipeline.
-pub struct GatherKernel {
-    layout: wgpu::BindGroupLayout,
-    pipeline: wgpu::ComputePipeline,
-}
+/// The gather pipeline, a thread per slot.
+pub type GatherKernel = Kernel<GatherBuffers<'static>>;
 
 impl GatherKernel {
     /// Compiles the pipeline.
     pub fn new(ctx: &GpuContext, step: &StepUniform) -> Result<GatherKernel, GpuError> {
-        let module = shader_module(ctx, "gather")?;
-        let layout = layout(ctx, "gather bindings", &BINDINGS);
-        let pipeline = pipeline(ctx, &module, "gather", &[&layout, &step.layout], &[])?;
-        Ok(GatherKernel { layout, pipeline })
-    }
-
-    /// The bind group of a set of buffers.
-    pub fn bind(&self, ctx: &GpuContext, b: &GatherBuffers<'_>) -> wgpu::BindGroup {
-        bind_group(
+        Kernel::compile(
             ctx,
-            "gather group",
-            &self.layout,
-            &[
-                b.params.binding(),
-                b.slots.binding(),
-                b.inc.binding(),
-                b.out.binding(),
-                b.grav.binding(),
-                b.loads.binding(),
-                b.v.binding(),
-                b.f.binding(),
-                b.work.binding(),
-            ],
+            Spec {
+                name: "gather",
+                groups: &[Some(&step.layout)],
+                variants: None,
+                per_workgroup: WG,
+            },
         )
-    }
-
-    /// Records the dispatch over `n_slots` slots (step record `rec` of `step`).
-    pub fn dispatch(
-        &self,
-        pass: &mut wgpu::ComputePass<'_>,
-        group: &wgpu::BindGroup,
-        step: &StepUniform,
-        rec: u32,
-        n_slots: u32,
-        max_per_dim: u32,
-    ) {
-        pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, group, &[]);
-        step.set(pass, rec);
-        let (x, y) = grid(n_slots.div_ceil(WG), max_per_dim);
-        pass.dispatch_workgroups(x, y, 1);
     }
 }
 

@@ -6,61 +6,44 @@
 //! increment's low bits every substep; the compensated sum keeps them (about 2^-48
 //! relative), and forces use the rounded hi part only.
 
-use super::buffers::{
-    Access, GpuArray, StepUniform, bind_group, grid, layout, pipeline, shader_module,
-};
+use super::buffers::StepUniform;
 use super::context::{GpuContext, GpuError};
 use super::element::kahan_add;
+use super::kernel::{Kernel, Spec, bindings};
 use super::layout::*;
 
-/// Bindings of group 0, in order.
-pub const BINDINGS: [Access; 14] = [
-    Access::Uniform,
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::ReadWrite,
-    Access::ReadWrite,
-    Access::ReadWrite,
-    Access::ReadWrite,
-    Access::ReadWrite,
-    Access::ReadWrite,
-    Access::ReadWrite,
-    Access::Read,
-];
-
-/// The buffers the kernel reads and writes.
-pub struct IntegrateBuffers<'a> {
-    /// Net parameters.
-    pub params: &'a GpuArray<Params>,
-    /// Slot data (mass, pin, anchor).
-    pub slots: &'a GpuArray<SlotInfo>,
-    /// Pins.
-    pub pins: &'a GpuArray<PinInfo>,
-    /// Pin targets (a row per substep for moving pins).
-    pub pin_table: &'a GpuArray<PinTarget>,
-    /// Anchors.
-    pub anchors: &'a GpuArray<AnchorInfo>,
-    /// Anchor targets.
-    pub anchor_tg: &'a GpuArray<AnchorTarget>,
-    /// Slot forces from the gather (phase 1 adds the penalty and anchor forces).
-    pub f: &'a GpuArray<f32>,
-    /// Values, high part.
-    pub q_hi: &'a GpuArray<f32>,
-    /// Values, low part.
-    pub q_lo: &'a GpuArray<f32>,
-    /// Rates.
-    pub v: &'a GpuArray<f32>,
-    /// Accelerations (MODE_EVAL output).
-    pub accel: &'a GpuArray<f32>,
-    /// Mass and penalty damping dissipation accumulators.
-    pub diss: &'a GpuArray<[f32; 2]>,
-    /// Anchor force sums (3 sums + 3 carries per anchor).
-    pub anchor_acc: &'a GpuArray<f32>,
-    /// M v (consistent mass, for the mass-damping dissipation).
-    pub mv: &'a GpuArray<f32>,
+bindings! {
+    /// The buffers the kernel reads and writes (group 0, in binding order).
+    pub struct IntegrateBuffers {
+        /// Net parameters.
+        params: Uniform<Params>,
+        /// Slot data (mass, pin, anchor).
+        slots: Read<SlotInfo>,
+        /// Pins.
+        pins: Read<PinInfo>,
+        /// Pin targets (a row per substep for moving pins).
+        pin_table: Read<PinTarget>,
+        /// Anchors.
+        anchors: Read<AnchorInfo>,
+        /// Anchor targets.
+        anchor_tg: Read<AnchorTarget>,
+        /// Slot forces from the gather (phase 1 adds the penalty and anchor forces).
+        f: ReadWrite<f32>,
+        /// Values, high part.
+        q_hi: ReadWrite<f32>,
+        /// Values, low part.
+        q_lo: ReadWrite<f32>,
+        /// Rates.
+        v: ReadWrite<f32>,
+        /// Accelerations (MODE_EVAL output).
+        accel: ReadWrite<f32>,
+        /// Mass and penalty damping dissipation accumulators.
+        diss: ReadWrite<[f32; 2]>,
+        /// Anchor force sums (3 sums + 3 carries per anchor).
+        anchor_acc: ReadWrite<f32>,
+        /// M v (consistent mass, for the mass-damping dissipation).
+        mv: Read<f32>,
+    }
 }
 
 /// Lumped mass: everything in one pass.
@@ -70,11 +53,9 @@ pub const PHASE_RHS: u32 = 1;
 /// Consistent mass, after the solve: the update.
 pub const PHASE_UPDATE: u32 = 2;
 
-/// The integration pipelines (one per phase in use).
-pub struct IntegrateKernel {
-    layout: wgpu::BindGroupLayout,
-    pipelines: [Option<wgpu::ComputePipeline>; 3],
-}
+/// The integration pipelines (one per phase in use, the `PHASE` override), a thread per
+/// slot.
+pub type IntegrateKernel = Kernel<IntegrateBuffers<'static>>;
 
 impl IntegrateKernel {
     /// Compiles the lumped pipeline, or the two consistent-mass phases.
@@ -83,71 +64,20 @@ impl IntegrateKernel {
         step: &StepUniform,
         consistent: bool,
     ) -> Result<IntegrateKernel, GpuError> {
-        let module = shader_module(ctx, "integrate")?;
-        let layout = layout(ctx, "integrate bindings", &BINDINGS);
-        let mut pipelines = [None, None, None];
         let phases: &[u32] = if consistent {
             &[PHASE_RHS, PHASE_UPDATE]
         } else {
             &[PHASE_LUMPED]
         };
-        for &p in phases {
-            pipelines[p as usize] = Some(pipeline(
-                ctx,
-                &module,
-                &format!("integrate phase {p}"),
-                &[&layout, &step.layout],
-                &[("PHASE", p as f64)],
-            )?);
-        }
-        Ok(IntegrateKernel { layout, pipelines })
-    }
-
-    /// The bind group of a set of buffers.
-    pub fn bind(&self, ctx: &GpuContext, b: &IntegrateBuffers<'_>) -> wgpu::BindGroup {
-        bind_group(
+        Kernel::compile(
             ctx,
-            "integrate group",
-            &self.layout,
-            &[
-                b.params.binding(),
-                b.slots.binding(),
-                b.pins.binding(),
-                b.pin_table.binding(),
-                b.anchors.binding(),
-                b.anchor_tg.binding(),
-                b.f.binding(),
-                b.q_hi.binding(),
-                b.q_lo.binding(),
-                b.v.binding(),
-                b.accel.binding(),
-                b.diss.binding(),
-                b.anchor_acc.binding(),
-                b.mv.binding(),
-            ],
+            Spec {
+                name: "integrate",
+                groups: &[Some(&step.layout)],
+                variants: Some(("PHASE", phases)),
+                per_workgroup: WG,
+            },
         )
-    }
-
-    /// Records the dispatch of `phase` over `n_slots` slots (step record `rec` of `step`).
-    #[allow(clippy::too_many_arguments)]
-    pub fn dispatch(
-        &self,
-        pass: &mut wgpu::ComputePass<'_>,
-        group: &wgpu::BindGroup,
-        step: &StepUniform,
-        rec: u32,
-        phase: u32,
-        n_slots: u32,
-        max_per_dim: u32,
-    ) {
-        let p = self.pipelines[phase as usize]
-            .as_ref()
-            .expect("pipeline compiled for the phases in use");
-        pass.set_pipeline(p);
-        pass.set_bind_group(0, group, &[]);
-        step.set(pass, rec);
-        let (x, y) = grid(n_slots.div_ceil(WG), max_per_dim);
-        pass.dispatch_workgroups(x, y, 1);
     }
 }
 

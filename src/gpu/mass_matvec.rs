@@ -5,80 +5,44 @@
 //! (element, local row), that row of the element's mass matrix times the element's four
 //! slot values. It is the only global operation of a Chebyshev iteration.
 
-use super::buffers::{Access, GpuArray, bind_group, grid, layout, pipeline, shader_module};
 use super::context::{GpuContext, GpuError};
+use super::kernel::{Kernel, Spec, bindings};
 use super::layout::*;
 
-/// Bindings of group 0, in order.
-pub const BINDINGS: [Access; 6] = [
-    Access::Uniform,
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::ReadWrite,
-];
-
-/// The buffers one product reads and writes.
-pub struct MatvecBuffers<'a> {
-    /// Net parameters.
-    pub params: &'a GpuArray<Params>,
-    /// Slot data (incidence ranges).
-    pub slots: &'a GpuArray<SlotInfo>,
-    /// Incidence list.
-    pub inc: &'a GpuArray<u32>,
-    /// Element parameters (slots, L0, mass factor).
-    pub elems: &'a GpuArray<ElemParams>,
-    /// Input vector.
-    pub x: &'a GpuArray<f32>,
-    /// Output vector.
-    pub y: &'a GpuArray<f32>,
+bindings! {
+    /// The buffers one product reads and writes (group 0, in binding order).
+    pub struct MatvecBuffers {
+        /// Net parameters.
+        params: Uniform<Params>,
+        /// Slot data (incidence ranges).
+        slots: Read<SlotInfo>,
+        /// Incidence list.
+        inc: Read<u32>,
+        /// Element parameters (slots, L0, mass factor).
+        elems: Read<ElemParams>,
+        /// Input vector.
+        x: Read<f32>,
+        /// Output vector.
+        y: ReadWrite<f32>,
+    }
 }
 
-/// The matvec pipeline.
-pub struct MatvecKernel {
-    layout: wgpu::BindGroupLayout,
-    pipeline: wgpu::ComputePipeline,
-}
+/// The matvec pipeline, a thread per slot (group 0 only: it needs neither the step nor
+/// the iteration).
+pub type MatvecKernel = Kernel<MatvecBuffers<'static>>;
 
 impl MatvecKernel {
     /// Compiles the pipeline.
     pub fn new(ctx: &GpuContext) -> Result<MatvecKernel, GpuError> {
-        let module = shader_module(ctx, "mass_matvec")?;
-        let layout = layout(ctx, "mass_matvec bindings", &BINDINGS);
-        let pipeline = pipeline(ctx, &module, "mass_matvec", &[&layout], &[])?;
-        Ok(MatvecKernel { layout, pipeline })
-    }
-
-    /// The bind group of one (x, y) pair.
-    pub fn bind(&self, ctx: &GpuContext, b: &MatvecBuffers<'_>) -> wgpu::BindGroup {
-        bind_group(
+        Kernel::compile(
             ctx,
-            "mass_matvec group",
-            &self.layout,
-            &[
-                b.params.binding(),
-                b.slots.binding(),
-                b.inc.binding(),
-                b.elems.binding(),
-                b.x.binding(),
-                b.y.binding(),
-            ],
+            Spec {
+                name: "mass_matvec",
+                groups: &[],
+                variants: None,
+                per_workgroup: WG,
+            },
         )
-    }
-
-    /// Records y = M x over `n_slots` slots.
-    pub fn dispatch(
-        &self,
-        pass: &mut wgpu::ComputePass<'_>,
-        group: &wgpu::BindGroup,
-        n_slots: u32,
-        max_per_dim: u32,
-    ) {
-        pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, group, &[]);
-        let (x, y) = grid(n_slots.div_ceil(WG), max_per_dim);
-        pass.dispatch_workgroups(x, y, 1);
     }
 }
 

@@ -1,7 +1,9 @@
 //! The GPU backend: the cable net in WGSL compute shaders on headless wgpu.
 //!
-//! One WGSL file per kernel in shaders/, each with a Rust twin module here that owns its
-//! pipeline, its dispatch and a CPU twin of the same computation (for parity tests):
+//! One WGSL file per kernel in shaders/, each with a Rust twin module here that declares
+//! its bindings, its pipeline variants and its dispatch size, and holds a CPU twin of the
+//! same computation (for parity tests); [`kernel`] builds every pipeline, bind group
+//! layout and bind group from those declarations and records the dispatches:
 //! [`element`] (ANCF element forces), [`gather`] (nodal assembly over a fixed incidence
 //! order, no atomics), [`integrate`] (lumped-mass symplectic Euler with two-float
 //! positions, pins, anchors), [`mass_matvec`] and [`chebyshev`] (the consistent-mass
@@ -15,6 +17,7 @@ pub mod context;
 pub mod element;
 pub mod gather;
 pub mod integrate;
+pub mod kernel;
 pub mod layout;
 pub mod mass_matvec;
 pub mod net_data;

@@ -82,24 +82,7 @@ impl NetData {
                 }
             })
             .collect();
-        // CSR incidence exactly as CpuBackend::new builds it.
-        let mut start = vec![0u32; n + 1];
-        for e in &elems {
-            for &x in &e.slots {
-                start[x as usize + 1] += 1;
-            }
-        }
-        for k in 0..n {
-            start[k + 1] += start[k];
-        }
-        let mut fill = start.clone();
-        let mut inc = vec![0u32; start[n] as usize];
-        for (ie, e) in elems.iter().enumerate() {
-            for (local, &x) in e.slots.iter().enumerate() {
-                inc[fill[x as usize] as usize] = (ie * 4 + local) as u32;
-                fill[x as usize] += 1;
-            }
-        }
+        let (start, inc) = incidence(&elems.iter().map(|e| e.slots).collect::<Vec<_>>(), n);
         // Lumped mass per slot (also at fixed slots: the kinetic energy counts them), or
         // the diagonal of the consistent mass (the Jacobi preconditioner).
         let consistent = model.mass_kind == MassKind::Consistent;
@@ -241,4 +224,28 @@ impl NetData {
             fixed,
         })
     }
+}
+
+/// The CSR incidence of `n` slots over elements with slots `elem_slots`, exactly as
+/// CpuBackend::new builds it: slot s's entries are `inc[start[s]..start[s + 1]]`, each
+/// `element * 4 + local slot`, in element order (the fixed order of every gather).
+pub fn incidence(elem_slots: &[[u32; 4]], n: usize) -> (Vec<u32>, Vec<u32>) {
+    let mut start = vec![0u32; n + 1];
+    for s in elem_slots {
+        for &x in s {
+            start[x as usize + 1] += 1;
+        }
+    }
+    for k in 0..n {
+        start[k + 1] += start[k];
+    }
+    let mut fill = start.clone();
+    let mut inc = vec![0u32; start[n] as usize];
+    for (ie, s) in elem_slots.iter().enumerate() {
+        for (local, &x) in s.iter().enumerate() {
+            inc[fill[x as usize] as usize] = (ie * 4 + local) as u32;
+            fill[x as usize] += 1;
+        }
+    }
+    (start, inc)
 }

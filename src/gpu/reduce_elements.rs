@@ -5,91 +5,44 @@
 //! energy, dissipation and the earliest failure through a fixed binary tree; the host adds
 //! segments in f64. Only these segment results come back per macro step.
 
-use super::buffers::{
-    Access, GpuArray, StepUniform, bind_group, grid, layout, pipeline, shader_module,
-};
+use super::buffers::StepUniform;
 use super::context::{GpuContext, GpuError};
+use super::kernel::{Kernel, Spec, bindings};
 use super::layout::*;
 
-/// Bindings of group 0, in order.
-pub const BINDINGS: [Access; 6] = [
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::ReadWrite,
-    Access::ReadWrite,
-    Access::ReadWrite,
-];
-
-/// The buffers the kernel reads and writes.
-pub struct ReduceElementBuffers<'a> {
-    /// Segments.
-    pub segs: &'a GpuArray<ElemSeg>,
-    /// Group-sorted element list.
-    pub glist: &'a GpuArray<u32>,
-    /// Element outputs.
-    pub out: &'a GpuArray<ElemOut>,
-    /// Dissipation accumulators (reset in MODE_CONSUME).
-    pub diss: &'a GpuArray<[f32; 2]>,
-    /// Failure flags (reset in MODE_CONSUME).
-    pub bad: &'a GpuArray<u32>,
-    /// Segment results.
-    pub seg_out: &'a GpuArray<ElemSegOut>,
+bindings! {
+    /// The buffers the kernel reads and writes (group 0, in binding order).
+    pub struct ReduceElementBuffers {
+        /// Segments.
+        segs: Read<ElemSeg>,
+        /// Group-sorted element list.
+        glist: Read<u32>,
+        /// Element outputs.
+        out: Read<ElemOut>,
+        /// Dissipation accumulators (reset in MODE_CONSUME).
+        diss: ReadWrite<[f32; 2]>,
+        /// Failure flags (reset in MODE_CONSUME).
+        bad: ReadWrite<u32>,
+        /// Segment results.
+        seg_out: ReadWrite<ElemSegOut>,
+    }
 }
 
-/// The reduction pipeline.
-pub struct ReduceElementsKernel {
-    layout: wgpu::BindGroupLayout,
-    pipeline: wgpu::ComputePipeline,
-}
+/// The reduction pipeline, a workgroup per segment.
+pub type ReduceElementsKernel = Kernel<ReduceElementBuffers<'static>>;
 
 impl ReduceElementsKernel {
     /// Compiles the pipeline.
     pub fn new(ctx: &GpuContext, step: &StepUniform) -> Result<ReduceElementsKernel, GpuError> {
-        let module = shader_module(ctx, "reduce_elements")?;
-        let layout = layout(ctx, "reduce_elements bindings", &BINDINGS);
-        let pipeline = pipeline(
+        Kernel::compile(
             ctx,
-            &module,
-            "reduce_elements",
-            &[&layout, &step.layout],
-            &[],
-        )?;
-        Ok(ReduceElementsKernel { layout, pipeline })
-    }
-
-    /// The bind group of a set of buffers.
-    pub fn bind(&self, ctx: &GpuContext, b: &ReduceElementBuffers<'_>) -> wgpu::BindGroup {
-        bind_group(
-            ctx,
-            "reduce_elements group",
-            &self.layout,
-            &[
-                b.segs.binding(),
-                b.glist.binding(),
-                b.out.binding(),
-                b.diss.binding(),
-                b.bad.binding(),
-                b.seg_out.binding(),
-            ],
+            Spec {
+                name: "reduce_elements",
+                groups: &[Some(&step.layout)],
+                variants: None,
+                per_workgroup: 1,
+            },
         )
-    }
-
-    /// Records one workgroup per segment (step record `rec` of `step`).
-    pub fn dispatch(
-        &self,
-        pass: &mut wgpu::ComputePass<'_>,
-        group: &wgpu::BindGroup,
-        step: &StepUniform,
-        rec: u32,
-        n_segs: u32,
-        max_per_dim: u32,
-    ) {
-        pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, group, &[]);
-        step.set(pass, rec);
-        let (x, y) = grid(n_segs, max_per_dim);
-        pass.dispatch_workgroups(x, y, 1);
     }
 }
 

@@ -4,123 +4,64 @@
 //! damping dissipation and load work accumulated over the macro step (then reset), in
 //! MODE_EVAL the kinetic (synchronised velocity), gravity and penalty energies.
 
-use super::buffers::{
-    Access, GpuArray, StepUniform, bind_group, grid, layout, pipeline, shader_module,
-};
+use super::buffers::StepUniform;
 use super::context::{GpuContext, GpuError};
 use super::integrate::Constraints;
+use super::kernel::{Kernel, Spec, bindings};
 use super::layout::*;
 use super::reduce_elements::tree;
 
-/// Bindings of group 0, in order.
-pub const BINDINGS: [Access; 15] = [
-    Access::Uniform,
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::Read,
-    Access::ReadWrite,
-    Access::ReadWrite,
-    Access::ReadWrite,
-    Access::Read,
-];
-
-/// The buffers the kernel reads and writes.
-pub struct ReduceSlotBuffers<'a> {
-    /// Net parameters.
-    pub params: &'a GpuArray<Params>,
-    /// Slot data.
-    pub slots: &'a GpuArray<SlotInfo>,
-    /// Pins.
-    pub pins: &'a GpuArray<PinInfo>,
-    /// Pin targets (row 0 = current time in MODE_EVAL).
-    pub pin_table: &'a GpuArray<PinTarget>,
-    /// Anchors.
-    pub anchors: &'a GpuArray<AnchorInfo>,
-    /// Anchor targets.
-    pub anchor_tg: &'a GpuArray<AnchorTarget>,
-    /// Values, high part.
-    pub q_hi: &'a GpuArray<f32>,
-    /// Values, low part.
-    pub q_lo: &'a GpuArray<f32>,
-    /// Rates.
-    pub v: &'a GpuArray<f32>,
-    /// Accelerations from integrate in MODE_EVAL.
-    pub accel: &'a GpuArray<f32>,
-    /// Gravity load.
-    pub grav: &'a GpuArray<f32>,
-    /// Dissipation accumulators.
-    pub diss: &'a GpuArray<[f32; 2]>,
-    /// Load work accumulators.
-    pub work: &'a GpuArray<[f32; 2]>,
-    /// Block results.
-    pub seg_out: &'a GpuArray<SlotSegOut>,
-    /// M vs, the consistent mass times the synchronised velocity (MODE_EVAL).
-    pub mvs: &'a GpuArray<f32>,
+bindings! {
+    /// The buffers the kernel reads and writes (group 0, in binding order).
+    pub struct ReduceSlotBuffers {
+        /// Net parameters.
+        params: Uniform<Params>,
+        /// Slot data.
+        slots: Read<SlotInfo>,
+        /// Pins.
+        pins: Read<PinInfo>,
+        /// Pin targets (row 0 = current time in MODE_EVAL).
+        pin_table: Read<PinTarget>,
+        /// Anchors.
+        anchors: Read<AnchorInfo>,
+        /// Anchor targets.
+        anchor_tg: Read<AnchorTarget>,
+        /// Values, high part.
+        q_hi: Read<f32>,
+        /// Values, low part.
+        q_lo: Read<f32>,
+        /// Rates.
+        v: Read<f32>,
+        /// Accelerations from integrate in MODE_EVAL.
+        accel: Read<f32>,
+        /// Gravity load.
+        grav: Read<f32>,
+        /// Dissipation accumulators.
+        diss: ReadWrite<[f32; 2]>,
+        /// Load work accumulators.
+        work: ReadWrite<[f32; 2]>,
+        /// Block results.
+        seg_out: ReadWrite<SlotSegOut>,
+        /// M vs, the consistent mass times the synchronised velocity (MODE_EVAL).
+        mvs: Read<f32>,
+    }
 }
 
-/// The reduction pipeline.
-pub struct ReduceSlotsKernel {
-    layout: wgpu::BindGroupLayout,
-    pipeline: wgpu::ComputePipeline,
-}
+/// The reduction pipeline, a workgroup per block of RWG slots.
+pub type ReduceSlotsKernel = Kernel<ReduceSlotBuffers<'static>>;
 
 impl ReduceSlotsKernel {
     /// Compiles the pipeline.
     pub fn new(ctx: &GpuContext, step: &StepUniform) -> Result<ReduceSlotsKernel, GpuError> {
-        let module = shader_module(ctx, "reduce_slots")?;
-        let layout = layout(ctx, "reduce_slots bindings", &BINDINGS);
-        let pipeline = pipeline(ctx, &module, "reduce_slots", &[&layout, &step.layout], &[])?;
-        Ok(ReduceSlotsKernel { layout, pipeline })
-    }
-
-    /// The bind group of a set of buffers.
-    pub fn bind(&self, ctx: &GpuContext, b: &ReduceSlotBuffers<'_>) -> wgpu::BindGroup {
-        bind_group(
+        Kernel::compile(
             ctx,
-            "reduce_slots group",
-            &self.layout,
-            &[
-                b.params.binding(),
-                b.slots.binding(),
-                b.pins.binding(),
-                b.pin_table.binding(),
-                b.anchors.binding(),
-                b.anchor_tg.binding(),
-                b.q_hi.binding(),
-                b.q_lo.binding(),
-                b.v.binding(),
-                b.accel.binding(),
-                b.grav.binding(),
-                b.diss.binding(),
-                b.work.binding(),
-                b.seg_out.binding(),
-                b.mvs.binding(),
-            ],
+            Spec {
+                name: "reduce_slots",
+                groups: &[Some(&step.layout)],
+                variants: None,
+                per_workgroup: RWG,
+            },
         )
-    }
-
-    /// Records one workgroup per block of RWG slots (step record `rec` of `step`).
-    pub fn dispatch(
-        &self,
-        pass: &mut wgpu::ComputePass<'_>,
-        group: &wgpu::BindGroup,
-        step: &StepUniform,
-        rec: u32,
-        n_slots: u32,
-        max_per_dim: u32,
-    ) {
-        pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, group, &[]);
-        step.set(pass, rec);
-        let (x, y) = grid(n_slots.div_ceil(RWG), max_per_dim);
-        pass.dispatch_workgroups(x, y, 1);
     }
 }
 

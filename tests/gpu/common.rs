@@ -78,16 +78,15 @@ pub fn normwise(g: &[f32], c: &[f32]) -> f64 {
     if scale == 0.0 { diff } else { diff / scale }
 }
 
-/// One step record at `local` in `mode`, as the backend writes them.
-pub fn step_uniform(ctx: &GpuContext, local: u32, mode: u32) -> StepUniform {
-    StepUniform::new(
-        ctx,
-        &[StepRec {
-            local,
-            mode,
-            ..Default::default()
-        }],
-    )
+/// One step record at `local` in `mode`, as the backend writes them: the uniform a
+/// kernel binds and the record its CPU twin reads.
+pub fn step_uniform(ctx: &GpuContext, local: u32, mode: u32) -> (StepUniform, StepRec) {
+    let rec = StepRec {
+        local,
+        mode,
+        ..Default::default()
+    };
+    (StepUniform::new(ctx, &[rec]), rec)
 }
 
 /// A GPU array the tests can read back whatever its element type.

@@ -17,11 +17,13 @@
 //! is three multiply-adds per component plus exact two-sum steps.
 
 use super::common::*;
+use hoopsim::gpu::GpuContext;
 use hoopsim::gpu::buffers::GpuArray;
 use hoopsim::gpu::element::{self, ElementBuffers, ElementKernel};
 use hoopsim::gpu::gather::{self, GatherBuffers, GatherKernel};
 use hoopsim::gpu::integrate::{self, Constraints, IntegrateBuffers, IntegrateKernel, SlotState};
 use hoopsim::gpu::layout::*;
+use hoopsim::gpu::net_data::incidence;
 use hoopsim::gpu::reduce_elements::{self, ReduceElementBuffers, ReduceElementsKernel};
 use hoopsim::gpu::reduce_slots::{self, ReduceSlotBuffers, ReduceSlotsKernel, SlotView, blocks};
 
@@ -99,7 +101,7 @@ fn element_kernel_matches_cpu_twin() {
     let mut rng = Rng::new(7);
     let (params, elems, q, v) = random_elements(&mut rng, 256);
     let n = elems.len();
-    let step = step_uniform(&ctx, 3, MODE_STEP);
+    let (step, rec) = step_uniform(&ctx, 3, MODE_STEP);
     let kernel = ElementKernel::new(&ctx, &step, [true; 4]).unwrap();
     let diss0: Vec<[f32; 2]> = (0..n).map(|i| [i as f32 * 1e-3, 0.0]).collect();
     let b = (
@@ -126,7 +128,7 @@ fn element_kernel_matches_cpu_twin() {
     let kinds = [0, 1, 2, 3].map(|k| (params.kind_begin.0[k], params.kind_end.0[k]));
     let got = run_and_read(
         &ctx,
-        |pass| kernel.dispatch(pass, &group, &step, 0, &kinds, 65535),
+        |pass| kernel.dispatch_kinds(pass, &group, &step, 0, &kinds),
         &[&b.4, &b.5, &b.6],
     );
     let (g_out, g_diss, g_bad): (Vec<ElemOut>, Vec<[f32; 2]>, Vec<u32>) =
@@ -134,11 +136,6 @@ fn element_kernel_matches_cpu_twin() {
     let mut c_out = vec![ElemOut::default(); n];
     let mut c_diss = diss0.clone();
     let mut c_bad = vec![NONE; n];
-    let rec = StepRec {
-        local: 3,
-        mode: MODE_STEP,
-        ..Default::default()
-    };
     element::cpu_twin(
         &params,
         &elems,
@@ -191,23 +188,7 @@ fn gather_kernel_matches_cpu_twin() {
             ..Default::default()
         })
         .collect();
-    let mut inc_start = vec![0u32; n_slots + 1];
-    for s in &elems_slots {
-        for &x in s {
-            inc_start[x as usize + 1] += 1;
-        }
-    }
-    for k in 0..n_slots {
-        inc_start[k + 1] += inc_start[k];
-    }
-    let mut fill = inc_start.clone();
-    let mut inc = vec![0u32; inc_start[n_slots] as usize];
-    for (ie, s) in elems_slots.iter().enumerate() {
-        for (l, &x) in s.iter().enumerate() {
-            inc[fill[x as usize] as usize] = (ie * 4 + l) as u32;
-            fill[x as usize] += 1;
-        }
-    }
+    let (inc_start, inc) = incidence(&elems_slots, n_slots);
     let mut loads = Vec::new();
     let mut slots = Vec::new();
     for s in 0..n_slots {
@@ -241,7 +222,7 @@ fn gather_kernel_matches_cpu_twin() {
         one: 1.0,
         ..Default::default()
     };
-    let step = step_uniform(&ctx, 4, MODE_STEP);
+    let (step, rec) = step_uniform(&ctx, 4, MODE_STEP);
     let kernel = GatherKernel::new(&ctx, &step).unwrap();
     let b = (
         GpuArray::new(&ctx, "params", &[params], true),
@@ -270,17 +251,12 @@ fn gather_kernel_matches_cpu_twin() {
     );
     let got = run_and_read(
         &ctx,
-        |pass| kernel.dispatch(pass, &group, &step, 0, n_slots as u32, 65535),
+        |pass| kernel.dispatch(pass, 0, &group, Some((&step, 0)), n_slots as u32),
         &[&b.7, &b.8],
     );
     let (g_f, g_w): (Vec<f32>, Vec<[f32; 2]>) = (cast(&got[0]), cast(&got[1]));
     let mut c_f = vec![0.0f32; 3 * n_slots];
     let mut c_w = vec![[0.0f32; 2]; n_slots];
-    let rec = StepRec {
-        local: 4,
-        mode: MODE_STEP,
-        ..Default::default()
-    };
     gather::cpu_twin(
         &params, &slots, &inc, &out, &grav, &loads, &v, &mut c_f, &mut c_w, &rec,
     );
@@ -411,6 +387,47 @@ fn integrate_case(rng: &mut Rng, n: usize) -> IntegrateCase {
     }
 }
 
+/// The GPU arrays of an integrate case that the integration and the slot reduction both
+/// bind, with the accelerations `accel`.
+struct CaseArrays {
+    params: GpuArray<Params>,
+    slots: GpuArray<SlotInfo>,
+    pins: GpuArray<PinInfo>,
+    table: GpuArray<PinTarget>,
+    anchors: GpuArray<AnchorInfo>,
+    anchor_tg: GpuArray<AnchorTarget>,
+    q_hi: GpuArray<f32>,
+    q_lo: GpuArray<f32>,
+    v: GpuArray<f32>,
+    accel: GpuArray<f32>,
+}
+
+impl IntegrateCase {
+    fn upload(&self, ctx: &GpuContext, accel: &[f32]) -> CaseArrays {
+        CaseArrays {
+            params: GpuArray::new(ctx, "params", &[self.params], true),
+            slots: GpuArray::new(ctx, "slots", &self.slots, false),
+            pins: GpuArray::new(ctx, "pins", &self.pins, false),
+            table: GpuArray::new(ctx, "table", &self.table, false),
+            anchors: GpuArray::new(ctx, "anchors", &self.anchors, false),
+            anchor_tg: GpuArray::new(ctx, "anchor targets", &self.anchor_tg, false),
+            q_hi: GpuArray::new(ctx, "q hi", &self.q_hi, false),
+            q_lo: GpuArray::new(ctx, "q lo", &self.q_lo, false),
+            v: GpuArray::new(ctx, "v", &self.v, false),
+            accel: GpuArray::new(ctx, "accel", accel, false),
+        }
+    }
+
+    fn constraints(&self) -> Constraints<'_> {
+        Constraints {
+            pins: &self.pins,
+            pin_table: &self.table,
+            anchors: &self.anchors,
+            anchor_tg: &self.anchor_tg,
+        }
+    }
+}
+
 #[test]
 fn integrate_kernel_matches_cpu_twin() {
     let Some(ctx) = gpu_or_skip("integrate_kernel_matches_cpu_twin") else {
@@ -429,24 +446,15 @@ fn integrate_kernel_matches_cpu_twin() {
         (integrate::PHASE_UPDATE, MODE_STEP),
     ];
     for (phase, mode) in cases {
-        let step = step_uniform(&ctx, 1, mode);
+        let (step, rec) = step_uniform(&ctx, 1, mode);
         let kernel = IntegrateKernel::new(&ctx, &step, phase != integrate::PHASE_LUMPED).unwrap();
         let na = c.anchors.len();
         let acc0: Vec<f32> = (0..6 * na)
             .map(|i| if i % 6 < 3 { 1.0 } else { 0.0 })
             .collect();
+        let a = c.upload(&ctx, &accel0);
         let b = (
-            GpuArray::new(&ctx, "params", &[c.params], true),
-            GpuArray::new(&ctx, "slots", &c.slots, false),
-            GpuArray::new(&ctx, "pins", &c.pins, false),
-            GpuArray::new(&ctx, "table", &c.table, false),
-            GpuArray::new(&ctx, "anchors", &c.anchors, false),
-            GpuArray::new(&ctx, "anchor targets", &c.anchor_tg, false),
             GpuArray::new(&ctx, "f", &c.f, false),
-            GpuArray::new(&ctx, "q hi", &c.q_hi, false),
-            GpuArray::new(&ctx, "q lo", &c.q_lo, false),
-            GpuArray::new(&ctx, "v", &c.v, false),
-            GpuArray::new(&ctx, "accel", &accel0, false),
             GpuArray::new(&ctx, "diss", &vec![[0.0f32; 2]; n], false),
             GpuArray::new(&ctx, "anchor acc", &acc0, false),
             GpuArray::new(&ctx, "mv", &mv, false),
@@ -454,46 +462,36 @@ fn integrate_kernel_matches_cpu_twin() {
         let group = kernel.bind(
             &ctx,
             &IntegrateBuffers {
-                params: &b.0,
-                slots: &b.1,
-                pins: &b.2,
-                pin_table: &b.3,
-                anchors: &b.4,
-                anchor_tg: &b.5,
-                f: &b.6,
-                q_hi: &b.7,
-                q_lo: &b.8,
-                v: &b.9,
-                accel: &b.10,
-                diss: &b.11,
-                anchor_acc: &b.12,
-                mv: &b.13,
+                params: &a.params,
+                slots: &a.slots,
+                pins: &a.pins,
+                pin_table: &a.table,
+                anchors: &a.anchors,
+                anchor_tg: &a.anchor_tg,
+                f: &b.0,
+                q_hi: &a.q_hi,
+                q_lo: &a.q_lo,
+                v: &a.v,
+                accel: &a.accel,
+                diss: &b.1,
+                anchor_acc: &b.2,
+                mv: &b.3,
             },
         );
         let got = run_and_read(
             &ctx,
-            |pass| kernel.dispatch(pass, &group, &step, 0, phase, n as u32, 65535),
-            &[&b.7, &b.8, &b.9, &b.10, &b.11, &b.12, &b.6],
+            |pass| kernel.dispatch(pass, phase, &group, Some((&step, 0)), n as u32),
+            &[&a.q_hi, &a.q_lo, &a.v, &a.accel, &b.1, &b.2, &b.0],
         );
         let (mut qh, mut ql, mut v, mut a) =
             (c.q_hi.clone(), c.q_lo.clone(), c.v.clone(), accel0.clone());
         let mut f = c.f.clone();
         let mut diss = vec![[0.0f32; 2]; n];
         let mut acc = acc0.clone();
-        let rec = StepRec {
-            local: 1,
-            mode,
-            ..Default::default()
-        };
         integrate::cpu_twin(
             &c.params,
             &c.slots,
-            &Constraints {
-                pins: &c.pins,
-                pin_table: &c.table,
-                anchors: &c.anchors,
-                anchor_tg: &c.anchor_tg,
-            },
+            &c.constraints(),
             &mut f,
             &mv,
             &mut SlotState {
@@ -560,23 +558,7 @@ fn mass_matvec_and_chebyshev_match_cpu_twins() {
         })
         .collect();
     let n = 2 * (ne as usize + 1);
-    let mut start = vec![0u32; n + 1];
-    for e in &elems {
-        for &x in &e.slots {
-            start[x as usize + 1] += 1;
-        }
-    }
-    for k in 0..n {
-        start[k + 1] += start[k];
-    }
-    let mut fill = start.clone();
-    let mut inc = vec![0u32; start[n] as usize];
-    for (ie, e) in elems.iter().enumerate() {
-        for (l, &x) in e.slots.iter().enumerate() {
-            inc[fill[x as usize] as usize] = (ie * 4 + l) as u32;
-            fill[x as usize] += 1;
-        }
-    }
+    let (start, inc) = incidence(&elems.iter().map(|e| e.slots).collect::<Vec<_>>(), n);
     let slots: Vec<SlotInfo> = (0..n)
         .map(|s| SlotInfo {
             inv_mass: if s == 0 {
@@ -637,7 +619,7 @@ fn mass_matvec_and_chebyshev_match_cpu_twins() {
     );
     let got = run_and_read(
         &ctx,
-        |pass| mk.dispatch(pass, &gm, n as u32, 65535),
+        |pass| mk.dispatch(pass, 0, &gm, None, n as u32),
         &[&bm.5],
     );
     let mut y = vec![0.0f32; 3 * n];
@@ -683,7 +665,7 @@ fn mass_matvec_and_chebyshev_match_cpu_twins() {
         );
         let got = run_and_read(
             &ctx,
-            |pass| ck.dispatch(pass, &gc, &iter, stage, 0, n as u32, 65535),
+            |pass| ck.dispatch(pass, stage, &gc, Some((&iter, 0)), n as u32),
             &[&bc.5, &bc.6, &bc.7],
         );
         let (mut x, mut r, mut d) = (x0.clone(), r0.clone(), d0.clone());
@@ -751,7 +733,7 @@ fn reduction_kernels_match_cpu_twins() {
             }
         })
         .collect();
-    let step = step_uniform(&ctx, 0, MODE_CONSUME);
+    let (step, rec) = step_uniform(&ctx, 0, MODE_CONSUME);
     let kernel = ReduceElementsKernel::new(&ctx, &step).unwrap();
     let b = (
         GpuArray::new(&ctx, "segs", &segs, false),
@@ -779,16 +761,11 @@ fn reduction_kernels_match_cpu_twins() {
     );
     let got = run_and_read(
         &ctx,
-        |pass| kernel.dispatch(pass, &group, &step, 0, segs.len() as u32, 65535),
+        |pass| kernel.dispatch(pass, 0, &group, Some((&step, 0)), segs.len() as u32),
         &[&b.3, &b.4, &b.5],
     );
     let (mut c_diss, mut c_bad) = (diss.clone(), bad.clone());
     let mut c_seg = vec![ElemSegOut::default(); segs.len()];
-    let rec = StepRec {
-        local: 0,
-        mode: MODE_CONSUME,
-        ..Default::default()
-    };
     reduce_elements::cpu_twin(
         &segs,
         &glist,
@@ -826,19 +803,10 @@ fn reduction_kernels_match_cpu_twins() {
     for (mode, consistent) in [(MODE_EVAL, 0), (MODE_EVAL, 1), (MODE_CONSUME, 0)] {
         let mut c = c.clone();
         c.params.consistent = consistent;
-        let step = step_uniform(&ctx, 0, mode);
+        let (step, rec) = step_uniform(&ctx, 0, mode);
         let kernel = ReduceSlotsKernel::new(&ctx, &step).unwrap();
+        let a = c.upload(&ctx, &accel);
         let b = (
-            GpuArray::new(&ctx, "params", &[c.params], true),
-            GpuArray::new(&ctx, "slots", &c.slots, false),
-            GpuArray::new(&ctx, "pins", &c.pins, false),
-            GpuArray::new(&ctx, "table", &c.table, false),
-            GpuArray::new(&ctx, "anchors", &c.anchors, false),
-            GpuArray::new(&ctx, "anchor targets", &c.anchor_tg, false),
-            GpuArray::new(&ctx, "q hi", &c.q_hi, false),
-            GpuArray::new(&ctx, "q lo", &c.q_lo, false),
-            GpuArray::new(&ctx, "v", &c.v, false),
-            GpuArray::new(&ctx, "accel", &accel, false),
             GpuArray::new(&ctx, "grav", &grav, false),
             GpuArray::new(&ctx, "diss", &sd, false),
             GpuArray::new(&ctx, "work", &wk, false),
@@ -853,44 +821,34 @@ fn reduction_kernels_match_cpu_twins() {
         let group = kernel.bind(
             &ctx,
             &ReduceSlotBuffers {
-                params: &b.0,
-                slots: &b.1,
-                pins: &b.2,
-                pin_table: &b.3,
-                anchors: &b.4,
-                anchor_tg: &b.5,
-                q_hi: &b.6,
-                q_lo: &b.7,
-                v: &b.8,
-                accel: &b.9,
-                grav: &b.10,
-                diss: &b.11,
-                work: &b.12,
-                seg_out: &b.13,
-                mvs: &b.14,
+                params: &a.params,
+                slots: &a.slots,
+                pins: &a.pins,
+                pin_table: &a.table,
+                anchors: &a.anchors,
+                anchor_tg: &a.anchor_tg,
+                q_hi: &a.q_hi,
+                q_lo: &a.q_lo,
+                v: &a.v,
+                accel: &a.accel,
+                grav: &b.0,
+                diss: &b.1,
+                work: &b.2,
+                seg_out: &b.3,
+                mvs: &b.4,
             },
         );
         let got = run_and_read(
             &ctx,
-            |pass| kernel.dispatch(pass, &group, &step, 0, n as u32, 65535),
-            &[&b.11, &b.12, &b.13],
+            |pass| kernel.dispatch(pass, 0, &group, Some((&step, 0)), n as u32),
+            &[&b.1, &b.2, &b.3],
         );
         let (mut d, mut w) = (sd.clone(), wk.clone());
         let mut seg = vec![SlotSegOut::default(); blocks(n)];
-        let rec = StepRec {
-            local: 0,
-            mode,
-            ..Default::default()
-        };
         reduce_slots::cpu_twin(
             &c.params,
             &c.slots,
-            &Constraints {
-                pins: &c.pins,
-                pin_table: &c.table,
-                anchors: &c.anchors,
-                anchor_tg: &c.anchor_tg,
-            },
+            &c.constraints(),
             &SlotView {
                 q_hi: &c.q_hi,
                 q_lo: &c.q_lo,
