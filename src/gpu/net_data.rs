@@ -7,6 +7,7 @@
 use super::context::GpuError;
 use super::layout::*;
 use crate::net::element::{StrainMeasure, consistent_mass, lumped_mass};
+pub use crate::net::model::incidence;
 use crate::net::model::{NetModel, PinMode};
 use crate::scenario::MassKind;
 
@@ -224,28 +225,4 @@ impl NetData {
             fixed,
         })
     }
-}
-
-/// The CSR incidence of `n` slots over elements with slots `elem_slots`, exactly as
-/// CpuBackend::new builds it: slot s's entries are `inc[start[s]..start[s + 1]]`, each
-/// `element * 4 + local slot`, in element order (the fixed order of every gather).
-pub fn incidence(elem_slots: &[[u32; 4]], n: usize) -> (Vec<u32>, Vec<u32>) {
-    let mut start = vec![0u32; n + 1];
-    for s in elem_slots {
-        for &x in s {
-            start[x as usize + 1] += 1;
-        }
-    }
-    for k in 0..n {
-        start[k + 1] += start[k];
-    }
-    let mut fill = start.clone();
-    let mut inc = vec![0u32; start[n] as usize];
-    for (ie, s) in elem_slots.iter().enumerate() {
-        for (local, &x) in s.iter().enumerate() {
-            inc[fill[x as usize] as usize] = (ie * 4 + local) as u32;
-            fill[x as usize] += 1;
-        }
-    }
-    (start, inc)
 }

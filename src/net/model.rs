@@ -640,3 +640,28 @@ impl NetModel {
         m
     }
 }
+
+/// The CSR incidence of `n` slots over elements with slots `elem_slots`: slot s's entries
+/// are `inc[start[s]..start[s + 1]]`, each `element * 4 + local slot`, in element order.
+/// That is the fixed order of every gather, on the CPU and the GPU alike, which is why
+/// both build it here.
+pub fn incidence(elem_slots: &[[u32; 4]], n: usize) -> (Vec<u32>, Vec<u32>) {
+    let mut start = vec![0u32; n + 1];
+    for s in elem_slots {
+        for &x in s {
+            start[x as usize + 1] += 1;
+        }
+    }
+    for k in 0..n {
+        start[k + 1] += start[k];
+    }
+    let mut fill = start.clone();
+    let mut inc = vec![0u32; start[n] as usize];
+    for (ie, s) in elem_slots.iter().enumerate() {
+        for (local, &x) in s.iter().enumerate() {
+            inc[fill[x as usize] as usize] = (ie * 4 + local) as u32;
+            fill[x as usize] += 1;
+        }
+    }
+    (start, inc)
+}

@@ -172,23 +172,7 @@ impl<T: Scalar> CpuBackend<T> {
             })
             .collect();
         let n = model.n_slots;
-        let mut counts = vec![0u32; n + 1];
-        for s in &slots {
-            for &x in s {
-                counts[x as usize + 1] += 1;
-            }
-        }
-        for k in 0..n {
-            counts[k + 1] += counts[k];
-        }
-        let mut fill = counts.clone();
-        let mut inc = vec![0u32; counts[n] as usize];
-        for (ie, s) in slots.iter().enumerate() {
-            for (local, &x) in s.iter().enumerate() {
-                inc[fill[x as usize] as usize] = (ie * 4 + local) as u32;
-                fill[x as usize] += 1;
-            }
-        }
+        let (counts, inc) = crate::net::model::incidence(&slots, n);
         let mut lane_params = Vec::new();
         for w in &mut work {
             w.lane_base = lane_params.len();
