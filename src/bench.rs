@@ -154,21 +154,7 @@ pub fn bench_case(
     let batch = (2_000_000 / n.max(1)).clamp(10, 100_000) as u64;
     let mut best: Option<(u64, f64)> = None;
     for _ in 0..args.repeat.max(1) {
-        let mut steps = 0u64;
-        let start = Instant::now();
-        match args.steps {
-            Some(k) => {
-                backend.advance(k).map_err(diverged)?;
-                steps = k;
-            }
-            None => {
-                while start.elapsed().as_secs_f64() < args.seconds {
-                    backend.advance(batch).map_err(diverged)?;
-                    steps += batch;
-                }
-            }
-        }
-        let wall = start.elapsed().as_secs_f64();
+        let (steps, wall) = timed_repetition(backend.as_mut(), args, batch)?;
         if best.is_none_or(|(s, w)| steps as f64 / wall > s as f64 / w) {
             best = Some((steps, wall));
         }
@@ -182,6 +168,31 @@ pub fn bench_case(
         steps,
         wall,
     })
+}
+
+/// One timed repetition: `args.steps` substeps if given, else batches of `batch` until
+/// `args.seconds` have passed. Returns (substeps, wall seconds).
+fn timed_repetition(
+    backend: &mut dyn crate::solver::NetBackend,
+    args: &BenchArgs,
+    batch: u64,
+) -> Result<(u64, f64), HoopError> {
+    let diverged = |d: crate::solver::Divergence| HoopError::Backend(d.reason);
+    let start = Instant::now();
+    let mut steps = 0u64;
+    match args.steps {
+        Some(k) => {
+            backend.advance(k).map_err(diverged)?;
+            steps = k;
+        }
+        None => {
+            while start.elapsed().as_secs_f64() < args.seconds {
+                backend.advance(batch).map_err(diverged)?;
+                steps += batch;
+            }
+        }
+    }
+    Ok((steps, start.elapsed().as_secs_f64()))
 }
 
 /// Measures the GPU backend on one case: the best of `args.repeat` repetitions, with the
@@ -203,21 +214,7 @@ pub fn bench_gpu_case(
     let mut best: Option<(u64, f64, crate::gpu::backend::GpuTiming)> = None;
     for _ in 0..args.repeat.max(1) {
         backend.reset_timing();
-        let mut steps = 0u64;
-        let start = Instant::now();
-        match args.steps {
-            Some(k) => {
-                backend.advance(k).map_err(diverged)?;
-                steps = k;
-            }
-            None => {
-                while start.elapsed().as_secs_f64() < args.seconds {
-                    backend.advance(batch).map_err(diverged)?;
-                    steps += batch;
-                }
-            }
-        }
-        let wall = start.elapsed().as_secs_f64();
+        let (steps, wall) = timed_repetition(&mut backend, args, batch)?;
         if best.is_none_or(|(s, w, _)| steps as f64 / wall > s as f64 / w) {
             best = Some((steps, wall, backend.timing()));
         }

@@ -429,26 +429,22 @@ pub fn fold_state(
             ))
         })?;
         let (q, v) = fb.state();
-        return Ok(SimState {
-            scenario_hash: hash,
-            dt: prep.dt,
-            version: env!("CARGO_PKG_VERSION").to_string(),
-            time: 0.0,
-            net_steps: 0,
-            q,
-            v,
-            net_accumulators: (0.0, 0.0),
-            energy_reference: f64::NAN,
-            truss: Some(TrussSnapshot {
-                state: folded,
-                motor_started: None,
-                energy: Default::default(),
-                macro_steps: 0,
-            }),
-        });
+        return Ok(start_state(prep, hash, q, v, folded));
     };
     let (q, v) = (prep.model.q0.clone(), vec![[0.0; 3]; prep.model.n_slots]);
-    Ok(SimState {
+    Ok(start_state(prep, hash, q, v, truss))
+}
+
+/// The state a deployment starts from (time 0, nothing accumulated): the net's (q, v) and
+/// the truss at rest in `truss`.
+fn start_state(
+    prep: &Prepared,
+    hash: u64,
+    q: Vec<[f64; 3]>,
+    v: Vec<[f64; 3]>,
+    truss: crate::truss::dynamics::TrussState,
+) -> SimState {
+    SimState {
         scenario_hash: hash,
         dt: prep.dt,
         version: env!("CARGO_PKG_VERSION").to_string(),
@@ -464,5 +460,5 @@ pub fn fold_state(
             energy: Default::default(),
             macro_steps: 0,
         }),
-    })
+    }
 }
