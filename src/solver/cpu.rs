@@ -77,6 +77,9 @@ pub struct CpuBackend<T: Scalar> {
     scratch: Vec<[T; 4]>,
     gravity: Vec<[T; 3]>,
     fixed: Vec<bool>,
+    /// Maximal runs of consecutive free slots: the update loops over these as flat
+    /// component slices, which the compiler vectorizes (a per-slot `fixed` test does not).
+    free_runs: Vec<std::ops::Range<usize>>,
     mass: MassSolver<T>,
     dt: f64,
     t: f64,
@@ -223,6 +226,7 @@ impl<T: Scalar> CpuBackend<T> {
             lane_params,
             work,
             out,
+            free_runs: free_runs(&fixed),
             fixed,
             mass,
             dt,
@@ -429,14 +433,13 @@ impl<T: Scalar> CpuBackend<T> {
         self.dissipated += diss * dt;
         self.work_loads += power_loads * dt;
         let (dt_t, alpha_t) = (T::splat(dt), T::splat(alpha));
-        for s in 0..self.q.len() {
-            if self.fixed[s] {
-                continue;
-            }
-            let (a, v, q) = (self.a[s], &mut self.v[s], &mut self.q[s]);
-            for c in 0..3 {
-                v[c] += dt_t * (a[c] - alpha_t * v[c]);
-                q[c] += dt_t * v[c];
+        for run in &self.free_runs {
+            let a = self.a[run.clone()].as_flattened();
+            let v = self.v[run.clone()].as_flattened_mut();
+            let q = self.q[run.clone()].as_flattened_mut();
+            for ((q, v), a) in q.iter_mut().zip(v.iter_mut()).zip(a) {
+                *v += dt_t * (*a - alpha_t * *v);
+                *q += dt_t * *v;
             }
         }
         self.t = (self.steps + 1) as f64 * dt;
@@ -480,6 +483,24 @@ impl<T: Scalar> CpuBackend<T> {
         }
         ke
     }
+}
+
+/// The maximal runs of consecutive slots with `fixed[s] == false`, in order.
+fn free_runs(fixed: &[bool]) -> Vec<std::ops::Range<usize>> {
+    let mut runs = Vec::new();
+    let mut s = 0;
+    while s < fixed.len() {
+        if fixed[s] {
+            s += 1;
+            continue;
+        }
+        let start = s;
+        while s < fixed.len() && !fixed[s] {
+            s += 1;
+        }
+        runs.push(start..s);
+    }
+    runs
 }
 
 /// Evaluates one work item in SIMD lanes (partial tail lanes repeat the first element).
