@@ -6,13 +6,14 @@
 //! 1.5 times the CPU-f32 distance (or 1%); the raw peak over the whole run (spikes and
 //! lock transients) within 5% (or 1.5 times the CPU-f32 distance). GPU and CPU-f32 are
 //! not compared with each other: both are f32-sized perturbations of the f64 trajectory
-//! and drift apart like any two such (measured 1.2% on the front net's average peak).
+//! and drift apart like any two such (measured 0.7-1.2% on the front net's average peak
+//! over two builds whose f64 nets differ by rounding).
 //!
-//! Measured here: lock times 0.117 s (2.4%) from f64 at most, where the CPU in f32 is
-//! 0.107 s off; peak mean tensions of the ties and boundary (reached in the folded state)
-//! within 3e-6; the front net's whole-run peak, a sharp transient at the locks, 1.8% from
-//! f64 where the CPU in f32 is 0.2% off (a 0.1 s shift of the lock sequence moves the
-//! sampled maximum), so the whole-run bound is 5%, the tight one applies before the locks.
+//! Measured here (one build; the figures move with rounding-level changes): lock times
+//! 0.112 s (2.3%) from f64 at most, where the CPU in f32 is 0.092 s off; the front net's
+//! 0.1 s averaged peak before the first lock 2.5% from f64 (CPU f32 1.8%), its raw
+//! whole-run peak 3.4% (CPU f32 2.8%); ties and boundary (peaks in the folded state)
+//! within 3e-6.
 //!
 //! Why the lock times are that sensitive: in the final phase the ring is closed (the
 //! closure is implicit and stiff) and the latched cells ring in their stops; the last
