@@ -483,7 +483,10 @@ fn the_generated_net_passes_scenario_validation_as_text() {
 /// C - d e_x): z - ((x - a_x)^2 + (y - a_y)^2) / (4 F_f) is one constant over every front
 /// node, corners included; the corners hang the standoff d (R - dx) / (2 F_f) below their
 /// joints (so the rim lies on a tilted plane, touching z_u only at dx = +R); the rear net
-/// is untouched; and d = 0 reproduces the centred net bit for bit.
+/// is untouched; and d = 0 gives the centred paraboloid of the radial formula
+/// z_u - (R^2 - r^2) / (4 F_f), r = hypot(dx, dy), evaluated independently here (to
+/// 1e-12 m: the generator squares dx and dy separately, which differs from hypot^2 by
+/// rounding only), with the corners exactly at their joints.
 #[test]
 fn offset_front_net_is_a_section_of_its_parent_paraboloid() {
     let big_r = 1.9;
@@ -491,14 +494,19 @@ fn offset_front_net_is_a_section_of_its_parent_paraboloid() {
     for (n, m) in [(4, 2), (12, 6)] {
         let (up, lo) = joints(n, big_r, false);
         let mut d = design(m, 1);
-        let centred = generate(&d, &up, &lo).unwrap();
         d.offset = 0.0;
-        let again = generate(&d, &up, &lo).unwrap();
-        for (a, b) in again.nodes.iter().zip(&centred.nodes) {
+        let centred = generate(&d, &up, &lo).unwrap();
+        for a in &centred.anchors {
+            assert_eq!(a.drop, 0.0, "{}", a.node);
+        }
+        for node in centred.nodes.iter().filter(|n| n.name.starts_with("f_")) {
+            let p = node.position;
+            let r = (p[0] - CENTRE[0]).hypot(p[1] - CENTRE[1]);
+            let z = Z_U - (big_r * big_r - r * r) / (4.0 * d.focal_length_front);
             assert!(
-                a.name == b.name && a.position == b.position,
-                "{} changed",
-                a.name
+                (p[2] - z).abs() < 1e-12,
+                "{} at {p:?}, radial z {z}",
+                node.name
             );
         }
         d.offset = d_off;
