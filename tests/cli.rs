@@ -10,3 +10,6 @@ mod check_report;
 mod common;
 #[path = "cli/recording.rs"]
 mod recording;
+#[allow(dead_code)] // each test binary uses a subset
+#[path = "support.rs"]
+mod support;

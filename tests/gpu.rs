@@ -18,3 +18,6 @@ mod end_to_end;
 mod kernels;
 #[path = "gpu/long_horizon.rs"]
 mod long_horizon;
+#[allow(dead_code)] // each test binary uses a subset
+#[path = "support.rs"]
+mod support;

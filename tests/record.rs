@@ -14,3 +14,6 @@ mod plot;
 mod scene;
 #[path = "record/summary.rs"]
 mod summary;
+#[allow(dead_code)] // each test binary uses a subset
+#[path = "support.rs"]
+mod support;

@@ -16,5 +16,8 @@ mod net;
 mod phenomena;
 #[path = "truss/resume.rs"]
 mod resume;
+#[allow(dead_code)] // each test binary uses a subset
+#[path = "support.rs"]
+mod support;
 #[path = "truss/symmetry.rs"]
 mod symmetry;

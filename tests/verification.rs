@@ -16,3 +16,6 @@ mod element_identities;
 mod energy;
 #[path = "verification/refinement.rs"]
 mod refinement;
+#[allow(dead_code)] // each test binary uses a subset
+#[path = "support.rs"]
+mod support;

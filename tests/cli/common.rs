@@ -1,9 +1,7 @@
 //! Helpers shared by the CLI tests: temp files, running the binary, reading its output.
 
 use std::collections::HashMap;
-use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// A path in the system temp dir, unique per process and call, removed on drop.
@@ -36,48 +34,7 @@ impl Drop for TempFile {
     }
 }
 
-/// What one invocation of the binary gave.
-pub struct Run {
-    /// Exit code (None: killed by a signal).
-    pub code: Option<i32>,
-    pub stdout: String,
-    pub stderr: String,
-}
-
-impl Run {
-    /// Exit code, stdout and stderr, for assertion messages.
-    pub fn describe(&self) -> String {
-        format!(
-            "exit code {:?}\n--- stdout ---\n{}\n--- stderr ---\n{}",
-            self.code, self.stdout, self.stderr
-        )
-    }
-}
-
-/// Runs `hoopsim` with `args` from the crate root.
-pub fn hoopsim<I, S>(args: I) -> Run
-where
-    I: IntoIterator<Item = S>,
-    S: AsRef<OsStr>,
-{
-    let out = Command::new(env!("CARGO_BIN_EXE_hoopsim"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("spawn hoopsim");
-    Run {
-        code: out.status.code(),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    }
-}
-
-/// A scenario shipped in `scenarios/`.
-pub fn shipped_scenario(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios")
-        .join(name)
-}
+pub use crate::support::{hoopsim, scenario_path as shipped_scenario};
 
 /// The first token after `label` on the report line that starts with it, e.g.
 /// "total mass          1.5e-1 kg" gives "1.5e-1".

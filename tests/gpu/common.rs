@@ -5,7 +5,6 @@ use hoopsim::gpu::GpuContext;
 use hoopsim::gpu::buffers::{GpuArray, Staging, StepUniform};
 use hoopsim::gpu::layout::StepRec;
 use hoopsim::solver::run::{Overrides, Prepared};
-use std::path::PathBuf;
 
 /// The GPU context, or None after printing "skipped: no GPU adapter". With REQUIRE_GPU=1
 /// a missing adapter panics: CI installs lavapipe and must run these tests.
@@ -22,13 +21,7 @@ pub fn gpu_or_skip(test: &str) -> Option<GpuContext> {
     }
 }
 
-/// Text of a shipped scenario.
-pub fn scenario_text(name: &str) -> String {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios")
-        .join(name);
-    std::fs::read_to_string(p).expect("scenario file")
-}
+pub use crate::support::scenario_text;
 
 /// The scenario text with `[simulation]` options added.
 pub fn with_sim(text: &str, extra: &str) -> String {

@@ -1,8 +1,6 @@
 //! Helpers of the recording tests: temp paths, running the binary, reading MCAP files.
 
-use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// A path in the system temp dir, unique per process and call, removed (file or
@@ -35,55 +33,11 @@ impl Drop for TempPath {
     }
 }
 
-/// What one invocation of the binary gave.
-pub struct Run {
-    pub code: Option<i32>,
-    pub stdout: String,
-    pub stderr: String,
-}
-
-impl Run {
-    pub fn describe(&self) -> String {
-        format!(
-            "exit code {:?}\n--- stdout ---\n{}\n--- stderr ---\n{}",
-            self.code, self.stdout, self.stderr
-        )
-    }
-
-    /// Panics with the output unless the exit code is 0.
-    pub fn ok(self) -> Run {
-        assert_eq!(self.code, Some(0), "{}", self.describe());
-        assert!(!self.stderr.contains("panicked"), "{}", self.describe());
-        self
-    }
-}
-
-/// The `hoopsim` binary built with the tests.
-pub fn binary() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_hoopsim"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
-
-/// Runs `hoopsim` with `args` from the crate root.
-pub fn hoopsim<I, S>(args: I) -> Run
-where
-    I: IntoIterator<Item = S>,
-    S: AsRef<OsStr>,
-{
-    let out = binary().args(args).output().expect("spawn hoopsim");
-    Run {
-        code: out.status.code(),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    }
-}
+pub use crate::support::{Run, binary, hoopsim};
 
 /// A scenario shipped in `scenarios/`.
 pub fn scenario(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios")
-        .join(name)
+    crate::support::scenario_path(name)
         .to_str()
         .expect("utf-8 path")
         .to_string()

@@ -4,15 +4,8 @@ use hoopsim::antenna::build::{drive_model, truss_model};
 use hoopsim::scenario::parse_scenario;
 use hoopsim::truss::drive::DriveModel;
 use hoopsim::truss::dynamics::TrussModel;
-use std::path::PathBuf;
 
-/// Text of a shipped scenario.
-pub fn scenario_text(name: &str) -> String {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios")
-        .join(name);
-    std::fs::read_to_string(p).expect("scenario file")
-}
+pub use crate::support::scenario_text;
 
 /// jiang2020 without its net (the truss alone), with optional text replacements.
 pub fn truss_alone(replacements: &[(&str, &str)]) -> String {

@@ -2,19 +2,8 @@
 //! real backend runs, and measuring frequencies from zero crossings.
 
 use hoopsim::solver::run::{Overrides, Prepared};
-use std::path::PathBuf;
 
-/// Path of a shipped scenario.
-pub fn scenario_path(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios")
-        .join(name)
-}
-
-/// Text of a shipped scenario.
-pub fn scenario_text(name: &str) -> String {
-    std::fs::read_to_string(scenario_path(name)).expect("scenario file")
-}
+pub use crate::support::scenario_text;
 
 /// Prepares scenario text, panicking with the error message on failure.
 pub fn prepare(text: &str) -> Prepared {
