@@ -567,6 +567,30 @@ fn base_scenario_is_valid() {
     assert_eq!(run.code, Some(0), "run: {}", run.describe());
 }
 
+/// What is wrong with a refusal of a bad scenario: anything but exit code 2, a panic,
+/// stderr without `key` or any of `words`, or output on stdout. Empty when it is right.
+fn refusal_faults(r: &crate::support::Run, key: &str, words: &[&str]) -> Vec<String> {
+    let mut wrong = Vec::new();
+    if r.code != Some(2) {
+        wrong.push(format!("exit code {:?}, expected 2", r.code));
+    }
+    if r.stderr.contains("panicked") {
+        wrong.push("panicked".to_string());
+    }
+    if !r.stderr.contains(key) {
+        wrong.push(format!("stderr does not name {key}"));
+    }
+    for w in words {
+        if !r.stderr.contains(w) {
+            wrong.push(format!("stderr lacks {w:?}"));
+        }
+    }
+    if !r.stdout.is_empty() {
+        wrong.push("stdout is not empty".to_string());
+    }
+    wrong
+}
+
 #[test]
 fn broken_scenarios_exit_2_naming_the_key() {
     let cases = cases();
@@ -591,25 +615,7 @@ fn broken_scenarios_exit_2_naming_the_key() {
             .collect();
         for args in [check, run] {
             let r = hoopsim(&args);
-            let key = format!("`{}`", c.key);
-            let mut wrong = Vec::new();
-            if r.code != Some(2) {
-                wrong.push(format!("exit code {:?}, expected 2", r.code));
-            }
-            if r.stderr.contains("panicked") {
-                wrong.push("panicked".to_string());
-            }
-            if !r.stderr.contains(&key) {
-                wrong.push(format!("stderr does not name {key}"));
-            }
-            for w in c.words {
-                if !r.stderr.contains(w) {
-                    wrong.push(format!("stderr lacks {w:?}"));
-                }
-            }
-            if !r.stdout.is_empty() {
-                wrong.push("stdout is not empty".to_string());
-            }
+            let wrong = refusal_faults(&r, &format!("`{}`", c.key), c.words);
             if !wrong.is_empty() {
                 failures.push(format!(
                     "[{}] hoopsim {}: {}\n  stderr: {}",
@@ -945,26 +951,9 @@ fn broken_antenna_scenarios_exit_2_naming_the_key() {
         let file = TempFile::with_text("bad-antenna", text);
         let path = file.path.to_str().expect("utf-8 temp path");
         let r = hoopsim(["check", path]);
-        let key = format!("`{}`", c.key);
-        let mut wrong = Vec::new();
-        if r.code != Some(2) {
-            wrong.push(format!("exit code {:?}, expected 2", r.code));
-        }
-        if r.stderr.contains("panicked") {
-            wrong.push("panicked".to_string());
-        }
         // The key is the error's own key, not one quoted inside another key's message.
-        if !r.stderr.contains(&format!("invalid scenario: {key}")) {
-            wrong.push(format!("stderr does not name {key} as the key"));
-        }
-        for w in c.words {
-            if !r.stderr.contains(w) {
-                wrong.push(format!("stderr lacks {w:?}"));
-            }
-        }
-        if !r.stdout.is_empty() {
-            wrong.push("stdout is not empty".to_string());
-        }
+        let key = format!("invalid scenario: `{}`", c.key);
+        let wrong = refusal_faults(&r, &key, c.words);
         if !wrong.is_empty() {
             failures.push(format!(
                 "[{}] hoopsim check: {}\n  stderr: {}",
