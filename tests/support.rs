@@ -63,3 +63,66 @@ where
         stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
     }
 }
+
+/// Relative difference |a - b| / |b|.
+pub fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs().max(1e-300)
+}
+
+/// Largest component difference of two position (or velocity) lists.
+pub fn max_diff(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+    a.iter()
+        .zip(b)
+        .flat_map(|(x, y)| (0..3).map(move |c| (x[c] - y[c]).abs()))
+        .fold(0.0, f64::max)
+}
+
+/// Node index of a probe by name.
+pub fn probe_node(prep: &hoopsim::solver::run::Prepared, name: &str) -> u32 {
+    prep.model
+        .probes
+        .iter()
+        .find(|p| p.name == name)
+        .expect("probe")
+        .node
+}
+
+/// Runs `backend` to the end of the prepared run, sampling (t, position, velocity) of
+/// `node` every `every` substeps (and at t = 0).
+pub fn sample_node_on(
+    prep: &hoopsim::solver::run::Prepared,
+    backend: &mut dyn hoopsim::solver::NetBackend,
+    node: u32,
+    every: u64,
+) -> Vec<(f64, [f64; 3], [f64; 3])> {
+    let mut out = Vec::new();
+    let (x, v) = backend.slot(node as usize);
+    out.push((0.0, x, v));
+    while backend.steps_taken() < prep.steps {
+        let n = every.min(prep.steps - backend.steps_taken());
+        backend.advance(n).expect("stable run");
+        let (x, v) = backend.slot(node as usize);
+        out.push((backend.time(), x, v));
+    }
+    out
+}
+
+/// Mean period of a signal from its upward zero crossings (after removing the mean),
+/// located by linear interpolation; returns (frequency [Hz], crossings used).
+pub fn frequency_from_crossings(t: &[f64], y: &[f64]) -> (f64, usize) {
+    let mean = y.iter().sum::<f64>() / y.len() as f64;
+    let mut crossings = Vec::new();
+    for k in 1..y.len() {
+        let (a, b) = (y[k - 1] - mean, y[k] - mean);
+        if a < 0.0 && b >= 0.0 {
+            crossings.push(t[k - 1] + (t[k] - t[k - 1]) * (-a) / (b - a));
+        }
+    }
+    assert!(
+        crossings.len() >= 3,
+        "signal does not oscillate ({} crossings)",
+        crossings.len()
+    );
+    let n = crossings.len() - 1;
+    (n as f64 / (crossings[n] - crossings[0]), crossings.len())
+}

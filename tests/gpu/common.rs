@@ -21,7 +21,9 @@ pub fn gpu_or_skip(test: &str) -> Option<GpuContext> {
     }
 }
 
-pub use crate::support::scenario_text;
+pub use crate::support::{
+    frequency_from_crossings, max_diff, probe_node, rel, sample_node_on, scenario_text,
+};
 
 /// The scenario text with `[simulation]` options added.
 pub fn with_sim(text: &str, extra: &str) -> String {

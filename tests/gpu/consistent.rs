@@ -78,13 +78,6 @@ fn check_residual(
     assert!(worst <= 1e-5 * scale, "residual {worst} vs |f| {scale}");
 }
 
-fn max_diff(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
-    a.iter()
-        .zip(b)
-        .flat_map(|(x, y)| (0..3).map(move |c| (x[c] - y[c]).abs()))
-        .fold(0.0, f64::max)
-}
-
 /// The crossed net with the consistent mass, 2000 substeps: GPU (Chebyshev, f32) against
 /// the CPU's exact skyline solve in f32 and f64. The GPU's solve error is <= 1e-5 relative
 /// (above) on the Jacobi-scaled system; the CPU in f32 runs the Cholesky substitutions of

@@ -8,54 +8,8 @@ use hoopsim::gpu::GpuBackend;
 use hoopsim::solver::NetBackend;
 use hoopsim::solver::run::Prepared;
 
-/// Samples (t, x, v) of a node every `every` substeps to the end of the run.
-fn sample(
-    prep: &Prepared,
-    b: &mut dyn NetBackend,
-    node: u32,
-    every: u64,
-) -> Vec<(f64, [f64; 3], [f64; 3])> {
-    let mut out = Vec::new();
-    let (x, v) = b.slot(node as usize);
-    out.push((0.0, x, v));
-    while b.steps_taken() < prep.steps {
-        let n = every.min(prep.steps - b.steps_taken());
-        b.advance(n).expect("stable run");
-        let (x, v) = b.slot(node as usize);
-        out.push((b.time(), x, v));
-    }
-    out
-}
-
 fn gpu(prep: &Prepared) -> GpuBackend {
     GpuBackend::new(&prep.model, prep.dt).expect("GPU backend")
-}
-
-fn probe(prep: &Prepared, name: &str) -> u32 {
-    prep.model
-        .probes
-        .iter()
-        .find(|p| p.name == name)
-        .expect("probe")
-        .node
-}
-
-/// Mean frequency from upward zero crossings (the verification suite's measurement).
-fn frequency(t: &[f64], y: &[f64]) -> f64 {
-    let mean = y.iter().sum::<f64>() / y.len() as f64;
-    let mut c = Vec::new();
-    for k in 1..y.len() {
-        let (a, b) = (y[k - 1] - mean, y[k] - mean);
-        if a < 0.0 && b >= 0.0 {
-            c.push(t[k - 1] + (t[k] - t[k - 1]) * (-a) / (b - a));
-        }
-    }
-    assert!(c.len() >= 3, "no oscillation");
-    (c.len() - 1) as f64 / (c[c.len() - 1] - c[0])
-}
-
-fn rel(a: f64, b: f64) -> f64 {
-    (a - b).abs() / b.abs()
 }
 
 const LUMPED: &str = "mass = \"lumped\"";
@@ -73,10 +27,10 @@ fn taut_string_frequencies_on_gpu() {
             .replace("mode = 1", &format!("mode = {mode}"));
         let prep = prepare(&text);
         let mut b = gpu(&prep);
-        let s = sample(&prep, &mut b, probe(&prep, name), 2);
+        let s = sample_node_on(&prep, &mut b, probe_node(&prep, name), 2);
         let tt: Vec<f64> = s.iter().map(|x| x.0).collect();
         let z: Vec<f64> = s.iter().map(|x| x.1[2]).collect();
-        let f = frequency(&tt, &z);
+        let f = frequency_from_crossings(&tt, &z).0;
         let exact = mode as f64 / (2.0 * l) * (t / mu).sqrt();
         eprintln!(
             "GPU taut string mode {mode}: {f:.5} Hz vs {exact:.5} Hz, rel. error {:.2e}",
@@ -94,10 +48,10 @@ fn axial_bar_frequency_on_gpu() {
     }
     let prep = prepare(&with_sim(&scenario_text("axial_bar.toml"), LUMPED));
     let mut b = gpu(&prep);
-    let s = sample(&prep, &mut b, probe(&prep, "mid"), 1);
+    let s = sample_node_on(&prep, &mut b, probe_node(&prep, "mid"), 1);
     let tt: Vec<f64> = s.iter().map(|x| x.0).collect();
     let x: Vec<f64> = s.iter().map(|x| x.1[0]).collect();
-    let f = frequency(&tt, &x);
+    let f = frequency_from_crossings(&tt, &x).0;
     let exact = 0.5 * (1.0e4f64 / 1.0).sqrt();
     eprintln!(
         "GPU axial bar: {f:.5} Hz vs {exact:.5} Hz, rel. error {:.2e}",
@@ -114,7 +68,7 @@ fn catenary_sag_on_gpu() {
     }
     let prep = prepare(&with_sim(&scenario_text("catenary.toml"), LUMPED));
     let mut b = gpu(&prep);
-    let s = sample(&prep, &mut b, probe(&prep, "mid"), 500);
+    let s = sample_node_on(&prep, &mut b, probe_node(&prep, "mid"), 500);
     let (_, x, v) = *s.last().unwrap();
     let (l, l0, ea, w): (f64, f64, f64, f64) = (10.0, 10.2, 1.0e4, 0.5 * 9.81);
     let vv = w * l0 / 2.0;
@@ -133,7 +87,7 @@ fn catenary_sag_on_gpu() {
         &format!("{LUMPED}\nprecision = \"f32\""),
     ));
     let mut c32 = prep32.cpu_backend().unwrap();
-    let s32 = sample(&prep32, c32.as_mut(), probe(&prep32, "mid"), 500);
+    let s32 = sample_node_on(&prep32, c32.as_mut(), probe_node(&prep32, "mid"), 500);
     let v32 = s32.last().unwrap().2;
     eprintln!(
         "CPU f32 catenary: settled speed {:.1e} m/s",
@@ -156,9 +110,9 @@ fn cantilever_on_gpu() {
     }
     let text = with_sim(&scenario_text("cantilever.toml"), LUMPED);
     let prep = prepare(&text);
-    let node = probe(&prep, "tip");
+    let node = probe_node(&prep, "tip");
     let mut b = gpu(&prep);
-    let s = sample(&prep, &mut b, node, 100);
+    let s = sample_node_on(&prep, &mut b, node, 100);
     let defl = -s.last().unwrap().1[2];
     let exact = 0.01 / 3.0;
     eprintln!(
@@ -171,10 +125,10 @@ fn cantilever_on_gpu() {
         .replace("duration = 5.0", "duration = 36.0");
     let prep = prepare(&undamped);
     let mut b = gpu(&prep);
-    let s = sample(&prep, &mut b, node, 10);
+    let s = sample_node_on(&prep, &mut b, node, 10);
     let tt: Vec<f64> = s.iter().map(|x| x.0).collect();
     let z: Vec<f64> = s.iter().map(|x| x.1[2]).collect();
-    let f = frequency(&tt, &z);
+    let f = frequency_from_crossings(&tt, &z).0;
     let exact = 1.875_104_068_7f64.powi(2) / (2.0 * std::f64::consts::PI);
     eprintln!(
         "GPU cantilever: f1 {f:.6} Hz vs {exact:.6} Hz, rel. error {:.2e}",
@@ -189,13 +143,6 @@ fn crossed_net(precision: &str) -> Prepared {
         &format!("{LUMPED}\nprecision = \"{precision}\""),
     );
     prepare(&text)
-}
-
-fn max_diff(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
-    a.iter()
-        .zip(b)
-        .flat_map(|(x, y)| (0..3).map(move |c| (x[c] - y[c]).abs()))
-        .fold(0.0, f64::max)
 }
 
 /// CPU-f32 and GPU agree over 10^4 substeps of the crossed net (gravity, a point load,

@@ -31,13 +31,6 @@ fn moving_string(precision: &str) -> String {
     )
 }
 
-fn max_diff(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
-    a.iter()
-        .zip(b)
-        .flat_map(|(x, y)| (0..3).map(move |c| (x[c] - y[c]).abs()))
-        .fold(0.0, f64::max)
-}
-
 #[test]
 fn million_substeps_drift_against_f64() {
     if gpu_or_skip("million_substeps_drift_against_f64").is_none() {

@@ -5,7 +5,7 @@ use hoopsim::scenario::parse_scenario;
 use hoopsim::truss::drive::DriveModel;
 use hoopsim::truss::dynamics::TrussModel;
 
-pub use crate::support::scenario_text;
+pub use crate::support::{rel, scenario_text};
 
 /// jiang2020 without its net (the truss alone), with optional text replacements.
 pub fn truss_alone(replacements: &[(&str, &str)]) -> String {
@@ -30,9 +30,4 @@ pub fn models(text: &str) -> (TrussModel, DriveModel) {
         truss_model(s.truss.as_ref().unwrap()),
         drive_model(s.drive.as_ref().unwrap()),
     )
-}
-
-/// Relative difference.
-pub fn rel(a: f64, b: f64) -> f64 {
-    (a - b).abs() / b.abs().max(1e-300)
 }

@@ -1,5 +1,6 @@
 //! Identities of the ANCF cable element (model.md section 3 and 8).
 
+use crate::support::rel;
 use hoopsim::net::element::*;
 use hoopsim::net::real::Real;
 use wide::f64x4;
@@ -237,10 +238,6 @@ fn uniform_stretch_gives_ea_eps() {
         let energy = 0.5 * 1.0e4 * eps_exact * eps_exact * l0;
         assert!(rel(out.energy, energy) < 1e-12);
     }
-}
-
-fn rel(a: f64, b: f64) -> f64 {
-    (a - b).abs() / b.abs()
 }
 
 /// A circular arc of radius R gives kappa = 1/R at every Gauss point, to the Hermite
