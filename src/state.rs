@@ -134,6 +134,29 @@ impl Reader<'_> {
 }
 
 impl SimState {
+    /// The state of a running net backend (its time, step count, slots and energy
+    /// accounts), stamped with this build's version, plus the truss side if any.
+    pub fn of_backend(
+        backend: &dyn crate::solver::NetBackend,
+        scenario_hash: u64,
+        energy_reference: f64,
+        truss: Option<TrussSnapshot>,
+    ) -> SimState {
+        let (q, v) = backend.state();
+        SimState {
+            scenario_hash,
+            dt: backend.dt(),
+            version: env!("CARGO_PKG_VERSION").to_string(),
+            time: backend.time(),
+            net_steps: backend.steps_taken(),
+            q,
+            v,
+            net_accumulators: backend.accumulators(),
+            energy_reference,
+            truss,
+        }
+    }
+
     /// Serialises the state.
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut w = Writer(Vec::new());

@@ -384,24 +384,13 @@ impl Sim for AntennaSim<'_> {
         ]
     }
     fn snapshot(&self, scenario_hash: u64) -> SimState {
-        let (q, v) = self.backend.state();
-        SimState {
-            scenario_hash,
-            dt: self.prep.dt,
-            version: env!("CARGO_PKG_VERSION").to_string(),
-            time: self.backend.time(),
-            net_steps: self.backend.steps_taken(),
-            q,
-            v,
-            net_accumulators: self.backend.accumulators(),
-            energy_reference: self.e0,
-            truss: Some(TrussSnapshot {
-                state: self.run.state.clone(),
-                motor_started: self.run.motor_started,
-                energy: self.run.energy,
-                macro_steps: self.run.macro_steps,
-            }),
-        }
+        let truss = TrussSnapshot {
+            state: self.run.state.clone(),
+            motor_started: self.run.motor_started,
+            energy: self.run.energy,
+            macro_steps: self.run.macro_steps,
+        };
+        SimState::of_backend(&*self.backend, scenario_hash, self.e0, Some(truss))
     }
 }
 

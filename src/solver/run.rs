@@ -896,19 +896,7 @@ impl Sim for NetSim<'_> {
         self.backend.group_stats()
     }
     fn snapshot(&self, scenario_hash: u64) -> crate::state::SimState {
-        let (q, v) = self.backend.state();
-        crate::state::SimState {
-            scenario_hash,
-            dt: self.prep.dt,
-            version: env!("CARGO_PKG_VERSION").to_string(),
-            time: self.backend.time(),
-            net_steps: self.backend.steps_taken(),
-            q,
-            v,
-            net_accumulators: self.backend.accumulators(),
-            energy_reference: self.e0,
-            truss: None,
-        }
+        crate::state::SimState::of_backend(&*self.backend, scenario_hash, self.e0, None)
     }
 }
 
