@@ -203,10 +203,23 @@ pub fn front_surface_z(design: &NetDesign, z_u: f64, rim_radius: f64, dx: f64, d
 /// dx) at dy = 0: the tie length there must stay positive. The difference is a convex
 /// quadratic, least at dx = -d F_r / (F_f + F_r) clamped to the disc.
 pub fn least_net_gap(design: &NetDesign, z_u: f64, z_l: f64, rim_radius: f64) -> (f64, f64) {
-    let (ff, fr) = (design.focal_length_front, design.focal_length_rear);
-    let dx = (-design.offset * fr / (ff + fr)).max(-rim_radius);
-    let gap = front_surface_z(design, z_u, rim_radius, dx, 0.0)
-        - rear_surface_z(design, z_l, rim_radius, dx.abs());
+    least_gap_of(
+        design.focal_length_front,
+        design.focal_length_rear,
+        design.offset,
+        z_u - z_l,
+        rim_radius,
+    )
+}
+
+/// [`least_net_gap`] from the bare numbers (focal lengths, offset, truss height, rim
+/// radius), for the scenario validation, which has no `NetDesign` yet.
+pub fn least_gap_of(ff: f64, fr: f64, offset: f64, height: f64, rim_radius: f64) -> (f64, f64) {
+    let (d, r) = (offset, rim_radius);
+    let dx = (-d * fr / (ff + fr)).max(-r);
+    let gap = height
+        - ((r + d) * (r + d) - (dx + d) * (dx + d)) / (4.0 * ff)
+        - (r * r - dx * dx) / (4.0 * fr);
     (gap, dx)
 }
 

@@ -586,8 +586,18 @@ fn offsets_that_cross_the_nets_are_refused() {
         let mid = 0.5 * (a + b);
         if gap(mid) > 0.0 { a = mid } else { b = mid }
     }
+    // Just below the limit the net exists, and every front node still lies above the rear
+    // node it is tied to (checked on the generated nodes, not through least_net_gap).
     d.offset = a * 0.999;
-    assert!(generate(&d, &up, &lo).is_ok());
+    let net = generate(&d, &up, &lo).unwrap();
+    let pos = position_map(&net);
+    let mut least = f64::INFINITY;
+    for node in net.nodes.iter().filter(|n| n.name.starts_with("f_")) {
+        if let Some(rear) = pos.get(format!("r_{}", &node.name[2..]).as_str()) {
+            least = least.min(node.position[2] - rear[2]);
+        }
+    }
+    assert!(least > 0.0, "front below rear by {least}");
     d.offset = b * 1.001;
     let e = generate(&d, &up, &lo).unwrap_err();
     assert!(e.contains("net.offset") && e.contains("rear net"), "{e}");

@@ -257,12 +257,8 @@ pub fn validate_antenna(s: &Scenario, errors: &mut Vec<ScenarioError>) {
                 let r = l2 / (2.0 * (PI / t.cells as f64).sin());
                 let (sag_f, sag_r) = (r * r / (4.0 * ff), r * r / (4.0 * fr));
                 let d = n.offset;
-                // Offset front net: the least front - rear height over the aperture (a
-                // convex quadratic along x, least at -d F_r / (F_f + F_r) on the disc).
-                let dx = (-d * fr / (ff + fr)).max(-r);
-                let least = l1
-                    - ((r + d) * (r + d) - (dx + d) * (dx + d)) / (4.0 * ff)
-                    - (r * r - dx * dx) / (4.0 * fr);
+                // Offset front net: the least front - rear height over the aperture.
+                let (least, dx) = crate::net::generator::least_gap_of(ff, fr, d, l1, r);
                 if d.is_finite() && d > 0.0 && least <= 0.0 {
                     push(
                         errors,
