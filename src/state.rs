@@ -10,7 +10,7 @@ use std::io::{Read, Write};
 use std::path::Path;
 
 const MAGIC: &[u8; 13] = b"HOOPSIM-STATE";
-const VERSION: u32 = 2;
+const VERSION: u32 = 3;
 
 /// Host-side antenna state at a macro-step boundary.
 #[derive(Clone, Debug, PartialEq)]
@@ -23,6 +23,9 @@ pub struct TrussSnapshot {
     pub energy: TrussEnergy,
     /// Macro steps taken.
     pub macro_steps: u64,
+    /// Generalized force of the net's reactions over the last macro step (the anchor
+    /// predictor's input, `AntennaRun::last_net_force`); empty before the first step.
+    pub last_net_force: Vec<f64>,
 }
 
 /// Everything needed to continue a run exactly.
@@ -200,6 +203,7 @@ impl SimState {
                 w.f(t.energy.work_cable);
                 w.f(t.energy.dissipated);
                 w.u(t.macro_steps);
+                w.list(&t.last_net_force);
             }
         }
         w.0
@@ -255,11 +259,13 @@ impl SimState {
                     dissipated: r.f()?,
                 };
                 let macro_steps = r.u()?;
+                let last_net_force = r.list()?;
                 Some(TrussSnapshot {
                     state,
                     motor_started,
                     energy,
                     macro_steps,
+                    last_net_force,
                 })
             }
             k => return Err(format!("state file: unknown section tag {k}")),

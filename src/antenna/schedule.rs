@@ -50,6 +50,14 @@ pub struct AntennaRun {
     pub pending_events: Vec<Event>,
     /// Drive output at the last macro step (for recording).
     pub last_drive: DriveOutput,
+    /// Generalized force of the net's (time-averaged) reactions over the last macro step,
+    /// the net's part of the predictor that aims the anchors (see `aim_anchors`).
+    pub last_net_force: Vec<f64>,
+    /// The truss state with its velocities synchronised to the current time, v + H a / 2
+    /// (the mean of the current and the predicted next velocity). Symplectic Euler's
+    /// velocities belong to the half step behind; the kinetic energy of the balance is
+    /// taken at the synchronised velocity, as the net backend does for the net.
+    pub synced: Option<TrussState>,
 }
 
 /// Positions of the anchored joints and their velocities at a configuration.
@@ -62,17 +70,56 @@ pub fn anchor_motion(
     let mut v = Vec::with_capacity(m.anchor_joints.len());
     // A dropped anchor point sits on the vertical rod below its joint; verticals stay
     // parallel to z, so it has the joint's velocity and Jacobian (reactions map unchanged).
+    let n = m.truss.geom.n;
     for (j, drop) in m.anchor_joints.iter().zip(&m.anchor_drops) {
         let (idx, upper) = match *j {
             Joint::Upper(i) => (i, true),
             Joint::Lower(i) => (i, false),
         };
-        let mut at = m.truss.joint_position(c, s, idx, upper);
+        let (mut at, vel) = if idx == 0 {
+            // Vertical 1 is both ends of the open chain (U_0 and U_n): its anchors follow
+            // the midpoint of the two, see `cut_weights`.
+            let (a, b) = (
+                m.truss.joint_position(c, s, 0, upper),
+                m.truss.joint_position(c, s, n, upper),
+            );
+            let (va, vb) = (
+                m.truss.joint_velocity(c, s, 0),
+                m.truss.joint_velocity(c, s, n),
+            );
+            (
+                [0, 1, 2].map(|i| 0.5 * (a[i] + b[i])),
+                [0, 1, 2].map(|i| 0.5 * (va[i] + vb[i])),
+            )
+        } else {
+            (
+                m.truss.joint_position(c, s, idx, upper),
+                m.truss.joint_velocity(c, s, idx),
+            )
+        };
         at[2] -= drop;
         p.push(at);
-        v.push(m.truss.joint_velocity(c, s, idx));
+        v.push(vel);
     }
     (p, v)
+}
+
+/// The joints (index into the open chain, 0..=n) an anchor on vertical `idx` follows, with
+/// their weights. Vertical 1 is both ends of the open chain, U_0 (the root) and U_n (the
+/// free end the closure penalty pulls back onto it). Hanging its net anchors on U_0 alone
+/// loaded only one side of the cut: the closure then carried half the net's pull at vertical
+/// 1, opened by F / k_c, and broke the mirror symmetry (cell k against cell n + 1 - k) and
+/// the synchrony of a frictionless deployment (theta spread at first lock 12.9 mrad with
+/// the net against 1.7 mrad for the truss alone). Following the midpoint of U_0 and U_n,
+/// with the reaction shared half and half, is the mirror-symmetric choice; it is also
+/// consistent (the midpoint's velocity is the weighted sum of the two joints' Jacobians,
+/// so the reaction's generalized force has the anchor's power).
+pub fn cut_weights(idx: usize, n: usize) -> [(usize, f64); 2] {
+    if idx == 0 {
+        [(0, 0.5), (n, 0.5)]
+    } else {
+        [(idx, 1.0), (idx, 0.0)]
+    }
 }
 
 impl AntennaRun {
@@ -86,6 +133,8 @@ impl AntennaRun {
             energy: TrussEnergy::default(),
             pending_events: Vec::new(),
             last_drive: DriveOutput::default(),
+            last_net_force: Vec::new(),
+            synced: None,
         }
     }
 
@@ -101,8 +150,12 @@ impl AntennaRun {
             let idx = match *j {
                 Joint::Upper(i) | Joint::Lower(i) => i,
             };
-            m.truss
-                .add_point_force(c, idx, [-r[0], -r[1], -r[2]], &mut q);
+            for (joint, w) in cut_weights(idx, m.truss.geom.n) {
+                if w > 0.0 {
+                    m.truss
+                        .add_point_force(c, joint, [-w * r[0], -w * r[1], -w * r[2]], &mut q);
+                }
+            }
         }
         q
     }
@@ -133,10 +186,14 @@ impl AntennaRun {
             .collect();
         self.energy.work_springs += drive.spring_power * self.h;
         self.energy.work_cable += drive.cable_power * self.h;
-        self.energy.dissipated += (drive.spring_dissipation + internal.dissipation) * self.h;
         let was_latched = self.state.latched.clone();
         let t_new = t + self.h;
-        m.truss.step(&c, &mut self.state, &q, self.h, t_new);
+        let (_, stiff_dissipated) = m
+            .truss
+            .step_accounted(&c, &mut self.state, &q, self.h, t_new);
+        self.energy.dissipated +=
+            (drive.spring_dissipation + internal.dissipation - internal.stiff_dissipation) * self.h
+                + stiff_dissipated;
         for k in 0..m.truss.geom.n {
             if self.state.latched[k] && !was_latched[k] {
                 self.pending_events.push(Event {
@@ -155,14 +212,6 @@ impl AntennaRun {
             });
         }
         self.macro_steps += 1;
-        if !m.anchor_joints.is_empty() {
-            // Targets for the next macro step, set now so that a record taken between
-            // macro steps sees the anchors where the joints are (and the net backend can
-            // reuse the force evaluation of that record for its next substep).
-            let c_new = m.truss.geom.configure(&self.state.theta);
-            let (p, v) = anchor_motion(m, &c_new, &self.state);
-            net.set_anchor_motion(&p, &v);
-        }
         if self.motor_started.is_none() && m.drive.should_start(t_new, &self.state) {
             self.motor_started = Some(t_new);
             self.pending_events.push(Event {
@@ -171,14 +220,74 @@ impl AntennaRun {
                 message: "motor started".into(),
             });
         }
+        self.last_net_force = q_net;
+        // Targets for the next macro step, set now so that a record taken between macro
+        // steps sees the anchors where the joints are (and the net backend can reuse the
+        // force evaluation of that record for its next substep).
+        self.aim_anchors(m, net);
         self.last_drive = drive;
         Ok(())
+    }
+
+    /// Sets the net's anchor motion for the next macro step: from where the joints are now
+    /// to where a predictor step of the truss puts them at the end of the step, along the
+    /// chord (constant velocity).
+    ///
+    /// Why a predictor: the net's anchors must travel over the macro step the way the
+    /// truss's joints do, or the anchor springs do work that neither side accounts for.
+    /// Sending the joints' velocity at the step start (the earlier schedule) makes the
+    /// anchors lag the truss by one velocity update: symplectic Euler moves the joints
+    /// by H times the new velocity, so the targets jumped by H (v_new - v_old) at every
+    /// reset, and the springs' energy jumped with them. Under a strong drive that was -15%
+    /// of the work at 10 substeps (-11% at dt/2, first order in H). The predictor is the
+    /// truss step itself with the net's reaction of the previous macro step in place of
+    /// the unknown one, so what is left of the jump is H^2 M^-1 J^T times the change of
+    /// the averaged reaction between two macro steps, second order; the chord also takes
+    /// the joints' curvature out of the anchor path.
+    pub fn aim_anchors(&mut self, m: &AntennaModel, net: &mut dyn NetBackend) {
+        let t = self.time();
+        let c = m.truss.geom.configure(&self.state.theta);
+        let drive = m
+            .drive
+            .evaluate(&m.truss.geom, &c, &self.state, t, self.motor_started);
+        let internal = m.truss.internal_forces(&c, &self.state);
+        let q: Vec<f64> = (0..m.truss.dofs())
+            .map(|k| {
+                drive.q.get(k).copied().unwrap_or(0.0)
+                    + internal.q[k]
+                    + self.last_net_force.get(k).copied().unwrap_or(0.0)
+            })
+            .collect();
+        let mut predicted = self.state.clone();
+        m.truss.step(&c, &mut predicted, &q, self.h, t + self.h);
+        let mut synced = self.state.clone();
+        for (w, wp) in synced.theta_dot.iter_mut().zip(&predicted.theta_dot) {
+            *w = 0.5 * (*w + wp);
+        }
+        for i in 0..3 {
+            synced.base_vel[i] = 0.5 * (synced.base_vel[i] + predicted.base_vel[i]);
+        }
+        self.synced = Some(synced);
+        if m.anchor_joints.is_empty() {
+            return;
+        }
+        let (p, _) = anchor_motion(m, &c, &self.state);
+        let c_end = m.truss.geom.configure(&predicted.theta);
+        let (p_end, _) = anchor_motion(m, &c_end, &predicted);
+        let v: Vec<[f64; 3]> = p
+            .iter()
+            .zip(&p_end)
+            .map(|(a, b)| [0, 1, 2].map(|i| (b[i] - a[i]) / self.h))
+            .collect();
+        net.set_anchor_motion(&p, &v);
     }
 
     /// Stored truss energy: kinetic, closure and lock penalties [J].
     pub fn stored_energy(&self, m: &AntennaModel) -> (f64, f64, f64) {
         let c = m.truss.geom.configure(&self.state.theta);
-        let ke = m.truss.kinetic_energy(&c, &self.state);
+        let ke = m
+            .truss
+            .kinetic_energy(&c, self.synced.as_ref().unwrap_or(&self.state));
         let i = m.truss.internal_forces(&c, &self.state);
         (ke, i.closure_energy, i.lock_energy)
     }

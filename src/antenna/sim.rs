@@ -67,7 +67,7 @@ impl<'a> AntennaSim<'a> {
             .filter(|s| {
                 s.scenario_hash == hash
                     && s.dt == prep.dt
-                    && s.version == env!("CARGO_PKG_VERSION")
+                    && s.version == super::fold::cache_version()
                     && s.q.len() == prep.model.n_slots
                     && s.time == 0.0
             });
@@ -90,16 +90,13 @@ impl<'a> AntennaSim<'a> {
             .ok_or_else(|| HoopError::Backend("state file has no truss section".into()))?;
         backend.set_state(&start.q, &start.v, start.time, start.net_steps);
         backend.set_accumulators(start.net_accumulators.0, start.net_accumulators.1);
-        if !model.anchor_joints.is_empty() {
-            // Anchor targets at the current joints, so the energy below is the real one.
-            let c = model.truss.geom.configure(&snap.state.theta);
-            let (p, v) = super::schedule::anchor_motion(model, &c, &snap.state);
-            backend.set_anchor_motion(&p, &v);
-        }
         let mut run = AntennaRun::new(snap.state, h);
         run.motor_started = snap.motor_started;
         run.energy = snap.energy;
         run.macro_steps = snap.macro_steps;
+        run.last_net_force = snap.last_net_force;
+        // Anchor targets at the current joints, so the energy below is the real one.
+        run.aim_anchors(model, backend);
         let mut sim = AntennaSim {
             prep,
             model,
@@ -115,6 +112,16 @@ impl<'a> AntennaSim<'a> {
             start.energy_reference
         };
         Ok(sim)
+    }
+
+    /// The host side of the run (truss state, motor start, truss energy flows).
+    pub fn truss_run(&self) -> &AntennaRun {
+        &self.run
+    }
+
+    /// The net backend the deployment runs on.
+    pub fn net(&self) -> &dyn NetBackend {
+        &*self.backend
     }
 
     /// (stored energy, input work, dissipated, scale) of the whole antenna [J].
@@ -389,6 +396,7 @@ impl Sim for AntennaSim<'_> {
             motor_started: self.run.motor_started,
             energy: self.run.energy,
             macro_steps: self.run.macro_steps,
+            last_net_force: self.run.last_net_force.clone(),
         };
         SimState::of_backend(&*self.backend, scenario_hash, self.e0, Some(truss))
     }
@@ -436,7 +444,7 @@ fn start_state(
     SimState {
         scenario_hash: hash,
         dt: prep.dt,
-        version: env!("CARGO_PKG_VERSION").to_string(),
+        version: super::fold::cache_version(),
         time: 0.0,
         net_steps: 0,
         q,
@@ -448,6 +456,7 @@ fn start_state(
             motor_started: None,
             energy: Default::default(),
             macro_steps: 0,
+            last_net_force: Vec::new(),
         }),
     }
 }

@@ -22,7 +22,7 @@ fn run(kc: &str) -> (f64, f64, f64, f64) {
     let text = truss_alone(&[
         ("friction_factor = 0.015", "friction_factor = 0.0"),
         (
-            "closure_stiffness = 2.0e4",
+            "closure_stiffness = 2.0e6",
             &format!("closure_stiffness = {kc}"),
         ),
     ]);
@@ -57,11 +57,11 @@ fn run(kc: &str) -> (f64, f64, f64, f64) {
 
 #[test]
 fn frictionless_synchronous_start_keeps_the_symmetries() {
-    let (mirror, spread, gap, t) = run("2.0e4");
+    let (mirror, spread, gap, t) = run("2.0e6");
     let (mirror_10, spread_10, gap_10, _) = run("2.0e10");
     let (mirror_12, spread_12, gap_12, _) = run("2.0e12");
     eprintln!(
-        "k_c 2e4: locked at {t:.3} s, mirror {mirror:.2e} rad, spread {spread:.2e} rad, gap {gap:.2e} m; \
+        "k_c 2e6: locked at {t:.3} s, mirror {mirror:.2e} rad, spread {spread:.2e} rad, gap {gap:.2e} m; \
          k_c 2e10: mirror {mirror_10:.2e}, spread {spread_10:.2e}, gap {gap_10:.2e}; \
          k_c 2e12: mirror {mirror_12:.2e}, spread {spread_12:.2e}, gap {gap_12:.2e}"
     );
