@@ -26,6 +26,8 @@ pub struct TrussSnapshot {
     /// Generalized force of the net's reactions over the last macro step (the anchor
     /// predictor's input, `AntennaRun::last_net_force`); empty before the first step.
     pub last_net_force: Vec<f64>,
+    /// Deployment progress of the stall criterion; none for a fresh start (fold result).
+    pub progress: Option<crate::truss::drive::Progress>,
 }
 
 /// Everything needed to continue a run exactly.
@@ -204,6 +206,10 @@ impl SimState {
                 w.f(t.energy.dissipated);
                 w.u(t.macro_steps);
                 w.list(&t.last_net_force);
+                match t.progress {
+                    Some(p) => w.list(&[p.max_mean_angle, p.time]),
+                    None => w.list(&[]),
+                }
             }
         }
         w.0
@@ -260,12 +266,21 @@ impl SimState {
                 };
                 let macro_steps = r.u()?;
                 let last_net_force = r.list()?;
+                let progress = match r.list()?.as_slice() {
+                    [] => None,
+                    [a, t] => Some(crate::truss::drive::Progress {
+                        max_mean_angle: *a,
+                        time: *t,
+                    }),
+                    _ => return Err("state file: bad progress record".into()),
+                };
                 Some(TrussSnapshot {
                     state,
                     motor_started,
                     energy,
                     macro_steps,
                     last_net_force,
+                    progress,
                 })
             }
             k => return Err(format!("state file: unknown section tag {k}")),

@@ -86,6 +86,7 @@ pub fn drive_model(d: &DriveSpec) -> DriveModel {
         motor_start_time: d.motor_start_time,
         stall_speed: d.stall_speed,
         stall_after: d.stall_after,
+        stall_hold: d.stall_hold,
         pulley_radius: d.pulley_radius,
         friction: d.friction_factor * d.bearing_diameter,
     }

@@ -7,7 +7,7 @@
 use super::build::AntennaModel;
 use crate::net::generator::Joint;
 use crate::solver::{Divergence, NetBackend};
-use crate::truss::drive::DriveOutput;
+use crate::truss::drive::{DriveOutput, Progress};
 use crate::truss::dynamics::TrussState;
 use crate::truss::kinematics::Configuration;
 
@@ -58,6 +58,8 @@ pub struct AntennaRun {
     /// velocities belong to the half step behind; the kinetic energy of the balance is
     /// taken at the synchronised velocity, as the net backend does for the net.
     pub synced: Option<TrussState>,
+    /// Deployment progress, for the stall criterion of the motor start.
+    pub progress: Progress,
 }
 
 /// Positions of the anchored joints and their velocities at a configuration.
@@ -126,6 +128,7 @@ impl AntennaRun {
     /// A run starting from `state` at time 0 with macro step h.
     pub fn new(state: TrussState, h: f64) -> AntennaRun {
         AntennaRun {
+            progress: Progress::start(&state, 0.0),
             state,
             motor_started: None,
             macro_steps: 0,
@@ -212,7 +215,9 @@ impl AntennaRun {
             });
         }
         self.macro_steps += 1;
-        if self.motor_started.is_none() && m.drive.should_start(t_new, &self.state) {
+        self.progress
+            .update(&self.state, t_new, m.drive.stall_speed);
+        if self.motor_started.is_none() && m.drive.should_start(t_new, &self.progress) {
             self.motor_started = Some(t_new);
             self.pending_events.push(Event {
                 time: t_new,

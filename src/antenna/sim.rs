@@ -95,6 +95,9 @@ impl<'a> AntennaSim<'a> {
         run.energy = snap.energy;
         run.macro_steps = snap.macro_steps;
         run.last_net_force = snap.last_net_force;
+        if let Some(p) = snap.progress {
+            run.progress = p;
+        }
         // Anchor targets at the current joints, so the energy below is the real one.
         run.aim_anchors(model, backend);
         let mut sim = AntennaSim {
@@ -397,6 +400,7 @@ impl Sim for AntennaSim<'_> {
             energy: self.run.energy,
             macro_steps: self.run.macro_steps,
             last_net_force: self.run.last_net_force.clone(),
+            progress: Some(self.run.progress),
         };
         SimState::of_backend(&*self.backend, scenario_hash, self.e0, Some(truss))
     }
@@ -457,6 +461,7 @@ fn start_state(
             energy: Default::default(),
             macro_steps: 0,
             last_net_force: Vec::new(),
+            progress: None,
         }),
     }
 }

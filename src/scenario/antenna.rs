@@ -114,13 +114,17 @@ pub struct DriveSpec {
     pub motor: MotorSpec,
     /// Motor start time [s]; without it the motor starts when the spring phase stalls.
     pub motor_start_time: Option<f64>,
-    /// Stall criterion: max |theta-dot| below this [rad/s] (after every cell passed
-    /// spring_end or after `stall_after` seconds).
+    /// Stall criterion: progress slower than this mean rate does not count [rad/s].
     #[serde(default = "default_stall_speed")]
     pub stall_speed: f64,
     /// Earliest time the stall criterion is checked [s].
     #[serde(default = "default_stall_after")]
     pub stall_after: f64,
+    /// Persistence of the stall criterion [s]: the motor starts once the ring has made no
+    /// progress (a new maximum of the mean cell angle at a mean rate >= `stall_speed`) for
+    /// this long, so a turning point is not a stall.
+    #[serde(default = "default_stall_hold")]
+    pub stall_hold: f64,
     /// Pulley radius R [m].
     pub pulley_radius: f64,
     /// Bearing friction factor u (Palmgren) [-].
@@ -134,6 +138,9 @@ fn default_stall_speed() -> f64 {
 }
 fn default_stall_after() -> f64 {
     0.1
+}
+fn default_stall_hold() -> f64 {
+    0.2
 }
 
 /// `[net]`: the front and rear nets, ties and boundary cables (model.md section 3, 6).

@@ -178,6 +178,7 @@ pub fn validate_antenna(s: &Scenario, errors: &mut Vec<ScenarioError>) {
         }
         positive(errors, "drive.stall_speed", d.stall_speed);
         non_negative(errors, "drive.stall_after", d.stall_after);
+        non_negative(errors, "drive.stall_hold", d.stall_hold);
         positive(errors, "drive.pulley_radius", d.pulley_radius);
         non_negative(errors, "drive.friction_factor", d.friction_factor);
         non_negative(errors, "drive.bearing_diameter", d.bearing_diameter);

@@ -32,10 +32,44 @@ pub struct DriveModel {
     pub stall_speed: f64,
     /// Earliest stall check [s].
     pub stall_after: f64,
+    /// Persistence of the stall criterion [s].
+    pub stall_hold: f64,
     /// Pulley radius R [m].
     pub pulley_radius: f64,
     /// Bearing friction coefficient f = u d [m].
     pub friction: f64,
+}
+
+/// Deployment progress for the stall criterion: the largest mean cell angle reached and
+/// the last time a new maximum was reached at a mean rate of at least `stall_speed`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Progress {
+    /// Largest mean cell angle so far [rad].
+    pub max_mean_angle: f64,
+    /// Last time of progress [s].
+    pub time: f64,
+}
+
+impl Progress {
+    /// Progress at the start of a run from `s` at time t.
+    pub fn start(s: &TrussState, t: f64) -> Progress {
+        Progress {
+            max_mean_angle: s.theta.iter().sum::<f64>() / s.theta.len().max(1) as f64,
+            time: t,
+        }
+    }
+
+    /// Updates with the state `s` at time t.
+    pub fn update(&mut self, s: &TrussState, t: f64, stall_speed: f64) {
+        let n = s.theta.len().max(1) as f64;
+        let mean = s.theta.iter().sum::<f64>() / n;
+        if mean > self.max_mean_angle {
+            self.max_mean_angle = mean;
+            if s.theta_dot.iter().sum::<f64>() / n >= stall_speed {
+                self.time = t;
+            }
+        }
+    }
 }
 
 /// What the drive does at one instant.
@@ -106,11 +140,21 @@ impl DriveModel {
         }
     }
 
-    /// Whether the motor should start now (fixed time, or the spring phase has stalled).
-    pub fn should_start(&self, t: f64, s: &TrussState) -> bool {
+    /// Whether the motor should start at time t (fixed time, or the spring phase has
+    /// stalled), given the deployment progress `p` recorded so far.
+    ///
+    /// Stalled means: the ring has made no progress for `stall_hold` seconds, progress being
+    /// a new maximum of the mean cell angle reached while the mean rate is at least
+    /// `stall_speed` (creeping slower than that does not count). The earlier criterion,
+    /// every |theta-dot| below `stall_speed` at one macro step, also held at a turning
+    /// point, where a taut net stops the ring and pulls it back; whether a macro step fell
+    /// into that short window depended on dt (at dt/2 the motor started at the turning
+    /// point and the ring jammed). The progress time is where a smooth function of the state
+    /// crosses a threshold, so the start time moves by O(H) with the step.
+    pub fn should_start(&self, t: f64, p: &Progress) -> bool {
         match self.motor_start_time {
             Some(t0) => t >= t0,
-            None => t >= self.stall_after && s.theta_dot.iter().all(|w| w.abs() < self.stall_speed),
+            None => t >= self.stall_after && t - p.time >= self.stall_hold,
         }
     }
 
