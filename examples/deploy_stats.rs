@@ -107,6 +107,11 @@ fn report(h: &History) {
         h.max_abs_residual,
         h.scale
     );
+    println!(
+        "stops numerical  {:.4e} J ({:.3}% of the work)",
+        h.stops_numerical,
+        100.0 * h.stops_numerical / h.work
+    );
 }
 
 fn fold_check(prep: &Prepared) {

@@ -204,6 +204,7 @@ impl SimState {
                 w.f(t.energy.work_springs);
                 w.f(t.energy.work_cable);
                 w.f(t.energy.dissipated);
+                w.f(t.energy.stops_numerical);
                 w.u(t.macro_steps);
                 w.list(&t.last_net_force);
                 match t.progress {
@@ -263,6 +264,7 @@ impl SimState {
                     work_springs: r.f()?,
                     work_cable: r.f()?,
                     dissipated: r.f()?,
+                    stops_numerical: r.f()?,
                 };
                 let macro_steps = r.u()?;
                 let last_net_force = r.list()?;

@@ -41,6 +41,8 @@ pub struct History {
     pub max_abs_residual: f64,
     /// Work done on the antenna (springs, motor cable, loads) at the end [J].
     pub work: f64,
+    /// Numerical dissipation of the implicit closure and lock stops (part of D) [J].
+    pub stops_numerical: f64,
     /// Energy scale max(|E|, |W|, |D|) at the end [J].
     pub scale: f64,
     /// Macro step [s].
@@ -135,7 +137,7 @@ pub fn deploy_history(
         });
         if let Some(extra) = stop_after_last_lock {
             let locks = &sim.truss_run().state.lock_time;
-            if let Some(last) = locks.iter().map(|t| *t).collect::<Option<Vec<f64>>>() {
+            if let Some(last) = locks.iter().copied().collect::<Option<Vec<f64>>>() {
                 let last = last.into_iter().fold(0.0, f64::max);
                 if sim.time() >= last + extra {
                     break;
@@ -156,6 +158,7 @@ pub fn deploy_history(
         residuals,
         max_abs_residual: max_abs_residual.max(residual.abs()),
         work,
+        stops_numerical: run.energy.stops_numerical,
         scale,
         h: run.h,
     })

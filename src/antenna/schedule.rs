@@ -18,8 +18,13 @@ pub struct TrussEnergy {
     pub work_springs: f64,
     /// Work of the drive cable on the truss.
     pub work_cable: f64,
-    /// Dissipated by spring, closure and lock damping.
+    /// Dissipated by spring, closure and lock damping, and by the implicit integration of
+    /// the closure and the lock stops (that share also in `stops_numerical`).
     pub dissipated: f64,
+    /// The part of `dissipated` that is the numerical dissipation of the implicitly
+    /// integrated closure and lock stops (their work short of their stored-energy change,
+    /// less their physical damping).
+    pub stops_numerical: f64,
 }
 
 /// A discrete event of the deployment.
@@ -53,11 +58,6 @@ pub struct AntennaRun {
     /// Generalized force of the net's (time-averaged) reactions over the last macro step,
     /// the net's part of the predictor that aims the anchors (see `aim_anchors`).
     pub last_net_force: Vec<f64>,
-    /// The truss state with its velocities synchronised to the current time, v + H a / 2
-    /// (the mean of the current and the predicted next velocity). Symplectic Euler's
-    /// velocities belong to the half step behind; the kinetic energy of the balance is
-    /// taken at the synchronised velocity, as the net backend does for the net.
-    pub synced: Option<TrussState>,
     /// Deployment progress, for the stall criterion of the motor start.
     pub progress: Progress,
 }
@@ -137,7 +137,6 @@ impl AntennaRun {
             pending_events: Vec::new(),
             last_drive: DriveOutput::default(),
             last_net_force: Vec::new(),
-            synced: None,
         }
     }
 
@@ -187,16 +186,24 @@ impl AntennaRun {
         let q: Vec<f64> = (0..m.truss.dofs())
             .map(|k| drive.q.get(k).copied().unwrap_or(0.0) + internal.q[k] + q_net[k])
             .collect();
-        self.energy.work_springs += drive.spring_power * self.h;
-        self.energy.work_cable += drive.cable_power * self.h;
         let was_latched = self.state.latched.clone();
         let t_new = t + self.h;
-        let (_, stiff_dissipated) = m
-            .truss
-            .step_accounted(&c, &mut self.state, &q, self.h, t_new);
-        self.energy.dissipated +=
-            (drive.spring_dissipation + internal.dissipation - internal.stiff_dissipation) * self.h
-                + stiff_dissipated;
+        let v0 = m.truss.generalized_velocity(&self.state);
+        let engaged: Vec<bool> = (0..m.truss.geom.n)
+            .map(|k| self.state.latched[k] || self.state.theta[k] > m.truss.lock_angle)
+            .collect();
+        let mass = m.truss.mass_matrix(&c);
+        let hv = m.truss.velocity_term(&c, &self.state.theta_dot);
+        let acc = m.truss.step(&c, &mut self.state, &q, self.h, t_new);
+        self.account(
+            m,
+            &c,
+            &drive,
+            &internal,
+            &engaged,
+            (&v0, &acc),
+            (&mass, &hv, &q),
+        );
         for k in 0..m.truss.geom.n {
             if self.state.latched[k] && !was_latched[k] {
                 self.pending_events.push(Event {
@@ -234,6 +241,68 @@ impl AntennaRun {
         Ok(())
     }
 
+    /// Energy bookkeeping of one truss step from velocity v0 with accelerations `acc`
+    /// (state already advanced): every force's work is taken over the step's mean
+    /// velocity v = (v0 + v1) / 2, the pairing under which symplectic Euler's kinetic
+    /// energy change is exactly h F . v for a constant mass matrix. The closure and the
+    /// engaged locks are integrated implicitly: their applied force is recovered from the
+    /// step (M a + h_v minus the explicit forces), and what its work falls short of their
+    /// stored-energy change is counted as dissipated (physical damping plus the implicit
+    /// spring's numerical dissipation, which a lock impact under a strong drive makes
+    /// large). Pairing the explicit works with the start velocity instead (the earlier
+    /// bookkeeping) left -6.5% of the work unaccounted on the calibrated scenario, all of
+    /// it at the lock impacts, where v changes most within a step.
+    #[allow(clippy::too_many_arguments)]
+    fn account(
+        &mut self,
+        m: &AntennaModel,
+        c: &Configuration,
+        drive: &DriveOutput,
+        internal: &crate::truss::dynamics::InternalForces,
+        engaged: &[bool],
+        (v0, acc): (&[f64], &[f64]),
+        (mass, hv, q): (&nalgebra::DMatrix<f64>, &[f64], &[f64]),
+    ) {
+        let h = self.h;
+        let n = m.truss.geom.n;
+        let dofs = m.truss.dofs();
+        let vbar: Vec<f64> = (0..dofs).map(|k| v0[k] + 0.5 * h * acc[k]).collect();
+        let dot = |f: &[f64]| -> f64 { f.iter().zip(&vbar).map(|(a, b)| a * b).sum() };
+        self.energy.work_springs += h * dot(&drive.elastic_q);
+        self.energy.work_cable += h * dot(&drive.cable_q);
+        let hinge: Vec<f64> = (0..n).map(|k| -m.truss.joint_damping * v0[k]).collect();
+        self.energy.dissipated -= h * (dot(&drive.damping_q) + dot(&hinge));
+        // The stiff force applied: M a + h_v is the total, minus every other force.
+        let applied = mass * nalgebra::DVector::from_column_slice(acc);
+        let stiff: Vec<f64> = (0..dofs)
+            .map(|k| {
+                let hinge_k = if k < n { hinge[k] } else { 0.0 };
+                applied[k] + hv[k] - (q[k] - internal.q[k] + hinge_k)
+            })
+            .collect();
+        let c_new = m.truss.geom.configure(&self.state.theta);
+        let after = m.truss.internal_forces(&c_new, &self.state);
+        let stored_change = after.closure_energy + after.lock_energy
+            - internal.closure_energy
+            - internal.lock_energy;
+        let stops = -h * dot(&stiff) - stored_change;
+        self.energy.dissipated += stops;
+        // Their physical damping at this pairing: C v1 . v over the step.
+        let v1: Vec<f64> = (0..dofs).map(|k| v0[k] + h * acc[k]).collect();
+        let mut physical = 0.0;
+        for k in 0..n {
+            if engaged[k] {
+                physical += h * m.truss.lock_damping * v1[k] * vbar[k];
+            }
+        }
+        let gap_rate = |v: &[f64]| -> [f64; 3] {
+            [0, 1, 2].map(|i| (0..n).map(|k| c.a[k][i] * v[k]).sum::<f64>())
+        };
+        let (g1, gbar) = (gap_rate(&v1), gap_rate(&vbar));
+        physical += h * m.truss.closure_damping * (0..3).map(|i| g1[i] * gbar[i]).sum::<f64>();
+        self.energy.stops_numerical += stops - physical;
+    }
+
     /// Sets the net's anchor motion for the next macro step: from where the joints are now
     /// to where a predictor step of the truss puts them at the end of the step, along the
     /// chord (constant velocity).
@@ -265,14 +334,6 @@ impl AntennaRun {
             .collect();
         let mut predicted = self.state.clone();
         m.truss.step(&c, &mut predicted, &q, self.h, t + self.h);
-        let mut synced = self.state.clone();
-        for (w, wp) in synced.theta_dot.iter_mut().zip(&predicted.theta_dot) {
-            *w = 0.5 * (*w + wp);
-        }
-        for i in 0..3 {
-            synced.base_vel[i] = 0.5 * (synced.base_vel[i] + predicted.base_vel[i]);
-        }
-        self.synced = Some(synced);
         if m.anchor_joints.is_empty() {
             return;
         }
@@ -290,9 +351,7 @@ impl AntennaRun {
     /// Stored truss energy: kinetic, closure and lock penalties [J].
     pub fn stored_energy(&self, m: &AntennaModel) -> (f64, f64, f64) {
         let c = m.truss.geom.configure(&self.state.theta);
-        let ke = m
-            .truss
-            .kinetic_energy(&c, self.synced.as_ref().unwrap_or(&self.state));
+        let ke = m.truss.kinetic_energy(&c, &self.state);
         let i = m.truss.internal_forces(&c, &self.state);
         (ke, i.closure_energy, i.lock_energy)
     }

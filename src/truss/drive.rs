@@ -93,6 +93,12 @@ pub struct DriveOutput {
     pub spring_dissipation: f64,
     /// Power of the cable tensions on the truss [W].
     pub cable_power: f64,
+    /// Generalized force of the springs' elastic torque per cell [N m].
+    pub elastic_q: Vec<f64>,
+    /// Generalized force of the springs' damping per cell [N m].
+    pub damping_q: Vec<f64>,
+    /// Generalized force of the cable per cell [N m].
+    pub cable_q: Vec<f64>,
 }
 
 fn angle_between(u: [f64; 3], v: [f64; 3]) -> f64 {
@@ -174,6 +180,9 @@ impl DriveModel {
             equivalent_force: vec![0.0; n],
             cable_tension: vec![0.0; n],
             attenuation: vec![1.0; n.saturating_sub(1)],
+            elastic_q: vec![0.0; n],
+            damping_q: vec![0.0; n],
+            cable_q: vec![0.0; n],
             ..Default::default()
         };
         for k in 0..n {
@@ -186,6 +195,8 @@ impl DriveModel {
                 out.equivalent_force[k] =
                     2.0 * tau * g.diagonal_length(th) / (g.l1 * g.l2 * th.sin());
                 out.spring_power += 2.0 * elastic * w;
+                out.elastic_q[k] = 2.0 * elastic;
+                out.damping_q[k] = -2.0 * self.spring_damping * w;
                 out.spring_dissipation += 2.0 * self.spring_damping * w * w;
             }
         }
@@ -201,6 +212,7 @@ impl DriveModel {
             let th = s.theta[k];
             let qk = tension * g.l1 * g.l2 * th.sin() / g.diagonal_length(th);
             out.q[k] += qk;
+            out.cable_q[k] = qk;
             out.cable_power += qk * s.theta_dot[k];
         }
         out

@@ -80,11 +80,9 @@ pub struct InternalForces {
     pub closure_energy: f64,
     /// Lock stop energy [J].
     pub lock_energy: f64,
-    /// Power dissipated by closure, lock and hinge damping at the current velocities [W].
+    /// Power dissipated by closure, lock and hinge damping at the current velocities [W]
+    /// (the run's energy balance accounts the step itself, `AntennaRun::account`).
     pub dissipation: f64,
-    /// The closure's and the engaged locks' share of `dissipation` [W]: these forces are
-    /// integrated implicitly, and `TrussModel::step` reports what they really dissipate.
-    pub stiff_dissipation: f64,
 }
 
 impl TrussModel {
@@ -159,6 +157,15 @@ impl TrussModel {
         h
     }
 
+    /// The generalized velocity [theta-dot, root velocity if floating].
+    pub fn generalized_velocity(&self, s: &TrussState) -> Vec<f64> {
+        s.theta_dot
+            .iter()
+            .copied()
+            .chain(self.floating.then_some(s.base_vel).into_iter().flatten())
+            .collect()
+    }
+
     /// Velocity of joint j (upper or lower, they move together), root velocity included.
     pub fn joint_velocity(&self, c: &Configuration, s: &TrussState, j: usize) -> [f64; 3] {
         let mut v = if self.floating { s.base_vel } else { [0.0; 3] };
@@ -224,8 +231,7 @@ impl TrussModel {
         self.add_point_force(c, 0, f.map(|x| -x), &mut out.q);
         out.closure_energy =
             0.5 * self.closure_stiffness * (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
-        out.stiff_dissipation +=
-            self.closure_damping * (gd[0] * gd[0] + gd[1] * gd[1] + gd[2] * gd[2]);
+        out.dissipation += self.closure_damping * (gd[0] * gd[0] + gd[1] * gd[1] + gd[2] * gd[2]);
         for k in 0..n {
             out.q[k] -= self.joint_damping * s.theta_dot[k];
             out.dissipation += self.joint_damping * s.theta_dot[k] * s.theta_dot[k];
@@ -233,10 +239,9 @@ impl TrussModel {
             if s.latched[k] || over > 0.0 {
                 out.q[k] -= self.lock_stiffness * over + self.lock_damping * s.theta_dot[k];
                 out.lock_energy += 0.5 * self.lock_stiffness * over * over;
-                out.stiff_dissipation += self.lock_damping * s.theta_dot[k] * s.theta_dot[k];
+                out.dissipation += self.lock_damping * s.theta_dot[k] * s.theta_dot[k];
             }
         }
-        out.dissipation += out.stiff_dissipation;
         out
     }
 
@@ -263,27 +268,6 @@ impl TrussModel {
         h: f64,
         t_new: f64,
     ) -> Vec<f64> {
-        self.step_accounted(c, s, q_total, h, t_new).0
-    }
-
-    /// [`TrussModel::step`], also returning the energy the implicitly integrated closure
-    /// and lock stops dissipate over the step [J].
-    ///
-    /// Their force in the step is f = -K (x + h v1) - C v1 (v1 the new velocity), acting
-    /// over the displacement h v1. Against the change of their stored energy
-    /// 1/2 K ((x + h v1)^2 - x^2) that work falls short by (h C + h^2 K / 2) v1^2: the
-    /// physical damping at the new velocity plus the numerical dissipation of the
-    /// implicit spring (backward Euler damps a stiff stop). Counted as dissipated, the
-    /// energy balance closes at lock impacts, where the old explicit estimate
-    /// C v0^2 h missed most of it (-10% of the work under a 300 N drive at 10 substeps).
-    pub fn step_accounted(
-        &self,
-        c: &Configuration,
-        s: &mut TrussState,
-        q_total: &[f64],
-        h: f64,
-        t_new: f64,
-    ) -> (Vec<f64>, f64) {
         let dofs = self.dofs();
         let n = self.geom.n;
         let hv = self.velocity_term(c, &s.theta_dot);
@@ -324,17 +308,6 @@ impl TrussModel {
             y
         };
         let acc = dv / h;
-        let v1 = &v + &acc * h;
-        let mut dissipated = 0.0;
-        for k in 0..n {
-            if s.latched[k] || s.theta[k] > self.lock_angle {
-                dissipated +=
-                    (h * self.lock_damping + 0.5 * h * h * self.lock_stiffness) * v1[k] * v1[k];
-            }
-        }
-        let g1 = &j * &v1;
-        dissipated +=
-            (h * self.closure_damping + 0.5 * h * h * self.closure_stiffness) * g1.norm_squared();
         for k in 0..n {
             s.theta_dot[k] += h * acc[k];
             s.theta[k] += h * s.theta_dot[k];
@@ -349,6 +322,6 @@ impl TrussModel {
                 s.base[i] += h * s.base_vel[i];
             }
         }
-        (acc.iter().copied().collect(), dissipated)
+        acc.iter().copied().collect()
     }
 }
