@@ -206,11 +206,10 @@ pub fn plan(model: &NetModel, diag: &[f64], fixed: &[bool]) -> ChebyshevPlan {
         })
         .collect();
     let mut out = vec![[0.0; 3]; n];
-    let mut scratch = Vec::new();
     let mut mu = 1.0;
     for _ in 0..100 {
         let rhs: Vec<[f64; 3]> = (0..n).map(|s| [xv[s][0] * diag[s], 0.0, 0.0]).collect();
-        solver.solve(&rhs, &mut out, &mut scratch);
+        solver.solve(&rhs, &mut out);
         let (mut num, mut den) = (0.0, 0.0);
         for &s in &free {
             num += out[s][0] * out[s][0] * diag[s];

@@ -11,6 +11,7 @@
 //! envelope is narrow. Lumped (HRZ) mass is a diagonal.
 
 use super::element::{consistent_mass, lumped_mass};
+use super::envelope::Envelope;
 use super::model::NetModel;
 use super::real::Scalar;
 use crate::scenario::MassKind;
@@ -19,21 +20,104 @@ use std::collections::BTreeMap;
 /// Factored mass matrix of the free slots, ready to solve M_ff a = f each step.
 #[derive(Clone, Debug)]
 pub struct MassSolver<T> {
-    kind: MassKind,
-    /// Solve order position -> slot.
-    order: Vec<u32>,
-    /// First column of each envelope row.
-    first: Vec<u32>,
-    /// Start of each row's envelope in `values`.
-    row_start: Vec<usize>,
-    /// Envelope values of L, row by row, diagonal last.
-    values: Vec<T>,
-    /// 1 / L_rr (multiplying is cheaper than dividing in the per-step solve).
-    inv_pivot: Vec<T>,
+    /// Consistent option: the free slots split into independent domains and a separator.
+    split: Option<Split<T>>,
     /// Inverse lumped mass per slot (lumped option).
     inv_diag: Vec<T>,
     /// (free slot, fixed slot, M entry): the coupling block M_fp.
     coupling: Vec<(u32, u32, T)>,
+}
+
+/// Free slots of at least this many (and a separator of at most [`MAX_SEPARATOR`] slots)
+/// split the consistent factor into two domains. The split depends on the model only,
+/// never on the thread count, so every thread count computes the same bits.
+pub const SPLIT_MIN_SLOTS: usize = 1024;
+/// Largest separator kept (its Schur complement is formed densely at setup).
+pub const MAX_SEPARATOR: usize = 1024;
+
+/// The consistent factor in arrow form: ordering the free slots as domain 0, domain 1,
+/// separator, L = [L_0 0 0; 0 L_1 0; B_0 B_1 L_S]. The domains share no mass entry, so
+/// their forward and backward solves are independent and run in parallel; only the
+/// separator (the slots of one side that touch the other) is solved serially, with
+/// L_S the Cholesky factor of the Schur complement M_SS - sum_k B_k B_k^T.
+#[derive(Clone, Debug)]
+pub struct Split<T> {
+    /// Per domain: slots in solve order, factor, coupling rows B_k.
+    pub domains: Vec<Domain<T>>,
+    /// Separator slots in solve order.
+    pub sep_slots: Vec<u32>,
+    /// Factor of the separator's Schur complement.
+    pub sep: Envelope<T>,
+}
+
+/// One domain of the split factor.
+#[derive(Clone, Debug)]
+pub struct Domain<T> {
+    /// Slots in solve order.
+    pub slots: Vec<u32>,
+    /// Factor of the domain block.
+    pub factor: Envelope<T>,
+    /// Row j of B_k (separator slot j) spans local columns `border_first[j]..len`.
+    border_first: Vec<u32>,
+    /// Start of row j in `border`.
+    border_start: Vec<usize>,
+    border: Vec<T>,
+}
+
+impl<T: Scalar> Domain<T> {
+    /// Loads the domain's right-hand side, runs L_k y = b_k and accumulates w = B_k y.
+    pub fn forward(&self, rhs: &[[T; 3]], y: &mut [[T; 4]], w: &mut [[T; 4]]) {
+        let z = T::splat(0.0);
+        for (yk, &s) in y.iter_mut().zip(&self.slots) {
+            let r = rhs[s as usize];
+            *yk = [r[0], r[1], r[2], z];
+        }
+        self.factor.forward(y);
+        for (j, wj) in w.iter_mut().enumerate() {
+            let (c0, start) = (self.border_first[j] as usize, self.border_start[j]);
+            let row = &self.border[start..start + y.len() - c0];
+            let mut acc = [z; 4];
+            for (lv, yk) in row.iter().zip(&y[c0..]) {
+                for c in 0..4 {
+                    acc[c] += *lv * yk[c];
+                }
+            }
+            *wj = acc;
+        }
+    }
+
+    /// Runs L_k^T x_k = y_k - B_k^T x_S in place (x_S: the separator solution).
+    pub fn backward(&self, xs: &[[T; 4]], y: &mut [[T; 4]]) {
+        for (j, xj) in xs.iter().enumerate() {
+            let (c0, start) = (self.border_first[j] as usize, self.border_start[j]);
+            let row = &self.border[start..start + y.len() - c0];
+            for (lv, yk) in row.iter().zip(&mut y[c0..]) {
+                for c in 0..4 {
+                    yk[c] -= *lv * xj[c];
+                }
+            }
+        }
+        self.factor.backward(y);
+    }
+}
+
+impl<T: Scalar> Split<T> {
+    /// Separator solve: y_S = b_S - sum_k w_k (domain order), L_S L_S^T x_S = y_S.
+    pub fn separator(&self, rhs: &[[T; 3]], w: &[&[[T; 4]]], xs: &mut [[T; 4]]) {
+        let z = T::splat(0.0);
+        for (j, (x, &s)) in xs.iter_mut().zip(&self.sep_slots).enumerate() {
+            let r = rhs[s as usize];
+            let mut acc = [r[0], r[1], r[2], z];
+            for wk in w {
+                for c in 0..4 {
+                    acc[c] -= wk[j][c];
+                }
+            }
+            *x = acc;
+        }
+        self.sep.forward(xs);
+        self.sep.backward(xs);
+    }
 }
 
 /// The assembled slot-level mass matrix, lower triangle, as an ordered map (setup only).
@@ -119,12 +203,7 @@ impl<T: Scalar> MassSolver<T> {
                 }
             }
             return MassSolver {
-                kind,
-                order: Vec::new(),
-                first: Vec::new(),
-                row_start: Vec::new(),
-                values: Vec::new(),
-                inv_pivot: Vec::new(),
+                split: None,
                 inv_diag,
                 coupling,
             };
@@ -137,70 +216,35 @@ impl<T: Scalar> MassSolver<T> {
             }
         }
         let order = rcm_order(n, &free, &adj);
-        let mut pos = vec![u32::MAX; n];
-        for (k, &s) in order.iter().enumerate() {
-            pos[s as usize] = k as u32;
-        }
-        let nf = order.len();
-        let mut first: Vec<u32> = (0..nf as u32).collect();
-        for &(i, j) in m.keys() {
-            let (pi, pj) = (pos[i as usize], pos[j as usize]);
-            if pi != u32::MAX && pj != u32::MAX {
-                let (r, c) = if pi > pj { (pi, pj) } else { (pj, pi) };
-                first[r as usize] = first[r as usize].min(c);
-            }
-        }
-        let mut row_start = Vec::with_capacity(nf + 1);
-        let mut total = 0;
-        for r in 0..nf {
-            row_start.push(total);
-            total += r - first[r] as usize + 1;
-        }
-        row_start.push(total);
-        let mut l = vec![0.0f64; total];
-        for (&(i, j), &v) in &m {
-            let (pi, pj) = (pos[i as usize], pos[j as usize]);
-            if pi != u32::MAX && pj != u32::MAX {
-                let (r, c) = if pi > pj { (pi, pj) } else { (pj, pi) };
-                l[row_start[r as usize] + (c - first[r as usize]) as usize] = v;
-            }
-        }
-        // Envelope Cholesky, in f64 whatever T is.
-        for r in 0..nf {
-            let fr = first[r] as usize;
-            for c in fr..=r {
-                let fc = first[c] as usize;
-                let k0 = fr.max(fc);
-                let mut s = l[row_start[r] + c - fr];
-                for k in k0..c {
-                    s -= l[row_start[r] + k - fr] * l[row_start[c] + k - fc];
-                }
-                if c == r {
-                    assert!(s > 0.0, "mass matrix is not positive definite (row {r})");
-                    l[row_start[r] + c - fr] = s.sqrt();
-                } else {
-                    l[row_start[r] + c - fr] = s / l[row_start[c + 1] - 1];
-                }
-            }
-        }
-        let inv_pivot = (0..nf)
-            .map(|r| T::splat(1.0 / l[row_start[r + 1] - 1]))
-            .collect();
         MassSolver {
-            kind,
-            order,
-            first,
-            row_start,
-            values: l.into_iter().map(T::splat).collect(),
-            inv_pivot,
+            split: Some(split_factor(&m, order, &adj)),
             inv_diag: Vec::new(),
             coupling,
         }
     }
 
+    /// The split consistent factor (None for lumped mass).
+    pub fn split(&self) -> Option<&Split<T>> {
+        self.split.as_ref()
+    }
+
+    /// Inverse lumped mass per slot, 0 at fixed slots (empty for consistent mass).
+    pub fn inverse_lumped(&self) -> &[T] {
+        &self.inv_diag
+    }
+
     /// Number of stored factor entries (memory and cost of a solve).
     pub fn factor_len(&self) -> usize {
-        self.values.len().max(self.inv_diag.len())
+        match &self.split {
+            Some(sp) => {
+                sp.sep.stored()
+                    + sp.domains
+                        .iter()
+                        .map(|d| d.factor.stored() + d.border.len())
+                        .sum::<usize>()
+            }
+            None => self.inv_diag.len(),
+        }
     }
 
     /// Subtracts M_fp a_p from the right-hand side of the free slots.
@@ -214,9 +258,10 @@ impl<T: Scalar> MassSolver<T> {
         }
     }
 
-    /// Solves M_ff a_f = rhs_f, writing a_f into `out` (fixed slots untouched).
-    pub fn solve(&self, rhs: &[[T; 3]], out: &mut [[T; 3]], scratch: &mut Vec<[T; 4]>) {
-        if self.kind == MassKind::Lumped {
+    /// Solves M_ff a_f = rhs_f, writing a_f into `out` (fixed slots untouched). The
+    /// serial form of the phases the CPU backend runs in parallel (same bits).
+    pub fn solve(&self, rhs: &[[T; 3]], out: &mut [[T; 3]]) {
+        let Some(sp) = &self.split else {
             for (s, (o, r)) in out.iter_mut().zip(rhs).enumerate() {
                 let inv = self.inv_diag[s];
                 if inv != T::splat(0.0) {
@@ -224,59 +269,28 @@ impl<T: Scalar> MassSolver<T> {
                 }
             }
             return;
+        };
+        let z = [T::splat(0.0); 4];
+        let mut ys: Vec<Vec<[T; 4]>> = sp.domains.iter().map(|d| vec![z; d.slots.len()]).collect();
+        let mut ws: Vec<Vec<[T; 4]>> = sp
+            .domains
+            .iter()
+            .map(|_| vec![z; sp.sep_slots.len()])
+            .collect();
+        let mut xs = vec![z; sp.sep_slots.len()];
+        for (k, d) in sp.domains.iter().enumerate() {
+            d.forward(rhs, &mut ys[k], &mut ws[k]);
         }
-        let nf = self.order.len();
-        scratch.clear();
-        // Padded to four components so the row updates vectorise (the fourth is unused).
-        let z = T::splat(0.0);
-        scratch.extend(self.order.iter().map(|&s| {
-            let r = rhs[s as usize];
-            [r[0], r[1], r[2], z]
-        }));
-        let y = scratch.as_mut_slice();
-        assert!(y.len() == nf && self.first.len() == nf && self.row_start.len() == nf + 1);
-        assert!(self.values.len() == self.row_start[nf] && self.inv_pivot.len() == nf);
-        let (yp, vp) = (y.as_mut_ptr(), self.values.as_ptr());
-        // SAFETY: established in `new` and re-checked above: row r's envelope spans columns
-        // first[r] ..= r (first[r] <= r < nf) and its entries are
-        // values[row_start[r] .. row_start[r+1]] with the diagonal last, so every index
-        // below is in bounds; `y` is only accessed through `yp` inside these loops.
-        // Unchecked indexing removes the per-entry bounds checks of this innermost loop,
-        // which runs twice per slot per substep.
-        unsafe {
-            // Forward: L y = b.
-            for r in 0..nf {
-                let fr = *self.first.get_unchecked(r) as usize;
-                let start = *self.row_start.get_unchecked(r);
-                let mut acc = *yp.add(r);
-                for k in 0..r - fr {
-                    let lv = *vp.add(start + k);
-                    let yk = &*yp.add(fr + k);
-                    for c in 0..4 {
-                        acc[c] -= lv * yk[c];
-                    }
-                }
-                let d = *self.inv_pivot.get_unchecked(r);
-                *yp.add(r) = acc.map(|x| x * d);
-            }
-            // Backward: L^T x = y (column sweeps over the rows of L).
-            for r in (0..nf).rev() {
-                let fr = *self.first.get_unchecked(r) as usize;
-                let start = *self.row_start.get_unchecked(r);
-                let d = *self.inv_pivot.get_unchecked(r);
-                let xr = (*yp.add(r)).map(|x| x * d);
-                *yp.add(r) = xr;
-                for k in 0..r - fr {
-                    let lv = *vp.add(start + k);
-                    let yk = &mut *yp.add(fr + k);
-                    for c in 0..4 {
-                        yk[c] -= lv * xr[c];
-                    }
-                }
-            }
+        let wr: Vec<&[[T; 4]]> = ws.iter().map(|w| w.as_slice()).collect();
+        sp.separator(rhs, &wr, &mut xs);
+        for (j, &s) in sp.sep_slots.iter().enumerate() {
+            out[s as usize] = [xs[j][0], xs[j][1], xs[j][2]];
         }
-        for (k, &s) in self.order.iter().enumerate() {
-            out[s as usize] = [y[k][0], y[k][1], y[k][2]];
+        for (k, d) in sp.domains.iter().enumerate() {
+            d.backward(&xs, &mut ys[k]);
+            for (y, &s) in ys[k].iter().zip(&d.slots) {
+                out[s as usize] = [y[0], y[1], y[2]];
+            }
         }
     }
 
@@ -286,7 +300,136 @@ impl<T: Scalar> MassSolver<T> {
         let mut rhs = vec![[T::splat(0.0); 3]; n_slots];
         rhs[slot as usize] = [T::splat(1.0); 3];
         let mut out = vec![[T::splat(0.0); 3]; n_slots];
-        self.solve(&rhs, &mut out, &mut Vec::new());
+        self.solve(&rhs, &mut out);
         out[slot as usize][0].to_f64()
+    }
+}
+
+/// Splits the free slots (in RCM order) into two domains and a separator and factors the
+/// arrow form; one domain (no separator) when the net is small or the separator large.
+fn split_factor<T: Scalar>(
+    m: &BTreeMap<(u32, u32), f64>,
+    order: Vec<u32>,
+    adj: &[Vec<u32>],
+) -> Split<T> {
+    let nf = order.len();
+    let n = adj.len();
+    // side[s]: 0 or 1 for the domains, 2 for the separator, u8::MAX for fixed slots.
+    let mut side = vec![u8::MAX; n];
+    let cut = nf / 2;
+    for (k, &s) in order.iter().enumerate() {
+        side[s as usize] = (k >= cut) as u8;
+    }
+    // The separator: slots of the second half that touch the first. The second half is
+    // walked in reverse so its separator-adjacent slots come last in its solve order (the
+    // first half's already do): the coupling rows B_k then span a band-wide tail only.
+    let mut sep: Vec<u32> = order[cut..]
+        .iter()
+        .copied()
+        .filter(|&s| adj[s as usize].iter().any(|&w| side[w as usize] == 0))
+        .collect();
+    let split = nf >= SPLIT_MIN_SLOTS && !sep.is_empty() && sep.len() <= MAX_SEPARATOR;
+    let (d0, d1): (Vec<u32>, Vec<u32>) = if split {
+        for &s in &sep {
+            side[s as usize] = 2;
+        }
+        let d1 = order[cut..]
+            .iter()
+            .rev()
+            .copied()
+            .filter(|&s| side[s as usize] == 1)
+            .collect();
+        (order[..cut].to_vec(), d1)
+    } else {
+        sep.clear();
+        (order, Vec::new())
+    };
+    let mut pos = vec![u32::MAX; n];
+    for list in [&d0, &d1, &sep] {
+        for (k, &s) in list.iter().enumerate() {
+            pos[s as usize] = k as u32;
+        }
+    }
+    if !split {
+        side.iter_mut().for_each(|x| {
+            if *x != u8::MAX {
+                *x = 0
+            }
+        });
+    }
+    // Blocks: within-domain entries, domain-separator couplings, separator entries.
+    let mut inner: [Vec<(u32, u32, f64)>; 2] = [Vec::new(), Vec::new()];
+    let mut border: [Vec<Vec<(u32, f64)>>; 2] =
+        [vec![Vec::new(); sep.len()], vec![Vec::new(); sep.len()]];
+    let ns = sep.len();
+    let mut schur = vec![0.0f64; ns * ns];
+    for (&(i, j), &v) in m {
+        let (si, sj) = (side[i as usize], side[j as usize]);
+        if si == u8::MAX || sj == u8::MAX {
+            continue;
+        }
+        let (pi, pj) = (pos[i as usize], pos[j as usize]);
+        match (si, sj) {
+            (2, 2) => {
+                let (r, c) = (pi.max(pj) as usize, pi.min(pj) as usize);
+                schur[r * ns + c] += v;
+            }
+            (2, k) => border[k as usize][pi as usize].push((pj, v)),
+            (k, 2) => border[k as usize][pj as usize].push((pi, v)),
+            (k, l) => {
+                assert!(k == l, "mass entry couples the two domains");
+                inner[k as usize].push((pi.max(pj), pi.min(pj), v));
+            }
+        }
+    }
+    let mut domains = Vec::new();
+    for (k, slots) in [d0, d1].into_iter().enumerate() {
+        if slots.is_empty() {
+            continue;
+        }
+        let (factor, f64_factor) = Envelope::<T>::factor(slots.len(), &inner[k]);
+        let mut rows = Vec::with_capacity(ns);
+        for entries in &border[k] {
+            rows.push(f64_factor.forward_sparse(entries));
+        }
+        // Schur complement: M_SS - B_k B_k^T (lower triangle).
+        for a in 0..ns {
+            for b in 0..=a {
+                let (ca, za) = &rows[a];
+                let (cb, zb) = &rows[b];
+                let c0 = (*ca).max(*cb);
+                let mut dot = 0.0;
+                for c in c0..slots.len() {
+                    dot += za[c - ca] * zb[c - cb];
+                }
+                schur[a * ns + b] -= dot;
+            }
+        }
+        let mut border_first = Vec::with_capacity(ns);
+        let mut border_start = Vec::with_capacity(ns);
+        let mut values = Vec::new();
+        for (c0, z) in rows {
+            border_first.push(c0 as u32);
+            border_start.push(values.len());
+            values.extend(z.iter().map(|&x| T::splat(x)));
+        }
+        domains.push(Domain {
+            slots,
+            factor,
+            border_first,
+            border_start,
+            border: values,
+        });
+    }
+    let sep_entries: Vec<(u32, u32, f64)> = (0..ns)
+        .flat_map(|a| (0..=a).map(move |b| (a, b)))
+        .filter(|&(a, b)| a == b || schur[a * ns + b] != 0.0)
+        .map(|(a, b)| (a as u32, b as u32, schur[a * ns + b]))
+        .collect();
+    let (sep_factor, _) = Envelope::<T>::factor(ns, &sep_entries);
+    Split {
+        domains,
+        sep_slots: sep,
+        sep: sep_factor,
     }
 }

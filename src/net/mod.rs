@@ -3,6 +3,7 @@
 
 pub mod assembly;
 pub mod element;
+pub mod envelope;
 pub mod form_finding;
 pub mod generator;
 pub mod mass;

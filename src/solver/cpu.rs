@@ -1,32 +1,34 @@
 //! The CPU backend: the reference integrator of the cable net, in f64 or f32.
 //!
 //! Symplectic Euler (v += dt M^-1 f(q, v); q += dt v). Elements are evaluated in SIMD
-//! batches of one kind (strain measure x bending) in fixed-size work items spread over a
-//! rayon pool; nodal forces are gathered per slot over a precomputed incidence list in a
-//! fixed order. No sum depends on the thread count, so 1 and 2 threads give identical
-//! bits, and the same order is what the GPU gather follows.
+//! batches of one kind (strain measure x bending) in fixed-size work items; nodal forces
+//! are gathered per slot over a precomputed incidence list in a fixed order (the order the
+//! GPU gather follows); the consistent mass factor is split into two independent domains
+//! and a small separator (net::mass). With several threads a fixed team steps together
+//! (solver::cpu_step): each thread owns a range of work items, a range of slots and a
+//! domain, and the phases meet at barriers, so only the interface (the separator and the
+//! elements at range ends) is shared. Every decomposition is a function of the model, not
+//! of the thread count, and every sum has a fixed order, so any thread count gives
+//! identical bits.
 
 use super::backend::{Divergence, Energies, GroupStats, NetBackend};
+use super::cpu_elements::{ElemOut, ItemStats, WorkItem, element_kinetic};
+use super::team::balanced_ranges;
+use crate::net::element::ElementParams;
 use crate::net::element::StrainMeasure;
-use crate::net::element::{
-    ElementOutput, ElementParams, consistent_mass, element_forces, lumped_mass,
-};
 use crate::net::mass::MassSolver;
 use crate::net::model::{NetModel, PinMode};
-use crate::net::real::{Real, Scalar};
+use crate::net::real::Scalar;
 use crate::scenario::MassKind;
-use rayon::prelude::*;
 
 /// Elements per parallel work item (a multiple of every lane count).
 const WORK_ITEM: usize = 256;
-/// Slots per parallel gather item.
-const GATHER_ITEM: usize = 512;
 
-/// Below this many elements `threads = 0` (auto) runs on one thread: a substep then takes
-/// well under 0.1 ms and waking the pool's second worker twice per substep (element pass,
-/// gather) costs more than it saves. Measured with `hoopsim bench`: at 1024 elements two
-/// threads ran 0.8x the speed of one, at 16384 elements 1.3x.
-pub const AUTO_PARALLEL_ELEMENTS: usize = 8192;
+/// Below this many elements `threads = 0` (auto) runs on one thread: the substep then
+/// takes of order 10 us and the team's barriers (six per substep with consistent mass)
+/// and the serial separator eat the gain. Measured with `hoopsim bench` (README, "CPU
+/// threads").
+pub const AUTO_PARALLEL_ELEMENTS: usize = 1024;
 
 /// Thread count for `threads = 0`: all cores for large nets, one for small ones.
 pub fn auto_threads(elements: usize) -> usize {
@@ -37,70 +39,62 @@ pub fn auto_threads(elements: usize) -> usize {
     }
 }
 
-/// One evaluated element, in internal (kind-sorted) order.
-#[derive(Clone, Copy, Debug)]
-struct ElemOut<T> {
-    force: [[T; 3]; 4],
-    tension: T,
-    energy: T,
-    dissipation: T,
-}
-
-/// A contiguous run of internal elements of one kind.
-#[derive(Clone, Copy, Debug)]
-struct WorkItem {
-    start: usize,
-    end: usize,
-    /// Index of the item's first lane batch in `lane_params`.
-    lane_base: usize,
-    green: bool,
-    bending: bool,
+/// State only the team's first thread touches (between barriers).
+pub(super) struct Serial {
+    pub dt: f64,
+    pub t: f64,
+    pub steps: u64,
+    pub work_loads: f64,
+    pub dissipated: f64,
+    /// Anchor targets (position at `anchor_t0`, velocity).
+    pub anchor_target: Vec<([f64; 3], [f64; 3])>,
+    pub anchor_t0: f64,
+    /// Sum of anchor forces on the net over the substeps since the last take.
+    pub anchor_sum: Vec<[f64; 3]>,
+    pub anchor_count: u64,
+    /// Anchor forces of the last acceleration evaluation.
+    pub anchor_last: Vec<[f64; 3]>,
+    /// Set when `a` (and `anchor_last`) hold the acceleration of the current step's state,
+    /// computed by `energies()`: the next substep reuses it instead of evaluating the same
+    /// forces again (same bits). Cleared by anything that changes the state or the anchors.
+    pub fresh: Option<(u64, f64, f64)>,
+    /// The divergence a team thread met.
+    pub error: Option<Divergence>,
 }
 
 /// The CPU net integrator.
 pub struct CpuBackend<T: Scalar> {
-    model: NetModel,
+    pub(super) model: NetModel,
     /// internal element index -> model element index.
-    order: Vec<u32>,
-    slots: Vec<[u32; 4]>,
+    pub(super) order: Vec<u32>,
+    pub(super) slots: Vec<[u32; 4]>,
     /// Element parameters packed in lanes, one entry per lane batch of each work item.
-    lane_params: Vec<ElementParams<T::Lanes>>,
-    work: Vec<WorkItem>,
-    out: Vec<ElemOut<T>>,
+    pub(super) lane_params: Vec<ElementParams<T::Lanes>>,
+    pub(super) work: Vec<WorkItem>,
+    pub(super) out: Vec<ElemOut<T>>,
+    pub(super) stats: Vec<ItemStats>,
     /// CSR incidence: slot -> (internal element * 4 + local).
-    inc_start: Vec<u32>,
-    inc: Vec<u32>,
-    q: Vec<[T; 3]>,
-    v: Vec<[T; 3]>,
-    f: Vec<[T; 3]>,
-    a: Vec<[T; 3]>,
-    scratch: Vec<[T; 4]>,
-    gravity: Vec<[T; 3]>,
-    fixed: Vec<bool>,
-    /// Maximal runs of consecutive free slots: the update loops over these as flat
-    /// component slices, which the compiler vectorizes (a per-slot `fixed` test does not).
-    free_runs: Vec<std::ops::Range<usize>>,
-    mass: MassSolver<T>,
-    dt: f64,
-    t: f64,
-    steps: u64,
-    pool: std::sync::Arc<rayon::ThreadPool>,
-    threads: usize,
-    work_loads: f64,
-    dissipated: f64,
-    energy_limit: Vec<f64>,
-    /// Anchor targets (position at `anchor_t0`, velocity).
-    anchor_target: Vec<([f64; 3], [f64; 3])>,
-    anchor_t0: f64,
-    /// Sum of anchor forces on the net over the substeps since the last take.
-    anchor_sum: Vec<[f64; 3]>,
-    anchor_count: u64,
-    /// Anchor forces of the last acceleration evaluation.
-    anchor_last: Vec<[f64; 3]>,
-    /// Set when `a` (and `anchor_last`) hold the acceleration of the current step's state,
-    /// computed by `energies()`: the next substep reuses it instead of evaluating the same
-    /// forces again (same bits). Cleared by anything that changes the state or the anchors.
-    fresh: Option<(u64, f64, f64)>,
+    pub(super) inc_start: Vec<u32>,
+    pub(super) inc: Vec<u32>,
+    pub(super) q: Vec<[T; 3]>,
+    pub(super) v: Vec<[T; 3]>,
+    pub(super) f: Vec<[T; 3]>,
+    pub(super) a: Vec<[T; 3]>,
+    /// Per domain of the split mass factor: its solve vector and its separator product.
+    pub(super) ys: Vec<Vec<[T; 4]>>,
+    pub(super) ws: Vec<Vec<[T; 4]>>,
+    /// Separator solution.
+    pub(super) xs: Vec<[T; 4]>,
+    pub(super) gravity: Vec<[T; 3]>,
+    pub(super) fixed: Vec<bool>,
+    pub(super) mass: MassSolver<T>,
+    pub(super) energy_limit: Vec<f64>,
+    /// Per team thread: its work items and its slots.
+    pub(super) item_ranges: Vec<std::ops::Range<usize>>,
+    pub(super) slot_ranges: Vec<std::ops::Range<usize>>,
+    pub(super) serial: Serial,
+    pub(super) pool: std::sync::Arc<rayon::ThreadPool>,
+    pub(super) threads: usize,
 }
 
 impl<T: Scalar> CpuBackend<T> {
@@ -202,6 +196,7 @@ impl<T: Scalar> CpuBackend<T> {
         let fixed = model.fixed_mask();
         let mass = MassSolver::new(&model, model.mass_kind, &fixed);
         let zero = [T::splat(0.0); 3];
+        let z4 = [T::splat(0.0); 4];
         let cvt = |v: &[f64; 3]| v.map(T::splat);
         let out = vec![
             ElemOut {
@@ -212,41 +207,63 @@ impl<T: Scalar> CpuBackend<T> {
             };
             order.len()
         ];
+        let (ys, ws, xs) = match mass.split() {
+            Some(sp) => (
+                sp.domains.iter().map(|d| vec![z4; d.slots.len()]).collect(),
+                sp.domains
+                    .iter()
+                    .map(|_| vec![z4; sp.sep_slots.len()])
+                    .collect(),
+                vec![z4; sp.sep_slots.len()],
+            ),
+            None => (Vec::new(), Vec::new(), Vec::new()),
+        };
+        let item_weights: Vec<usize> = work.iter().map(|w| w.end - w.start).collect();
+        let slot_weights: Vec<usize> = (0..n)
+            .map(|s| (counts[s + 1] - counts[s]) as usize + 1)
+            .collect();
         Ok(CpuBackend {
             q: model.q0.iter().map(cvt).collect(),
             v: vec![zero; n],
             f: vec![zero; n],
             a: vec![zero; n],
-            scratch: Vec::with_capacity(n),
+            ys,
+            ws,
+            xs,
             gravity: model.gravity_load.iter().map(cvt).collect(),
             inc_start: counts,
             inc,
             order,
             slots,
             lane_params,
+            stats: vec![ItemStats::default(); work.len()],
+            item_ranges: balanced_ranges(&item_weights, threads),
+            slot_ranges: balanced_ranges(&slot_weights, threads),
             work,
             out,
-            free_runs: free_runs(&fixed),
             fixed,
             mass,
-            dt,
-            t: 0.0,
-            steps: 0,
+            energy_limit,
+            serial: Serial {
+                dt,
+                t: 0.0,
+                steps: 0,
+                work_loads: 0.0,
+                dissipated: 0.0,
+                anchor_target: model
+                    .anchors
+                    .iter()
+                    .map(|a| (model.q0[a.slot as usize], [0.0; 3]))
+                    .collect(),
+                anchor_t0: 0.0,
+                anchor_sum: vec![[0.0; 3]; model.anchors.len()],
+                anchor_count: 0,
+                anchor_last: vec![[0.0; 3]; model.anchors.len()],
+                fresh: None,
+                error: None,
+            },
             pool,
             threads,
-            work_loads: 0.0,
-            dissipated: 0.0,
-            energy_limit,
-            anchor_target: model
-                .anchors
-                .iter()
-                .map(|a| (model.q0[a.slot as usize], [0.0; 3]))
-                .collect(),
-            anchor_t0: 0.0,
-            anchor_sum: vec![[0.0; 3]; model.anchors.len()],
-            anchor_count: 0,
-            anchor_last: vec![[0.0; 3]; model.anchors.len()],
-            fresh: None,
             model,
         })
     }
@@ -256,334 +273,72 @@ impl<T: Scalar> CpuBackend<T> {
         &self.mass
     }
 
-    /// Evaluates every element at the current (q, v).
-    fn evaluate_elements(&mut self) {
-        let (q, v, slots, params) = (&self.q, &self.v, &self.slots, &self.lane_params);
-        let mut rest: &mut [ElemOut<T>] = &mut self.out;
-        let mut jobs = Vec::with_capacity(self.work.len());
-        for w in &self.work {
-            let (head, tail) = rest.split_at_mut(w.end - w.start);
-            jobs.push((*w, head));
-            rest = tail;
-        }
-        let run = |(w, out): (WorkItem, &mut [ElemOut<T>])| match (w.green, w.bending) {
-            (true, true) => eval_item::<T, true, true>(w, q, v, slots, params, out),
-            (true, false) => eval_item::<T, true, false>(w, q, v, slots, params, out),
-            (false, true) => eval_item::<T, false, true>(w, q, v, slots, params, out),
-            (false, false) => eval_item::<T, false, false>(w, q, v, slots, params, out),
-        };
-        // One thread: run in place (no pool hand-off). The work items and their order are
-        // the same either way, so the results are too.
-        if self.threads == 1 {
-            jobs.into_iter().for_each(run);
+    /// Domains of the split consistent mass factor (0 for lumped mass).
+    pub fn mass_domains(&self) -> usize {
+        self.mass.split().map_or(0, |s| s.domains.len())
+    }
+
+    /// The divergence report of internal element `i`.
+    pub(super) fn divergence(&self, i: usize, t: f64) -> Divergence {
+        let o = &self.out[i];
+        let en = o.energy.to_f64();
+        let f0 = o.force[0][0].to_f64() + o.force[1][0].to_f64() + o.force[3][2].to_f64();
+        let me = self.order[i] as usize;
+        let e = &self.model.elements[me];
+        let cable = self
+            .model
+            .cables
+            .iter()
+            .find(|c| c.elements.contains(&me))
+            .map_or("?", |c| c.name.as_str());
+        let g = &self.model.groups[e.group as usize];
+        let why = if en.is_finite() && f0.is_finite() {
+            format!("strain energy {en:.3e} J exceeds 50 EA L0 (strain of order 10)")
         } else {
-            self.pool.install(|| jobs.into_par_iter().for_each(run));
-        }
-    }
-
-    /// Gathers element forces into slot forces (fixed order), adds gravity.
-    fn gather(&mut self) {
-        let (out, inc, start, grav) = (&self.out, &self.inc, &self.inc_start, &self.gravity);
-        let run = |(c, chunk): (usize, &mut [[T; 3]])| {
-            for (k, fs) in chunk.iter_mut().enumerate() {
-                let s = c * GATHER_ITEM + k;
-                let mut acc = grav[s];
-                for &e in &inc[start[s] as usize..start[s + 1] as usize] {
-                    let fe = out[(e >> 2) as usize].force[(e & 3) as usize];
-                    acc[0] += fe[0];
-                    acc[1] += fe[1];
-                    acc[2] += fe[2];
-                }
-                *fs = acc;
-            }
+            "non-finite force or energy".to_string()
         };
-        if self.threads == 1 {
-            self.f.chunks_mut(GATHER_ITEM).enumerate().for_each(run);
-        } else {
-            let f = &mut self.f;
-            self.pool
-                .install(|| f.par_chunks_mut(GATHER_ITEM).enumerate().for_each(run));
+        Divergence {
+            time: t,
+            step: self.serial.steps,
+            element: me,
+            reason: format!(
+                "element {me} (cable \"{cable}\", group \"{}\"): {why}",
+                g.name
+            ),
         }
     }
 
-    /// Sum of element dissipation and the first element whose energy is unphysical.
-    fn scan_elements(&self) -> (f64, Option<(usize, String)>) {
-        let mut diss = 0.0;
-        for (i, o) in self.out.iter().enumerate() {
-            let en = o.energy.to_f64();
-            let f0 = o.force[0][0].to_f64() + o.force[1][0].to_f64() + o.force[3][2].to_f64();
-            if !en.is_finite() || !f0.is_finite() || en > self.energy_limit[i] {
-                let me = self.order[i] as usize;
-                let e = &self.model.elements[me];
-                let cable = self
-                    .model
-                    .cables
-                    .iter()
-                    .find(|c| c.elements.contains(&me))
-                    .map_or("?", |c| c.name.as_str());
-                let g = &self.model.groups[e.group as usize];
-                let why = if en.is_finite() && f0.is_finite() {
-                    format!("strain energy {en:.3e} J exceeds 50 EA L0 (strain of order 10)")
-                } else {
-                    "non-finite force or energy".to_string()
-                };
-                return (
-                    diss,
-                    Some((
-                        me,
-                        format!(
-                            "element {me} (cable \"{cable}\", group \"{}\"): {why}",
-                            g.name
-                        ),
-                    )),
-                );
-            }
-            diss += o.dissipation.to_f64();
-        }
-        (diss, None)
-    }
-
-    /// Accelerations at (q, v, t) into `self.a` (fixed slots get their prescribed
-    /// acceleration); returns the damping power of elements and penalty pins [W] and the
-    /// power of the point loads [W].
-    fn compute_acceleration(&mut self, t: f64, accumulate: bool) -> Result<(f64, f64), Divergence> {
-        self.evaluate_elements();
-        self.gather();
-        let (diss, bad) = self.scan_elements();
-        if let Some((element, reason)) = bad {
-            return Err(Divergence {
-                time: t,
-                step: self.steps,
-                element,
-                reason,
-            });
-        }
-        let mut power_loads = 0.0;
-        for l in &self.model.loads {
-            if t >= l.start && t < l.end {
-                let s = l.slot as usize;
-                for c in 0..3 {
-                    self.f[s][c] += T::splat(l.force[c]);
-                    power_loads += l.force[c] * self.v[s][c].to_f64();
-                }
-            }
-        }
-        // Prescribed accelerations of fixed pins, penalty forces of the others.
-        let mut power_pen_diss = 0.0;
-        for p in &self.model.pins {
-            let s = p.slot as usize;
-            let (x, xd, xdd) = p.target(t);
-            match p.mode {
-                PinMode::Fixed => self.a[s] = xdd.map(T::splat),
-                PinMode::Penalty { stiffness, damping } => {
-                    for c in 0..3 {
-                        let rel_v = xd[c] - self.v[s][c].to_f64();
-                        let fc = stiffness * (x[c] - self.q[s][c].to_f64()) + damping * rel_v;
-                        self.f[s][c] += T::splat(fc);
-                        power_pen_diss += damping * rel_v * rel_v;
-                    }
-                }
-            }
-        }
-        let dt_anchor = t - self.anchor_t0;
-        for (i, an) in self.model.anchors.iter().enumerate() {
-            let s = an.slot as usize;
-            let (p, pv) = self.anchor_target[i];
-            let mut force = [0.0; 3];
-            for c in 0..3 {
-                let rel_v = pv[c] - self.v[s][c].to_f64();
-                force[c] = an.stiffness * (p[c] + pv[c] * dt_anchor - self.q[s][c].to_f64())
-                    + an.damping * rel_v;
-                self.f[s][c] += T::splat(force[c]);
-                power_pen_diss += an.damping * rel_v * rel_v;
-            }
-            self.anchor_last[i] = force;
-        }
-        if accumulate {
-            self.accumulate_anchor_forces();
-        }
-        self.mass.subtract_coupling(&self.a, &mut self.f);
-        self.mass.solve(&self.f, &mut self.a, &mut self.scratch);
-        Ok((diss + power_pen_diss, power_loads))
-    }
-
-    fn accumulate_anchor_forces(&mut self) {
-        for (sum, f) in self.anchor_sum.iter_mut().zip(&self.anchor_last) {
-            for c in 0..3 {
-                sum[c] += f[c];
-            }
-        }
-        self.anchor_count += 1;
-    }
-
-    /// One substep.
-    fn step(&mut self) -> Result<(), Divergence> {
-        let dt = self.dt;
-        let (diss, power_loads) = match self.fresh.take() {
-            Some((steps, diss, power)) if steps == self.steps => {
-                self.accumulate_anchor_forces();
-                (diss, power)
-            }
-            _ => self.compute_acceleration(self.t, true)?,
-        };
-        let alpha = self.model.mass_damping;
-        if alpha > 0.0 {
-            self.dissipated += alpha * 2.0 * self.kinetic_energy(&self.v) * dt;
-        }
-        self.dissipated += diss * dt;
-        self.work_loads += power_loads * dt;
-        let (dt_t, alpha_t) = (T::splat(dt), T::splat(alpha));
-        for run in &self.free_runs {
-            let a = self.a[run.clone()].as_flattened();
-            let v = self.v[run.clone()].as_flattened_mut();
-            let q = self.q[run.clone()].as_flattened_mut();
-            for ((q, v), a) in q.iter_mut().zip(v.iter_mut()).zip(a) {
-                *v += dt_t * (*a - alpha_t * *v);
-                *q += dt_t * *v;
-            }
-        }
-        self.t = (self.steps + 1) as f64 * dt;
-        for p in &self.model.pins {
-            if p.mode == PinMode::Fixed {
-                let (x, xd, _) = p.target(self.t);
-                self.q[p.slot as usize] = x.map(T::splat);
-                self.v[p.slot as usize] = xd.map(T::splat);
-            }
-        }
-        self.steps += 1;
-        Ok(())
+    /// Accelerations at the current (q, v, t) into `self.a`, serially (the energy report
+    /// uses it; the same phases as a team substep, so the same bits).
+    fn compute_acceleration(&mut self) -> Result<(f64, f64), Divergence> {
+        self.run_team(0, true)?;
+        Ok(self
+            .serial
+            .fresh
+            .expect("acceleration pass records its sums"))
+        .map(|(_, d, p)| (d, p))
     }
 
     /// 1/2 v^T M v in f64 (element by element).
     fn kinetic_energy(&self, vel: &[[T; 3]]) -> f64 {
-        let mut ke = 0.0;
-        for e in &self.model.elements {
-            let rho_a = self.model.groups[e.group as usize].rho_a;
-            let v = e.slots.map(|s| vel[s as usize].map(|x| x.to_f64()));
-            match self.model.mass_kind {
-                MassKind::Consistent => {
-                    let m = consistent_mass(rho_a, e.l0);
-                    for a in 0..4 {
-                        for b in 0..4 {
-                            ke += 0.5
-                                * m[a][b]
-                                * (v[a][0] * v[b][0] + v[a][1] * v[b][1] + v[a][2] * v[b][2]);
-                        }
-                    }
-                }
-                MassKind::Lumped => {
-                    let m = lumped_mass(rho_a, e.l0);
-                    for a in 0..4 {
-                        ke += 0.5
-                            * m[a]
-                            * (v[a][0] * v[a][0] + v[a][1] * v[a][1] + v[a][2] * v[a][2]);
-                    }
-                }
-            }
-        }
-        ke
-    }
-}
-
-/// The maximal runs of consecutive slots with `fixed[s] == false`, in order.
-fn free_runs(fixed: &[bool]) -> Vec<std::ops::Range<usize>> {
-    let mut runs = Vec::new();
-    let mut s = 0;
-    while s < fixed.len() {
-        if fixed[s] {
-            s += 1;
-            continue;
-        }
-        let start = s;
-        while s < fixed.len() && !fixed[s] {
-            s += 1;
-        }
-        runs.push(start..s);
-    }
-    runs
-}
-
-/// Evaluates one work item in SIMD lanes (partial tail lanes repeat the first element).
-fn eval_item<T: Scalar, const GREEN: bool, const BENDING: bool>(
-    w: WorkItem,
-    q: &[[T; 3]],
-    v: &[[T; 3]],
-    slots: &[[u32; 4]],
-    lane_params: &[ElementParams<T::Lanes>],
-    out: &mut [ElemOut<T>],
-) {
-    let lanes = T::LANES;
-    let mut base = w.start;
-    let mut batch = w.lane_base;
-    let mut bq = [T::default(); 16];
-    let mut bv = [T::default(); 16];
-    let mut unpacked = [[T::default(); 16]; 15];
-    while base < w.end {
-        let n = (w.end - base).min(lanes);
-        let mut e = [[<T::Lanes as Real>::splat(0.0); 3]; 4];
-        let mut ed = e;
-        for k in 0..4 {
-            for c in 0..3 {
-                for j in 0..lanes {
-                    let s = slots[base + if j < n { j } else { 0 }][k] as usize;
-                    bq[j] = q[s][c];
-                    bv[j] = v[s][c];
-                }
-                e[k][c] = T::pack(&bq[..lanes]);
-                ed[k][c] = T::pack(&bv[..lanes]);
-            }
-        }
-        let r: ElementOutput<T::Lanes> =
-            element_forces::<T::Lanes, GREEN, BENDING>(&e, &ed, &lane_params[batch]);
-        for k in 0..4 {
-            for c in 0..3 {
-                T::unpack(r.force[k][c], &mut unpacked[k * 3 + c][..lanes]);
-            }
-        }
-        T::unpack(r.tension, &mut unpacked[12][..lanes]);
-        T::unpack(r.energy, &mut unpacked[13][..lanes]);
-        T::unpack(r.dissipation, &mut unpacked[14][..lanes]);
-        for (j, o) in out[base - w.start..base - w.start + n]
-            .iter_mut()
-            .enumerate()
-        {
-            for k in 0..4 {
-                for c in 0..3 {
-                    o.force[k][c] = unpacked[k * 3 + c][j];
-                }
-            }
-            o.tension = unpacked[12][j];
-            o.energy = unpacked[13][j];
-            o.dissipation = unpacked[14][j];
-        }
-        base += n;
-        batch += 1;
+        (0..self.model.elements.len())
+            .map(|me| element_kinetic(&self.model, me, vel))
+            .sum()
     }
 }
 
 impl<T: Scalar> NetBackend for CpuBackend<T> {
     fn advance(&mut self, steps: u64) -> Result<(), Divergence> {
-        // The whole loop runs on a pool worker, so the serial parts (mass solve, update)
-        // and the parallel ones share threads without a hand-off to the caller's thread
-        // every substep.
-        let single = self.threads == 1;
-        let pool = self.pool.clone();
-        let mut all = || {
-            for _ in 0..steps {
-                self.step()?;
-            }
-            Ok(())
-        };
-        if single { all() } else { pool.install(all) }
+        self.run_team(steps, false)
     }
     fn time(&self) -> f64 {
-        self.t
+        self.serial.t
     }
     fn steps_taken(&self) -> u64 {
-        self.steps
+        self.serial.steps
     }
     fn dt(&self) -> f64 {
-        self.dt
+        self.serial.dt
     }
     fn positions(&self) -> Vec<[f64; 3]> {
         self.q[..self.model.n_nodes]
@@ -608,11 +363,10 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
     /// the kinetic energy uses the synchronised v_n = v_{n-1/2} + dt/2 a(q_n, v), which
     /// makes the reported total energy second-order accurate instead of first-order.
     fn energies(&mut self) -> Energies {
-        let t = self.t;
-        let synced = match self.compute_acceleration(t, false) {
-            Ok((diss, power)) => {
-                self.fresh = Some((self.steps, diss, power));
-                let h = T::splat(0.5 * self.dt);
+        let t = self.serial.t;
+        let synced = match self.compute_acceleration() {
+            Ok(_) => {
+                let h = T::splat(0.5 * self.serial.dt);
                 let alpha = T::splat(self.model.mass_damping);
                 (0..self.v.len())
                     .map(|s| {
@@ -643,10 +397,10 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
             }
         }
         for (i, an) in self.model.anchors.iter().enumerate() {
-            let (p, pv) = self.anchor_target[i];
+            let (p, pv) = self.serial.anchor_target[i];
             let s = an.slot as usize;
             let d: f64 = (0..3)
-                .map(|c| (p[c] + pv[c] * (t - self.anchor_t0) - q[s][c].to_f64()).powi(2))
+                .map(|c| (p[c] + pv[c] * (t - self.serial.anchor_t0) - q[s][c].to_f64()).powi(2))
                 .sum();
             penalty += 0.5 * an.stiffness * d;
         }
@@ -655,8 +409,8 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
             strain,
             gravity,
             penalty,
-            work_loads: self.work_loads,
-            dissipated: self.dissipated,
+            work_loads: self.serial.work_loads,
+            dissipated: self.serial.dissipated,
         }
     }
     fn group_stats(&self) -> Vec<GroupStats> {
@@ -693,33 +447,41 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
         t
     }
     fn set_anchor_motion(&mut self, positions: &[[f64; 3]], velocities: &[[f64; 3]]) {
-        self.fresh = None;
-        for (i, t) in self.anchor_target.iter_mut().enumerate() {
+        self.serial.fresh = None;
+        for (i, t) in self.serial.anchor_target.iter_mut().enumerate() {
             *t = (positions[i], velocities[i]);
         }
-        self.anchor_t0 = self.t;
+        self.serial.anchor_t0 = self.serial.t;
     }
     fn take_anchor_reactions(&mut self) -> Vec<[f64; 3]> {
-        let k = self.anchor_count.max(1) as f64;
-        let out = self.anchor_sum.iter().map(|f| f.map(|x| x / k)).collect();
-        self.anchor_sum.iter_mut().for_each(|f| *f = [0.0; 3]);
-        self.anchor_count = 0;
+        let k = self.serial.anchor_count.max(1) as f64;
+        let out = self
+            .serial
+            .anchor_sum
+            .iter()
+            .map(|f| f.map(|x| x / k))
+            .collect();
+        self.serial
+            .anchor_sum
+            .iter_mut()
+            .for_each(|f| *f = [0.0; 3]);
+        self.serial.anchor_count = 0;
         out
     }
     fn set_state(&mut self, q: &[[f64; 3]], v: &[[f64; 3]], time: f64, steps: u64) {
         self.q = q.iter().map(|x| x.map(T::splat)).collect();
         self.v = v.iter().map(|x| x.map(T::splat)).collect();
-        self.t = time;
-        self.steps = steps;
-        self.anchor_t0 = time;
-        self.fresh = None;
+        self.serial.t = time;
+        self.serial.steps = steps;
+        self.serial.anchor_t0 = time;
+        self.serial.fresh = None;
     }
     fn accumulators(&self) -> (f64, f64) {
-        (self.work_loads, self.dissipated)
+        (self.serial.work_loads, self.serial.dissipated)
     }
     fn set_accumulators(&mut self, work_loads: f64, dissipated: f64) {
-        self.work_loads = work_loads;
-        self.dissipated = dissipated;
+        self.serial.work_loads = work_loads;
+        self.serial.dissipated = dissipated;
     }
     fn describe(&self) -> String {
         format!(

@@ -2,7 +2,10 @@
 
 pub mod backend;
 pub mod cpu;
+mod cpu_elements;
+mod cpu_step;
 pub mod run;
 pub mod select;
+pub mod team;
 
 pub use backend::{Divergence, Energies, GroupStats, NetBackend};

@@ -10,55 +10,78 @@ use super::common::*;
 /// cond(M) ~ 1e3 for these elements: 1e-10 relative.
 #[test]
 fn eliminated_pins_solve_the_free_rows_exactly() {
-    use hoopsim::net::mass::{MassSolver, assemble};
     for mass in ["consistent", "lumped"] {
         let text = scenario_text("cantilever.toml")
             .replace("[simulation]", &format!("[simulation]\nmass = \"{mass}\""));
         let prep = prepare(&text);
-        let model = &prep.model;
-        let fixed = model.fixed_mask();
+        let fixed = prep.model.fixed_mask();
         assert!(
             fixed.iter().filter(|f| **f).count() == 2,
             "clamp fixes a position and a gradient"
         );
-        let solver = MassSolver::<f64>::new(model, model.mass_kind, &fixed);
-        let n = model.n_slots;
-        let mut seed = 12345u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let f: Vec<[f64; 3]> = (0..n).map(|_| [rnd(), rnd(), rnd()]).collect();
-        let mut a = vec![[0.0; 3]; n];
-        for s in 0..n {
-            if fixed[s] {
-                a[s] = [rnd() * 10.0, rnd() * 10.0, rnd() * 10.0];
-            }
-        }
-        let mut rhs = f.clone();
-        solver.subtract_coupling(&a, &mut rhs);
-        solver.solve(&rhs, &mut a, &mut Vec::new());
-        let m = assemble(model, model.mass_kind);
-        let mut ma = vec![[0.0; 3]; n];
-        for (&(i, j), &v) in &m {
-            for c in 0..3 {
-                ma[i as usize][c] += v * a[j as usize][c];
-                if i != j {
-                    ma[j as usize][c] += v * a[i as usize][c];
-                }
-            }
-        }
-        let mut worst: f64 = 0.0;
-        for s in (0..n).filter(|&s| !fixed[s]) {
-            for c in 0..3 {
-                worst = worst.max((ma[s][c] - f[s][c]).abs());
-            }
-        }
-        eprintln!("{mass}: worst free-row residual {worst:.2e}");
-        assert!(worst < 1e-10, "{mass}: residual {worst}");
+        check_free_rows(&prep.model, mass, 1);
     }
+}
+
+/// The same residual check on nets large enough that the consistent factor is split into
+/// two domains and a separator (net::mass): the arrow-form solve is exact too, with the
+/// pinned ends' coupling, on a straight cable and on the crossed net.
+#[test]
+fn split_mass_factor_solves_the_free_rows_exactly() {
+    let cable = hoopsim::bench::straight_cable_scenario(2048, true, "f64", "consistent", 1);
+    check_free_rows(&prepare(&cable).model, "cable 2048", 2);
+    let net = scenario_text("crossed_net.toml").replace("elements = 4", "elements = 16");
+    check_free_rows(&prepare(&net).model, "crossed net", 2);
+}
+
+/// Random forces and prescribed accelerations; (M a)_f = f_f on the free rows.
+fn check_free_rows(model: &hoopsim::net::model::NetModel, what: &str, domains: usize) {
+    use hoopsim::net::mass::{MassSolver, assemble};
+    let fixed = model.fixed_mask();
+    let solver = MassSolver::<f64>::new(model, model.mass_kind, &fixed);
+    let found = solver.split().map_or(0, |s| s.domains.len());
+    if model.mass_kind == hoopsim::scenario::MassKind::Consistent {
+        assert_eq!(found, domains, "{what}: mass domains");
+        if domains == 2 {
+            assert!(!solver.split().unwrap().sep_slots.is_empty());
+        }
+    }
+    let n = model.n_slots;
+    let mut seed = 12345u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let f: Vec<[f64; 3]> = (0..n).map(|_| [rnd(), rnd(), rnd()]).collect();
+    let mut a = vec![[0.0; 3]; n];
+    for s in 0..n {
+        if fixed[s] {
+            a[s] = [rnd() * 10.0, rnd() * 10.0, rnd() * 10.0];
+        }
+    }
+    let mut rhs = f.clone();
+    solver.subtract_coupling(&a, &mut rhs);
+    solver.solve(&rhs, &mut a);
+    let m = assemble(model, model.mass_kind);
+    let mut ma = vec![[0.0; 3]; n];
+    for (&(i, j), &v) in &m {
+        for c in 0..3 {
+            ma[i as usize][c] += v * a[j as usize][c];
+            if i != j {
+                ma[j as usize][c] += v * a[i as usize][c];
+            }
+        }
+    }
+    let mut worst: f64 = 0.0;
+    for s in (0..n).filter(|&s| !fixed[s]) {
+        for c in 0..3 {
+            worst = worst.max((ma[s][c] - f[s][c]).abs());
+        }
+    }
+    eprintln!("{what}: worst free-row residual {worst:.2e}");
+    assert!(worst < 1e-10, "{what}: residual {worst}");
 }
 
 /// Both ends pinned with the same prescribed linear motion and the cable started with that

@@ -1,0 +1,181 @@
+//! Envelope (skyline) Cholesky factor of one symmetric positive definite block, and its
+//! forward and backward substitutions on 4-wide right-hand sides.
+//!
+//! Row r of L is stored from its first structurally nonzero column `first[r]` up to the
+//! diagonal; Cholesky fill stays inside that envelope, so a profile-reducing order (reverse
+//! Cuthill-McKee) keeps the factor narrow for cables and nets. Right-hand sides are padded
+//! to four components (x, y, z, unused) so the row updates vectorise.
+
+use super::real::Scalar;
+
+/// Factor L of one block, rows in solve order.
+#[derive(Clone, Debug)]
+pub struct Envelope<T> {
+    /// First column of each row's envelope.
+    first: Vec<u32>,
+    /// Start of each row's envelope in `values` (n + 1 entries).
+    row_start: Vec<usize>,
+    /// Envelope values of L, row by row, diagonal last.
+    values: Vec<T>,
+    /// 1 / L_rr (multiplying is cheaper than dividing in the per-step solve).
+    inv_pivot: Vec<T>,
+}
+
+impl<T: Scalar> Envelope<T> {
+    /// Factors the n x n block given by its lower-triangle entries `(row, col, value)`
+    /// (row >= col, local indices, duplicates summed). Factored in f64 whatever T is.
+    /// Returns the factor and the f64 values of L (for building coupled blocks).
+    pub fn factor(n: usize, entries: &[(u32, u32, f64)]) -> (Envelope<T>, EnvelopeF64) {
+        let mut first: Vec<u32> = (0..n as u32).collect();
+        for &(r, c, _) in entries {
+            first[r as usize] = first[r as usize].min(c);
+        }
+        let mut row_start = Vec::with_capacity(n + 1);
+        let mut total = 0;
+        for (r, &f) in first.iter().enumerate() {
+            row_start.push(total);
+            total += r - f as usize + 1;
+        }
+        row_start.push(total);
+        let mut l = vec![0.0f64; total];
+        for &(r, c, v) in entries {
+            l[row_start[r as usize] + (c - first[r as usize]) as usize] += v;
+        }
+        for r in 0..n {
+            let fr = first[r] as usize;
+            for c in fr..=r {
+                let fc = first[c] as usize;
+                let k0 = fr.max(fc);
+                let mut s = l[row_start[r] + c - fr];
+                for k in k0..c {
+                    s -= l[row_start[r] + k - fr] * l[row_start[c] + k - fc];
+                }
+                if c == r {
+                    assert!(s > 0.0, "mass matrix is not positive definite (row {r})");
+                    l[row_start[r] + c - fr] = s.sqrt();
+                } else {
+                    l[row_start[r] + c - fr] = s / l[row_start[c + 1] - 1];
+                }
+            }
+        }
+        let env = Envelope {
+            inv_pivot: (0..n)
+                .map(|r| T::splat(1.0 / l[row_start[r + 1] - 1]))
+                .collect(),
+            values: l.iter().map(|&x| T::splat(x)).collect(),
+            first: first.clone(),
+            row_start: row_start.clone(),
+        };
+        (
+            env,
+            EnvelopeF64 {
+                first,
+                row_start,
+                values: l,
+            },
+        )
+    }
+
+    /// Rows.
+    pub fn len(&self) -> usize {
+        self.first.len()
+    }
+
+    /// True for an empty block.
+    pub fn is_empty(&self) -> bool {
+        self.first.is_empty()
+    }
+
+    /// Stored entries.
+    pub fn stored(&self) -> usize {
+        self.values.len()
+    }
+
+    /// Forward substitution L y = b, in place.
+    pub fn forward(&self, y: &mut [[T; 4]]) {
+        let n = self.first.len();
+        assert!(y.len() == n && self.row_start.len() == n + 1);
+        assert!(self.values.len() == self.row_start[n] && self.inv_pivot.len() == n);
+        let (yp, vp) = (y.as_mut_ptr(), self.values.as_ptr());
+        // SAFETY: established in `factor` and re-checked above: row r's envelope spans
+        // columns first[r] ..= r (first[r] <= r < n) and its entries are
+        // values[row_start[r] .. row_start[r+1]] with the diagonal last, so every index
+        // below is in bounds; `y` is only accessed through `yp` inside this loop.
+        // Unchecked indexing removes the per-entry bounds checks of this innermost loop,
+        // which runs for every slot every substep.
+        unsafe {
+            for r in 0..n {
+                let fr = *self.first.get_unchecked(r) as usize;
+                let start = *self.row_start.get_unchecked(r);
+                let mut acc = *yp.add(r);
+                for k in 0..r - fr {
+                    let lv = *vp.add(start + k);
+                    let yk = &*yp.add(fr + k);
+                    for c in 0..4 {
+                        acc[c] -= lv * yk[c];
+                    }
+                }
+                let d = *self.inv_pivot.get_unchecked(r);
+                *yp.add(r) = acc.map(|x| x * d);
+            }
+        }
+    }
+
+    /// Backward substitution L^T x = y (column sweeps over the rows of L), in place.
+    pub fn backward(&self, y: &mut [[T; 4]]) {
+        let n = self.first.len();
+        assert!(y.len() == n && self.row_start.len() == n + 1);
+        assert!(self.values.len() == self.row_start[n] && self.inv_pivot.len() == n);
+        let (yp, vp) = (y.as_mut_ptr(), self.values.as_ptr());
+        // SAFETY: as in `forward`.
+        unsafe {
+            for r in (0..n).rev() {
+                let fr = *self.first.get_unchecked(r) as usize;
+                let start = *self.row_start.get_unchecked(r);
+                let d = *self.inv_pivot.get_unchecked(r);
+                let xr = (*yp.add(r)).map(|x| x * d);
+                *yp.add(r) = xr;
+                for k in 0..r - fr {
+                    let lv = *vp.add(start + k);
+                    let yk = &mut *yp.add(fr + k);
+                    for c in 0..4 {
+                        yk[c] -= lv * xr[c];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The f64 factor as computed (setup only: coupling rows are solved against it).
+#[derive(Clone, Debug)]
+pub struct EnvelopeF64 {
+    first: Vec<u32>,
+    row_start: Vec<usize>,
+    values: Vec<f64>,
+}
+
+impl EnvelopeF64 {
+    /// Solves L z = m for a sparse right-hand side given as (row, value) pairs; returns
+    /// the first nonzero row and z from there to the end (fill of a forward solve runs to
+    /// the last row of a connected envelope).
+    pub fn forward_sparse(&self, m: &[(u32, f64)]) -> (usize, Vec<f64>) {
+        let n = self.first.len();
+        let Some(c0) = m.iter().map(|&(r, _)| r as usize).min() else {
+            return (n, Vec::new());
+        };
+        let mut z = vec![0.0f64; n - c0];
+        for &(r, v) in m {
+            z[r as usize - c0] += v;
+        }
+        for r in c0..n {
+            let fr = self.first[r] as usize;
+            let mut s = z[r - c0];
+            for k in fr.max(c0)..r {
+                s -= self.values[self.row_start[r] + k - fr] * z[k - c0];
+            }
+            z[r - c0] = s / self.values[self.row_start[r + 1] - 1];
+        }
+        (c0, z)
+    }
+}
