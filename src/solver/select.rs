@@ -9,7 +9,7 @@
 //! and it does use a software adapter (that is how CI tests the GPU code).
 
 use super::backend::NetBackend;
-use super::run::Prepared;
+use super::prepare::Prepared;
 use crate::error::HoopError;
 use crate::gpu::{GpuBackend, GpuContext, GpuError};
 use crate::net::model::NetModel;

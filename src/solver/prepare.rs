@@ -1,0 +1,216 @@
+//! Scenario preparation: validation of the CLI overrides, the model build (with the antenna's
+//! truss and anchors when the scenario has one), the stable-step bound and the chosen step.
+//! Everything a run, a report or a sweep variant needs before the first step.
+
+use super::backend::NetBackend;
+use super::cpu::CpuBackend;
+use crate::error::HoopError;
+use crate::net::mass::MassSolver;
+use crate::net::model::NetModel;
+use crate::net::stable_dt::{StableStep, stable_step};
+use crate::scenario::{Precision, Scenario, ScenarioError, load_scenario, parse_scenario};
+use std::path::Path;
+
+/// A validated scenario with its model and chosen step, ready to run or to report on.
+pub struct Prepared {
+    /// Where the scenario came from.
+    pub path: String,
+    /// Scenario text (stored in the recording).
+    pub text: String,
+    /// Parsed scenario.
+    pub scenario: Scenario,
+    /// Built model.
+    pub model: NetModel,
+    /// Stable-step bound.
+    pub stable: StableStep,
+    /// Step used [s].
+    pub dt: f64,
+    /// Simulated span [s].
+    pub duration: f64,
+    /// Substeps to run.
+    pub steps: u64,
+    /// Truss, drive and coupling of an antenna scenario.
+    pub antenna: Option<crate::antenna::AntennaModel>,
+}
+
+/// CLI overrides of scenario values.
+#[derive(Clone, Debug, Default)]
+pub struct Overrides {
+    /// Replaces simulation.duration.
+    pub until: Option<f64>,
+    /// Replaces simulation.dt.
+    pub dt: Option<f64>,
+    /// Accept a dt above the bound.
+    pub force_dt: bool,
+    /// Replaces simulation.threads.
+    pub threads: Option<usize>,
+}
+
+impl Prepared {
+    /// Loads a scenario file and prepares it.
+    pub fn from_file(path: &Path, ov: &Overrides) -> Result<Prepared, HoopError> {
+        let (scenario, text) = load_scenario(path)?;
+        Prepared::new(path.display().to_string(), text, scenario, ov)
+    }
+
+    /// Prepares scenario text (tests and benchmarks).
+    pub fn from_text(text: &str, ov: &Overrides) -> Result<Prepared, HoopError> {
+        let scenario = parse_scenario(text)?;
+        Prepared::new("<text>".into(), text.to_string(), scenario, ov)
+    }
+
+    fn new(
+        path: String,
+        text: String,
+        mut scenario: Scenario,
+        ov: &Overrides,
+    ) -> Result<Prepared, HoopError> {
+        if let Some(u) = ov.until {
+            if !(u.is_finite() && u > 0.0) {
+                return Err(ScenarioError::new(
+                    "--until",
+                    format!("value {u}; must be a finite number > 0 s"),
+                )
+                .into());
+            }
+            scenario.simulation.duration = u;
+        }
+        if let Some(dt) = ov.dt {
+            if !(dt.is_finite() && dt > 0.0) {
+                return Err(ScenarioError::new(
+                    "--dt",
+                    format!("value {dt}; must be a finite number > 0 s"),
+                )
+                .into());
+            }
+            scenario.simulation.dt = Some(dt);
+        }
+        if let Some(t) = ov.threads {
+            if t > 1024 {
+                return Err(ScenarioError::new(
+                    "--threads",
+                    format!("value {t}; must be 0 (all cores) to 1024"),
+                )
+                .into());
+            }
+            scenario.simulation.threads = t;
+        }
+        let force = ov.force_dt || scenario.simulation.force_dt;
+        let expanded = crate::antenna::expand_scenario(&mut scenario)?;
+        let mut model = NetModel::build(&scenario)?;
+        let antenna = match expanded {
+            Some((a, anchors)) => {
+                if let Some(net) = &scenario.net {
+                    crate::antenna::build::attach_anchors(
+                        &mut model,
+                        &anchors,
+                        net.anchor_stiffness,
+                        net.anchor_damping,
+                    )?;
+                }
+                Some(a)
+            }
+            None => None,
+        };
+        let mass = MassSolver::<f64>::new(&model, model.mass_kind, &model.fixed_mask());
+        let mut stable = stable_step(
+            &model,
+            &model.q0,
+            &mass,
+            scenario.simulation.dt_strain_margin,
+        );
+        if let Some(a) = &antenna {
+            // The truss macro step H = K dt must be stable too.
+            let h = crate::antenna::build::truss_stable_step(&a.truss, a.theta0);
+            let per_substep = h / a.substeps as f64;
+            if per_substep < stable.dt_max {
+                stable.dt_max = per_substep;
+                stable.limited_by = format!(
+                    "the truss macro step (lock stop resolution, hinge damping): H <= {h:.3e} s with {} substeps",
+                    a.substeps
+                );
+            }
+        }
+        let sim = &scenario.simulation;
+        let dt = match sim.dt {
+            Some(dt) => {
+                if dt > stable.dt_max && !force {
+                    let key = if ov.dt.is_some() {
+                        "--dt"
+                    } else {
+                        "simulation.dt"
+                    };
+                    return Err(ScenarioError::new(
+                        key,
+                        format!(
+                            "value {dt:.6e} s exceeds the stable bound {:.6e} s (set by {}); lower it, or force it with simulation.force_dt = true / --force-dt",
+                            stable.dt_max, stable.limited_by
+                        ),
+                    )
+                    .into());
+                }
+                dt
+            }
+            None => {
+                if !stable.dt_max.is_finite() {
+                    return Err(ScenarioError::new(
+                        "simulation.dt",
+                        "the model has no stiffness to bound the step; give dt explicitly",
+                    )
+                    .into());
+                }
+                sim.dt_safety * stable.dt_max
+            }
+        };
+        let duration = sim.duration;
+        let steps = match &antenna {
+            Some(a) => {
+                let k = a.substeps as u64;
+                ((duration / (dt * k as f64)) - 1e-9).ceil().max(1.0) as u64 * k
+            }
+            None => (duration / dt - 1e-9).ceil().max(1.0) as u64,
+        };
+        Ok(Prepared {
+            path,
+            text,
+            scenario,
+            model,
+            stable,
+            dt,
+            duration,
+            steps,
+            antenna,
+        })
+    }
+
+    /// Builds the CPU backend in the scenario's precision.
+    pub fn cpu_backend(&self) -> Result<Box<dyn NetBackend>, HoopError> {
+        self.cpu_backend_for(&self.model)
+    }
+
+    /// Builds a CPU backend for a variant of the model (e.g. the damped fold model).
+    pub fn cpu_backend_for(&self, model: &NetModel) -> Result<Box<dyn NetBackend>, HoopError> {
+        let threads = self.scenario.simulation.threads;
+        Ok(match self.scenario.simulation.precision {
+            Precision::F64 => Box::new(
+                CpuBackend::<f64>::new(model, self.dt, threads).map_err(HoopError::Backend)?,
+            ),
+            Precision::F32 => Box::new(
+                CpuBackend::<f32>::new(model, self.dt, threads).map_err(HoopError::Backend)?,
+            ),
+        })
+    }
+
+    /// Bytes of memory the CPU backend holds (state, forces, factor, element data).
+    pub fn memory_estimate(&self) -> usize {
+        let real = match self.scenario.simulation.precision {
+            Precision::F64 => 8,
+            Precision::F32 => 4,
+        };
+        let slots = self.model.n_slots * 3 * real * 5;
+        let elems = self.model.elements.len() * (15 * real + 6 * real + 16 + 16);
+        let mass =
+            MassSolver::<f64>::new(&self.model, self.model.mass_kind, &self.model.fixed_mask());
+        slots + elems + mass.factor_len() * real
+    }
+}
