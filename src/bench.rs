@@ -195,6 +195,7 @@ fn timed_repetition(
     Ok((steps, start.elapsed().as_secs_f64()))
 }
 
+#[cfg(feature = "gpu")]
 /// Measures the GPU backend on one case: the best of `args.repeat` repetitions, with the
 /// timing split of that repetition.
 pub fn bench_gpu_case(
@@ -234,6 +235,7 @@ pub fn bench_gpu_case(
     ))
 }
 
+#[cfg(feature = "gpu")]
 /// GPU against CPU (f32, the same mass option, all cores), size by size, and where the
 /// GPU's time goes.
 fn run_gpu_bench(args: &BenchArgs) -> Result<Vec<BenchResult>, HoopError> {
@@ -303,7 +305,10 @@ fn run_gpu_bench(args: &BenchArgs) -> Result<Vec<BenchResult>, HoopError> {
 /// Runs every requested case and prints a table.
 pub fn run_bench(args: &BenchArgs) -> Result<Vec<BenchResult>, HoopError> {
     if args.backend == BenchBackend::Gpu {
+        #[cfg(feature = "gpu")]
         return run_gpu_bench(args);
+        #[cfg(not(feature = "gpu"))]
+        return Err(HoopError::GpuNotBuilt("bench --backend gpu"));
     }
     let mut args = args.clone();
     if args.elements.is_empty() {

@@ -12,6 +12,7 @@ pub mod antenna;
 pub mod bench;
 pub mod error;
 pub mod export;
+#[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod net;
 pub mod plot;

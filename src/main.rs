@@ -374,7 +374,12 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             Ok(EXIT_OK)
         }
         Command::Info => {
+            #[cfg(feature = "gpu")]
             print!("{}", hoopsim::gpu::context::info_report());
+            #[cfg(not(feature = "gpu"))]
+            println!(
+                "GPU backend: not built (cargo feature `gpu` off); --backend auto runs the CPU backend"
+            );
             Ok(EXIT_OK)
         }
         Command::Bench(args) => {

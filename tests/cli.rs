@@ -8,6 +8,8 @@ mod bad_input;
 mod check_report;
 #[path = "cli/common.rs"]
 mod common;
+#[path = "cli/cpu_only.rs"]
+mod cpu_only;
 #[path = "cli/recording.rs"]
 mod recording;
 #[allow(dead_code)] // each test binary uses a subset

@@ -11,6 +11,7 @@
 use super::backend::NetBackend;
 use super::run::Prepared;
 use crate::error::HoopError;
+#[cfg(feature = "gpu")]
 use crate::gpu::{GpuBackend, GpuContext, GpuError};
 use crate::net::model::NetModel;
 
@@ -50,10 +51,21 @@ impl Prepared {
                 backend: self.cpu_backend_for(model)?,
                 note: None,
             }),
+            #[cfg(feature = "gpu")]
             BackendChoice::Gpu => Ok(Selected {
                 backend: Box::new(GpuBackend::new(model, self.dt)?),
                 note: None,
             }),
+            #[cfg(not(feature = "gpu"))]
+            BackendChoice::Gpu => Err(HoopError::GpuNotBuilt("--backend gpu")),
+            #[cfg(not(feature = "gpu"))]
+            BackendChoice::Auto => Ok(Selected {
+                backend: self.cpu_backend_for(model)?,
+                note: Some(
+                    "backend auto: using the CPU (built without the `gpu` cargo feature)".into(),
+                ),
+            }),
+            #[cfg(feature = "gpu")]
             BackendChoice::Auto => {
                 let cpu = |why: String| -> Result<Selected, HoopError> {
                     Ok(Selected {
