@@ -119,6 +119,16 @@ pub fn check_report(p: &Prepared) -> String {
         "memory estimate     {:.3} MiB",
         p.memory_estimate() as f64 / 1048576.0
     );
+    let machine = crate::solver::budget::machine_memory().map_or("unknown".to_string(), |b| {
+        format!("{:.0} MiB", b as f64 / 1048576.0)
+    });
+    let _ = writeln!(
+        s,
+        "peak memory budget  {:.3} MiB for {} elements, {} slots (from the counts, before building; machine {machine})",
+        p.budget.bytes as f64 / 1048576.0,
+        p.budget.elements,
+        p.budget.slots
+    );
     s
 }
 

@@ -282,7 +282,12 @@ impl<T: Scalar> MassSolver<T> {
 
     /// Diagonal entry of M_ff^-1 at a free slot (the compliance a point force sees);
     /// used to bound penalty-spring frequencies.
+    /// O(1) for lumped mass (one entry); a full solve, O(factor entries), for consistent
+    /// mass.
     pub fn inverse_diagonal(&self, slot: u32, n_slots: usize) -> f64 {
+        if self.kind == MassKind::Lumped {
+            return self.inv_diag[slot as usize].to_f64();
+        }
         let mut rhs = vec![[T::splat(0.0); 3]; n_slots];
         rhs[slot as usize] = [T::splat(1.0); 3];
         let mut out = vec![[T::splat(0.0); 3]; n_slots];

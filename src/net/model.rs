@@ -539,6 +539,7 @@ impl NetModel {
         let n_slots = q0.len();
 
         let mut pins: Vec<Pin> = Vec::new();
+        let mut pinned = std::collections::HashSet::new();
         for (i, p) in s.pins.iter().enumerate() {
             let key = format!("pin[{i}]");
             let (node, cable) = b.target(&key, &p.target())?;
@@ -560,7 +561,7 @@ impl NetModel {
                 slots.push((c.gradient_slots[j], Motion::Still));
             }
             for (slot, motion) in slots {
-                if pins.iter().any(|q| q.slot == slot) {
+                if !pinned.insert(slot) {
                     return Err(ScenarioError::new(
                         format!("{key}.node"),
                         "this node is already pinned by an earlier [[pin]]".to_string(),

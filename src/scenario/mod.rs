@@ -10,4 +10,4 @@ mod validate;
 mod validate_antenna;
 
 pub use schema::*;
-pub use validate::{ScenarioError, load_scenario, parse_scenario};
+pub use validate::{ScenarioError, load_scenario, parse_scenario, validate};

@@ -1,6 +1,7 @@
 //! Parsing and value checks. Every error names the key, the value and what is allowed.
 
 use super::schema::*;
+use std::collections::HashSet;
 use std::fmt;
 use std::path::Path;
 
@@ -171,16 +172,15 @@ impl Checker {
             self.fail(key, format!("value {v}; must lie in [0, 1]"));
         }
     }
-    fn name(&mut self, key: String, name: &str, seen: &mut Vec<String>) {
+    /// Hashed, so that a scenario of 10^6 named nodes validates in linear time.
+    fn name<'a>(&mut self, key: String, name: &'a str, seen: &mut HashSet<&'a str>) {
         if name.trim().is_empty() {
             self.fail(key, "empty name; give every entry a unique name".into());
-        } else if seen.iter().any(|s| s == name) {
+        } else if !seen.insert(name) {
             self.fail(
                 key,
                 format!("duplicate name \"{name}\"; names must be unique"),
             );
-        } else {
-            seen.push(name.to_string());
         }
     }
     fn target(
@@ -260,7 +260,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     );
     c.non_negative("output.scene_interval".into(), s.output.scene_interval);
 
-    let mut names = Vec::new();
+    let mut names = HashSet::new();
     for (i, m) in s.materials.iter().enumerate() {
         let k = format!("material[{i}]");
         c.name(format!("{k}.name"), &m.name, &mut names);
@@ -304,16 +304,16 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         c.non_negative(format!("{k}.damping_axial"), m.damping_axial);
         c.non_negative(format!("{k}.damping_bending"), m.damping_bending);
     }
-    let mut names = Vec::new();
+    let mut names = HashSet::new();
     for (i, g) in s.groups.iter().enumerate() {
         c.name(format!("group[{i}].name"), &g.name, &mut names);
     }
-    let mut names = Vec::new();
+    let mut names = HashSet::new();
     for (i, n) in s.nodes.iter().enumerate() {
         c.name(format!("node[{i}].name"), &n.name, &mut names);
         c.vector(format!("node[{i}].position"), n.position);
     }
-    let mut names = Vec::new();
+    let mut names = HashSet::new();
     let mut total_elements = 0usize;
     for (i, cb) in s.cables.iter().enumerate() {
         let k = format!("cable[{i}]");
@@ -431,7 +431,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
             );
         }
     }
-    let mut names = Vec::new();
+    let mut names = HashSet::new();
     for (i, p) in s.probes.iter().enumerate() {
         let k = format!("probe[{i}]");
         c.name(format!("{k}.name"), &p.name, &mut names);

@@ -1,6 +1,7 @@
 //! The net integrator (backends), the stable step, and the run loop.
 
 pub mod backend;
+pub mod budget;
 pub mod cpu;
 pub mod run;
 pub mod select;

@@ -34,6 +34,8 @@ pub struct Prepared {
     pub steps: u64,
     /// Truss, drive and coupling of an antenna scenario.
     pub antenna: Option<crate::antenna::AntennaModel>,
+    /// Counts and memory estimated before the model was built.
+    pub budget: super::budget::Budget,
 }
 
 /// CLI overrides of scenario values.
@@ -99,6 +101,7 @@ impl Prepared {
             scenario.simulation.threads = t;
         }
         let force = ov.force_dt || scenario.simulation.force_dt;
+        let budget = super::budget::refuse_beyond_machine(&scenario)?;
         let expanded = crate::antenna::expand_scenario(&mut scenario)?;
         let mut model = NetModel::build(&scenario)?;
         let antenna = match expanded {
@@ -183,6 +186,7 @@ impl Prepared {
             duration,
             steps,
             antenna,
+            budget,
         })
     }
 
