@@ -14,6 +14,8 @@ mod determinism;
 mod element_identities;
 #[path = "verification/energy.rs"]
 mod energy;
+#[path = "verification/initial_velocity.rs"]
+mod initial_velocity;
 #[path = "verification/refinement.rs"]
 mod refinement;
 #[allow(dead_code)] // each test binary uses a subset

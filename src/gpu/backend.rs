@@ -315,7 +315,7 @@ impl GpuBackend {
             elems: GpuArray::new(c, "element params", &net.elems, false),
             q_hi: GpuArray::new(c, "q hi", &q_hi, false),
             q_lo: GpuArray::new(c, "q lo", &q_lo, false),
-            v: GpuArray::new(c, "v", &z3, false),
+            v: GpuArray::new(c, "v", &flat(&model.v0), false),
             f: GpuArray::new(c, "slot forces", &z3, false),
             accel: GpuArray::new(c, "accelerations", &z3, false),
             out: GpuArray::new(c, "element outputs", &vec![ElemOut::default(); ne], false),

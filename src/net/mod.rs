@@ -5,6 +5,7 @@ pub mod assembly;
 pub mod element;
 pub mod form_finding;
 pub mod generator;
+pub mod initial_velocity;
 pub mod mass;
 pub mod model;
 pub mod real;

@@ -193,6 +193,8 @@ pub struct NetModel {
     pub probes: Vec<Probe>,
     /// Initial slot values.
     pub q0: Vec<[f64; 3]>,
+    /// Initial slot rates (`[[initial_velocity]]`, and the fixed pins' prescribed rates).
+    pub v0: Vec<[f64; 3]>,
     /// Constant consistent gravity load per slot [N].
     pub gravity_load: Vec<[f64; 3]>,
     /// Gravity vector [m/s^2] (for the potential energy).
@@ -539,6 +541,7 @@ impl NetModel {
         let n_slots = q0.len();
 
         let mut pins: Vec<Pin> = Vec::new();
+        let mut pin_entry = Vec::new();
         for (i, p) in s.pins.iter().enumerate() {
             let key = format!("pin[{i}]");
             let (node, cable) = b.target(&key, &p.target())?;
@@ -572,8 +575,34 @@ impl NetModel {
                     origin: q0[slot as usize],
                     motion,
                 });
+                pin_entry.push(i);
             }
         }
+        let v0 = super::initial_velocity::Placement {
+            cables: b
+                .cables
+                .iter()
+                .map(|c| super::initial_velocity::CableSlots {
+                    name: &c.name,
+                    nodes: &c.nodes,
+                    gradient_slots: &c.gradient_slots,
+                })
+                .collect(),
+            node_names: &b.node_names,
+            q0: &q0,
+            n_nodes,
+            fixed: pins
+                .iter()
+                .zip(&pin_entry)
+                .filter(|(p, _)| p.mode == PinMode::Fixed)
+                .map(|(p, &entry)| super::initial_velocity::FixedRate {
+                    slot: p.slot,
+                    entry,
+                    rate: p.target(0.0).1,
+                })
+                .collect(),
+        }
+        .velocities(&s.initial_velocities)?;
         let mut loads = Vec::new();
         for (i, l) in s.loads.iter().enumerate() {
             let (node, _) = b.target(&format!("load[{i}]"), &l.target())?;
@@ -613,6 +642,7 @@ impl NetModel {
             anchors: Vec::new(),
             probes,
             q0,
+            v0,
             gravity_load,
             gravity: s.simulation.gravity,
             mass_kind: s.simulation.mass,

@@ -5,9 +5,11 @@
 //! are resolved when the model is built, with the same error type.
 
 pub mod antenna;
+mod initial_velocity;
 mod schema;
 mod validate;
 mod validate_antenna;
 
+pub use initial_velocity::InitialVelocitySpec;
 pub use schema::*;
 pub use validate::{ScenarioError, load_scenario, parse_scenario};

@@ -36,6 +36,9 @@ pub struct Scenario {
     /// Nodes whose position and velocity are recorded as scalar topics.
     #[serde(default, rename = "probe")]
     pub probes: Vec<ProbeSpec>,
+    /// Initial velocities (`[[initial_velocity]]`, plain cable structures only).
+    #[serde(default, rename = "initial_velocity")]
+    pub initial_velocities: Vec<super::InitialVelocitySpec>,
     /// The hoop truss (antenna scenarios).
     pub truss: Option<super::antenna::TrussSpec>,
     /// Springs, motor and pulleys (with `truss`).

@@ -438,6 +438,11 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         c.target(&k, &p.node, &p.cable, p.at);
     }
     super::validate_antenna::validate_antenna(s, &mut c.errors);
+    super::initial_velocity::validate_initial_velocities(
+        &s.initial_velocities,
+        s.truss.is_some(),
+        &mut c.errors,
+    );
     if s.cables.is_empty() && s.truss.is_none() {
         c.fail(
             "cable".into(),

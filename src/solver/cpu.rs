@@ -214,7 +214,7 @@ impl<T: Scalar> CpuBackend<T> {
         ];
         Ok(CpuBackend {
             q: model.q0.iter().map(cvt).collect(),
-            v: vec![zero; n],
+            v: model.v0.iter().map(cvt).collect(),
             f: vec![zero; n],
             a: vec![zero; n],
             scratch: Vec::with_capacity(n),

@@ -517,6 +517,41 @@ fn cases() -> Vec<Case> {
             "perturbation[0].cable",
             &["\"nope\""],
         ),
+        // [[initial_velocity]]
+        case(
+            "initial velocity without a target",
+            append("[[initial_velocity]]\nvelocity = [1.0, 0.0, 0.0]"),
+            "initial_velocity[0].node",
+            &["missing"],
+        ),
+        case(
+            "initial velocity on an unknown cable",
+            append("[[initial_velocity]]\ncable = \"nope\"\nvelocity = [1.0, 0.0, 0.0]"),
+            "initial_velocity[0].cable",
+            &["\"nope\""],
+        ),
+        case(
+            "initial velocity not finite",
+            append(
+                "[[initial_velocity]]\ncable = \"c\"\nvelocity_gradient = [[0.0, 0.0, 0.0], [0.0, nan, 0.0], [0.0, 0.0, 0.0]]",
+            ),
+            "initial_velocity[0].velocity_gradient[1][1]",
+            &["finite"],
+        ),
+        case(
+            "initial velocity against a fixed pin",
+            append("[[initial_velocity]]\ncable = \"c\"\nvelocity = [0.0, 0.0, 1.0]"),
+            "initial_velocity[0]",
+            &["pin[0]", "fixed", "node \"a\""],
+        ),
+        case(
+            "two initial velocities disagree at a node",
+            append(
+                "[[initial_velocity]]\ncable = \"c\"\nvelocity_gradient = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]\n\n[[initial_velocity]]\nnode = \"a\"\nvelocity = [0.0, 1.0, 0.0]",
+            ),
+            "initial_velocity[1]",
+            &["initial_velocity[0]", "node \"a\"", "agree"],
+        ),
     ];
     // CLI overrides.
     v.push(Case {
@@ -911,6 +946,12 @@ fn antenna_cases() -> Vec<Case> {
             antenna_edit("fold", "rate", "0.0"),
             "fold.rate",
             &["value 0", "> 0"],
+        ),
+        case(
+            "initial velocity on an antenna",
+            format!("{}\n[[initial_velocity]]\nnode = \"x\"\n", antenna_base()),
+            "initial_velocity[0]",
+            &["antenna", "at rest"],
         ),
         // Tables that need each other.
         case(
