@@ -6,6 +6,7 @@ pub mod element;
 pub mod envelope;
 pub mod form_finding;
 pub mod generator;
+pub mod initial_velocity;
 pub mod mass;
 pub mod model;
 pub mod real;

@@ -224,7 +224,7 @@ impl<T: Scalar> CpuBackend<T> {
             .collect();
         Ok(CpuBackend {
             q: model.q0.iter().map(cvt).collect(),
-            v: vec![zero; n],
+            v: model.v0.iter().map(cvt).collect(),
             f: vec![zero; n],
             a: vec![zero; n],
             ys,
