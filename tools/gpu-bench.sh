@@ -6,11 +6,14 @@
 # 2. runs the GPU test binary with REQUIRE_GPU=1 (a missing adapter fails, never skips);
 # 3. `hoopsim bench --backend gpu` at 1650 / 26 400 / 422 400 elements (each beside the
 #    CPU in f32 on all cores), and the CPU's 1- against 2-thread f64 figures;
-# 4. the large antenna: jiang2020 with net.subdivision 70 (207 517 net elements) and a
-#    short fold (theta0 raised to 1.45 rad, so the fold, which always runs on the CPU,
-#    takes 0.12 s), folded once, then the same fixed simulated span of the deployment on
-#    the GPU and on the CPU in f32 from that folded state; prints both wall times and
-#    throughputs and the GPU-CPU state difference against the stated bound (state_diff);
+# 4. the large antenna: scenarios/astromesh12m.toml (the real-antenna scenario) with
+#    net.subdivision 50 (about 212 000 elements) and precision f32. Its rim ties are
+#    short (the nets meet at the rim), so the stable step is ~1.5e-9 s there: the fold
+#    (always on the CPU) is shortened to 2.3e-6 rad (theta0 = 1.570794, just below the
+#    lock angle pi/2; no settling) and the span is a fixed number of substeps
+#    (ANTENNA_STEPS, default 200). Folded once; then the same span of the deployment
+#    schedule on the GPU and on the CPU in f32 from that folded state; prints both wall
+#    times and throughputs and the GPU-CPU state difference against the stated bound;
 # 5. with --long: examples/long_horizon, f32 two-float positions against f64 over
 #    SUBSTEPS (default 1e8) substeps, drift per simulated second.
 # Prints one table at the end; everything also lands in $OUT (default target/gpu-bench).
@@ -43,10 +46,11 @@ OUT=${OUT:-target/gpu-bench}
 mkdir -p "$OUT"
 BIN=target/release/hoopsim
 if [ "$SMALL" = 1 ]; then
-    SIZES=1650,26400; SUBDIV=12; SPAN=0.002; SECONDS_PER=0.5
+    SIZES=1650,26400; SUBDIV=8; SECONDS_PER=0.5
 else
-    SIZES=1650,26400,422400; SUBDIV=70; SPAN=0.01; SECONDS_PER=1
+    SIZES=1650,26400,422400; SUBDIV=50; SECONDS_PER=1
 fi
+ANTENNA_STEPS=${ANTENNA_STEPS:-200}
 
 echo "== build"
 cargo build --release --bin hoopsim --example long_horizon --example state_diff 2>&1 | tail -n 2
@@ -70,15 +74,17 @@ echo "== CPU threads (f64, bending, consistent mass)"
 "$BIN" bench --elements 1024,2048,16384 --threads 1,2 --precision f64 --bending on --repeat 5 \
     --seconds 0.3 | tee "$OUT/bench-cpu.txt"
 
-echo "== large antenna (jiang2020, subdivision $SUBDIV, span $SPAN s)"
 SCEN="$OUT/antenna-large.toml"
 sed -e "s/^subdivision = .*/subdivision = $SUBDIV/" \
-    -e "s/^theta0 = .*/theta0 = 1.45/" \
-    -e "s/^settle = .*/settle = 0.05/" \
+    -e "s/^theta0 = .*/theta0 = 1.570794/" \
+    -e "s/^settle = .*/settle = 0.0/" \
     -e "s/^\[simulation\]/[simulation]\nprecision = \"f32\"/" \
-    scenarios/jiang2020.toml > "$SCEN"
-"$BIN" check "$SCEN" --until "$SPAN" > "$OUT/antenna-check.txt"
-grep -iE "elements|step|memory|wall" "$OUT/antenna-check.txt" | head -n 12 || true
+    scenarios/astromesh12m.toml > "$SCEN"
+"$BIN" check "$SCEN" > "$OUT/antenna-check.txt"
+DT=$(awk '/^chosen dt/ {print $3}' "$OUT/antenna-check.txt")
+SPAN=$(printf "%.6e" "$(echo "$ANTENNA_STEPS * $DT" | sed "s/e/*10^/" | bc -l)")
+ELEMS=$(awk '/^elements/ {print $2; exit}' "$OUT/antenna-check.txt")
+echo "== large antenna (astromesh12m, subdivision $SUBDIV: $ELEMS elements, dt $DT s, $ANTENNA_STEPS substeps = $SPAN s)"
 t0=$(date +%s.%N)
 "$BIN" fold "$SCEN" --out "$OUT/fold.state" > /dev/null
 t1=$(date +%s.%N)
@@ -118,8 +124,8 @@ while read -r line; do
     esac
 done < "$OUT/bench-cpu.txt"
 printf '%-34s %s\n' "antenna fold (CPU)" "${FOLD_S} s"
-printf '%-34s %s, %s\n' "antenna GPU, $SPAN s" "$(rate "$OUT/antenna-gpu.txt")" "$(wall "$OUT/antenna-gpu.txt")"
-printf '%-34s %s, %s\n' "antenna CPU f32, $SPAN s" "$(rate "$OUT/antenna-cpu.txt")" "$(wall "$OUT/antenna-cpu.txt")"
+printf '%-34s %s, %s\n' "antenna GPU, $ANTENNA_STEPS substeps" "$(rate "$OUT/antenna-gpu.txt")" "$(wall "$OUT/antenna-gpu.txt")"
+printf '%-34s %s, %s\n' "antenna CPU f32, $ANTENNA_STEPS substeps" "$(rate "$OUT/antenna-cpu.txt")" "$(wall "$OUT/antenna-cpu.txt")"
 printf '%-34s %s (%s)\n' "antenna GPU vs CPU f32" "$PARITY" "$DIFF"
 printf '%-34s %s\n' "long horizon" "$LONG_RESULT"
 [ "$PARITY" = "within bound" ] && [[ "$TEST_RESULT" != FAILED* ]] && [[ "$LONG_RESULT" != FAILED* ]]

@@ -60,29 +60,30 @@ impl<T: Scalar> CpuBackend<T> {
     /// state into `a` and records its sums in `fresh`, without stepping).
     pub(super) fn run_team(&mut self, steps: u64, accel_only: bool) -> Result<(), Divergence> {
         let mut steps = steps;
-        if !accel_only && steps > 0 {
-            if let Some((at, diss, power)) = self.serial.fresh.take() {
-                if at == self.serial.steps {
-                    // The acceleration of this state is already in `a` (energies()).
-                    let kinetic: f64 = self.stats.iter().map(|s| s.kinetic).sum();
-                    book_step(
-                        &self.model,
-                        &mut self.serial,
-                        &mut self.q,
-                        &mut self.v,
-                        diss,
-                        power,
-                        kinetic,
-                    );
-                    let (dt, alpha) = (T::splat(self.serial.dt), T::splat(self.model.mass_damping));
-                    for s in 0..self.q.len() {
-                        if !self.fixed[s] {
-                            update_slot(&mut self.q[s], &mut self.v[s], self.a[s], dt, alpha);
-                        }
-                    }
-                    steps -= 1;
+        let fresh = self.serial.fresh.take();
+        if let Some((at, diss, power)) = fresh
+            && !accel_only
+            && steps > 0
+            && at == self.serial.steps
+        {
+            // The acceleration of this state is already in `a` (energies()).
+            let kinetic: f64 = self.stats.iter().map(|s| s.kinetic).sum();
+            book_step(
+                &self.model,
+                &mut self.serial,
+                &mut self.q,
+                &mut self.v,
+                diss,
+                power,
+                kinetic,
+            );
+            let (dt, alpha) = (T::splat(self.serial.dt), T::splat(self.model.mass_damping));
+            for (s, a) in self.a.iter().enumerate() {
+                if !self.fixed[s] {
+                    update_slot(&mut self.q[s], &mut self.v[s], *a, dt, alpha);
                 }
             }
+            steps -= 1;
         }
         if steps == 0 && !accel_only {
             return Ok(());
@@ -103,12 +104,12 @@ impl<T: Scalar> CpuBackend<T> {
                 mass: &self.mass,
                 energy_limit: &self.energy_limit,
                 item_ranges: if team == 1 {
-                    vec![0..self.work.len()]
+                    std::iter::once(0..self.work.len()).collect()
                 } else {
                     self.item_ranges.clone()
                 },
                 slot_ranges: if team == 1 {
-                    vec![0..self.q.len()]
+                    std::iter::once(0..self.q.len()).collect()
                 } else {
                     self.slot_ranges.clone()
                 },
