@@ -1,11 +1,8 @@
 //! The net integrator (backends), the stable step, and the run loop.
 
 pub mod backend;
-<<<<<<< HEAD
-pub mod checkpoint;
-=======
 pub mod budget;
->>>>>>> scale
+pub mod checkpoint;
 pub mod cpu;
 pub mod net_sim;
 pub mod net_topics;
