@@ -7,10 +7,13 @@ pub mod cpu;
 pub mod net_sim;
 pub mod net_topics;
 pub mod prepare;
+mod cpu_elements;
+mod cpu_step;
 pub mod run;
 pub mod run_loop;
 pub mod select;
 pub mod sim;
 pub mod summary;
+pub mod team;
 
 pub use backend::{Divergence, Energies, GroupStats, NetBackend};
