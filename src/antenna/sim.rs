@@ -332,6 +332,9 @@ impl Sim for AntennaSim<'_> {
     fn positions(&self) -> Vec<[f64; 3]> {
         self.backend.positions()
     }
+    fn slot(&self, slot: usize) -> ([f64; 3], [f64; 3]) {
+        self.backend.slot(slot)
+    }
     fn take_events(&mut self) -> Vec<(f64, String)> {
         self.run
             .pending_events

@@ -122,6 +122,9 @@ impl Sim for NetSim<'_> {
     fn positions(&self) -> Vec<[f64; 3]> {
         self.backend.positions()
     }
+    fn slot(&self, slot: usize) -> ([f64; 3], [f64; 3]) {
+        self.backend.slot(slot)
+    }
     fn take_events(&mut self) -> Vec<(f64, String)> {
         Vec::new()
     }

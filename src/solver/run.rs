@@ -18,7 +18,7 @@ pub use super::net_sim::NetSim;
 pub use super::net_topics::{NetTopics, net_topology, record_net_topics, register_net_topics};
 pub use super::prepare::{Overrides, Prepared};
 pub use super::sim::Sim;
-pub use super::summary::{Outcome, RunSummary};
+pub use super::summary::{Outcome, ProbeValue, RunSummary};
 
 /// Where a run starts from and what it leaves behind besides the recording.
 #[derive(Clone, Debug, Default)]
@@ -188,6 +188,19 @@ fn drive<S: Sim>(
             .iter()
             .map(|g| g.name.clone())
             .zip(peaks)
+            .collect(),
+        probes: model
+            .probes
+            .iter()
+            .map(|p| {
+                let (position, velocity) = sim.slot(p.node as usize);
+                ProbeValue {
+                    name: p.name.clone(),
+                    node: p.node,
+                    position,
+                    velocity,
+                }
+            })
             .collect(),
         outcome,
     };

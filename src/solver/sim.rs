@@ -27,6 +27,8 @@ pub trait Sim {
     fn energy_check(&mut self) -> (f64, f64);
     /// Node positions.
     fn positions(&self) -> Vec<[f64; 3]>;
+    /// Value and rate of one net slot (probes) in f64.
+    fn slot(&self, slot: usize) -> ([f64; 3], [f64; 3]);
     /// Events since the last call (time, message).
     fn take_events(&mut self) -> Vec<(f64, String)>;
     /// Lock time of each cell (antenna runs).

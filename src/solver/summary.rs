@@ -15,6 +15,19 @@ pub enum Outcome {
     Interrupted,
 }
 
+/// A probe's node at the end of a run (whether or not it recorded).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ProbeValue {
+    /// Probe name (`[[probe]] name`, or `outer` / `inner` on an antenna).
+    pub name: String,
+    /// Node index (its position slot; see README "Node numbering").
+    pub node: u32,
+    /// Position [m].
+    pub position: [f64; 3],
+    /// Velocity [m/s].
+    pub velocity: [f64; 3],
+}
+
 /// What a run reports at the end.
 #[derive(Clone, Debug)]
 pub struct RunSummary {
@@ -42,6 +55,8 @@ pub struct RunSummary {
     pub lock_times: Vec<Option<f64>>,
     /// Largest element tension seen at the chunk ends of the run, per group (name, N).
     pub peak_tensions: Vec<(String, f64)>,
+    /// Every probe at the end of the run.
+    pub probes: Vec<ProbeValue>,
 }
 
 impl RunSummary {
@@ -109,6 +124,10 @@ impl RunSummary {
             "peak_tension_N".into(),
             serde_json::Value::Object(peaks).to_string(),
         );
+        m.insert(
+            "probes".into(),
+            serde_json::to_string(&self.probes).unwrap_or_default(),
+        );
         if let Some(p) = &self.output {
             m.insert("output_path".into(), p.display().to_string());
             // Written before the summary section exists: the final size is a little larger.
@@ -156,6 +175,18 @@ impl RunSummary {
                 .map(|(g, t)| format!("{g} {t:.4} N"))
                 .collect();
             line("peak tensions", peaks.join(", "));
+        }
+        for p in &self.probes {
+            let v3 = |v: [f64; 3]| format!("[{:.9e}, {:.9e}, {:.9e}]", v[0], v[1], v[2]);
+            line(
+                &format!("probe {}", p.name),
+                format!(
+                    "x = {} m, v = {} m/s (node {})",
+                    v3(p.position),
+                    v3(p.velocity),
+                    p.node
+                ),
+            );
         }
         line(
             "energy residual",

@@ -74,3 +74,74 @@ fn antenna_summary_has_lock_times() {
         assert!(peaks[g].as_f64().is_some_and(|t| t > 0.0), "{g}: {peaks}");
     }
 }
+
+/// Probe values at the end of a run: printed (with and without a recording) and stored in
+/// the "summary" metadata, equal to the library's own end state of the same run (the same
+/// scenario on the same backend gives the same numbers; the print keeps 10 significant
+/// digits, so 1e-9 relative is its rounding, the JSON keeps every bit).
+#[test]
+fn probe_values_are_in_the_summary_with_and_without_recording() {
+    use hoopsim::solver::run::{Overrides, Prepared};
+    let file = scenario("taut_string.toml");
+    let ov = Overrides {
+        until: Some(0.01),
+        ..Overrides::default()
+    };
+    let prep = Prepared::from_file(std::path::Path::new(&file), &ov).unwrap();
+    let mut backend = prep.cpu_backend().unwrap();
+    backend.advance(prep.steps).unwrap();
+    let (mcap, recorded) = record(&file, "0.01", &["--backend", "cpu"]);
+    let plain = crate::support::hoopsim([
+        "run",
+        &file,
+        "--until",
+        "0.01",
+        "--no-record",
+        "--backend",
+        "cpu",
+    ])
+    .ok();
+    let stored: serde_json::Value =
+        serde_json::from_str(&summary_record(&mcap.path)["probes"]).unwrap();
+    assert_eq!(stored.as_array().unwrap().len(), prep.model.probes.len());
+    for (k, p) in prep.model.probes.iter().enumerate() {
+        let (x, v) = backend.slot(p.node as usize);
+        let s = &stored[k];
+        assert_eq!(s["name"], p.name.as_str());
+        for c in 0..3 {
+            assert_eq!(
+                s["position"][c].as_f64().unwrap(),
+                x[c],
+                "{} x[{c}]",
+                p.name
+            );
+            assert_eq!(
+                s["velocity"][c].as_f64().unwrap(),
+                v[c],
+                "{} v[{c}]",
+                p.name
+            );
+        }
+        for out in [&recorded.stdout, &plain.stdout] {
+            let line = out
+                .lines()
+                .find(|l| l.starts_with(&format!("probe {} ", p.name)))
+                .unwrap_or_else(|| panic!("no probe line for {}:\n{out}", p.name));
+            let nums: Vec<f64> = line
+                .split(|ch: char| ch == '[' || ch == ']' || ch == ',')
+                .filter_map(|w| w.trim().parse().ok())
+                .collect();
+            assert_eq!(nums.len(), 6, "{line}");
+            for c in 0..3 {
+                assert!(
+                    (nums[c] - x[c]).abs() <= 1e-9 * x[c].abs().max(1e-300),
+                    "{line}"
+                );
+                assert!(
+                    (nums[3 + c] - v[c]).abs() <= 1e-9 * v[c].abs().max(1e-300),
+                    "{line}"
+                );
+            }
+        }
+    }
+}
