@@ -6,7 +6,7 @@ use hoopsim::scenario::ScenarioError;
 use hoopsim::solver::run::{Outcome, Overrides, Prepared, RunOptions, execute_with};
 use hoopsim::solver::select::BackendChoice;
 use hoopsim::state::SimState;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
@@ -23,9 +23,9 @@ struct Cli {
 enum Command {
     /// Run a scenario and record it to MCAP.
     Run {
-        /// Scenario file (TOML); the paper's antenna when omitted.
-        #[arg(default_value = "scenarios/jiang2020.toml")]
-        scenario: PathBuf,
+        /// Scenario file (TOML); omitted: the paper's antenna, scenarios/jiang2020.toml as
+        /// built into the binary (found wherever hoopsim is started).
+        scenario: Option<PathBuf>,
         /// Recording path (default: out/<scenario name>.mcap).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -64,16 +64,21 @@ enum Command {
     },
     /// Fold an antenna scenario from its deployed design state and save the initial state.
     Fold {
-        /// Scenario file (TOML) with a [truss].
-        scenario: PathBuf,
-        /// State file to write.
+        /// Scenario file (TOML) with a [truss]; omitted: the built-in jiang2020.
+        scenario: Option<PathBuf>,
+        /// State file to write (default: out/<scenario name>.fold.state, the fold cache
+        /// that `run` reuses).
         #[arg(long)]
-        out: PathBuf,
+        out: Option<PathBuf>,
     },
     /// Validate a scenario and print counts, mass, step and cost without running it.
     Check {
-        /// Scenario file (TOML).
-        scenario: PathBuf,
+        /// Scenario file (TOML); omitted: the built-in jiang2020.
+        scenario: Option<PathBuf>,
+        /// Also check that this net backend can run the scenario and say what it would
+        /// run (exit 4 when `gpu` has no adapter or is not built, as `run` would).
+        #[arg(long, value_enum)]
+        backend: Option<BackendChoice>,
         /// Time step to check [s].
         #[arg(long)]
         dt: Option<f64>,
@@ -90,9 +95,10 @@ enum Command {
     Plot {
         /// Recording (MCAP) to read.
         recording: PathBuf,
-        /// Directory for the figures (created if needed).
+        /// Directory for the figures, created if needed (default: <recording without
+        /// .mcap>-figures next to the recording).
         #[arg(long)]
-        out: PathBuf,
+        out: Option<PathBuf>,
         /// Times of the configuration drawings [s], e.g. 0.2,1.2,3.1,4.1 (default: four
         /// evenly spaced snapshots).
         #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
@@ -107,9 +113,8 @@ enum Command {
     /// Measure the cost of recording: a scenario run with recording off, with the scalar
     /// topics only, and with everything (scene included), interleaved in one process.
     BenchRecording {
-        /// Scenario file (default: scenarios/jiang2020.toml).
-        #[arg(default_value = "scenarios/jiang2020.toml")]
-        scenario: PathBuf,
+        /// Scenario file; omitted: the built-in jiang2020.
+        scenario: Option<PathBuf>,
         /// Stop at this simulated time [s] instead of simulation.duration.
         #[arg(long)]
         until: Option<f64>,
@@ -121,9 +126,10 @@ enum Command {
     Export {
         /// Recording (MCAP) to read; a killed run's file reads up to its last flush.
         recording: PathBuf,
-        /// Directory for the CSV files (created if needed).
+        /// Directory for the CSV files, created if needed (default: <recording without
+        /// .mcap>-csv next to the recording).
         #[arg(long)]
-        csv: PathBuf,
+        csv: Option<PathBuf>,
     },
     /// List every GPU adapter (name, backend, type, key limits, f64 support) and the one
     /// `--backend auto` picks.
@@ -140,6 +146,28 @@ fn main() {
         }
     };
     std::process::exit(code);
+}
+
+/// The prepared scenario (the file, or the built-in default) and its name stem for the
+/// default output paths.
+fn prepare(scenario: Option<&Path>, ov: &Overrides) -> Result<(Prepared, String), HoopError> {
+    match scenario {
+        Some(p) => {
+            let stem = p
+                .file_stem()
+                .map_or("run".into(), |s| s.to_string_lossy().to_string());
+            Ok((Prepared::from_file(p, ov)?, stem))
+        }
+        None => Ok((Prepared::default_scenario(ov)?, "jiang2020".into())),
+    }
+}
+
+/// `<dir>/<stem><suffix>` next to `recording` (the default output of export and plot).
+fn beside(recording: &Path, suffix: &str) -> PathBuf {
+    let stem = recording
+        .file_stem()
+        .map_or("recording".into(), |s| s.to_string_lossy().to_string());
+    recording.with_file_name(format!("{stem}{suffix}"))
 }
 
 fn run(cli: Cli) -> Result<i32, HoopError> {
@@ -164,7 +192,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 force_dt,
                 threads,
             };
-            let mut prep = Prepared::from_file(&scenario, &ov)?;
+            let (mut prep, stem) = prepare(scenario.as_deref(), &ov)?;
             if let Some(s) = scene_interval {
                 if !(s.is_finite() && s >= 0.0) {
                     return Err(ScenarioError::new(
@@ -178,12 +206,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             let out = if no_record {
                 None
             } else {
-                Some(out.unwrap_or_else(|| {
-                    let stem = scenario
-                        .file_stem()
-                        .map_or("run".into(), |s| s.to_string_lossy().to_string());
-                    PathBuf::from("out").join(format!("{stem}.mcap"))
-                }))
+                Some(out.unwrap_or_else(|| PathBuf::from("out").join(format!("{stem}.mcap"))))
             };
             if let Some(dir) = out
                 .as_ref()
@@ -212,9 +235,6 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 Some(p) => Some(SimState::read(&p).map_err(|e| ScenarioError::new("--resume", e))?),
                 None => None,
             };
-            let stem = scenario
-                .file_stem()
-                .map_or("run".into(), |s| s.to_string_lossy().to_string());
             let fold_cache = (prep.antenna.is_some() && !no_fold_cache).then(|| {
                 let _ = std::fs::create_dir_all("out");
                 PathBuf::from("out").join(format!("{stem}.fold.state"))
@@ -253,6 +273,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
         }
         Command::Check {
             scenario,
+            backend,
             dt,
             until,
             force_dt,
@@ -263,12 +284,23 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 force_dt,
                 threads: None,
             };
-            let prep = Prepared::from_file(&scenario, &ov)?;
+            let (prep, _) = prepare(scenario.as_deref(), &ov)?;
             print!("{}", hoopsim::report::check_report(&prep));
+            if let Some(choice) = backend {
+                println!("{:<20}{}", "backend", prep.backend_plan(choice)?);
+            }
             Ok(EXIT_OK)
         }
         Command::Fold { scenario, out } => {
-            let prep = Prepared::from_file(&scenario, &Overrides::default())?;
+            let (prep, stem) = prepare(scenario.as_deref(), &Overrides::default())?;
+            let out =
+                out.unwrap_or_else(|| PathBuf::from("out").join(format!("{stem}.fold.state")));
+            if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).map_err(|source| HoopError::Io {
+                    context: format!("cannot create {}", dir.display()),
+                    source,
+                })?;
+            }
             let Some(a) = &prep.antenna else {
                 return Err(ScenarioError::new(
                     "truss",
@@ -278,6 +310,10 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             };
             let k = a.substeps as u64;
             let hash = hoopsim::state::scenario_hash(&prep.text);
+            eprintln!(
+                "hoopsim: folding the antenna to theta0 = {:.4} rad ...",
+                a.theta0
+            );
             let start = std::time::Instant::now();
             let st = hoopsim::antenna::sim::fold_state(&prep, a, prep.dt * k as f64, k, hash)?;
             st.write(&out).map_err(|source| HoopError::Io {
@@ -311,6 +347,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 png: !svg_only,
                 svg: !png_only,
             };
+            let out = out.unwrap_or_else(|| beside(&recording, "-figures"));
             let figures = hoopsim::plot::plot_recording(&recording, &out, &opts)?;
             for f in &figures {
                 let files: Vec<String> = f.files.iter().map(|p| p.display().to_string()).collect();
@@ -335,7 +372,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 until,
                 ..Default::default()
             };
-            let mut prep = Prepared::from_file(&scenario, &ov)?;
+            let (mut prep, _) = prepare(scenario.as_deref(), &ov)?;
             let dir = std::env::temp_dir().join(format!("hoopsim-bench-{}", std::process::id()));
             std::fs::create_dir_all(&dir).map_err(|source| HoopError::Io {
                 context: format!("cannot create {}", dir.display()),
@@ -348,8 +385,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             let base_total = cases[0].best_total();
             println!(
                 "{} for {:.3} s simulated, best of {repeat}:",
-                scenario.display(),
-                prep.duration
+                prep.path, prep.duration
             );
             for c in &cases {
                 let walls: Vec<String> = c.walls.iter().map(|w| format!("{w:.3}")).collect();
@@ -367,6 +403,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             Ok(EXIT_OK)
         }
         Command::Export { recording, csv } => {
+            let csv = csv.unwrap_or_else(|| beside(&recording, "-csv"));
             let files = hoopsim::export::export_csv(&recording, &csv)?;
             for f in &files {
                 println!("{:<40} {:>7} rows  {}", f.topic, f.rows, f.path.display());

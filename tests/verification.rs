@@ -16,6 +16,8 @@ mod element_identities;
 mod energy;
 #[path = "verification/initial_velocity.rs"]
 mod initial_velocity;
+#[path = "verification/numbering.rs"]
+mod numbering;
 #[path = "verification/refinement.rs"]
 mod refinement;
 #[allow(dead_code)] // each test binary uses a subset

@@ -23,6 +23,9 @@ pub struct AntennaSim<'a> {
     substeps: u64,
     e0: f64,
     topics: Option<Topics>,
+    /// Wall time of the fold this run made [s]; None when it started from a state (a
+    /// resume or the fold cache).
+    pub fold_wall: Option<f64>,
 }
 
 struct Topics {
@@ -60,6 +63,18 @@ impl<'a> AntennaSim<'a> {
         resume: Option<&SimState>,
         fold_cache: Option<&Path>,
     ) -> Result<AntennaSim<'a>, HoopError> {
+        Self::new_reporting(prep, model, backend, resume, fold_cache, false)
+    }
+
+    /// [`AntennaSim::new`], saying on stderr (`progress`) when it folds and how long it took.
+    pub fn new_reporting(
+        prep: &'a Prepared,
+        model: &'a AntennaModel,
+        backend: &'a mut dyn NetBackend,
+        resume: Option<&SimState>,
+        fold_cache: Option<&Path>,
+        progress: bool,
+    ) -> Result<AntennaSim<'a>, HoopError> {
         let substeps = model.substeps as u64;
         let h = prep.dt * substeps as f64;
         let hash = scenario_hash(&prep.text);
@@ -73,10 +88,23 @@ impl<'a> AntennaSim<'a> {
                     && s.q.len() == prep.model.n_slots
                     && s.time == 0.0
             });
+        let mut fold_wall = None;
         let start = match resume.cloned().or(cached) {
             Some(st) => st,
             None => {
+                if progress {
+                    eprintln!(
+                        "hoopsim: folding the antenna to theta0 = {:.4} rad (CPU; cached for later runs unless --no-fold-cache) ...",
+                        model.theta0
+                    );
+                }
+                let clock = std::time::Instant::now();
                 let st = fold_state(prep, model, h, substeps, hash)?;
+                let wall = clock.elapsed().as_secs_f64();
+                fold_wall = Some(wall);
+                if progress {
+                    eprintln!("hoopsim: folded in {wall:.2} s wall");
+                }
                 if let Some(p) = fold_cache {
                     st.write(p).map_err(|source| HoopError::Io {
                         context: format!("cannot write fold cache {}", p.display()),
@@ -110,6 +138,7 @@ impl<'a> AntennaSim<'a> {
             substeps,
             e0: 0.0,
             topics: None,
+            fold_wall,
         };
         sim.e0 = if start.energy_reference.is_nan() {
             sim.totals().0

@@ -306,44 +306,51 @@ impl Builder {
                     format!("no [[group]] named \"{}\"", spec.group),
                 )
             })?;
-        let mut vertices = Vec::with_capacity(spec.points.len());
+        // Vertices: an existing (named) node, or coordinates whose node is created when the
+        // mesh reaches it, so a cable's new nodes are numbered in order along it (points
+        // and interior nodes alike; README "Node numbering").
+        let mut vertices: Vec<(Option<u32>, [f64; 3])> = Vec::with_capacity(spec.points.len());
         for (j, p) in spec.points.iter().enumerate() {
-            let node = match p {
-                PointSpec::Node(name) => *self.node_names.get(name).ok_or_else(|| {
-                    ScenarioError::new(
-                        format!("{key}.points[{j}]"),
-                        format!("no [[node]] named \"{name}\""),
-                    )
-                })?,
-                PointSpec::Coord(x) => {
-                    self.positions.push(*x);
-                    (self.positions.len() - 1) as u32
+            let vertex = match p {
+                PointSpec::Node(name) => {
+                    let n = *self.node_names.get(name).ok_or_else(|| {
+                        ScenarioError::new(
+                            format!("{key}.points[{j}]"),
+                            format!("no [[node]] named \"{name}\""),
+                        )
+                    })?;
+                    (Some(n), self.positions[n as usize])
                 }
+                PointSpec::Coord(x) => (None, *x),
             };
-            if let Some(&prev) = vertices.last()
-                && norm(sub(
-                    self.positions[node as usize],
-                    self.positions[prev as usize],
-                )) <= 0.0
+            if let Some(&(_, prev)) = vertices.last()
+                && norm(sub(vertex.1, prev)) <= 0.0
             {
                 return Err(ScenarioError::new(
                     format!("{key}.points[{j}]"),
                     "coincides with the previous point: segment of zero length".to_string(),
                 ));
             }
-            vertices.push(node);
+            vertices.push(vertex);
         }
+        let node_of = |v: (Option<u32>, [f64; 3]), positions: &mut Vec<[f64; 3]>| match v.0 {
+            Some(n) => n,
+            None => {
+                positions.push(v.1);
+                (positions.len() - 1) as u32
+            }
+        };
         // Mesh each segment.
-        let mut nodes = vec![vertices[0]];
+        let mut nodes = vec![node_of(vertices[0], &mut self.positions)];
         for w in vertices.windows(2) {
-            let (a, b) = (self.positions[w[0] as usize], self.positions[w[1] as usize]);
+            let (a, b) = (w[0].1, w[1].1);
             for k in 1..spec.elements {
                 let f = k as f64 / spec.elements as f64;
                 self.positions
                     .push([0, 1, 2].map(|i| a[i] + f * (b[i] - a[i])));
                 nodes.push((self.positions.len() - 1) as u32);
             }
-            nodes.push(w[1]);
+            nodes.push(node_of(w[1], &mut self.positions));
         }
         let lengths: Vec<f64> = nodes
             .windows(2)

@@ -46,11 +46,30 @@ pub struct Overrides {
     pub threads: Option<usize>,
 }
 
+/// The default scenario (`hoopsim run` without a file): scenarios/jiang2020.toml as it was
+/// when the binary was built, compiled in so it is found wherever hoopsim is started.
+pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/jiang2020.toml");
+/// How the built-in default scenario is named (recording metadata, default output stem
+/// `jiang2020`).
+pub const DEFAULT_SCENARIO_NAME: &str = "built-in scenarios/jiang2020.toml";
+
 impl Prepared {
     /// Loads a scenario file and prepares it.
     pub fn from_file(path: &Path, ov: &Overrides) -> Result<Prepared, HoopError> {
         let (scenario, text) = load_scenario(path)?;
         Prepared::new(path.display().to_string(), text, scenario, ov)
+    }
+
+    /// Prepares the built-in default scenario ([`DEFAULT_SCENARIO`], the paper's antenna),
+    /// the same wherever hoopsim is started.
+    pub fn default_scenario(ov: &Overrides) -> Result<Prepared, HoopError> {
+        let scenario = parse_scenario(DEFAULT_SCENARIO)?;
+        Prepared::new(
+            DEFAULT_SCENARIO_NAME.into(),
+            DEFAULT_SCENARIO.to_string(),
+            scenario,
+            ov,
+        )
     }
 
     /// Prepares scenario text (tests and benchmarks).

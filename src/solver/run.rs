@@ -73,16 +73,22 @@ pub fn execute_with(
         interrupt,
         progress,
         checkpoint: opts.checkpoint.as_deref().map(|p| (p, hash)),
+        fold_wall: None,
     };
     match &prep.antenna {
         Some(a) => {
-            let mut sim = crate::antenna::sim::AntennaSim::new(
+            let mut sim = crate::antenna::sim::AntennaSim::new_reporting(
                 prep,
                 a,
                 backend,
                 opts.resume.as_ref(),
                 opts.fold_cache.as_deref(),
+                progress,
             )?;
+            let ends = RunEnds {
+                fold_wall: sim.fold_wall,
+                ..ends
+            };
             drive(prep, &mut sim, rec, ends)
         }
         None => {
@@ -135,6 +141,9 @@ struct RunEnds<'a> {
     interrupt: &'a AtomicBool,
     progress: bool,
     checkpoint: Option<(&'a Path, u64)>,
+    /// Wall time of the fold made before the loop [s]: part of what the user waited for,
+    /// so added to the summary's wall time (and reported apart).
+    fold_wall: Option<f64>,
 }
 
 /// Runs the loop on `sim` and writes the summary (and the end of the recording).
@@ -174,7 +183,8 @@ fn drive<S: Sim>(
     let lock_times = sim.lock_times();
     let mut summary = RunSummary {
         sim_time,
-        wall,
+        wall: wall + ends.fold_wall.unwrap_or(0.0),
+        fold_wall: ends.fold_wall,
         steps,
         elements: model.elements.len(),
         backend: ends.describe,

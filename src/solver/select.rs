@@ -101,3 +101,60 @@ impl Prepared {
         }
     }
 }
+
+impl Prepared {
+    /// What `choice` would run for this scenario, checked as `run` checks it (the GPU
+    /// model support and adapter; exit 4 when `gpu` has none or is not built) but without
+    /// building the backend (no mass factorization, no GPU buffers): `check --backend`.
+    pub fn backend_plan(&self, choice: BackendChoice) -> Result<String, HoopError> {
+        let sim = &self.scenario.simulation;
+        let cpu = format!(
+            "cpu {}, {} mass",
+            match sim.precision {
+                crate::scenario::Precision::F64 => "f64",
+                crate::scenario::Precision::F32 => "f32",
+            },
+            match self.model.mass_kind {
+                crate::scenario::MassKind::Consistent => "consistent",
+                crate::scenario::MassKind::Lumped => "lumped",
+            }
+        );
+        match choice {
+            BackendChoice::Cpu => Ok(cpu),
+            #[cfg(not(feature = "gpu"))]
+            BackendChoice::Gpu => Err(HoopError::GpuNotBuilt("--backend gpu")),
+            #[cfg(not(feature = "gpu"))]
+            BackendChoice::Auto => Ok(format!(
+                "{cpu} (auto: built without the `gpu` cargo feature)"
+            )),
+            #[cfg(feature = "gpu")]
+            BackendChoice::Gpu => {
+                GpuBackend::supports(&self.model)?;
+                let ctx = GpuContext::new()?;
+                Ok(format!(
+                    "gpu on {}{}",
+                    ctx.adapter_name(),
+                    if ctx.is_software() {
+                        " (software adapter)"
+                    } else {
+                        ""
+                    }
+                ))
+            }
+            #[cfg(feature = "gpu")]
+            BackendChoice::Auto => {
+                if let Err(e) = GpuBackend::supports(&self.model) {
+                    return Ok(format!("{cpu} (auto: {e})"));
+                }
+                match GpuContext::new() {
+                    Err(e) => Ok(format!("{cpu} (auto: {e})")),
+                    Ok(ctx) if ctx.is_software() => Ok(format!(
+                        "{cpu} (auto: the only GPU adapter, {}, is a software rasteriser)",
+                        ctx.adapter_name()
+                    )),
+                    Ok(ctx) => Ok(format!("gpu on {} (auto)", ctx.adapter_name())),
+                }
+            }
+        }
+    }
+}

@@ -35,8 +35,11 @@ pub struct RunSummary {
     pub outcome: Outcome,
     /// Simulated time reached [s].
     pub sim_time: f64,
-    /// Wall time [s].
+    /// Wall time [s], the fold included.
     pub wall: f64,
+    /// Wall time of the antenna fold this run made [s] (None: no fold, or it started
+    /// from the fold cache or a state file).
+    pub fold_wall: Option<f64>,
     /// Substeps taken.
     pub steps: u64,
     /// Elements.
@@ -60,9 +63,11 @@ pub struct RunSummary {
 }
 
 impl RunSummary {
-    /// Element-steps per wall second.
+    /// Element-steps per wall second of the stepping (the fold excluded: it is a
+    /// different, damped run).
     pub fn element_steps_per_second(&self) -> f64 {
-        self.elements as f64 * self.steps as f64 / self.wall.max(1e-12)
+        let stepping = self.wall - self.fold_wall.unwrap_or(0.0);
+        self.elements as f64 * self.steps as f64 / stepping.max(1e-12)
     }
 
     /// Simulated seconds per wall second.
@@ -97,6 +102,9 @@ impl RunSummary {
         m.insert("outcome".into(), self.outcome_name().into());
         m.insert("sim_time_s".into(), num(self.sim_time));
         m.insert("wall_time_s".into(), num(self.wall));
+        if let Some(f) = self.fold_wall {
+            m.insert("fold_wall_time_s".into(), num(f));
+        }
         m.insert("real_time_factor".into(), num(self.real_time_factor()));
         m.insert(
             "element_steps_per_s".into(),
@@ -142,7 +150,17 @@ impl RunSummary {
         let mut line = |k: &str, v: String| s.push_str(&format!("{k:<20}{v}\n"));
         line("outcome", self.outcome_name().to_string());
         line("simulated time", format!("{:.6} s", self.sim_time));
-        line("wall time", format!("{:.3} s", self.wall));
+        match self.fold_wall {
+            Some(f) => line(
+                "wall time",
+                format!(
+                    "{:.3} s (fold {f:.3} s, deployment {:.3} s)",
+                    self.wall,
+                    self.wall - f
+                ),
+            ),
+            None => line("wall time", format!("{:.3} s", self.wall)),
+        }
         line(
             "real-time factor",
             format!("{:.4}", self.real_time_factor()),
