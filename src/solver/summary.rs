@@ -15,6 +15,19 @@ pub enum Outcome {
     Interrupted,
 }
 
+/// A probe's node at the end of a run (whether or not it recorded).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ProbeValue {
+    /// Probe name (`[[probe]] name`, or `outer` / `inner` on an antenna).
+    pub name: String,
+    /// Node index (its position slot; see README "Node numbering").
+    pub node: u32,
+    /// Position [m].
+    pub position: [f64; 3],
+    /// Velocity [m/s].
+    pub velocity: [f64; 3],
+}
+
 /// What a run reports at the end.
 #[derive(Clone, Debug)]
 pub struct RunSummary {
@@ -22,8 +35,11 @@ pub struct RunSummary {
     pub outcome: Outcome,
     /// Simulated time reached [s].
     pub sim_time: f64,
-    /// Wall time [s].
+    /// Wall time [s], the fold included.
     pub wall: f64,
+    /// Wall time of the antenna fold this run made [s] (None: no fold, or it started
+    /// from the fold cache or a state file).
+    pub fold_wall: Option<f64>,
     /// Substeps taken.
     pub steps: u64,
     /// Elements.
@@ -42,12 +58,16 @@ pub struct RunSummary {
     pub lock_times: Vec<Option<f64>>,
     /// Largest element tension seen at the chunk ends of the run, per group (name, N).
     pub peak_tensions: Vec<(String, f64)>,
+    /// Every probe at the end of the run.
+    pub probes: Vec<ProbeValue>,
 }
 
 impl RunSummary {
-    /// Element-steps per wall second.
+    /// Element-steps per wall second of the stepping (the fold excluded: it is a
+    /// different, damped run).
     pub fn element_steps_per_second(&self) -> f64 {
-        self.elements as f64 * self.steps as f64 / self.wall.max(1e-12)
+        let stepping = self.wall - self.fold_wall.unwrap_or(0.0);
+        self.elements as f64 * self.steps as f64 / stepping.max(1e-12)
     }
 
     /// Simulated seconds per wall second.
@@ -82,6 +102,9 @@ impl RunSummary {
         m.insert("outcome".into(), self.outcome_name().into());
         m.insert("sim_time_s".into(), num(self.sim_time));
         m.insert("wall_time_s".into(), num(self.wall));
+        if let Some(f) = self.fold_wall {
+            m.insert("fold_wall_time_s".into(), num(f));
+        }
         m.insert("real_time_factor".into(), num(self.real_time_factor()));
         m.insert(
             "element_steps_per_s".into(),
@@ -109,6 +132,10 @@ impl RunSummary {
             "peak_tension_N".into(),
             serde_json::Value::Object(peaks).to_string(),
         );
+        m.insert(
+            "probes".into(),
+            serde_json::to_string(&self.probes).unwrap_or_default(),
+        );
         if let Some(p) = &self.output {
             m.insert("output_path".into(), p.display().to_string());
             // Written before the summary section exists: the final size is a little larger.
@@ -123,7 +150,17 @@ impl RunSummary {
         let mut line = |k: &str, v: String| s.push_str(&format!("{k:<20}{v}\n"));
         line("outcome", self.outcome_name().to_string());
         line("simulated time", format!("{:.6} s", self.sim_time));
-        line("wall time", format!("{:.3} s", self.wall));
+        match self.fold_wall {
+            Some(f) => line(
+                "wall time",
+                format!(
+                    "{:.3} s (fold {f:.3} s, deployment {:.3} s)",
+                    self.wall,
+                    self.wall - f
+                ),
+            ),
+            None => line("wall time", format!("{:.3} s", self.wall)),
+        }
         line(
             "real-time factor",
             format!("{:.4}", self.real_time_factor()),
@@ -156,6 +193,18 @@ impl RunSummary {
                 .map(|(g, t)| format!("{g} {t:.4} N"))
                 .collect();
             line("peak tensions", peaks.join(", "));
+        }
+        for p in &self.probes {
+            let v3 = |v: [f64; 3]| format!("[{:.9e}, {:.9e}, {:.9e}]", v[0], v[1], v[2]);
+            line(
+                &format!("probe {}", p.name),
+                format!(
+                    "x = {} m, v = {} m/s (node {})",
+                    v3(p.position),
+                    v3(p.velocity),
+                    p.node
+                ),
+            );
         }
         line(
             "energy residual",
