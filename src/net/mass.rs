@@ -299,7 +299,7 @@ impl<T: Scalar> MassSolver<T> {
     /// O(1) for lumped mass (one entry); a full solve, O(factor entries), for consistent
     /// mass.
     pub fn inverse_diagonal(&self, slot: u32, n_slots: usize) -> f64 {
-        if self.kind == MassKind::Lumped {
+        if self.split.is_none() {
             return self.inv_diag[slot as usize].to_f64();
         }
         let mut rhs = vec![[T::splat(0.0); 3]; n_slots];
