@@ -10,6 +10,8 @@ mod check_report;
 mod common;
 #[path = "cli/cpu_only.rs"]
 mod cpu_only;
+#[path = "cli/defaults.rs"]
+mod defaults;
 #[path = "cli/recording.rs"]
 mod recording;
 #[allow(dead_code)] // each test binary uses a subset
