@@ -548,6 +548,7 @@ impl NetModel {
         let n_slots = q0.len();
 
         let mut pins: Vec<Pin> = Vec::new();
+        let mut pinned = std::collections::HashSet::new();
         let mut pin_entry = Vec::new();
         for (i, p) in s.pins.iter().enumerate() {
             let key = format!("pin[{i}]");
@@ -570,7 +571,7 @@ impl NetModel {
                 slots.push((c.gradient_slots[j], Motion::Still));
             }
             for (slot, motion) in slots {
-                if pins.iter().any(|q| q.slot == slot) {
+                if !pinned.insert(slot) {
                     return Err(ScenarioError::new(
                         format!("{key}.node"),
                         "this node is already pinned by an earlier [[pin]]".to_string(),

@@ -12,4 +12,4 @@ mod validate_antenna;
 
 pub use initial_velocity::InitialVelocitySpec;
 pub use schema::*;
-pub use validate::{ScenarioError, load_scenario, parse_scenario};
+pub use validate::{ScenarioError, load_scenario, parse_scenario, validate};
