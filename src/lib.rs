@@ -14,6 +14,7 @@ pub mod error;
 pub mod export;
 pub mod gpu;
 pub mod net;
+pub mod outcome;
 pub mod plot;
 pub mod record;
 pub mod report;

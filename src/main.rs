@@ -61,6 +61,14 @@ enum Command {
         /// (0 disables the scene).
         #[arg(long)]
         scene_interval: Option<f64>,
+        /// Override a scenario value, validated like the file: --set table.key=value
+        /// (repeatable; `name[i]` picks an array entry, e.g. material[0].EA=2e3).
+        #[arg(long = "set", value_name = "TABLE.KEY=VALUE")]
+        set: Vec<hoopsim::scenario::SetOverride>,
+        /// Print the outcome metrics as one JSON object on stdout (the human summary then
+        /// goes to stderr).
+        #[arg(long)]
+        json: bool,
     },
     /// Fold an antenna scenario from its deployed design state and save the initial state.
     Fold {
@@ -69,6 +77,10 @@ enum Command {
         /// State file to write.
         #[arg(long)]
         out: PathBuf,
+        /// Override a scenario value, validated like the file: --set table.key=value
+        /// (repeatable; `name[i]` picks an array entry, e.g. material[0].EA=2e3).
+        #[arg(long = "set", value_name = "TABLE.KEY=VALUE")]
+        set: Vec<hoopsim::scenario::SetOverride>,
     },
     /// Validate a scenario and print counts, mass, step and cost without running it.
     Check {
@@ -83,6 +95,10 @@ enum Command {
         /// Accept a dt above the stable bound.
         #[arg(long)]
         force_dt: bool,
+        /// Override a scenario value, validated like the file: --set table.key=value
+        /// (repeatable; `name[i]` picks an array entry, e.g. material[0].EA=2e3).
+        #[arg(long = "set", value_name = "TABLE.KEY=VALUE")]
+        set: Vec<hoopsim::scenario::SetOverride>,
     },
     /// Measure element-steps per second on straight cables.
     Bench(hoopsim::bench::BenchArgs),
@@ -157,12 +173,15 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             checkpoint,
             no_fold_cache,
             scene_interval,
+            set,
+            json,
         } => {
             let ov = Overrides {
                 until,
                 dt,
                 force_dt,
                 threads,
+                sets: set,
             };
             let mut prep = Prepared::from_file(&scenario, &ov)?;
             if let Some(s) = scene_interval {
@@ -232,7 +251,12 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 true,
                 &opts,
             )?;
-            print!("{}", s.report());
+            if json {
+                eprint!("{}", s.report());
+                println!("{}", s.outcomes.to_json());
+            } else {
+                print!("{}", s.report());
+            }
             Ok(match s.outcome {
                 Outcome::Completed => EXIT_OK,
                 Outcome::Interrupted => {
@@ -256,19 +280,25 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             dt,
             until,
             force_dt,
+            set,
         } => {
             let ov = Overrides {
                 until,
                 dt,
                 force_dt,
                 threads: None,
+                sets: set,
             };
             let prep = Prepared::from_file(&scenario, &ov)?;
             print!("{}", hoopsim::report::check_report(&prep));
             Ok(EXIT_OK)
         }
-        Command::Fold { scenario, out } => {
-            let prep = Prepared::from_file(&scenario, &Overrides::default())?;
+        Command::Fold { scenario, out, set } => {
+            let ov = Overrides {
+                sets: set,
+                ..Overrides::default()
+            };
+            let prep = Prepared::from_file(&scenario, &ov)?;
             let Some(a) = &prep.antenna else {
                 return Err(ScenarioError::new(
                     "truss",

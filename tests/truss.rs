@@ -12,6 +12,8 @@ mod energy;
 mod kinematics;
 #[path = "truss/net.rs"]
 mod net;
+#[path = "truss/outcome.rs"]
+mod outcome;
 #[path = "truss/phenomena.rs"]
 mod phenomena;
 #[path = "truss/resume.rs"]

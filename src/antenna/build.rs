@@ -88,6 +88,7 @@ pub fn drive_model(d: &DriveSpec) -> DriveModel {
         stall_after: d.stall_after,
         pulley_radius: d.pulley_radius,
         friction: d.friction_factor * d.bearing_diameter,
+        pulley_friction_scale: d.friction_scatter.clone().unwrap_or_default(),
     }
 }
 

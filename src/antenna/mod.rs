@@ -6,5 +6,6 @@ pub mod build;
 pub mod fold;
 pub mod schedule;
 pub mod sim;
+pub mod surface;
 
 pub use build::{AntennaModel, expand_scenario};

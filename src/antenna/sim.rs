@@ -4,7 +4,10 @@
 use super::build::AntennaModel;
 use super::fold::fold;
 use super::schedule::AntennaRun;
+use super::surface::{FrontSurface, front_surface};
 use crate::error::HoopError;
+use crate::outcome::deployment::{DeploymentFigures, DeploymentTracker};
+use crate::outcome::surface::{SurfaceAccuracy, surface_accuracy};
 use crate::record::scene::RodSet;
 use crate::record::{Recorder, TopicId};
 use crate::solver::net_topics::{NetTopics, record_net_topics, register_net_topics};
@@ -23,6 +26,10 @@ pub struct AntennaSim<'a> {
     substeps: u64,
     e0: f64,
     topics: Option<Topics>,
+    /// Per-macro-step extremes for the outcome metrics.
+    tracker: DeploymentTracker,
+    /// The front net's design surface, when there is a net.
+    front: Option<FrontSurface>,
 }
 
 struct Topics {
@@ -35,6 +42,7 @@ struct Topics {
     attenuation: TopicId,
     ring: TopicId,
     energy: TopicId,
+    surface: Option<TopicId>,
     net: NetTopics,
 }
 
@@ -110,6 +118,8 @@ impl<'a> AntennaSim<'a> {
             substeps,
             e0: 0.0,
             topics: None,
+            tracker: DeploymentTracker::default(),
+            front: front_surface(&prep.scenario, model, &prep.model),
         };
         sim.e0 = if start.energy_reference.is_nan() {
             sim.totals().0
@@ -163,6 +173,12 @@ impl Sim for AntennaSim<'_> {
         for _ in 0..units {
             self.run
                 .macro_step(self.model, self.backend, self.substeps)?;
+            self.tracker.observe(
+                &self.model.truss,
+                &self.run.state,
+                self.run.time(),
+                self.run.last_drive.motor_force,
+            );
         }
         Ok(())
     }
@@ -267,6 +283,19 @@ impl Sim for AntennaSim<'_> {
             attenuation: reg(rec, "/drive/attenuation", pulleys)?,
             ring: reg(rec, "/truss/ring", ring)?,
             energy: reg(rec, "/energy", energy)?,
+            surface: match self.front {
+                Some(_) => Some(rec.add_scalar_topic(
+                    "/surface/front",
+                    &[
+                        ("rms_design", "RMS normal distance of the front-net nodes to the design paraboloid [m]"),
+                        ("rms_best_fit", "RMS normal distance to the best-fit paraboloid [m]"),
+                        ("rms_design_half_path", "RMS half-path-length error against the design paraboloid (JPL convention) [m]"),
+                        ("rms_best_fit_half_path", "RMS half-path-length error against the best-fit paraboloid [m]"),
+                        ("best_fit_focal_length", "focal length of the best-fit paraboloid [m]"),
+                    ],
+                )?),
+                None => None,
+            },
             net: register_net_topics(rec, &self.prep.model)?,
         });
         Ok(())
@@ -322,6 +351,19 @@ impl Sim for AntennaSim<'_> {
             ],
         )?;
         rec.write_scalars(tp.energy, t, &fields)?;
+        if let (Some(id), Some(a)) = (tp.surface, self.surface()) {
+            rec.write_scalars(
+                id,
+                t,
+                &[
+                    a.rms_design_m,
+                    a.rms_best_fit_m,
+                    a.rms_design_half_path_m,
+                    a.rms_best_fit_half_path_m,
+                    a.best_fit_focal_length_m,
+                ],
+            )?;
+        }
         record_net_topics(rec, &tp.net, &self.prep.model, &*self.backend)?;
         Ok((residual, scale))
     }
@@ -384,6 +426,30 @@ impl Sim for AntennaSim<'_> {
                 segments: diagonals,
             },
         ]
+    }
+    fn deployment(&self) -> Option<DeploymentFigures> {
+        let s = &self.run.state;
+        Some(DeploymentFigures {
+            theta: s.theta.clone(),
+            latched: s.latched.clone(),
+            recent_progress: self.tracker.recent_progress(&s.latched),
+            motor_peak_force: self.tracker.motor_peak_force,
+            motor_work: self.run.energy.work_cable,
+            spread_at_first_lock: self.tracker.spread_at_first_lock,
+            peak_lock_torque: self.tracker.peak_lock_torque,
+        })
+    }
+    fn surface(&self) -> Option<SurfaceAccuracy> {
+        let f = self.front.as_ref()?;
+        let points: Vec<[f64; 3]> = f
+            .nodes
+            .iter()
+            .map(|&n| self.backend.slot(n as usize).0)
+            .collect();
+        Some(surface_accuracy(
+            &f.design.shifted(self.run.state.base),
+            &points,
+        ))
     }
     fn snapshot(&self, scenario_hash: u64) -> SimState {
         let truss = TrussSnapshot {

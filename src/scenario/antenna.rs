@@ -127,6 +127,9 @@ pub struct DriveSpec {
     pub friction_factor: f64,
     /// Bearing pitch diameter d [m]; f = u d.
     pub bearing_diameter: f64,
+    /// Per-pulley factors on f (cells - 1 values, pulley k between diagonals k and k+1),
+    /// for friction scatter between pulleys; absent: every pulley has f.
+    pub friction_scatter: Option<Vec<f64>>,
 }
 
 fn default_stall_speed() -> f64 {

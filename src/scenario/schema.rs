@@ -176,6 +176,9 @@ pub struct Material {
     /// Kelvin-Voigt retardation time of the curvature [s].
     #[serde(default)]
     pub damping_bending: f64,
+    /// Breaking load of the cord [N] (optional): the outcome reports the safety factor
+    /// breaking_load / peak tension per group.
+    pub breaking_load: Option<f64>,
 }
 
 /// `[[group]]`

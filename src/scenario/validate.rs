@@ -303,6 +303,9 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         }
         c.non_negative(format!("{k}.damping_axial"), m.damping_axial);
         c.non_negative(format!("{k}.damping_bending"), m.damping_bending);
+        if let Some(b) = m.breaking_load {
+            c.positive(format!("{k}.breaking_load"), b);
+        }
     }
     let mut names = Vec::new();
     for (i, g) in s.groups.iter().enumerate() {

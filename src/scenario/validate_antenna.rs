@@ -182,6 +182,34 @@ pub fn validate_antenna(s: &Scenario, errors: &mut Vec<ScenarioError>) {
         non_negative(errors, "drive.friction_factor", d.friction_factor);
         non_negative(errors, "drive.bearing_diameter", d.bearing_diameter);
         let f = d.friction_factor * d.bearing_diameter;
+        if let Some(sc) = &d.friction_scatter {
+            let pulleys = s.truss.as_ref().map(|t| t.cells.saturating_sub(1));
+            if let Some(p) = pulleys.filter(|p| *p != sc.len()) {
+                push(
+                    errors,
+                    "drive.friction_scatter",
+                    format!(
+                        "{} values; give one per pulley: truss.cells - 1 = {p}",
+                        sc.len()
+                    ),
+                );
+            }
+            for (k, x) in sc.iter().enumerate() {
+                let key = format!("drive.friction_scatter[{k}]");
+                non_negative(errors, &key, *x);
+                if x.is_finite() && *x >= 0.0 && f * x >= d.pulley_radius {
+                    push(
+                        errors,
+                        &key,
+                        format!(
+                            "value {x}: f * factor = {} m is not below pulley_radius = {} m",
+                            f * x,
+                            d.pulley_radius
+                        ),
+                    );
+                }
+            }
+        }
         if f.is_finite()
             && d.pulley_radius.is_finite()
             && d.pulley_radius > 0.0

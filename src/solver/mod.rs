@@ -3,6 +3,7 @@
 pub mod backend;
 pub mod checkpoint;
 pub mod cpu;
+pub mod ended;
 pub mod net_sim;
 pub mod net_topics;
 pub mod prepare;

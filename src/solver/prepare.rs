@@ -8,7 +8,9 @@ use crate::error::HoopError;
 use crate::net::mass::MassSolver;
 use crate::net::model::NetModel;
 use crate::net::stable_dt::{StableStep, stable_step};
-use crate::scenario::{Precision, Scenario, ScenarioError, load_scenario, parse_scenario};
+use crate::scenario::{
+    Precision, Scenario, ScenarioError, SetOverride, apply_overrides, load_scenario, parse_scenario,
+};
 use std::path::Path;
 
 /// A validated scenario with its model and chosen step, ready to run or to report on.
@@ -31,6 +33,8 @@ pub struct Prepared {
     pub steps: u64,
     /// Truss, drive and coupling of an antenna scenario.
     pub antenna: Option<crate::antenna::AntennaModel>,
+    /// The `--set` overrides applied to the file (already in `text`).
+    pub sets: Vec<SetOverride>,
 }
 
 /// CLI overrides of scenario values.
@@ -44,19 +48,33 @@ pub struct Overrides {
     pub force_dt: bool,
     /// Replaces simulation.threads.
     pub threads: Option<usize>,
+    /// `--set table.key=value` overrides of the scenario file, in order.
+    pub sets: Vec<SetOverride>,
 }
 
 impl Prepared {
     /// Loads a scenario file and prepares it.
     pub fn from_file(path: &Path, ov: &Overrides) -> Result<Prepared, HoopError> {
-        let (scenario, text) = load_scenario(path)?;
-        Prepared::new(path.display().to_string(), text, scenario, ov)
+        if ov.sets.is_empty() {
+            let (scenario, text) = load_scenario(path)?;
+            return Prepared::new(path.display().to_string(), text, scenario, ov);
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            ScenarioError::new("file", format!("cannot read {}: {e}", path.display()))
+        })?;
+        Prepared::from_text_at(&path.display().to_string(), &text, ov)
     }
 
     /// Prepares scenario text (tests and benchmarks).
     pub fn from_text(text: &str, ov: &Overrides) -> Result<Prepared, HoopError> {
-        let scenario = parse_scenario(text)?;
-        Prepared::new("<text>".into(), text.to_string(), scenario, ov)
+        Prepared::from_text_at("<text>", text, ov)
+    }
+
+    /// Prepares scenario text from `path` (for messages), with the overrides applied.
+    pub fn from_text_at(path: &str, text: &str, ov: &Overrides) -> Result<Prepared, HoopError> {
+        let text = apply_overrides(text, &ov.sets)?;
+        let scenario = parse_scenario(&text)?;
+        Prepared::new(path.to_string(), text, scenario, ov)
     }
 
     fn new(
@@ -180,6 +198,7 @@ impl Prepared {
             duration,
             steps,
             antenna,
+            sets: ov.sets.clone(),
         })
     }
 

@@ -8,6 +8,7 @@ use super::backend::NetBackend;
 use super::checkpoint::check_resume;
 use super::run_loop::{LoopResult, run_loop};
 use crate::error::HoopError;
+use crate::outcome::Completion;
 use crate::record::{EventLevel, Recorder, RunMetadata};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -111,6 +112,12 @@ fn open_recording(
         ("steps".into(), prep.steps.to_string()),
         ("dt_stable".into(), format!("{:e}", prep.stable.dt_max)),
     ];
+    if !prep.sets.is_empty() {
+        extra.push((
+            "overrides".into(),
+            crate::scenario::overrides_metadata(&prep.sets),
+        ));
+    }
     if let Some(a) = &prep.antenna {
         extra.push(("cells".into(), a.truss.geom.n.to_string()));
         extra.push(("substeps".into(), a.substeps.to_string()));
@@ -172,6 +179,24 @@ fn drive<S: Sim>(
     let sim_time = sim.time();
     let steps = sim.substeps_done();
     let lock_times = sim.lock_times();
+    let outcomes = crate::outcome::Outcomes::assemble(
+        &crate::outcome::RunFacts {
+            outcome: &outcome,
+            sim_time,
+            lock_times: &lock_times,
+            peak_tensions: &peaks,
+            energy_residual: residual,
+            energy_scale: scale,
+        },
+        crate::outcome::EndState {
+            group_stats: &sim.group_stats(),
+            element_tensions: &sim.element_tensions(),
+            element_groups: &model.elements.iter().map(|e| e.group).collect::<Vec<_>>(),
+            groups: &group_breaking_loads(prep),
+            deployment: sim.deployment(),
+            surface: sim.surface(),
+        },
+    );
     let mut summary = RunSummary {
         sim_time,
         wall,
@@ -190,10 +215,23 @@ fn drive<S: Sim>(
             .zip(peaks)
             .collect(),
         outcome,
+        outcomes,
     };
     if let Some(mut r) = rec {
         match &summary.outcome {
-            Outcome::Completed => r.log_event(sim_time, EventLevel::Info, "run completed")?,
+            Outcome::Completed => {
+                r.log_event(sim_time, EventLevel::Info, "run completed")?;
+                let c = summary.outcomes.completion;
+                let level = match c {
+                    Completion::Incomplete | Completion::Jammed => EventLevel::Warning,
+                    _ => EventLevel::Info,
+                };
+                r.log_event(
+                    sim_time,
+                    level,
+                    &format!("deployment {}", summary.outcomes.completion_line()),
+                )?;
+            }
             Outcome::Interrupted => {
                 r.log_event(sim_time, EventLevel::Warning, "interrupted (Ctrl-C)")?
             }
@@ -215,6 +253,24 @@ fn drive<S: Sim>(
         }
     }
     Ok(summary)
+}
+
+/// Name and material breaking load of every group of the model, in model order.
+fn group_breaking_loads(prep: &Prepared) -> Vec<(String, Option<f64>)> {
+    let s = &prep.scenario;
+    prep.model
+        .groups
+        .iter()
+        .map(|g| {
+            let load = s
+                .groups
+                .iter()
+                .find(|sg| sg.name == g.name)
+                .and_then(|sg| s.materials.iter().find(|m| m.name == sg.material))
+                .and_then(|m| m.breaking_load);
+            (g.name.clone(), load)
+        })
+        .collect()
 }
 
 /// Wall times of one recording configuration in [`recording_overhead`].

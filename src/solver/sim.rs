@@ -39,6 +39,14 @@ pub trait Sim {
     fn rods(&self) -> Vec<crate::record::scene::RodSet> {
         Vec::new()
     }
+    /// Deployment figures for the outcome metrics (antenna runs).
+    fn deployment(&self) -> Option<crate::outcome::deployment::DeploymentFigures> {
+        None
+    }
+    /// Front-net surface accuracy now (antenna runs with a net).
+    fn surface(&self) -> Option<crate::outcome::surface::SurfaceAccuracy> {
+        None
+    }
     /// Everything needed to continue exactly from here.
     fn snapshot(&self, scenario_hash: u64) -> crate::state::SimState;
 }

@@ -1,19 +1,8 @@
 //! What a run reports at the end: how it ended, the figures of the summary, the MCAP
 //! "summary" metadata and the text printed by `hoopsim run`.
 
-use super::backend::Divergence;
+pub use super::ended::Outcome;
 use std::path::PathBuf;
-
-/// How a run ended.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Outcome {
-    /// Reached the end time.
-    Completed,
-    /// Stopped by an unphysical step.
-    Diverged(Divergence),
-    /// Stopped by Ctrl-C.
-    Interrupted,
-}
 
 /// What a run reports at the end.
 #[derive(Clone, Debug)]
@@ -42,6 +31,8 @@ pub struct RunSummary {
     pub lock_times: Vec<Option<f64>>,
     /// Largest element tension seen at the chunk ends of the run, per group (name, N).
     pub peak_tensions: Vec<(String, f64)>,
+    /// Every outcome metric (what `run --json` prints).
+    pub outcomes: crate::outcome::Outcomes,
 }
 
 impl RunSummary {
@@ -109,6 +100,14 @@ impl RunSummary {
             "peak_tension_N".into(),
             serde_json::Value::Object(peaks).to_string(),
         );
+        m.insert(
+            "completion".into(),
+            self.outcomes.completion.name().to_string(),
+        );
+        m.insert(
+            "outcomes".into(),
+            serde_json::to_string(&self.outcomes).unwrap_or_default(),
+        );
         if let Some(p) = &self.output {
             m.insert("output_path".into(), p.display().to_string());
             // Written before the summary section exists: the final size is a little larger.
@@ -122,6 +121,7 @@ impl RunSummary {
         let mut s = String::new();
         let mut line = |k: &str, v: String| s.push_str(&format!("{k:<20}{v}\n"));
         line("outcome", self.outcome_name().to_string());
+        line("completion", self.outcomes.completion_line());
         line("simulated time", format!("{:.6} s", self.sim_time));
         line("wall time", format!("{:.3} s", self.wall));
         line(
@@ -156,6 +156,19 @@ impl RunSummary {
                 .map(|(g, t)| format!("{g} {t:.4} N"))
                 .collect();
             line("peak tensions", peaks.join(", "));
+        }
+        if let Some(a) = &self.outcomes.surface {
+            line(
+                "front surface RMS",
+                format!(
+                    "{:.4e} m to the design paraboloid, {:.4e} m to the best fit (F = {:.4} m); half-path {:.4e} / {:.4e} m",
+                    a.rms_design_m,
+                    a.rms_best_fit_m,
+                    a.best_fit_focal_length_m,
+                    a.rms_design_half_path_m,
+                    a.rms_best_fit_half_path_m
+                ),
+            );
         }
         line(
             "energy residual",

@@ -36,6 +36,8 @@ pub struct DriveModel {
     pub pulley_radius: f64,
     /// Bearing friction coefficient f = u d [m].
     pub friction: f64,
+    /// Per-pulley factor on f (pulley k between diagonals k and k+1); empty: all 1.
+    pub pulley_friction_scale: Vec<f64>,
 }
 
 /// What the drive does at one instant.
@@ -72,6 +74,13 @@ impl DriveModel {
     /// Per-pulley factor of Eq. 31 for branch angle beta.
     pub fn pulley_factor(&self, beta: f64) -> f64 {
         let fc = self.friction * (0.5 * beta).cos();
+        (self.pulley_radius - fc) / (self.pulley_radius + fc)
+    }
+
+    /// [`Self::pulley_factor`] of pulley `k` (0-based), with its friction scale.
+    pub fn pulley_factor_at(&self, k: usize, beta: f64) -> f64 {
+        let scale = self.pulley_friction_scale.get(k).copied().unwrap_or(1.0);
+        let fc = self.friction * scale * (0.5 * beta).cos();
         (self.pulley_radius - fc) / (self.pulley_radius + fc)
     }
 
@@ -149,7 +158,7 @@ impl DriveModel {
         let mut tension = out.motor_force;
         for k in 0..n {
             if k > 0 {
-                let eta = self.pulley_factor(self.branch_angle(g, c, k - 1));
+                let eta = self.pulley_factor_at(k - 1, self.branch_angle(g, c, k - 1));
                 out.attenuation[k - 1] = eta;
                 tension *= eta;
             }
