@@ -71,6 +71,19 @@ pub struct GroupOutcome {
     pub breaking_margin: Option<f64>,
 }
 
+/// A probe's node at the end of a run (whether or not it recorded).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ProbeValue {
+    /// Probe name (`[[probe]] name`, or `outer` / `inner` on an antenna).
+    pub name: String,
+    /// Node index (its position slot; see README "Node numbering").
+    pub node: u32,
+    /// Position [m].
+    pub position: [f64; 3],
+    /// Velocity [m/s].
+    pub velocity: [f64; 3],
+}
+
 /// Every outcome metric of one run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Outcomes {
@@ -108,6 +121,8 @@ pub struct Outcomes {
     pub energy_residual_relative: f64,
     /// Front-net surface accuracy at the end (antenna runs with a net).
     pub surface: Option<SurfaceAccuracy>,
+    /// Every probe's node at the end (filled by the run from its end state).
+    pub probes: Vec<ProbeValue>,
 }
 
 /// The run loop's figures the outcome is built from.
@@ -218,6 +233,7 @@ impl Outcomes {
             energy_scale_j: summary.energy_scale,
             energy_residual_relative: summary.energy_residual / summary.energy_scale.max(1e-300),
             surface: end.surface,
+            probes: Vec::new(),
         }
     }
 

@@ -35,6 +35,8 @@ pub struct Prepared {
     pub antenna: Option<crate::antenna::AntennaModel>,
     /// The `--set` overrides applied to the file (already in `text`).
     pub sets: Vec<SetOverride>,
+    /// Counts and memory estimated before the model was built.
+    pub budget: super::budget::Budget,
 }
 
 /// CLI overrides of scenario values.
@@ -52,6 +54,13 @@ pub struct Overrides {
     pub sets: Vec<SetOverride>,
 }
 
+/// The default scenario (`hoopsim run` without a file): scenarios/jiang2020.toml as it was
+/// when the binary was built, compiled in so it is found wherever hoopsim is started.
+pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/jiang2020.toml");
+/// How the built-in default scenario is named (recording metadata, default output stem
+/// `jiang2020`).
+pub const DEFAULT_SCENARIO_NAME: &str = "built-in scenarios/jiang2020.toml";
+
 impl Prepared {
     /// Loads a scenario file and prepares it.
     pub fn from_file(path: &Path, ov: &Overrides) -> Result<Prepared, HoopError> {
@@ -63,6 +72,14 @@ impl Prepared {
             ScenarioError::new("file", format!("cannot read {}: {e}", path.display()))
         })?;
         Prepared::from_text_at(&path.display().to_string(), &text, ov)
+    }
+
+    /// Prepares the built-in default scenario ([`DEFAULT_SCENARIO`], the paper's antenna),
+    /// the same wherever hoopsim is started.
+    pub fn default_scenario(ov: &Overrides) -> Result<Prepared, HoopError> {
+        let text = apply_overrides(DEFAULT_SCENARIO, &ov.sets)?;
+        let scenario = parse_scenario(&text)?;
+        Prepared::new(DEFAULT_SCENARIO_NAME.into(), text, scenario, ov)
     }
 
     /// Prepares scenario text (tests and benchmarks).
@@ -114,6 +131,7 @@ impl Prepared {
             scenario.simulation.threads = t;
         }
         let force = ov.force_dt || scenario.simulation.force_dt;
+        let budget = super::budget::refuse_beyond_machine(&scenario)?;
         let expanded = crate::antenna::expand_scenario(&mut scenario)?;
         let mut model = NetModel::build(&scenario)?;
         let antenna = match expanded {
@@ -199,6 +217,7 @@ impl Prepared {
             steps,
             antenna,
             sets: ov.sets.clone(),
+            budget,
         })
     }
 

@@ -19,7 +19,7 @@ pub use super::net_sim::NetSim;
 pub use super::net_topics::{NetTopics, net_topology, record_net_topics, register_net_topics};
 pub use super::prepare::{Overrides, Prepared};
 pub use super::sim::Sim;
-pub use super::summary::{Outcome, RunSummary};
+pub use super::summary::{Outcome, ProbeValue, RunSummary};
 
 /// Where a run starts from and what it leaves behind besides the recording.
 #[derive(Clone, Debug, Default)]
@@ -74,16 +74,22 @@ pub fn execute_with(
         interrupt,
         progress,
         checkpoint: opts.checkpoint.as_deref().map(|p| (p, hash)),
+        fold_wall: None,
     };
     match &prep.antenna {
         Some(a) => {
-            let mut sim = crate::antenna::sim::AntennaSim::new(
+            let mut sim = crate::antenna::sim::AntennaSim::new_reporting(
                 prep,
                 a,
                 backend,
                 opts.resume.as_ref(),
                 opts.fold_cache.as_deref(),
+                progress,
             )?;
+            let ends = RunEnds {
+                fold_wall: sim.fold_wall,
+                ..ends
+            };
             drive(prep, &mut sim, rec, ends)
         }
         None => {
@@ -142,6 +148,9 @@ struct RunEnds<'a> {
     interrupt: &'a AtomicBool,
     progress: bool,
     checkpoint: Option<(&'a Path, u64)>,
+    /// Wall time of the fold made before the loop [s]: part of what the user waited for,
+    /// so added to the summary's wall time (and reported apart).
+    fold_wall: Option<f64>,
 }
 
 /// Runs the loop on `sim` and writes the summary (and the end of the recording).
@@ -197,9 +206,25 @@ fn drive<S: Sim>(
             surface: sim.surface(),
         },
     );
+    let probes: Vec<ProbeValue> = model
+        .probes
+        .iter()
+        .map(|p| {
+            let (position, velocity) = sim.slot(p.node as usize);
+            ProbeValue {
+                name: p.name.clone(),
+                node: p.node,
+                position,
+                velocity,
+            }
+        })
+        .collect();
+    let mut outcomes = outcomes;
+    outcomes.probes = probes.clone();
     let mut summary = RunSummary {
         sim_time,
-        wall,
+        wall: wall + ends.fold_wall.unwrap_or(0.0),
+        fold_wall: ends.fold_wall,
         steps,
         elements: model.elements.len(),
         backend: ends.describe,
@@ -214,6 +239,7 @@ fn drive<S: Sim>(
             .map(|g| g.name.clone())
             .zip(peaks)
             .collect(),
+        probes,
         outcome,
         outcomes,
     };
