@@ -61,6 +61,14 @@ enum Command {
         /// (0 disables the scene).
         #[arg(long)]
         scene_interval: Option<f64>,
+        /// Override a scenario value, validated like the file: --set table.key=value
+        /// (repeatable; `name[i]` picks an array entry, e.g. material[0].EA=2e3).
+        #[arg(long = "set", value_name = "TABLE.KEY=VALUE")]
+        set: Vec<hoopsim::scenario::SetOverride>,
+        /// Print the outcome metrics as one JSON object on stdout (the human summary then
+        /// goes to stderr).
+        #[arg(long)]
+        json: bool,
     },
     /// Fold an antenna scenario from its deployed design state and save the initial state.
     Fold {
@@ -70,6 +78,10 @@ enum Command {
         /// that `run` reuses).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Override a scenario value, validated like the file: --set table.key=value
+        /// (repeatable; `name[i]` picks an array entry, e.g. material[0].EA=2e3).
+        #[arg(long = "set", value_name = "TABLE.KEY=VALUE")]
+        set: Vec<hoopsim::scenario::SetOverride>,
     },
     /// Validate a scenario and print counts, mass, step and cost without running it.
     Check {
@@ -88,6 +100,10 @@ enum Command {
         /// Accept a dt above the stable bound.
         #[arg(long)]
         force_dt: bool,
+        /// Override a scenario value, validated like the file: --set table.key=value
+        /// (repeatable; `name[i]` picks an array entry, e.g. material[0].EA=2e3).
+        #[arg(long = "set", value_name = "TABLE.KEY=VALUE")]
+        set: Vec<hoopsim::scenario::SetOverride>,
     },
     /// Measure element-steps per second on straight cables.
     Bench(hoopsim::bench::BenchArgs),
@@ -185,12 +201,15 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             checkpoint,
             no_fold_cache,
             scene_interval,
+            set,
+            json,
         } => {
             let ov = Overrides {
                 until,
                 dt,
                 force_dt,
                 threads,
+                sets: set,
             };
             let (mut prep, stem) = prepare(scenario.as_deref(), &ov)?;
             if let Some(s) = scene_interval {
@@ -252,7 +271,12 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 true,
                 &opts,
             )?;
-            print!("{}", s.report());
+            if json {
+                eprint!("{}", s.report());
+                println!("{}", s.outcomes.to_json());
+            } else {
+                print!("{}", s.report());
+            }
             Ok(match s.outcome {
                 Outcome::Completed => EXIT_OK,
                 Outcome::Interrupted => {
@@ -277,12 +301,14 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             dt,
             until,
             force_dt,
+            set,
         } => {
             let ov = Overrides {
                 until,
                 dt,
                 force_dt,
                 threads: None,
+                sets: set,
             };
             let (prep, _) = prepare(scenario.as_deref(), &ov)?;
             print!("{}", hoopsim::report::check_report(&prep));
@@ -291,8 +317,14 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             }
             Ok(EXIT_OK)
         }
-        Command::Fold { scenario, out } => {
-            let (prep, stem) = prepare(scenario.as_deref(), &Overrides::default())?;
+        Command::Fold { scenario, out, set } => {
+            let (prep, stem) = prepare(
+                scenario.as_deref(),
+                &Overrides {
+                    sets: set,
+                    ..Overrides::default()
+                },
+            )?;
             let out =
                 out.unwrap_or_else(|| PathBuf::from("out").join(format!("{stem}.fold.state")));
             if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {

@@ -6,6 +6,7 @@ pub mod checkpoint;
 pub mod cpu;
 mod cpu_elements;
 mod cpu_step;
+pub mod ended;
 pub mod net_sim;
 pub mod net_topics;
 pub mod prepare;

@@ -1,32 +1,9 @@
 //! What a run reports at the end: how it ended, the figures of the summary, the MCAP
 //! "summary" metadata and the text printed by `hoopsim run`.
 
-use super::backend::Divergence;
+pub use super::ended::Outcome;
+pub use crate::outcome::ProbeValue;
 use std::path::PathBuf;
-
-/// How a run ended.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Outcome {
-    /// Reached the end time.
-    Completed,
-    /// Stopped by an unphysical step.
-    Diverged(Divergence),
-    /// Stopped by Ctrl-C.
-    Interrupted,
-}
-
-/// A probe's node at the end of a run (whether or not it recorded).
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
-pub struct ProbeValue {
-    /// Probe name (`[[probe]] name`, or `outer` / `inner` on an antenna).
-    pub name: String,
-    /// Node index (its position slot; see README "Node numbering").
-    pub node: u32,
-    /// Position [m].
-    pub position: [f64; 3],
-    /// Velocity [m/s].
-    pub velocity: [f64; 3],
-}
 
 /// What a run reports at the end.
 #[derive(Clone, Debug)]
@@ -58,6 +35,8 @@ pub struct RunSummary {
     pub lock_times: Vec<Option<f64>>,
     /// Largest element tension seen at the chunk ends of the run, per group (name, N).
     pub peak_tensions: Vec<(String, f64)>,
+    /// Every outcome metric (what `run --json` prints).
+    pub outcomes: crate::outcome::Outcomes,
     /// Every probe at the end of the run.
     pub probes: Vec<ProbeValue>,
 }
@@ -133,6 +112,14 @@ impl RunSummary {
             serde_json::Value::Object(peaks).to_string(),
         );
         m.insert(
+            "completion".into(),
+            self.outcomes.completion.name().to_string(),
+        );
+        m.insert(
+            "outcomes".into(),
+            serde_json::to_string(&self.outcomes).unwrap_or_default(),
+        );
+        m.insert(
             "probes".into(),
             serde_json::to_string(&self.probes).unwrap_or_default(),
         );
@@ -149,6 +136,7 @@ impl RunSummary {
         let mut s = String::new();
         let mut line = |k: &str, v: String| s.push_str(&format!("{k:<20}{v}\n"));
         line("outcome", self.outcome_name().to_string());
+        line("completion", self.outcomes.completion_line());
         line("simulated time", format!("{:.6} s", self.sim_time));
         match self.fold_wall {
             Some(f) => line(
@@ -193,6 +181,19 @@ impl RunSummary {
                 .map(|(g, t)| format!("{g} {t:.4} N"))
                 .collect();
             line("peak tensions", peaks.join(", "));
+        }
+        if let Some(a) = &self.outcomes.surface {
+            line(
+                "front surface RMS",
+                format!(
+                    "{:.4e} m to the design paraboloid, {:.4e} m to the best fit (F = {:.4} m); half-path {:.4e} / {:.4e} m",
+                    a.rms_design_m,
+                    a.rms_best_fit_m,
+                    a.best_fit_focal_length_m,
+                    a.rms_design_half_path_m,
+                    a.rms_best_fit_half_path_m
+                ),
+            );
         }
         for p in &self.probes {
             let v3 = |v: [f64; 3]| format!("[{:.9e}, {:.9e}, {:.9e}]", v[0], v[1], v[2]);
