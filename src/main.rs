@@ -265,6 +265,9 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             };
             let prep = Prepared::from_file(&scenario, &ov)?;
             print!("{}", hoopsim::report::check_report(&prep));
+            for line in hoopsim::solver::estimate::estimate_lines(&prep) {
+                println!("wall-time estimate  {line}");
+            }
             Ok(EXIT_OK)
         }
         Command::Fold { scenario, out } => {

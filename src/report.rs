@@ -97,6 +97,20 @@ pub fn check_report(p: &Prepared) -> String {
         "stable dt bound     {:.6e} s (omega_max {:.4e} rad/s, set by {})",
         p.stable.dt_max, p.stable.omega_max, p.stable.limited_by
     );
+    for g in &p.mass_scaling {
+        let _ = writeln!(
+            s,
+            "mass scaling        group {}: rhoA x {:.4e} (own bound {:.4e} s), added {:.4e} kg to its {:.4e} kg (+{:.2}% of the net)",
+            g.group,
+            g.factor,
+            g.dt_before,
+            g.added,
+            g.mass,
+            100.0 * g.added
+                / (m.total_mass() - p.mass_scaling.iter().map(|x| x.added).sum::<f64>())
+                    .max(f64::MIN_POSITIVE)
+        );
+    }
     let _ = writeln!(s, "chosen dt           {:.6e} s", p.dt);
     let _ = writeln!(s, "duration            {} s", p.duration);
     let _ = writeln!(s, "steps               {}", p.steps);
@@ -119,7 +133,7 @@ pub fn check_report(p: &Prepared) -> String {
         "memory estimate     {:.3} MiB",
         p.memory_estimate() as f64 / 1048576.0
     );
-    let machine = crate::solver::budget::machine_memory().map_or("unknown".to_string(), |b| {
+    let machine = crate::scenario::budget::machine_memory().map_or("unknown".to_string(), |b| {
         format!("{:.0} MiB", b as f64 / 1048576.0)
     });
     let _ = writeln!(

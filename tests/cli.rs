@@ -10,6 +10,8 @@ mod check_report;
 mod common;
 #[path = "cli/recording.rs"]
 mod recording;
+#[path = "cli/scale.rs"]
+mod scale;
 #[allow(dead_code)] // each test binary uses a subset
 #[path = "support.rs"]
 mod support;

@@ -6,6 +6,7 @@ pub mod element;
 pub mod form_finding;
 pub mod generator;
 pub mod mass;
+pub mod mass_scaling;
 pub mod model;
 pub mod real;
 pub mod stable_dt;

@@ -5,6 +5,7 @@
 //! are resolved when the model is built, with the same error type.
 
 pub mod antenna;
+pub mod budget;
 mod schema;
 mod validate;
 mod validate_antenna;

@@ -82,6 +82,10 @@ pub struct Simulation {
     /// Mass-proportional damping coefficient [1/s].
     #[serde(default)]
     pub mass_damping: f64,
+    /// Selective mass scaling: the step [s] every group's elements are lifted to by
+    /// added mass (net::mass_scaling); none by default.
+    #[serde(default)]
+    pub mass_scaling_dt: Option<f64>,
 }
 
 fn default_safety() -> f64 {

@@ -34,6 +34,9 @@ impl ScenarioError {
 
 /// Reads and validates a scenario file.
 pub fn load_scenario(path: &Path) -> Result<(Scenario, String), ScenarioError> {
+    if let (Ok(meta), Some(total)) = (std::fs::metadata(path), super::budget::machine_memory()) {
+        super::budget::refuse_text_beyond(meta.len(), total)?;
+    }
     let text = std::fs::read_to_string(path)
         .map_err(|e| ScenarioError::new("file", format!("cannot read {}: {e}", path.display())))?;
     let scenario = parse_scenario(&text)?;
@@ -246,6 +249,9 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     }
     c.non_negative("simulation.dt_strain_margin".into(), sim.dt_strain_margin);
     c.non_negative("simulation.mass_damping".into(), sim.mass_damping);
+    if let Some(t) = sim.mass_scaling_dt {
+        c.positive("simulation.mass_scaling_dt".into(), t);
+    }
     c.vector("simulation.gravity".into(), sim.gravity);
     if sim.threads > 1024 {
         c.fail(

@@ -1,8 +1,8 @@
 //! The net integrator (backends), the stable step, and the run loop.
 
 pub mod backend;
-pub mod budget;
 pub mod cpu;
+pub mod estimate;
 pub mod run;
 pub mod select;
 

@@ -35,7 +35,9 @@ pub struct Prepared {
     /// Truss, drive and coupling of an antenna scenario.
     pub antenna: Option<crate::antenna::AntennaModel>,
     /// Counts and memory estimated before the model was built.
-    pub budget: super::budget::Budget,
+    pub budget: crate::scenario::budget::Budget,
+    /// Mass added per group by `simulation.mass_scaling_dt`.
+    pub mass_scaling: Vec<crate::net::mass_scaling::GroupScaling>,
 }
 
 /// CLI overrides of scenario values.
@@ -101,7 +103,7 @@ impl Prepared {
             scenario.simulation.threads = t;
         }
         let force = ov.force_dt || scenario.simulation.force_dt;
-        let budget = super::budget::refuse_beyond_machine(&scenario)?;
+        let budget = crate::scenario::budget::refuse_beyond_machine(&scenario)?;
         let expanded = crate::antenna::expand_scenario(&mut scenario)?;
         let mut model = NetModel::build(&scenario)?;
         let antenna = match expanded {
@@ -118,6 +120,9 @@ impl Prepared {
             }
             None => None,
         };
+        let mass_scaling = scenario.simulation.mass_scaling_dt.map_or(Vec::new(), |t| {
+            crate::net::mass_scaling::apply(&mut model, t, scenario.simulation.dt_strain_margin)
+        });
         let mass = MassSolver::<f64>::new(&model, model.mass_kind, &model.fixed_mask());
         let mut stable = stable_step(
             &model,
@@ -187,6 +192,7 @@ impl Prepared {
             steps,
             antenna,
             budget,
+            mass_scaling,
         })
     }
 
