@@ -115,7 +115,7 @@ mod tests {
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/jiang2020.toml"),
         )
         .unwrap();
-        let p = crate::solver::run::Prepared::from_text(&text, &Default::default()).unwrap();
+        let p = crate::solver::prepare::Prepared::from_text(&text, &Default::default()).unwrap();
         let mut model = p.model.clone();
         let before = group_element_bounds(&model, &model.q0, 0.0);
         let dts: Vec<f64> = before.iter().map(|&(w, g)| bound(w, g)).collect();

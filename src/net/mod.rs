@@ -3,8 +3,10 @@
 
 pub mod assembly;
 pub mod element;
+pub mod envelope;
 pub mod form_finding;
 pub mod generator;
+pub mod initial_velocity;
 pub mod mass;
 pub mod mass_scaling;
 pub mod model;

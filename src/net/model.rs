@@ -193,6 +193,8 @@ pub struct NetModel {
     pub probes: Vec<Probe>,
     /// Initial slot values.
     pub q0: Vec<[f64; 3]>,
+    /// Initial slot rates (`[[initial_velocity]]`, and the fixed pins' prescribed rates).
+    pub v0: Vec<[f64; 3]>,
     /// Constant consistent gravity load per slot [N].
     pub gravity_load: Vec<[f64; 3]>,
     /// Gravity vector [m/s^2] (for the potential energy).
@@ -304,44 +306,51 @@ impl Builder {
                     format!("no [[group]] named \"{}\"", spec.group),
                 )
             })?;
-        let mut vertices = Vec::with_capacity(spec.points.len());
+        // Vertices: an existing (named) node, or coordinates whose node is created when the
+        // mesh reaches it, so a cable's new nodes are numbered in order along it (points
+        // and interior nodes alike; README "Node numbering").
+        let mut vertices: Vec<(Option<u32>, [f64; 3])> = Vec::with_capacity(spec.points.len());
         for (j, p) in spec.points.iter().enumerate() {
-            let node = match p {
-                PointSpec::Node(name) => *self.node_names.get(name).ok_or_else(|| {
-                    ScenarioError::new(
-                        format!("{key}.points[{j}]"),
-                        format!("no [[node]] named \"{name}\""),
-                    )
-                })?,
-                PointSpec::Coord(x) => {
-                    self.positions.push(*x);
-                    (self.positions.len() - 1) as u32
+            let vertex = match p {
+                PointSpec::Node(name) => {
+                    let n = *self.node_names.get(name).ok_or_else(|| {
+                        ScenarioError::new(
+                            format!("{key}.points[{j}]"),
+                            format!("no [[node]] named \"{name}\""),
+                        )
+                    })?;
+                    (Some(n), self.positions[n as usize])
                 }
+                PointSpec::Coord(x) => (None, *x),
             };
-            if let Some(&prev) = vertices.last()
-                && norm(sub(
-                    self.positions[node as usize],
-                    self.positions[prev as usize],
-                )) <= 0.0
+            if let Some(&(_, prev)) = vertices.last()
+                && norm(sub(vertex.1, prev)) <= 0.0
             {
                 return Err(ScenarioError::new(
                     format!("{key}.points[{j}]"),
                     "coincides with the previous point: segment of zero length".to_string(),
                 ));
             }
-            vertices.push(node);
+            vertices.push(vertex);
         }
+        let node_of = |v: (Option<u32>, [f64; 3]), positions: &mut Vec<[f64; 3]>| match v.0 {
+            Some(n) => n,
+            None => {
+                positions.push(v.1);
+                (positions.len() - 1) as u32
+            }
+        };
         // Mesh each segment.
-        let mut nodes = vec![vertices[0]];
+        let mut nodes = vec![node_of(vertices[0], &mut self.positions)];
         for w in vertices.windows(2) {
-            let (a, b) = (self.positions[w[0] as usize], self.positions[w[1] as usize]);
+            let (a, b) = (w[0].1, w[1].1);
             for k in 1..spec.elements {
                 let f = k as f64 / spec.elements as f64;
                 self.positions
                     .push([0, 1, 2].map(|i| a[i] + f * (b[i] - a[i])));
                 nodes.push((self.positions.len() - 1) as u32);
             }
-            nodes.push(w[1]);
+            nodes.push(node_of(w[1], &mut self.positions));
         }
         let lengths: Vec<f64> = nodes
             .windows(2)
@@ -540,6 +549,7 @@ impl NetModel {
 
         let mut pins: Vec<Pin> = Vec::new();
         let mut pinned = std::collections::HashSet::new();
+        let mut pin_entry = Vec::new();
         for (i, p) in s.pins.iter().enumerate() {
             let key = format!("pin[{i}]");
             let (node, cable) = b.target(&key, &p.target())?;
@@ -573,8 +583,34 @@ impl NetModel {
                     origin: q0[slot as usize],
                     motion,
                 });
+                pin_entry.push(i);
             }
         }
+        let v0 = super::initial_velocity::Placement {
+            cables: b
+                .cables
+                .iter()
+                .map(|c| super::initial_velocity::CableSlots {
+                    name: &c.name,
+                    nodes: &c.nodes,
+                    gradient_slots: &c.gradient_slots,
+                })
+                .collect(),
+            node_names: &b.node_names,
+            q0: &q0,
+            n_nodes,
+            fixed: pins
+                .iter()
+                .zip(&pin_entry)
+                .filter(|(p, _)| p.mode == PinMode::Fixed)
+                .map(|(p, &entry)| super::initial_velocity::FixedRate {
+                    slot: p.slot,
+                    entry,
+                    rate: p.target(0.0).1,
+                })
+                .collect(),
+        }
+        .velocities(&s.initial_velocities)?;
         let mut loads = Vec::new();
         for (i, l) in s.loads.iter().enumerate() {
             let (node, _) = b.target(&format!("load[{i}]"), &l.target())?;
@@ -614,6 +650,7 @@ impl NetModel {
             anchors: Vec::new(),
             probes,
             q0,
+            v0,
             gravity_load,
             gravity: s.simulation.gravity,
             mass_kind: s.simulation.mass,

@@ -6,9 +6,11 @@
 
 pub mod antenna;
 pub mod budget;
+mod initial_velocity;
 mod schema;
 mod validate;
 mod validate_antenna;
 
+pub use initial_velocity::InitialVelocitySpec;
 pub use schema::*;
 pub use validate::{ScenarioError, load_scenario, parse_scenario, validate};

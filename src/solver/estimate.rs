@@ -12,7 +12,7 @@
 //! emulates it on these CPU cores and says nothing about a GPU.
 
 use super::backend::NetBackend;
-use super::run::Prepared;
+use super::prepare::Prepared;
 use std::time::{Duration, Instant};
 
 /// Least wall time of the calibration batches on one backend.

@@ -1,9 +1,19 @@
 //! The net integrator (backends), the stable step, and the run loop.
 
 pub mod backend;
+pub mod checkpoint;
 pub mod cpu;
+mod cpu_elements;
+mod cpu_step;
 pub mod estimate;
+pub mod net_sim;
+pub mod net_topics;
+pub mod prepare;
 pub mod run;
+pub mod run_loop;
 pub mod select;
+pub mod sim;
+pub mod summary;
+pub mod team;
 
 pub use backend::{Divergence, Energies, GroupStats, NetBackend};
