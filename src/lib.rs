@@ -15,6 +15,7 @@ pub mod export;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod net;
+pub mod outcome;
 pub mod plot;
 pub mod record;
 pub mod report;

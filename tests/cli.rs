@@ -10,8 +10,12 @@ mod check_report;
 mod common;
 #[path = "cli/cpu_only.rs"]
 mod cpu_only;
+#[path = "cli/defaults.rs"]
+mod defaults;
 #[path = "cli/recording.rs"]
 mod recording;
+#[path = "cli/scale.rs"]
+mod scale;
 #[allow(dead_code)] // each test binary uses a subset
 #[path = "support.rs"]
 mod support;

@@ -5,11 +5,14 @@
 //! are resolved when the model is built, with the same error type.
 
 pub mod antenna;
+pub mod budget;
 mod initial_velocity;
+pub mod overrides;
 mod schema;
 mod validate;
 mod validate_antenna;
 
 pub use initial_velocity::InitialVelocitySpec;
+pub use overrides::{SetOverride, apply_overrides, overrides_metadata};
 pub use schema::*;
 pub use validate::{ScenarioError, load_scenario, parse_scenario, validate};

@@ -8,6 +8,7 @@ use super::backend::NetBackend;
 use super::checkpoint::check_resume;
 use super::run_loop::{LoopResult, run_loop};
 use crate::error::HoopError;
+use crate::outcome::Completion;
 use crate::record::{EventLevel, Recorder, RunMetadata};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -18,7 +19,7 @@ pub use super::net_sim::NetSim;
 pub use super::net_topics::{NetTopics, net_topology, record_net_topics, register_net_topics};
 pub use super::prepare::{Overrides, Prepared};
 pub use super::sim::Sim;
-pub use super::summary::{Outcome, RunSummary};
+pub use super::summary::{Outcome, ProbeValue, RunSummary};
 
 /// Where a run starts from and what it leaves behind besides the recording.
 #[derive(Clone, Debug, Default)]
@@ -73,16 +74,22 @@ pub fn execute_with(
         interrupt,
         progress,
         checkpoint: opts.checkpoint.as_deref().map(|p| (p, hash)),
+        fold_wall: None,
     };
     match &prep.antenna {
         Some(a) => {
-            let mut sim = crate::antenna::sim::AntennaSim::new(
+            let mut sim = crate::antenna::sim::AntennaSim::new_reporting(
                 prep,
                 a,
                 backend,
                 opts.resume.as_ref(),
                 opts.fold_cache.as_deref(),
+                progress,
             )?;
+            let ends = RunEnds {
+                fold_wall: sim.fold_wall,
+                ..ends
+            };
             drive(prep, &mut sim, rec, ends)
         }
         None => {
@@ -111,6 +118,12 @@ fn open_recording(
         ("steps".into(), prep.steps.to_string()),
         ("dt_stable".into(), format!("{:e}", prep.stable.dt_max)),
     ];
+    if !prep.sets.is_empty() {
+        extra.push((
+            "overrides".into(),
+            crate::scenario::overrides_metadata(&prep.sets),
+        ));
+    }
     if let Some(a) = &prep.antenna {
         extra.push(("cells".into(), a.truss.geom.n.to_string()));
         extra.push(("substeps".into(), a.substeps.to_string()));
@@ -135,6 +148,9 @@ struct RunEnds<'a> {
     interrupt: &'a AtomicBool,
     progress: bool,
     checkpoint: Option<(&'a Path, u64)>,
+    /// Wall time of the fold made before the loop [s]: part of what the user waited for,
+    /// so added to the summary's wall time (and reported apart).
+    fold_wall: Option<f64>,
 }
 
 /// Runs the loop on `sim` and writes the summary (and the end of the recording).
@@ -172,9 +188,43 @@ fn drive<S: Sim>(
     let sim_time = sim.time();
     let steps = sim.substeps_done();
     let lock_times = sim.lock_times();
+    let outcomes = crate::outcome::Outcomes::assemble(
+        &crate::outcome::RunFacts {
+            outcome: &outcome,
+            sim_time,
+            lock_times: &lock_times,
+            peak_tensions: &peaks,
+            energy_residual: residual,
+            energy_scale: scale,
+        },
+        crate::outcome::EndState {
+            group_stats: &sim.group_stats(),
+            element_tensions: &sim.element_tensions(),
+            element_groups: &model.elements.iter().map(|e| e.group).collect::<Vec<_>>(),
+            groups: &group_breaking_loads(prep),
+            deployment: sim.deployment(),
+            surface: sim.surface(),
+        },
+    );
+    let probes: Vec<ProbeValue> = model
+        .probes
+        .iter()
+        .map(|p| {
+            let (position, velocity) = sim.slot(p.node as usize);
+            ProbeValue {
+                name: p.name.clone(),
+                node: p.node,
+                position,
+                velocity,
+            }
+        })
+        .collect();
+    let mut outcomes = outcomes;
+    outcomes.probes = probes.clone();
     let mut summary = RunSummary {
         sim_time,
-        wall,
+        wall: wall + ends.fold_wall.unwrap_or(0.0),
+        fold_wall: ends.fold_wall,
         steps,
         elements: model.elements.len(),
         backend: ends.describe,
@@ -189,11 +239,25 @@ fn drive<S: Sim>(
             .map(|g| g.name.clone())
             .zip(peaks)
             .collect(),
+        probes,
         outcome,
+        outcomes,
     };
     if let Some(mut r) = rec {
         match &summary.outcome {
-            Outcome::Completed => r.log_event(sim_time, EventLevel::Info, "run completed")?,
+            Outcome::Completed => {
+                r.log_event(sim_time, EventLevel::Info, "run completed")?;
+                let c = summary.outcomes.completion;
+                let level = match c {
+                    Completion::Incomplete | Completion::Jammed => EventLevel::Warning,
+                    _ => EventLevel::Info,
+                };
+                r.log_event(
+                    sim_time,
+                    level,
+                    &format!("deployment {}", summary.outcomes.completion_line()),
+                )?;
+            }
             Outcome::Interrupted => {
                 r.log_event(sim_time, EventLevel::Warning, "interrupted (Ctrl-C)")?
             }
@@ -215,6 +279,24 @@ fn drive<S: Sim>(
         }
     }
     Ok(summary)
+}
+
+/// Name and material breaking load of every group of the model, in model order.
+fn group_breaking_loads(prep: &Prepared) -> Vec<(String, Option<f64>)> {
+    let s = &prep.scenario;
+    prep.model
+        .groups
+        .iter()
+        .map(|g| {
+            let load = s
+                .groups
+                .iter()
+                .find(|sg| sg.name == g.name)
+                .and_then(|sg| s.materials.iter().find(|m| m.name == sg.material))
+                .and_then(|m| m.breaking_load);
+            (g.name.clone(), load)
+        })
+        .collect()
 }
 
 /// Wall times of one recording configuration in [`recording_overhead`].

@@ -27,6 +27,8 @@ pub trait Sim {
     fn energy_check(&mut self) -> (f64, f64);
     /// Node positions.
     fn positions(&self) -> Vec<[f64; 3]>;
+    /// Value and rate of one net slot (probes) in f64.
+    fn slot(&self, slot: usize) -> ([f64; 3], [f64; 3]);
     /// Events since the last call (time, message).
     fn take_events(&mut self) -> Vec<(f64, String)>;
     /// Lock time of each cell (antenna runs).
@@ -38,6 +40,14 @@ pub trait Sim {
     /// Truss rods as line segments by kind, root translation included (antenna runs).
     fn rods(&self) -> Vec<crate::record::scene::RodSet> {
         Vec::new()
+    }
+    /// Deployment figures for the outcome metrics (antenna runs).
+    fn deployment(&self) -> Option<crate::outcome::deployment::DeploymentFigures> {
+        None
+    }
+    /// Front-net surface accuracy now (antenna runs with a net).
+    fn surface(&self) -> Option<crate::outcome::surface::SurfaceAccuracy> {
+        None
     }
     /// Everything needed to continue exactly from here.
     fn snapshot(&self, scenario_hash: u64) -> crate::state::SimState;
