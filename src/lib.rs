@@ -20,6 +20,8 @@ pub mod plot;
 pub mod record;
 pub mod report;
 pub mod scenario;
+pub mod signals;
 pub mod solver;
 pub mod state;
+pub mod sweep;
 pub mod truss;

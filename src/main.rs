@@ -147,9 +147,128 @@ enum Command {
         #[arg(long)]
         csv: Option<PathBuf>,
     },
+    /// Run a parameter sweep or Monte Carlo study (README "Sweeps"), or merge shard results.
+    Sweep(SweepArgs),
     /// List every GPU adapter (name, backend, type, key limits, f64 support) and the one
     /// `--backend auto` picks.
     Info,
+}
+
+/// `hoopsim sweep SWEEP.toml [options]` or `hoopsim sweep merge SWEEP.toml DIR...`.
+#[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true)]
+struct SweepArgs {
+    #[command(subcommand)]
+    merge: Option<SweepCommand>,
+    /// Sweep file (TOML).
+    file: Option<PathBuf>,
+    /// Results directory (default: out/<sweep name>/).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads, one variant each (default: all cores).
+    #[arg(long)]
+    workers: Option<usize>,
+    /// Run only shard I of N (variants with id % N == I).
+    #[arg(long, value_parser = hoopsim::sweep::parse_shard)]
+    shard: Option<(usize, usize)>,
+    /// Record every variant to <out>/mcap/variant_<id>.mcap.
+    #[arg(long)]
+    mcap: bool,
+    /// Do not draw the figures.
+    #[arg(long)]
+    no_figures: bool,
+}
+
+#[derive(Subcommand)]
+enum SweepCommand {
+    /// Combine the results of shard directories into the table a single run would write.
+    Merge {
+        /// Sweep file (TOML).
+        file: PathBuf,
+        /// Shard result directories.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Where to write outcomes.csv (default: the first directory).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+fn sweep_command(a: SweepArgs) -> Result<i32, HoopError> {
+    use hoopsim::sweep::{exec, figures, spec, write_table};
+    if let Some(SweepCommand::Merge { file, dirs, out }) = a.merge {
+        let sweep = spec::load_sweep(&file)?;
+        let out = out.unwrap_or_else(|| dirs[0].clone());
+        std::fs::create_dir_all(&out).map_err(|source| HoopError::Io {
+            context: format!("cannot create {}", out.display()),
+            source,
+        })?;
+        let (rows, missing) = write_table(&sweep, &dirs, &out)?;
+        println!(
+            "{rows} variants merged into {}",
+            out.join("outcomes.csv").display()
+        );
+        if !missing.is_empty() {
+            eprintln!("missing variants (not finished in any shard): {missing:?}");
+            return Ok(EXIT_INTERRUPTED);
+        }
+        return Ok(EXIT_OK);
+    }
+    let Some(file) = a.file else {
+        return Err(
+            ScenarioError::new("sweep", "give a sweep file: hoopsim sweep SWEEP.toml").into(),
+        );
+    };
+    let sweep = spec::load_sweep(&file)?;
+    let stem = file
+        .file_stem()
+        .map_or("sweep".into(), |s| s.to_string_lossy().to_string());
+    let out = a.out.unwrap_or_else(|| PathBuf::from("out").join(stem));
+    let workers = match a.workers {
+        Some(0) => {
+            return Err(ScenarioError::new("--workers", "value 0; must be >= 1").into());
+        }
+        Some(w) => w,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let opts = exec::SweepOptions {
+        out: out.clone(),
+        workers,
+        shard: a.shard.unwrap_or((0, 1)),
+        mcap: a.mcap,
+        progress: true,
+    };
+    let interrupt = hoopsim::signals::install();
+    eprintln!(
+        "sweep: {} variants, shard {}/{}, {workers} workers, results in {}",
+        sweep.variants.len(),
+        opts.shard.0,
+        opts.shard.1,
+        out.display()
+    );
+    let r = exec::run_sweep(&sweep, &opts, interrupt)?;
+    println!(
+        "{} variants in this shard: {} run now, {} already done, {} unfinished; {:.2} s wall",
+        r.shard_variants, r.ran, r.skipped, r.unfinished, r.wall
+    );
+    if r.unfinished > 0 {
+        eprintln!("interrupted: rerun the same command to finish the remaining variants");
+        return Ok(EXIT_INTERRUPTED);
+    }
+    if opts.shard.1 == 1 {
+        let (rows, _) = write_table(&sweep, std::slice::from_ref(&out), &out)?;
+        println!(
+            "table: {} ({rows} rows)",
+            out.join("outcomes.csv").display()
+        );
+        if !a.no_figures {
+            let (results, _) = exec::collect(&sweep, std::slice::from_ref(&out))?;
+            for f in figures::draw(&sweep, &results, &out)? {
+                println!("figure: {}", f.display());
+            }
+        }
+    }
+    Ok(EXIT_OK)
 }
 
 fn main() {
@@ -442,6 +561,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             }
             Ok(EXIT_OK)
         }
+        Command::Sweep(a) => sweep_command(a),
         Command::Info => {
             #[cfg(feature = "gpu")]
             print!("{}", hoopsim::gpu::context::info_report());

@@ -15,3 +15,5 @@ mod recording;
 #[allow(dead_code)] // each test binary uses a subset
 #[path = "support.rs"]
 mod support;
+#[path = "cli/sweep.rs"]
+mod sweep;

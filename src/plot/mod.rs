@@ -19,7 +19,7 @@
 //! tensions, probes and configurations. Every figure reports its axis ranges
 //! ([`Figure`]), so a test can check that they span the recorded data.
 
-mod draw;
+pub(crate) mod draw;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
