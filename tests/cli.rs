@@ -19,3 +19,5 @@ mod scale;
 #[allow(dead_code)] // each test binary uses a subset
 #[path = "support.rs"]
 mod support;
+#[path = "cli/sweep.rs"]
+mod sweep;
