@@ -27,7 +27,7 @@ m = sys.argv[1]
 rows = [json.loads(l) for l in sys.stdin]
 n = max(r["elements"] for r in rows)
 for r in rows:
-    print(f"{m:<8} {n:<9} {r[\"stage\"]:<36} {r[\"wall_s\"]:10.3f} {r[\"peak_mib\"]:10.1f}")
+    print("%-8s %-9s %-36s %10.3f %10.1f" % (m, n, r["stage"], r["wall_s"], r["peak_mib"]))
 ' "$m"
   h=$("$bin" check "$f" 2>/dev/null | sed -n 's/^macro steps.*(H = \([^ ]*\) s.*/\1/p')
   n=$("$bin" check "$f" 2>/dev/null | awk '$1 == "elements" {print $2}')

@@ -22,6 +22,9 @@ use std::collections::{HashMap, HashSet};
 /// One edge of the force-density network: its end nodes and force density q [N/m].
 pub type Edge = (usize, usize, f64);
 
+/// The edges, each node's free index (`usize::MAX` for a fixed node), the free nodes.
+pub type Network = (Vec<Edge>, Vec<usize>, Vec<usize>);
+
 /// Moves the free nodes to the force-density equilibrium and resets every cable's
 /// pretension to q_e l_e' (its tension there). Cables must be single segments between
 /// two named nodes. Returns the largest node displacement [m].
@@ -41,7 +44,7 @@ pub fn edges_of(
     nodes: &[NodeSpec],
     cables: &[CableSpec],
     fixed: &[String],
-) -> Result<(Vec<Edge>, Vec<usize>, Vec<usize>), String> {
+) -> Result<Network, String> {
     let index: HashMap<&str, usize> = nodes
         .iter()
         .enumerate()
