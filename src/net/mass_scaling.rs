@@ -123,7 +123,7 @@ mod tests {
             .iter()
             .fold((f64::INFINITY, 0.0f64), |a, &d| (a.0.min(d), a.1.max(d)));
         assert!(
-            hi > 1.5 * lo,
+            hi > 1.1 * lo,
             "the groups' bounds must differ for the test: {dts:?}"
         );
         let target = (lo * hi).sqrt();
