@@ -12,12 +12,16 @@ pub mod antenna;
 pub mod bench;
 pub mod error;
 pub mod export;
+#[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod net;
+pub mod outcome;
 pub mod plot;
 pub mod record;
 pub mod report;
 pub mod scenario;
+pub mod signals;
 pub mod solver;
 pub mod state;
+pub mod sweep;
 pub mod truss;

@@ -7,5 +7,6 @@ pub mod fold;
 pub mod history;
 pub mod schedule;
 pub mod sim;
+pub mod surface;
 
 pub use build::{AntennaModel, expand_scenario};
