@@ -2,6 +2,8 @@
 //! energy, and the paper's phenomena on the jiang2020 antenna.
 #![allow(clippy::needless_range_loop)]
 
+#[path = "truss/claims.rs"]
+mod claims;
 #[path = "truss/common.rs"]
 mod common;
 #[path = "truss/dynamics_identities.rs"]

@@ -1,4 +1,4 @@
-//! The co-simulation schedule (model.md section 4): a macro step H = K dt. The host sends
+//! The co-simulation schedule (docs/model.md section 4): a macro step H = K dt. The host sends
 //! the anchored joints' positions and velocities at the macro-step start; the net backend
 //! runs K substeps with the anchors moving linearly and returns the time-averaged anchor
 //! reactions; the host then advances theta over H with the springs, the motor cable, the

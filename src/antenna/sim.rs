@@ -1,5 +1,5 @@
 //! The antenna run as the run loop sees it: fold first, then macro steps, with the
-//! per-cell truss and drive records of model.md section 7.
+//! per-cell truss and drive records of docs/model.md section 7.
 
 use super::build::AntennaModel;
 use super::fold::fold;

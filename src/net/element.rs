@@ -1,4 +1,4 @@
-//! The 3D gradient-deficient ANCF cable element (model.md section 3).
+//! The 3D gradient-deficient ANCF cable element (docs/model.md section 3).
 //!
 //! Coordinates e = [r_a, r_a,x, r_b, r_b,x] (four 3-vectors), stress-free length L0,
 //! Hermite shape functions in xi = x / L0. The elastic force is the exact gradient of
@@ -238,7 +238,7 @@ pub fn element_forces_dyn<T: Real>(
     }
 }
 
-/// Hermite shape functions S1..S4 at xi (model.md section 3).
+/// Hermite shape functions S1..S4 at xi (docs/model.md section 3).
 pub fn shape_functions(xi: f64, l0: f64) -> [f64; 4] {
     let (x2, x3) = (xi * xi, xi * xi * xi);
     [
@@ -280,7 +280,7 @@ pub fn gauss_point_strains(e: &[[f64; 3]; 4], l0: f64, strain: StrainMeasure) ->
     out
 }
 
-/// The element's consistent mass matrix factor (paper Eq. 12 / model.md): M_e = this (x) I3.
+/// The element's consistent mass matrix factor (paper Eq. 12 / docs/model.md): M_e = this (x) I3.
 pub fn consistent_mass(rho_a: f64, l0: f64) -> [[f64; 4]; 4] {
     let m = rho_a * l0 / 420.0;
     let l = l0;

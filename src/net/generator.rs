@@ -1,5 +1,5 @@
 //! The antenna's front and rear cable nets, generated in the deployed design geometry
-//! (model.md sections 3 and 6.6), as scenario nodes and cables that [`NetModel::build`]
+//! (docs/model.md sections 3 and 6.6), as scenario nodes and cables that [`NetModel::build`]
 //! meshes like any hand-written cable.
 //!
 //! # Geometry
@@ -95,7 +95,7 @@ pub enum Joint {
     Lower(usize),
 }
 
-/// A net node that the coupling ties to a truss joint (model.md section 4).
+/// A net node that the coupling ties to a truss joint (docs/model.md section 4).
 #[derive(Clone, Debug, PartialEq)]
 pub struct NetAnchor {
     /// Node name, as in [`GeneratedNet::nodes`].

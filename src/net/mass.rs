@@ -1,10 +1,10 @@
 //! The net's mass matrix and its solve.
 //!
-//! M is constant (model.md section 3), identical for x, y and z, so it is assembled once
+//! M is constant (docs/model.md section 3), identical for x, y and z, so it is assembled once
 //! at slot level (one scalar per slot pair) and factored once. With fixed pins the free
 //! block M_ff is factored and the coupling M_fp a_p of prescribed accelerations moved to
 //! the right-hand side: solving with the full M and zeroing pinned accelerations would let
-//! the coupling terms leak (model.md section 4).
+//! the coupling terms leak (docs/model.md section 4).
 //!
 //! Consistent mass uses an envelope (skyline) Cholesky factor after a reverse
 //! Cuthill-McKee ordering: fill stays inside the envelope, and for cables and nets the

@@ -2,7 +2,7 @@
 //!
 //! Explicit codes let the user buy a larger step with added mass where the step is set
 //! (LS-DYNA's DT2MS, which reports the added mass): here the added mass is given per
-//! cable group. For a target step T, every group whose own element bound (model.md 4:
+//! cable group. For a target step T, every group whose own element bound (docs/model.md 4:
 //! omega^2 = lambda_a k_a / (rhoA L0^2) (+ bending), damping rate gamma = beta omega^2) lies
 //! below T has its rhoA multiplied by the least factor f that lifts the bound to T. Both
 //! omega^2 and gamma scale as 1/f, and the symplectic-Euler bound

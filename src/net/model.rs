@@ -3,7 +3,7 @@
 //!
 //! DOFs are 3-vector "slots": one position slot per node (shared by every cable through
 //! the node) and one gradient slot per (cable, node) pair, so cables crossing at a node
-//! share its position only while each keeps its own tangent (model.md section 3).
+//! share its position only while each keeps its own tangent (docs/model.md section 3).
 
 use super::element::{StrainMeasure, consistent_line_load};
 use crate::scenario::{

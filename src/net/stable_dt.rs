@@ -1,4 +1,4 @@
-//! The stable time-step bound of the explicit scheme (model.md section 4).
+//! The stable time-step bound of the explicit scheme (docs/model.md section 4).
 //!
 //! Element eigenvalue theorem: the largest eigenvalue of the assembled M^-1 K is at most
 //! the largest element eigenvalue. For one element,

@@ -11,7 +11,7 @@ use deployment::DeploymentFigures;
 use serde::{Deserialize, Serialize};
 use surface::SurfaceAccuracy;
 
-/// How a deployment ended (model.md; README "Outcome of a run"). A simulated failure is a
+/// How a deployment ended (docs/model.md; README "Outcome of a run"). A simulated failure is a
 /// result, not an error: `run` exits 0 for all but `diverged` and `interrupted`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

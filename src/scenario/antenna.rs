@@ -4,7 +4,7 @@
 
 use serde::Deserialize;
 
-/// `[truss]`: the hoop truss of n parallelogram cells (model.md section 1).
+/// `[truss]`: the hoop truss of n parallelogram cells (docs/model.md section 1).
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrussSpec {
@@ -97,7 +97,7 @@ pub enum MotorSpec {
     },
 }
 
-/// `[drive]`: torsional springs, the motor and the pulleys (model.md section 2).
+/// `[drive]`: torsional springs, the motor and the pulleys (docs/model.md section 2).
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DriveSpec {
@@ -146,7 +146,7 @@ fn default_stall_hold() -> f64 {
     0.2
 }
 
-/// `[net]`: the front and rear nets, ties and boundary cables (model.md section 3, 6).
+/// `[net]`: the front and rear nets, ties and boundary cables (docs/model.md section 3, 6).
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NetSpec {
@@ -197,7 +197,7 @@ fn yes() -> bool {
     true
 }
 
-/// `[coupling]`: the co-simulation schedule (model.md section 4).
+/// `[coupling]`: the co-simulation schedule (docs/model.md section 4).
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CouplingSpec {
@@ -218,7 +218,7 @@ impl Default for CouplingSpec {
     }
 }
 
-/// `[fold]`: the quasi-static fold that produces the initial state (model.md section 5).
+/// `[fold]`: the quasi-static fold that produces the initial state (docs/model.md section 5).
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FoldSpec {

@@ -5,7 +5,7 @@ use super::schema::Scenario;
 use super::validate::{MAX_ELEMENTS, ScenarioError};
 use std::f64::consts::{FRAC_PI_2, PI};
 
-/// Most cells of a truss: the reduced-coordinate model is dense in n (model.md section 1:
+/// Most cells of a truss: the reduced-coordinate model is dense in n (docs/model.md section 1:
 /// "n is small (12 to ~100)"); far beyond that a check alone would take minutes.
 pub const MAX_CELLS: usize = 1000;
 

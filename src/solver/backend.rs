@@ -74,7 +74,7 @@ pub trait NetBackend {
     /// Short description, e.g. "cpu f64, 2 threads".
     fn describe(&self) -> String;
     /// Sets the anchor targets for the next substeps: target_i(t) = p_i + v_i (t - now),
-    /// moving linearly inside the macro step (model.md section 4).
+    /// moving linearly inside the macro step (docs/model.md section 4).
     fn set_anchor_motion(&mut self, positions: &[[f64; 3]], velocities: &[[f64; 3]]);
     /// Mean force each anchor exerted on the net since the last call [N] (the reaction on
     /// the host is its negative), and resets the averages.

@@ -1,4 +1,4 @@
-//! The drive (model.md section 2): torsional springs, the motor-driven cable and the
+//! The drive (docs/model.md section 2): torsional springs, the motor-driven cable and the
 //! pulley-by-pulley friction attenuation.
 //!
 //! Springs: tau_k = K (alpha_0 - theta_k) - c theta-dot_k while theta_k < spring_end, two per

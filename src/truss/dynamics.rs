@@ -1,4 +1,4 @@
-//! Truss dynamics in reduced coordinates: M(theta) theta-ddot = Q - h (model.md section 1).
+//! Truss dynamics in reduced coordinates: M(theta) theta-ddot = Q - h (docs/model.md section 1).
 //!
 //! Rod masses are lumped half to each end joint. Lower joints move with their upper joint
 //! (verticals stay parallel to z), so vertical j carries one combined mass m_j and

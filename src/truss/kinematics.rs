@@ -1,4 +1,4 @@
-//! Truss kinematics (model.md section 1).
+//! Truss kinematics (docs/model.md section 1).
 //!
 //! Cell k (0-based here; the paper's k+1) spans verticals k and k+1, has direction
 //! t_k = (cos psi_k, sin psi_k, 0), psi_k = psi_1 + k 2pi/n, and shear sense
