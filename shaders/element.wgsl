@@ -112,12 +112,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             let c = cross3(rx, rxx);
             let cc = dot3(c, c);
             let ginv = 1.0 / rx2;
-            let g3inv = ginv * ginv * ginv;
-            let k2 = cc * g3inv;
-            let two_g3 = 2.0 * g3inv;
-            var dk_drx = two_g3 * cross3(rxx, c);
-            dk_drx += (-6.0 * k2 * ginv) * rx;
-            let dk_drxx = two_g3 * cross3(c, rx);
+            // kappa^2 = cc g^-p, p = 3 (Frenet) or 2 (material): as src/net/element.rs.
+            let m = p.material_curvature;
+            let gpinv = ginv * ginv * ginv * (1.0 + m * (rx2 - 1.0));
+            let k2 = cc * gpinv;
+            let two_gp = 2.0 * gpinv;
+            var dk_drx = two_gp * cross3(rxx, c);
+            let two_p = 6.0 - 2.0 * m;
+            dk_drx += (-(two_p * k2 * ginv)) * rx;
+            let dk_drxx = two_gp * cross3(c, rx);
             let k2_rate = dot3(dk_drx, rxd) + dot3(dk_drxx, rxxd);
             let d = p.beta_bending * p.ei * k2_rate / (4.0 * (k2 + bend_reg));
             let coef = 0.5 * p.ei + d;

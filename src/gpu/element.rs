@@ -90,6 +90,7 @@ fn eval<const G: bool, const B: bool>(
         beta_axial: p.beta_axial,
         beta_bending: p.beta_bending,
         tension_only: p.tension_only,
+        material_curvature: p.material_curvature,
     };
     element_forces::<f32, G, B>(&e, &ed, &ep)
 }

@@ -172,6 +172,14 @@ gpu_struct!(
         energy_limit: f32,
         /// rhoA L0 / 420: the factor of the element's consistent mass matrix [kg].
         mass_m: f32,
+        /// 1 for the material curvature |r_x x r_xx| / |r_x|^2, 0 for Frenet.
+        material_curvature: f32,
+        /// Padding to 64 bytes.
+        _pad0: f32,
+        /// Padding.
+        _pad1: f32,
+        /// Padding.
+        _pad2: f32,
     }
 );
 

@@ -78,6 +78,10 @@ impl NetData {
                     beta_axial: g.beta_axial as f32,
                     beta_bending: g.beta_bending as f32,
                     tension_only: if g.tension_only { 1.0 } else { 0.0 },
+                    material_curvature: g.curvature.flag() as f32,
+                    _pad0: 0.0,
+                    _pad1: 0.0,
+                    _pad2: 0.0,
                     energy_limit: (50.0 * (g.ea * e.l0 + g.ei / e.l0)) as f32,
                     mass_m: (g.rho_a * e.l0 / 420.0) as f32,
                 }

@@ -18,6 +18,7 @@ pub fn internal_forces(model: &NetModel, q: &[[f64; 3]], v: &[[f64; 3]]) -> (Vec
             beta_axial: g.beta_axial,
             beta_bending: g.beta_bending,
             tension_only: if g.tension_only { 1.0 } else { 0.0 },
+            material_curvature: g.curvature.flag(),
         };
         let ex = e.slots.map(|s| q[s as usize]);
         let ev = e.slots.map(|s| v[s as usize]);

@@ -53,6 +53,34 @@ pub struct ElementParams<T> {
     pub beta_bending: T,
     /// 1 for a tension-only (slack-capable) cable, 0 for the paper's bilateral element.
     pub tension_only: T,
+    /// 1 for the material curvature |r_x x r_xx| / |r_x|^2, 0 for the Frenet curvature
+    /// |r_x x r_xx| / |r_x|^3 ([`CurvatureMeasure`]); a number, not a switch, so SIMD
+    /// lanes of different groups share one code path.
+    pub material_curvature: T,
+}
+
+/// Which curvature the bending energy 1/2 EI kappa^2 uses (per group).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CurvatureMeasure {
+    /// kappa = |r_x x r_xx| / |r_x|^3: the geometric (Frenet) curvature of the current
+    /// curve, per unit current length (hoopsim's original measure).
+    #[default]
+    Frenet,
+    /// kappa = |r_x x r_xx| / |r_x|^2: the rate of turn of the tangent per unit of
+    /// material (stress-free) length, as in Exudyn's ANCF cable; differs from Frenet by
+    /// the stretch |r_x|.
+    Material,
+}
+
+impl CurvatureMeasure {
+    /// The kernel's `material_curvature` number.
+    pub fn flag(self) -> f64 {
+        match self {
+            CurvatureMeasure::Frenet => 0.0,
+            CurvatureMeasure::Material => 1.0,
+        }
+    }
 }
 
 /// What one element evaluation produces.
@@ -182,13 +210,18 @@ pub fn element_forces<T: Real, const GREEN: bool, const BENDING: bool>(
             let c = cross(rx, rxx);
             let cc = dot(c, c);
             let ginv = one / rx2;
-            let g3inv = ginv * ginv * ginv;
-            let k2 = cc * g3inv;
-            // Gradients of kappa^2 (smooth at kappa = 0, unlike kappa itself).
-            let two_g3 = T::splat(2.0) * g3inv;
-            let mut dk_drx = scale(two_g3, cross(rxx, c));
-            axpy(&mut dk_drx, T::splat(-6.0) * k2 * ginv, rx);
-            let dk_drxx = scale(two_g3, cross(c, rx));
+            // kappa^2 = cc g^-p with g = |r_x|^2: p = 3 (Frenet) or 2 (material, m = 1);
+            // g^-p = g^-3 (1 + m (g - 1)) is exactly g^-3 for m = 0.
+            let m = p.material_curvature;
+            let gpinv = ginv * ginv * ginv * (one + m * (rx2 - one));
+            let k2 = cc * gpinv;
+            // Gradients of kappa^2 (smooth at kappa = 0, unlike kappa itself):
+            // d/dr_x = 2 g^-p (r_xx x c) - 2 p kappa^2 r_x / g, d/dr_xx = 2 g^-p (c x r_x).
+            let two_gp = T::splat(2.0) * gpinv;
+            let mut dk_drx = scale(two_gp, cross(rxx, c));
+            let two_p = T::splat(6.0) - T::splat(2.0) * m;
+            axpy(&mut dk_drx, -(two_p * k2 * ginv), rx);
+            let dk_drxx = scale(two_gp, cross(c, rx));
             let k2_rate = dot(dk_drx, rxd) + dot(dk_drxx, rxxd);
             // Elastic: 1/2 EI dk2; damping: Rayleigh R = beta EI k2dot^2 / (8 (k2 + reg)).
             let d = p.beta_bending * p.ei * k2_rate / (T::splat(4.0) * (k2 + bend_reg));
@@ -251,6 +284,16 @@ pub fn shape_functions(xi: f64, l0: f64) -> [f64; 4] {
 
 /// Axial strain and curvature at every Gauss point (for identity tests and reports).
 pub fn gauss_point_strains(e: &[[f64; 3]; 4], l0: f64, strain: StrainMeasure) -> [(f64, f64); 5] {
+    gauss_point_strains_with(e, l0, strain, CurvatureMeasure::Frenet)
+}
+
+/// [`gauss_point_strains`] with the curvature measure given.
+pub fn gauss_point_strains_with(
+    e: &[[f64; 3]; 4],
+    l0: f64,
+    strain: StrainMeasure,
+    curvature: CurvatureMeasure,
+) -> [(f64, f64); 5] {
     let inv = 1.0 / l0;
     let delta = [
         (e[0][0] - e[2][0]) * inv,
@@ -275,7 +318,11 @@ pub fn gauss_point_strains(e: &[[f64; 3]; 4], l0: f64, strain: StrainMeasure) ->
             StrainMeasure::Engineering => rx2.sqrt() - 1.0,
         };
         let c = cross(rx, rxx);
-        out[g] = (eps, dot(c, c).sqrt() / (rx2 * rx2.sqrt()));
+        let denominator = match curvature {
+            CurvatureMeasure::Frenet => rx2 * rx2.sqrt(),
+            CurvatureMeasure::Material => rx2,
+        };
+        out[g] = (eps, dot(c, c).sqrt() / denominator);
     }
     out
 }

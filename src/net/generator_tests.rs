@@ -419,6 +419,7 @@ fn the_design_state_carries_the_design_tensions() {
                     beta_axial: g.beta_axial,
                     beta_bending: 0.0,
                     tension_only: 0.0,
+                    material_curvature: 0.0,
                 };
                 let q = e.slots.map(|sl| model.q0[sl as usize]);
                 let out = element_forces_dyn(&q, &still, &p, g.strain, false);

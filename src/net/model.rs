@@ -32,6 +32,8 @@ pub struct GroupParams {
     pub bending: bool,
     /// Tension-only cable.
     pub tension_only: bool,
+    /// Curvature measure of the bending energy.
+    pub curvature: super::element::CurvatureMeasure,
 }
 
 /// One element: its four slots [r_a, r_a,x, r_b, r_b,x], group and stress-free length.
@@ -278,6 +280,7 @@ fn resolve_group(s: &Scenario, i: usize) -> Result<GroupParams, ScenarioError> {
         strain: g.strain,
         bending: g.bending,
         tension_only: g.tension_only,
+        curvature: g.curvature,
     })
 }
 

@@ -198,6 +198,9 @@ pub struct Group {
     /// Cables of this group carry no compression (slack).
     #[serde(default)]
     pub tension_only: bool,
+    /// Curvature measure of the bending energy: `frenet` (default) or `material`.
+    #[serde(default)]
+    pub curvature: crate::net::element::CurvatureMeasure,
 }
 
 fn default_strain() -> StrainMeasure {

@@ -156,6 +156,7 @@ impl<T: Scalar> CpuBackend<T> {
                     beta_axial: T::splat(g.beta_axial),
                     beta_bending: T::splat(g.beta_bending),
                     tension_only: T::splat(if g.tension_only { 1.0 } else { 0.0 }),
+                    material_curvature: T::splat(g.curvature.flag()),
                 }
             })
             .collect();
@@ -189,6 +190,7 @@ impl<T: Scalar> CpuBackend<T> {
                     beta_axial: pick(|p| p.beta_axial),
                     beta_bending: pick(|p| p.beta_bending),
                     tension_only: pick(|p| p.tension_only),
+                    material_curvature: pick(|p| p.material_curvature),
                 });
                 base += n;
             }

@@ -78,6 +78,10 @@ fn random_elements(
             tension_only: if !compress && i % 3 == 0 { 1.0 } else { 0.0 },
             energy_limit: (50.0 * (ea * l0 + ei / l0)) as f32,
             mass_m: (rng.range(0.01, 1.0) * l0 / 420.0) as f32,
+            // Every other element bends with the material curvature (|r_x|^2 in the
+            // denominator), the rest with Frenet: the twin must match both.
+            material_curvature: if i % 2 == 1 { 1.0 } else { 0.0 },
+            ..Default::default()
         });
     }
     let p = per_kind as u32;

@@ -111,6 +111,28 @@ fn cantilever_deflection_and_frequency() {
     }
 }
 
+/// The cantilever with the material curvature |r_x x r_xx| / |r_x|^2: the same closed
+/// form P l^3 / (3 EI) within 1% (at this load the axial strain is ~1e-6, so the two
+/// measures differ by far less than the discretisation error), and within 1e-4 of the
+/// Frenet result (the measured difference is of the order of the strain).
+#[test]
+fn cantilever_with_material_curvature() {
+    let text = scenario_text("cantilever.toml");
+    let tip = |text: &str| {
+        let prep = prepare(text);
+        let node = probe_node(&prep, "tip");
+        -sample_node(&prep, node, 1000).last().unwrap().1[2]
+    };
+    let material = tip(&text.replace("bending = true", "bending = true\ncurvature = \"material\""));
+    let frenet = tip(&text);
+    let exact = 0.01 / 3.0;
+    eprintln!(
+        "cantilever tip: material {material:.8e} m, frenet {frenet:.8e} m, closed form {exact:.8e} m"
+    );
+    assert!(rel(material, exact) < 1e-2);
+    assert!(rel(material, frenet) < 1e-4);
+}
+
 fn cantilever(mass: &str) {
     let text = with_mass(&scenario_text("cantilever.toml"), mass);
     let prep = prepare(&text);

@@ -24,6 +24,7 @@ fn params(l0: f64, tension_only: bool) -> ElementParams<f64> {
         beta_axial: 0.0,
         beta_bending: 0.0,
         tension_only: if tension_only { 1.0 } else { 0.0 },
+        material_curvature: 0.0,
     }
 }
 
@@ -272,6 +273,55 @@ fn circular_arc_gives_inverse_radius() {
     );
 }
 
+/// Both curvature measures on a stretched circular arc (radius R, |r_x| = s = 1.05): the
+/// Frenet curvature is 1/R, the material one s/R, at every Gauss point
+/// (`gauss_point_strains_with`) and in the kernel's bending energy 1/2 EI kappa^2 L0 (EA
+/// = 0, so that is the whole energy). Tolerance: the Hermite interpolation error of the
+/// arc, about 0.06 phi^2 in kappa (test above), is 6e-4 at phi = 0.1 rad, so 2e-3 on
+/// kappa^2 bounds it; the two measures differ by s^2 - 1 = 10%, so neither passes for
+/// the other.
+#[test]
+fn both_curvature_measures_on_a_stretched_arc() {
+    let (r, s, phi) = (2.5f64, 1.05f64, 0.1f64);
+    let l0 = r * phi / s;
+    let e = [
+        [r, 0.0, 0.0],
+        [0.0, s, 0.0],
+        [r * phi.cos(), r * phi.sin(), 0.0],
+        [-s * phi.sin(), s * phi.cos(), 0.0],
+    ];
+    let ei = 3.0;
+    for (measure, kappa) in [
+        (CurvatureMeasure::Frenet, 1.0 / r),
+        (CurvatureMeasure::Material, s / r),
+    ] {
+        for (g, (_, k)) in gauss_point_strains_with(&e, l0, StrainMeasure::Green, measure)
+            .iter()
+            .enumerate()
+        {
+            assert!(
+                rel(*k, kappa) < 1e-3,
+                "{measure:?} Gauss point {g}: kappa {k} vs {kappa}"
+            );
+        }
+        let p = ElementParams {
+            ea: 0.0,
+            ei,
+            material_curvature: measure.flag(),
+            ..params(l0, false)
+        };
+        for strain in [StrainMeasure::Green, StrainMeasure::Engineering] {
+            let u = element_forces_dyn(&e, &[[0.0; 3]; 4], &p, strain, true).energy;
+            let exact = 0.5 * ei * kappa * kappa * l0;
+            eprintln!("{measure:?} arc energy {u:.6e} J, closed form {exact:.6e} J");
+            assert!(
+                rel(u, exact) < 2e-3,
+                "{measure:?} {strain:?}: U {u} vs {exact}"
+            );
+        }
+    }
+}
+
 /// The mass matrix equals the paper's Eq. 12 (m_e times the printed fractions), and the
 /// same matrix integrated from the shape functions by 5-point Gauss (exact for degree 6).
 #[test]
@@ -316,10 +366,13 @@ fn mass_matrix_is_paper_eq12() {
 fn force_is_minus_energy_gradient() {
     let mut rng = Rng(2024);
     let l0 = 0.6;
-    for tension_only in [false, true] {
+    for (tension_only, material) in [(false, 0.0), (true, 0.0), (false, 1.0), (true, 1.0)] {
         for (strain, bending) in KINDS {
             let e = deformed(&mut rng, l0);
-            let p = params(l0, tension_only);
+            let p = ElementParams {
+                material_curvature: material,
+                ..params(l0, tension_only)
+            };
             let f = element_forces_dyn(&e, &[[0.0; 3]; 4], &p, strain, bending).force;
             let h = 1e-6;
             let scale = max_abs(&f);
@@ -333,7 +386,7 @@ fn force_is_minus_energy_gradient() {
                     let fd = -(up - um) / (2.0 * h);
                     assert!(
                         (fd - f[k][c]).abs() < 1e-6 * scale,
-                        "{strain:?} bending {bending} tension_only {tension_only} dof ({k},{c}): fd {fd} vs {}",
+                        "{strain:?} bending {bending} tension_only {tension_only} material curvature {material} dof ({k},{c}): fd {fd} vs {}",
                         f[k][c]
                     );
                 }
@@ -396,6 +449,7 @@ fn simd_lanes_match_scalar_bitwise() {
         beta_axial: <f64x4 as Real>::splat(p.beta_axial),
         beta_bending: <f64x4 as Real>::splat(p.beta_bending),
         tension_only: <f64x4 as Real>::splat(0.0),
+        material_curvature: <f64x4 as Real>::splat(0.0),
     };
     let out4 = element_forces::<f64x4, true, true>(&e4, &ed4, &p4);
     for j in 0..4 {
@@ -431,6 +485,7 @@ fn f32_agrees_with_f64() {
             beta_axial: 0.0,
             beta_bending: 0.0,
             tension_only: 0.0,
+            material_curvature: 0.0,
         };
         let f32out = element_forces_dyn(&e32, &[[0.0f32; 3]; 4], &p32, strain, bending);
         let scale = max_abs(&f64out.force);
