@@ -15,10 +15,13 @@ pub mod export;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod net;
+pub mod outcome;
 pub mod plot;
 pub mod record;
 pub mod report;
 pub mod scenario;
+pub mod signals;
 pub mod solver;
 pub mod state;
+pub mod sweep;
 pub mod truss;

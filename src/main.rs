@@ -61,6 +61,14 @@ enum Command {
         /// (0 disables the scene).
         #[arg(long)]
         scene_interval: Option<f64>,
+        /// Override a scenario value, validated like the file: --set table.key=value
+        /// (repeatable; `name[i]` picks an array entry, e.g. material[0].EA=2e3).
+        #[arg(long = "set", value_name = "TABLE.KEY=VALUE")]
+        set: Vec<hoopsim::scenario::SetOverride>,
+        /// Print the outcome metrics as one JSON object on stdout (the human summary then
+        /// goes to stderr).
+        #[arg(long)]
+        json: bool,
     },
     /// Fold an antenna scenario from its deployed design state and save the initial state.
     Fold {
@@ -70,6 +78,10 @@ enum Command {
         /// that `run` reuses).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Override a scenario value, validated like the file: --set table.key=value
+        /// (repeatable; `name[i]` picks an array entry, e.g. material[0].EA=2e3).
+        #[arg(long = "set", value_name = "TABLE.KEY=VALUE")]
+        set: Vec<hoopsim::scenario::SetOverride>,
     },
     /// Validate a scenario and print counts, mass, step and cost without running it.
     Check {
@@ -88,6 +100,10 @@ enum Command {
         /// Accept a dt above the stable bound.
         #[arg(long)]
         force_dt: bool,
+        /// Override a scenario value, validated like the file: --set table.key=value
+        /// (repeatable; `name[i]` picks an array entry, e.g. material[0].EA=2e3).
+        #[arg(long = "set", value_name = "TABLE.KEY=VALUE")]
+        set: Vec<hoopsim::scenario::SetOverride>,
     },
     /// Measure element-steps per second on straight cables.
     Bench(hoopsim::bench::BenchArgs),
@@ -131,9 +147,128 @@ enum Command {
         #[arg(long)]
         csv: Option<PathBuf>,
     },
+    /// Run a parameter sweep or Monte Carlo study (README "Sweeps"), or merge shard results.
+    Sweep(SweepArgs),
     /// List every GPU adapter (name, backend, type, key limits, f64 support) and the one
     /// `--backend auto` picks.
     Info,
+}
+
+/// `hoopsim sweep SWEEP.toml [options]` or `hoopsim sweep merge SWEEP.toml DIR...`.
+#[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true)]
+struct SweepArgs {
+    #[command(subcommand)]
+    merge: Option<SweepCommand>,
+    /// Sweep file (TOML).
+    file: Option<PathBuf>,
+    /// Results directory (default: out/<sweep name>/).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads, one variant each (default: all cores).
+    #[arg(long)]
+    workers: Option<usize>,
+    /// Run only shard I of N (variants with id % N == I).
+    #[arg(long, value_parser = hoopsim::sweep::parse_shard)]
+    shard: Option<(usize, usize)>,
+    /// Record every variant to <out>/mcap/variant_<id>.mcap.
+    #[arg(long)]
+    mcap: bool,
+    /// Do not draw the figures.
+    #[arg(long)]
+    no_figures: bool,
+}
+
+#[derive(Subcommand)]
+enum SweepCommand {
+    /// Combine the results of shard directories into the table a single run would write.
+    Merge {
+        /// Sweep file (TOML).
+        file: PathBuf,
+        /// Shard result directories.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Where to write outcomes.csv (default: the first directory).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+fn sweep_command(a: SweepArgs) -> Result<i32, HoopError> {
+    use hoopsim::sweep::{exec, figures, spec, write_table};
+    if let Some(SweepCommand::Merge { file, dirs, out }) = a.merge {
+        let sweep = spec::load_sweep(&file)?;
+        let out = out.unwrap_or_else(|| dirs[0].clone());
+        std::fs::create_dir_all(&out).map_err(|source| HoopError::Io {
+            context: format!("cannot create {}", out.display()),
+            source,
+        })?;
+        let (rows, missing) = write_table(&sweep, &dirs, &out)?;
+        println!(
+            "{rows} variants merged into {}",
+            out.join("outcomes.csv").display()
+        );
+        if !missing.is_empty() {
+            eprintln!("missing variants (not finished in any shard): {missing:?}");
+            return Ok(EXIT_INTERRUPTED);
+        }
+        return Ok(EXIT_OK);
+    }
+    let Some(file) = a.file else {
+        return Err(
+            ScenarioError::new("sweep", "give a sweep file: hoopsim sweep SWEEP.toml").into(),
+        );
+    };
+    let sweep = spec::load_sweep(&file)?;
+    let stem = file
+        .file_stem()
+        .map_or("sweep".into(), |s| s.to_string_lossy().to_string());
+    let out = a.out.unwrap_or_else(|| PathBuf::from("out").join(stem));
+    let workers = match a.workers {
+        Some(0) => {
+            return Err(ScenarioError::new("--workers", "value 0; must be >= 1").into());
+        }
+        Some(w) => w,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let opts = exec::SweepOptions {
+        out: out.clone(),
+        workers,
+        shard: a.shard.unwrap_or((0, 1)),
+        mcap: a.mcap,
+        progress: true,
+    };
+    let interrupt = hoopsim::signals::install();
+    eprintln!(
+        "sweep: {} variants, shard {}/{}, {workers} workers, results in {}",
+        sweep.variants.len(),
+        opts.shard.0,
+        opts.shard.1,
+        out.display()
+    );
+    let r = exec::run_sweep(&sweep, &opts, interrupt)?;
+    println!(
+        "{} variants in this shard: {} run now, {} already done, {} unfinished; {:.2} s wall",
+        r.shard_variants, r.ran, r.skipped, r.unfinished, r.wall
+    );
+    if r.unfinished > 0 {
+        eprintln!("interrupted: rerun the same command to finish the remaining variants");
+        return Ok(EXIT_INTERRUPTED);
+    }
+    if opts.shard.1 == 1 {
+        let (rows, _) = write_table(&sweep, std::slice::from_ref(&out), &out)?;
+        println!(
+            "table: {} ({rows} rows)",
+            out.join("outcomes.csv").display()
+        );
+        if !a.no_figures {
+            let (results, _) = exec::collect(&sweep, std::slice::from_ref(&out))?;
+            for f in figures::draw(&sweep, &results, &out)? {
+                println!("figure: {}", f.display());
+            }
+        }
+    }
+    Ok(EXIT_OK)
 }
 
 fn main() {
@@ -185,12 +320,15 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             checkpoint,
             no_fold_cache,
             scene_interval,
+            set,
+            json,
         } => {
             let ov = Overrides {
                 until,
                 dt,
                 force_dt,
                 threads,
+                sets: set,
             };
             let (mut prep, stem) = prepare(scenario.as_deref(), &ov)?;
             if let Some(s) = scene_interval {
@@ -252,7 +390,12 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 true,
                 &opts,
             )?;
-            print!("{}", s.report());
+            if json {
+                eprint!("{}", s.report());
+                println!("{}", s.outcomes.to_json());
+            } else {
+                print!("{}", s.report());
+            }
             Ok(match s.outcome {
                 Outcome::Completed => EXIT_OK,
                 Outcome::Interrupted => {
@@ -277,22 +420,33 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             dt,
             until,
             force_dt,
+            set,
         } => {
             let ov = Overrides {
                 until,
                 dt,
                 force_dt,
                 threads: None,
+                sets: set,
             };
             let (prep, _) = prepare(scenario.as_deref(), &ov)?;
             print!("{}", hoopsim::report::check_report(&prep));
             if let Some(choice) = backend {
                 println!("{:<20}{}", "backend", prep.backend_plan(choice)?);
             }
+            for line in hoopsim::solver::estimate::estimate_lines(&prep) {
+                println!("wall-time estimate  {line}");
+            }
             Ok(EXIT_OK)
         }
-        Command::Fold { scenario, out } => {
-            let (prep, stem) = prepare(scenario.as_deref(), &Overrides::default())?;
+        Command::Fold { scenario, out, set } => {
+            let (prep, stem) = prepare(
+                scenario.as_deref(),
+                &Overrides {
+                    sets: set,
+                    ..Overrides::default()
+                },
+            )?;
             let out =
                 out.unwrap_or_else(|| PathBuf::from("out").join(format!("{stem}.fold.state")));
             if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -410,6 +564,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             }
             Ok(EXIT_OK)
         }
+        Command::Sweep(a) => sweep_command(a),
         Command::Info => {
             #[cfg(feature = "gpu")]
             print!("{}", hoopsim::gpu::context::info_report());

@@ -14,6 +14,10 @@ mod cpu_only;
 mod defaults;
 #[path = "cli/recording.rs"]
 mod recording;
+#[path = "cli/scale.rs"]
+mod scale;
 #[allow(dead_code)] // each test binary uses a subset
 #[path = "support.rs"]
 mod support;
+#[path = "cli/sweep.rs"]
+mod sweep;

@@ -8,6 +8,7 @@ pub mod form_finding;
 pub mod generator;
 pub mod initial_velocity;
 pub mod mass;
+pub mod mass_scaling;
 pub mod model;
 pub mod real;
 pub mod stable_dt;
