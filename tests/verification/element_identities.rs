@@ -385,7 +385,7 @@ fn force_is_minus_energy_gradient() {
                     let um = element_forces_dyn(&em, &[[0.0; 3]; 4], &p, strain, bending).energy;
                     let fd = -(up - um) / (2.0 * h);
                     assert!(
-                        (fd - f[k][c]).abs() < 1e-6 * scale,
+                        (fd - f[k][c]).abs() <= 1e-6 * scale, // <=: a slack tension-only state has f = fd = 0
                         "{strain:?} bending {bending} tension_only {tension_only} material curvature {material} dof ({k},{c}): fd {fd} vs {}",
                         f[k][c]
                     );
