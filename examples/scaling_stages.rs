@@ -10,7 +10,7 @@
 use hoopsim::net::mass::MassSolver;
 use hoopsim::net::model::NetModel;
 use hoopsim::net::stable_dt::stable_step;
-use hoopsim::solver::run::{Overrides, Prepared};
+use hoopsim::solver::prepare::{Overrides, Prepared};
 use std::time::Instant;
 
 fn peak_kib() -> u64 {

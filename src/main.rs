@@ -434,6 +434,9 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             if let Some(choice) = backend {
                 println!("{:<20}{}", "backend", prep.backend_plan(choice)?);
             }
+            for line in hoopsim::solver::estimate::estimate_lines(&prep) {
+                println!("wall-time estimate  {line}");
+            }
             Ok(EXIT_OK)
         }
         Command::Fold { scenario, out, set } => {
