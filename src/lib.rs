@@ -12,6 +12,7 @@ pub mod antenna;
 pub mod bench;
 pub mod error;
 pub mod export;
+pub mod fuzz;
 pub mod gpu;
 pub mod net;
 pub mod plot;

@@ -8,6 +8,10 @@ mod bad_input;
 mod check_report;
 #[path = "cli/common.rs"]
 mod common;
+#[path = "cli/extremes.rs"]
+mod extremes;
+#[path = "cli/fuzz.rs"]
+mod fuzz;
 #[path = "cli/recording.rs"]
 mod recording;
 #[allow(dead_code)] // each test binary uses a subset

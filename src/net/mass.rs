@@ -100,7 +100,20 @@ fn rcm_order(n: usize, free: &[bool], adj: &[Vec<u32>]) -> Vec<u32> {
 
 impl<T: Scalar> MassSolver<T> {
     /// Assembles and factors the mass of the free slots (`fixed[slot]` marks eliminated ones).
+    ///
+    /// Panics where [`MassSolver::try_new`] errs; models admitted by
+    /// [`crate::net::admit::admit`] (every prepared scenario) never do.
     pub fn new(model: &NetModel, kind: MassKind, fixed: &[bool]) -> MassSolver<T> {
+        Self::try_new(model, kind, fixed).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// Assembles and factors the mass, or says why it cannot: a mass matrix that is not
+    /// positive definite (a slot without mass, or entries that under- or overflowed).
+    pub fn try_new(
+        model: &NetModel,
+        kind: MassKind,
+        fixed: &[bool],
+    ) -> Result<MassSolver<T>, String> {
         let n = model.n_slots;
         let m = assemble(model, kind);
         let free: Vec<bool> = fixed.iter().map(|f| !f).collect();
@@ -115,10 +128,15 @@ impl<T: Scalar> MassSolver<T> {
             let mut inv_diag = vec![T::splat(0.0); n];
             for (&(i, j), &v) in &m {
                 if i == j && free[i as usize] {
+                    if !(v > 0.0 && (1.0 / v).is_finite()) {
+                        return Err(format!(
+                            "lumped mass of slot {i} is {v:e}: not a positive mass with a finite inverse"
+                        ));
+                    }
                     inv_diag[i as usize] = T::splat(1.0 / v);
                 }
             }
-            return MassSolver {
+            return Ok(MassSolver {
                 kind,
                 order: Vec::new(),
                 first: Vec::new(),
@@ -127,7 +145,7 @@ impl<T: Scalar> MassSolver<T> {
                 inv_pivot: Vec::new(),
                 inv_diag,
                 coupling,
-            };
+            });
         }
         let mut adj = vec![Vec::new(); n];
         for &(i, j) in m.keys() {
@@ -176,7 +194,12 @@ impl<T: Scalar> MassSolver<T> {
                     s -= l[row_start[r] + k - fr] * l[row_start[c] + k - fc];
                 }
                 if c == r {
-                    assert!(s > 0.0, "mass matrix is not positive definite (row {r})");
+                    if !(s > 0.0 && s.is_finite()) {
+                        return Err(format!(
+                            "mass matrix is not positive definite (pivot {s:e} in row {r} of slot {})",
+                            order[r]
+                        ));
+                    }
                     l[row_start[r] + c - fr] = s.sqrt();
                 } else {
                     l[row_start[r] + c - fr] = s / l[row_start[c + 1] - 1];
@@ -186,7 +209,7 @@ impl<T: Scalar> MassSolver<T> {
         let inv_pivot = (0..nf)
             .map(|r| T::splat(1.0 / l[row_start[r + 1] - 1]))
             .collect();
-        MassSolver {
+        Ok(MassSolver {
             kind,
             order,
             first,
@@ -195,7 +218,7 @@ impl<T: Scalar> MassSolver<T> {
             inv_pivot,
             inv_diag: Vec::new(),
             coupling,
-        }
+        })
     }
 
     /// Number of stored factor entries (memory and cost of a solve).

@@ -1,6 +1,7 @@
 //! The cable network: element math, the static model built from a scenario, the mass
 //! matrix and the stable time-step bound.
 
+pub mod admit;
 pub mod assembly;
 pub mod element;
 pub mod form_finding;

@@ -110,7 +110,8 @@ pub fn stable_step<T: super::real::Scalar>(
         };
         let omega2 = w_axial + w_bend;
         let gamma = g.beta_axial * w_axial + g.beta_bending * w_bend;
-        if omega2 > best.0 {
+        // A NaN frequency (overflowed section) wins, so the bound becomes NaN and is refused.
+        if omega2 > best.0 || (omega2.is_nan() && !best.0.is_nan()) {
             best = (
                 omega2,
                 gamma,
@@ -153,8 +154,10 @@ pub fn stable_step<T: super::real::Scalar>(
     }
     let dt_max = if omega2 > 0.0 {
         (-gamma + (gamma * gamma + 4.0 * omega2).sqrt()) / omega2
+    } else if omega2 == 0.0 {
+        f64::INFINITY // truly no stiffness
     } else {
-        f64::INFINITY
+        f64::NAN // an overflowed stiffness: refused by the run's bound check
     };
     StableStep {
         omega_max: omega2.sqrt(),

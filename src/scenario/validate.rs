@@ -1,6 +1,7 @@
 //! Parsing and value checks. Every error names the key, the value and what is allowed.
 
 use super::schema::*;
+use crate::net::admit::num;
 use std::fmt;
 use std::path::Path;
 
@@ -22,11 +23,12 @@ impl fmt::Display for ScenarioError {
 impl std::error::Error for ScenarioError {}
 
 impl ScenarioError {
-    /// Builds an error for `key`.
+    /// Builds an error for `key`. Key and message are cut (at 120 and 600 characters)
+    /// so that names and values echoed from a hostile file cannot flood the terminal.
     pub fn new(key: impl Into<String>, message: impl Into<String>) -> Self {
         ScenarioError {
-            key: key.into(),
-            message: message.into(),
+            key: cut_to(&key.into(), 2 * MAX_QUOTED - 40),
+            message: cut_to(&message.into(), 600),
         }
     }
 }
@@ -51,7 +53,10 @@ pub fn parse_scenario(text: &str) -> Result<Scenario, ScenarioError> {
 /// span against the spans of the parsed document; the line is quoted in the message.
 /// Syntax errors (the document does not parse) get the key `toml`.
 fn toml_error(text: &str, e: &toml::de::Error) -> ScenarioError {
-    let raw = e.message().trim_end();
+    let raw_full = e.message().trim_end();
+    // toml echoes unknown keys and values: a 5000-character key must not fill the screen.
+    let raw_cut = cut_to(raw_full, 4 * MAX_QUOTED);
+    let raw = raw_cut.as_str();
     let message = if raw.contains("untagged enum PointSpec") {
         "each point must be the name of a [[node]] or coordinates [x, y, z]".to_string()
     } else {
@@ -67,7 +72,7 @@ fn toml_error(text: &str, e: &toml::de::Error) -> ScenarioError {
     };
     let start = span.start.min(text.len());
     let line = text[..start].matches('\n').count() + 1;
-    let line_text = text.lines().nth(line - 1).unwrap_or("").trim();
+    let line_text = cut_to(text.lines().nth(line - 1).unwrap_or("").trim(), MAX_QUOTED);
     let message = if span.is_empty() && missing.is_some() {
         message // the root table lacks a table: no line to point at
     } else if line_text.is_empty() {
@@ -79,6 +84,8 @@ fn toml_error(text: &str, e: &toml::de::Error) -> ScenarioError {
         Ok(doc) => entry_path(doc.get_ref(), span),
         Err(_) => return ScenarioError::new("toml", message),
     };
+    let path = path.map(|p| cut_to(&p, MAX_QUOTED));
+    let missing = missing.map(|m| cut_to(&m, MAX_QUOTED));
     let key = match (path, missing) {
         (Some(p), Some(f)) => format!("{p}.{f}"),
         (Some(p), None) => p,
@@ -86,6 +93,17 @@ fn toml_error(text: &str, e: &toml::de::Error) -> ScenarioError {
         (None, None) => "toml".into(),
     };
     ScenarioError::new(key, message)
+}
+
+/// Longest quoted line in a message [chars]: a 50 MB one-line file is not echoed back.
+const MAX_QUOTED: usize = 80;
+
+/// Text cut to `max` characters (on a char boundary), marked with "...".
+fn cut_to(line: &str, max: usize) -> String {
+    match line.char_indices().nth(max) {
+        Some((i, _)) => format!("{}...", &line[..i]),
+        None => line.to_string(),
+    }
 }
 
 /// Dotted path of the smallest key or value whose span contains `span` (the deepest on a
@@ -143,19 +161,19 @@ impl Checker {
     }
     fn finite(&mut self, key: String, v: f64) -> bool {
         if !v.is_finite() {
-            self.fail(key, format!("value {v} is not a finite number"));
+            self.fail(key, format!("value {} is not a finite number", num(v)));
             return false;
         }
         true
     }
     fn positive(&mut self, key: String, v: f64) {
         if self.finite(key.clone(), v) && v <= 0.0 {
-            self.fail(key, format!("value {v}; must be > 0"));
+            self.fail(key, format!("value {}; must be > 0", num(v)));
         }
     }
     fn non_negative(&mut self, key: String, v: f64) {
         if self.finite(key.clone(), v) && v < 0.0 {
-            self.fail(key, format!("value {v}; must be >= 0"));
+            self.fail(key, format!("value {}; must be >= 0", num(v)));
         }
     }
     fn vector(&mut self, key: String, v: [f64; 3]) {
@@ -163,12 +181,27 @@ impl Checker {
             self.finite(format!("{key}[{i}]"), *x);
         }
     }
+    /// A position: finite and within +-MAX_COORDINATE, so that distances stay finite.
+    fn position(&mut self, key: String, v: [f64; 3]) {
+        for (i, x) in v.iter().enumerate() {
+            let k = format!("{key}[{i}]");
+            if self.finite(k.clone(), *x) && x.abs() > MAX_COORDINATE {
+                self.fail(
+                    k,
+                    format!(
+                        "value {}; coordinates must lie within +-{MAX_COORDINATE:e} m",
+                        crate::net::admit::num(*x)
+                    ),
+                );
+            }
+        }
+    }
     fn fraction(&mut self, key: String, v: Option<f64>) {
         if let Some(v) = v
             && self.finite(key.clone(), v)
             && !(0.0..=1.0).contains(&v)
         {
-            self.fail(key, format!("value {v}; must lie in [0, 1]"));
+            self.fail(key, format!("value {}; must lie in [0, 1]", num(v)));
         }
     }
     fn name(&mut self, key: String, name: &str, seen: &mut Vec<String>) {
@@ -215,6 +248,10 @@ impl Checker {
     }
 }
 
+/// Largest coordinate magnitude [m]: far beyond any structure, small enough that squared
+/// distances cannot overflow (see `net::admit`).
+pub const MAX_COORDINATE: f64 = 1e150;
+
 /// Most elements a scenario may mesh (all cables together): far above any net this
 /// simulator targets, low enough that a typo like `elements = 1000000000000` is an error.
 pub const MAX_ELEMENTS: usize = 100_000_000;
@@ -230,8 +267,9 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
             c.fail(
                 "simulation.dt".into(),
                 format!(
-                    "value {dt} s exceeds simulation.duration = {} s",
-                    sim.duration
+                    "value {} s exceeds simulation.duration = {} s",
+                    num(dt),
+                    num(sim.duration)
                 ),
             );
         }
@@ -311,7 +349,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     let mut names = Vec::new();
     for (i, n) in s.nodes.iter().enumerate() {
         c.name(format!("node[{i}].name"), &n.name, &mut names);
-        c.vector(format!("node[{i}].position"), n.position);
+        c.position(format!("node[{i}].position"), n.position);
     }
     let mut names = Vec::new();
     let mut total_elements = 0usize;
@@ -326,7 +364,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         }
         for (j, p) in cb.points.iter().enumerate() {
             if let PointSpec::Coord(v) = p {
-                c.vector(format!("{k}.points[{j}]"), *v);
+                c.position(format!("{k}.points[{j}]"), *v);
             }
         }
         if cb.elements == 0 {
@@ -427,7 +465,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         {
             c.fail(
                 format!("{k}.end"),
-                format!("value {e}; must be >= start = {}", l.start),
+                format!("value {}; must be >= start = {}", num(e), num(l.start)),
             );
         }
     }

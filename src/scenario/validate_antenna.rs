@@ -28,7 +28,10 @@ fn positive(errors: &mut Vec<ScenarioError>, key: &str, v: f64) {
         push(
             errors,
             key,
-            format!("value {v}; must be a finite number > 0"),
+            format!(
+                "value {}; must be a finite number > 0",
+                crate::net::admit::num(v)
+            ),
         );
     }
 }
@@ -38,7 +41,10 @@ fn non_negative(errors: &mut Vec<ScenarioError>, key: &str, v: f64) {
         push(
             errors,
             key,
-            format!("value {v}; must be a finite number >= 0"),
+            format!(
+                "value {}; must be a finite number >= 0",
+                crate::net::admit::num(v)
+            ),
         );
     }
 }

@@ -2,6 +2,7 @@
 
 pub mod backend;
 pub mod cpu;
+pub mod limits;
 pub mod run;
 pub mod select;
 

@@ -115,7 +115,9 @@ impl Prepared {
             }
             None => None,
         };
-        let mass = MassSolver::<f64>::new(&model, model.mass_kind, &model.fixed_mask());
+        crate::net::admit::admit(&model, &scenario)?;
+        let mass = MassSolver::<f64>::try_new(&model, model.mass_kind, &model.fixed_mask())
+            .map_err(|e| ScenarioError::new("simulation.mass", e))?;
         let mut stable = stable_step(
             &model,
             &model.q0,
@@ -134,6 +136,7 @@ impl Prepared {
                 );
             }
         }
+        super::limits::check_bound(&stable)?;
         let sim = &scenario.simulation;
         let dt = match sim.dt {
             Some(dt) => {
@@ -166,13 +169,23 @@ impl Prepared {
             }
         };
         let duration = sim.duration;
-        let steps = match &antenna {
-            Some(a) => {
-                let k = a.substeps as u64;
-                ((duration / (dt * k as f64)) - 1e-9).ceil().max(1.0) as u64 * k
-            }
-            None => (duration / dt - 1e-9).ceil().max(1.0) as u64,
+        let dt_key = if ov.dt.is_some() {
+            "--dt"
+        } else {
+            "simulation.dt"
         };
+        let span_key = if ov.until.is_some() {
+            "--until"
+        } else {
+            "simulation.duration"
+        };
+        let k = antenna.as_ref().map_or(1, |a| a.substeps as u64);
+        let steps = super::limits::substeps(duration, dt, stable.dt_max, k, dt_key, span_key)?;
+        if let Some(a) = &antenna {
+            let f = &scenario.fold;
+            let span = a.truss.lock_angle - a.theta0;
+            super::limits::fold_substeps(span, f.rate, f.settle, dt * k as f64, k)?;
+        }
         Ok(Prepared {
             path,
             text,
