@@ -13,12 +13,15 @@ pub mod bench;
 pub mod error;
 pub mod export;
 pub mod fuzz;
+#[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod net;
 pub mod plot;
 pub mod record;
 pub mod report;
+pub mod safe_write;
 pub mod scenario;
+pub mod signals;
 pub mod solver;
 pub mod state;
 pub mod truss;

@@ -1,15 +1,34 @@
 //! hoopsim command line: a thin client of the library.
 
 use clap::{Parser, Subcommand};
-use hoopsim::error::{EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_OK, HoopError};
+use hoopsim::error::{EXIT_DIVERGED, EXIT_OK, HoopError};
 use hoopsim::scenario::ScenarioError;
 use hoopsim::solver::run::{Outcome, Overrides, Prepared, RunOptions, execute_with};
 use hoopsim::solver::select::BackendChoice;
 use hoopsim::state::SimState;
-use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::path::{Path, PathBuf};
 
-static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+/// Writes to stdout without panicking: `hoopsim check s.toml | head -1` (EPIPE) ends
+/// quietly with 141 (128 + SIGPIPE, as a shell tool killed by the pipe), a full or closed
+/// stdout with a message and exit 1, never a panic with 101.
+fn emit(args: std::fmt::Arguments) {
+    use std::io::Write;
+    let mut o = std::io::stdout().lock();
+    if let Err(e) = o.write_fmt(args).and_then(|_| o.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(141);
+        }
+        eprintln!("error: cannot write to stdout: {e}");
+        std::process::exit(hoopsim::error::EXIT_FAILURE);
+    }
+}
+
+macro_rules! out {
+    ($($t:tt)*) => { emit(format_args!($($t)*)) };
+}
+macro_rules! outln {
+    ($($t:tt)*) => { emit(format_args!("{}\n", format_args!($($t)*))) };
+}
 
 /// Deployment dynamics of hoop-truss mesh reflector antennas (ANCF cable net).
 #[derive(Parser)]
@@ -23,9 +42,9 @@ struct Cli {
 enum Command {
     /// Run a scenario and record it to MCAP.
     Run {
-        /// Scenario file (TOML); the paper's antenna when omitted.
-        #[arg(default_value = "scenarios/jiang2020.toml")]
-        scenario: PathBuf,
+        /// Scenario file (TOML); omitted: the paper's antenna, scenarios/jiang2020.toml as
+        /// built into the binary (found wherever hoopsim is started).
+        scenario: Option<PathBuf>,
         /// Recording path (default: out/<scenario name>.mcap).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -64,16 +83,21 @@ enum Command {
     },
     /// Fold an antenna scenario from its deployed design state and save the initial state.
     Fold {
-        /// Scenario file (TOML) with a [truss].
-        scenario: PathBuf,
-        /// State file to write.
+        /// Scenario file (TOML) with a [truss]; omitted: the built-in jiang2020.
+        scenario: Option<PathBuf>,
+        /// State file to write (default: out/<scenario name>.fold.state, the fold cache
+        /// that `run` reuses).
         #[arg(long)]
-        out: PathBuf,
+        out: Option<PathBuf>,
     },
     /// Validate a scenario and print counts, mass, step and cost without running it.
     Check {
-        /// Scenario file (TOML).
-        scenario: PathBuf,
+        /// Scenario file (TOML); omitted: the built-in jiang2020.
+        scenario: Option<PathBuf>,
+        /// Also check that this net backend can run the scenario and say what it would
+        /// run (exit 4 when `gpu` has no adapter or is not built, as `run` would).
+        #[arg(long, value_enum)]
+        backend: Option<BackendChoice>,
         /// Time step to check [s].
         #[arg(long)]
         dt: Option<f64>,
@@ -90,9 +114,10 @@ enum Command {
     Plot {
         /// Recording (MCAP) to read.
         recording: PathBuf,
-        /// Directory for the figures (created if needed).
+        /// Directory for the figures, created if needed (default: <recording without
+        /// .mcap>-figures next to the recording).
         #[arg(long)]
-        out: PathBuf,
+        out: Option<PathBuf>,
         /// Times of the configuration drawings [s], e.g. 0.2,1.2,3.1,4.1 (default: four
         /// evenly spaced snapshots).
         #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
@@ -107,9 +132,8 @@ enum Command {
     /// Measure the cost of recording: a scenario run with recording off, with the scalar
     /// topics only, and with everything (scene included), interleaved in one process.
     BenchRecording {
-        /// Scenario file (default: scenarios/jiang2020.toml).
-        #[arg(default_value = "scenarios/jiang2020.toml")]
-        scenario: PathBuf,
+        /// Scenario file; omitted: the built-in jiang2020.
+        scenario: Option<PathBuf>,
         /// Stop at this simulated time [s] instead of simulation.duration.
         #[arg(long)]
         until: Option<f64>,
@@ -121,16 +145,43 @@ enum Command {
     Export {
         /// Recording (MCAP) to read; a killed run's file reads up to its last flush.
         recording: PathBuf,
-        /// Directory for the CSV files (created if needed).
+        /// Directory for the CSV files, created if needed (default: <recording without
+        /// .mcap>-csv next to the recording).
         #[arg(long)]
-        csv: PathBuf,
+        csv: Option<PathBuf>,
     },
     /// List every GPU adapter (name, backend, type, key limits, f64 support) and the one
     /// `--backend auto` picks.
     Info,
 }
 
+/// Mesa's Vulkan drivers load libwayland, which prints "error: XDG_RUNTIME_DIR is invalid
+/// or not set in the environment" (twice) on every adapter probe when the variable is
+/// unset or not a directory, as in ssh sessions, containers and batch jobs. Point it at a
+/// private directory then (a wayland connection there simply fails, quietly).
+fn quiet_wayland_probe() {
+    #[cfg(unix)]
+    {
+        let valid =
+            std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_dir());
+        if !valid {
+            // SAFETY: geteuid has no preconditions.
+            let uid = unsafe { libc::geteuid() };
+            let dir = std::env::temp_dir().join(format!("hoopsim-runtime-{uid}"));
+            let made = std::fs::create_dir_all(&dir).and_then(|_| {
+                use std::os::unix::fs::PermissionsExt;
+                std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700))
+            });
+            if made.is_ok() {
+                // SAFETY: called first thing in main, before any thread exists.
+                unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+            }
+        }
+    }
+}
+
 fn main() {
+    quiet_wayland_probe();
     let cli = Cli::parse();
     let code = match run(cli) {
         Ok(code) => code,
@@ -140,6 +191,28 @@ fn main() {
         }
     };
     std::process::exit(code);
+}
+
+/// The prepared scenario (the file, or the built-in default) and its name stem for the
+/// default output paths.
+fn prepare(scenario: Option<&Path>, ov: &Overrides) -> Result<(Prepared, String), HoopError> {
+    match scenario {
+        Some(p) => {
+            let stem = p
+                .file_stem()
+                .map_or("run".into(), |s| s.to_string_lossy().to_string());
+            Ok((Prepared::from_file(p, ov)?, stem))
+        }
+        None => Ok((Prepared::default_scenario(ov)?, "jiang2020".into())),
+    }
+}
+
+/// `<dir>/<stem><suffix>` next to `recording` (the default output of export and plot).
+fn beside(recording: &Path, suffix: &str) -> PathBuf {
+    let stem = recording
+        .file_stem()
+        .map_or("recording".into(), |s| s.to_string_lossy().to_string());
+    recording.with_file_name(format!("{stem}{suffix}"))
 }
 
 fn run(cli: Cli) -> Result<i32, HoopError> {
@@ -164,7 +237,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 force_dt,
                 threads,
             };
-            let mut prep = Prepared::from_file(&scenario, &ov)?;
+            let (mut prep, stem) = prepare(scenario.as_deref(), &ov)?;
             if let Some(s) = scene_interval {
                 if !(s.is_finite() && s >= 0.0) {
                     return Err(ScenarioError::new(
@@ -178,13 +251,22 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             let out = if no_record {
                 None
             } else {
-                Some(out.unwrap_or_else(|| {
-                    let stem = scenario
-                        .file_stem()
-                        .map_or("run".into(), |s| s.to_string_lossy().to_string());
-                    PathBuf::from("out").join(format!("{stem}.mcap"))
-                }))
+                Some(out.unwrap_or_else(|| PathBuf::from("out").join(format!("{stem}.mcap"))))
             };
+            {
+                // Before anything runs: no output may be an input, a special file or
+                // another output.
+                let mut inputs: Vec<(&str, &Path)> = scenario
+                    .as_deref()
+                    .map(|p| ("scenario", p))
+                    .into_iter()
+                    .collect();
+                inputs.extend(resume.as_deref().map(|p| ("--resume", p)));
+                let mut outputs = Vec::new();
+                outputs.extend(out.as_deref().map(|p| ("--out", p)));
+                outputs.extend(checkpoint.as_deref().map(|p| ("--checkpoint", p)));
+                hoopsim::safe_write::check_outputs(&inputs, &outputs)?;
+            }
             if let Some(dir) = out
                 .as_ref()
                 .and_then(|p| p.parent())
@@ -195,7 +277,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                     source,
                 })?;
             }
-            let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
+            hoopsim::signals::install();
             let selected = prep.backend(backend)?;
             if let Some(note) = &selected.note {
                 eprintln!("{note}");
@@ -212,9 +294,6 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 Some(p) => Some(SimState::read(&p).map_err(|e| ScenarioError::new("--resume", e))?),
                 None => None,
             };
-            let stem = scenario
-                .file_stem()
-                .map_or("run".into(), |s| s.to_string_lossy().to_string());
             let fold_cache = (prep.antenna.is_some() && !no_fold_cache).then(|| {
                 let _ = std::fs::create_dir_all("out");
                 PathBuf::from("out").join(format!("{stem}.fold.state"))
@@ -228,19 +307,20 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 &prep,
                 backend.as_mut(),
                 out.as_deref(),
-                &INTERRUPTED,
+                hoopsim::signals::stop_flag(),
                 true,
                 &opts,
             )?;
-            print!("{}", s.report());
+            out!("{}", s.report());
             Ok(match s.outcome {
                 Outcome::Completed => EXIT_OK,
                 Outcome::Interrupted => {
                     eprintln!(
-                        "interrupted at t = {:.6} s; recording finalised",
+                        "interrupted by signal {} at t = {:.6} s; recording finalised",
+                        hoopsim::signals::received().unwrap_or(2),
                         s.sim_time
                     );
-                    EXIT_INTERRUPTED
+                    hoopsim::signals::exit_code()
                 }
                 Outcome::Diverged(d) => {
                     eprintln!(
@@ -253,6 +333,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
         }
         Command::Check {
             scenario,
+            backend,
             dt,
             until,
             force_dt,
@@ -263,12 +344,29 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 force_dt,
                 threads: None,
             };
-            let prep = Prepared::from_file(&scenario, &ov)?;
-            print!("{}", hoopsim::report::check_report(&prep));
+            let (prep, _) = prepare(scenario.as_deref(), &ov)?;
+            out!("{}", hoopsim::report::check_report(&prep));
+            if let Some(choice) = backend {
+                outln!("{:<20}{}", "backend", prep.backend_plan(choice)?);
+            }
             Ok(EXIT_OK)
         }
         Command::Fold { scenario, out } => {
-            let prep = Prepared::from_file(&scenario, &Overrides::default())?;
+            let (prep, stem) = prepare(scenario.as_deref(), &Overrides::default())?;
+            let out =
+                out.unwrap_or_else(|| PathBuf::from("out").join(format!("{stem}.fold.state")));
+            let inputs: Vec<(&str, &Path)> = scenario
+                .as_deref()
+                .map(|p| ("scenario", p))
+                .into_iter()
+                .collect();
+            hoopsim::safe_write::check_outputs(&inputs, &[("--out", out.as_path())])?;
+            if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).map_err(|source| HoopError::Io {
+                    context: format!("cannot create {}", dir.display()),
+                    source,
+                })?;
+            }
             let Some(a) = &prep.antenna else {
                 return Err(ScenarioError::new(
                     "truss",
@@ -278,13 +376,17 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             };
             let k = a.substeps as u64;
             let hash = hoopsim::state::scenario_hash(&prep.text);
+            eprintln!(
+                "hoopsim: folding the antenna to theta0 = {:.4} rad ...",
+                a.theta0
+            );
             let start = std::time::Instant::now();
             let st = hoopsim::antenna::sim::fold_state(&prep, a, prep.dt * k as f64, k, hash)?;
             st.write(&out).map_err(|source| HoopError::Io {
                 context: format!("cannot write {}", out.display()),
                 source,
             })?;
-            println!(
+            outln!(
                 "folded to theta0 = {:.6} rad in {:.2} s wall; state written to {}",
                 a.theta0,
                 start.elapsed().as_secs_f64(),
@@ -311,10 +413,11 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 png: !svg_only,
                 svg: !png_only,
             };
+            let out = out.unwrap_or_else(|| beside(&recording, "-figures"));
             let figures = hoopsim::plot::plot_recording(&recording, &out, &opts)?;
             for f in &figures {
                 let files: Vec<String> = f.files.iter().map(|p| p.display().to_string()).collect();
-                println!(
+                outln!(
                     "{:<24} x [{:.4e}, {:.4e}]  y [{:.4e}, {:.4e}]  {}",
                     f.name,
                     f.x_range.0,
@@ -335,7 +438,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 until,
                 ..Default::default()
             };
-            let mut prep = Prepared::from_file(&scenario, &ov)?;
+            let (mut prep, _) = prepare(scenario.as_deref(), &ov)?;
             let dir = std::env::temp_dir().join(format!("hoopsim-bench-{}", std::process::id()));
             std::fs::create_dir_all(&dir).map_err(|source| HoopError::Io {
                 context: format!("cannot create {}", dir.display()),
@@ -346,14 +449,14 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             let cases = cases?;
             let base = cases[0].best();
             let base_total = cases[0].best_total();
-            println!(
+            outln!(
                 "{} for {:.3} s simulated, best of {repeat}:",
-                scenario.display(),
+                prep.path,
                 prep.duration
             );
             for c in &cases {
                 let walls: Vec<String> = c.walls.iter().map(|w| format!("{w:.3}")).collect();
-                println!(
+                outln!(
                     "{:<20} loop best {:.3} s  ratio {:.3}  whole run best {:.3} s  ratio {:.3}  file {:>10} bytes  (loop, all: {} s)",
                     c.name,
                     c.best(),
@@ -367,14 +470,20 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             Ok(EXIT_OK)
         }
         Command::Export { recording, csv } => {
+            let csv = csv.unwrap_or_else(|| beside(&recording, "-csv"));
             let files = hoopsim::export::export_csv(&recording, &csv)?;
             for f in &files {
-                println!("{:<40} {:>7} rows  {}", f.topic, f.rows, f.path.display());
+                outln!("{:<40} {:>7} rows  {}", f.topic, f.rows, f.path.display());
             }
             Ok(EXIT_OK)
         }
         Command::Info => {
-            print!("{}", hoopsim::gpu::context::info_report());
+            #[cfg(feature = "gpu")]
+            out!("{}", hoopsim::gpu::context::info_report());
+            #[cfg(not(feature = "gpu"))]
+            outln!(
+                "GPU backend: not built (cargo feature `gpu` off); --backend auto runs the CPU backend"
+            );
             Ok(EXIT_OK)
         }
         Command::Bench(args) => {

@@ -8,12 +8,18 @@ mod bad_input;
 mod check_report;
 #[path = "cli/common.rs"]
 mod common;
+#[path = "cli/cpu_only.rs"]
+mod cpu_only;
+#[path = "cli/defaults.rs"]
+mod defaults;
 #[path = "cli/extremes.rs"]
 mod extremes;
 #[path = "cli/fuzz.rs"]
 mod fuzz;
 #[path = "cli/recording.rs"]
 mod recording;
+#[path = "cli/robust_io.rs"]
+mod robust_io;
 #[allow(dead_code)] // each test binary uses a subset
 #[path = "support.rs"]
 mod support;

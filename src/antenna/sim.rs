@@ -7,7 +7,9 @@ use super::schedule::AntennaRun;
 use crate::error::HoopError;
 use crate::record::scene::RodSet;
 use crate::record::{Recorder, TopicId};
-use crate::solver::run::{NetTopics, Prepared, Sim, record_net_topics, register_net_topics};
+use crate::solver::net_topics::{NetTopics, record_net_topics, register_net_topics};
+use crate::solver::prepare::Prepared;
+use crate::solver::sim::Sim;
 use crate::solver::{Divergence, NetBackend};
 use crate::state::{SimState, TrussSnapshot, scenario_hash};
 use std::path::Path;
@@ -21,6 +23,9 @@ pub struct AntennaSim<'a> {
     substeps: u64,
     e0: f64,
     topics: Option<Topics>,
+    /// Wall time of the fold this run made [s]; None when it started from a state (a
+    /// resume or the fold cache).
+    pub fold_wall: Option<f64>,
 }
 
 struct Topics {
@@ -58,6 +63,18 @@ impl<'a> AntennaSim<'a> {
         resume: Option<&SimState>,
         fold_cache: Option<&Path>,
     ) -> Result<AntennaSim<'a>, HoopError> {
+        Self::new_reporting(prep, model, backend, resume, fold_cache, false)
+    }
+
+    /// [`AntennaSim::new`], saying on stderr (`progress`) when it folds and how long it took.
+    pub fn new_reporting(
+        prep: &'a Prepared,
+        model: &'a AntennaModel,
+        backend: &'a mut dyn NetBackend,
+        resume: Option<&SimState>,
+        fold_cache: Option<&Path>,
+        progress: bool,
+    ) -> Result<AntennaSim<'a>, HoopError> {
         let substeps = model.substeps as u64;
         let h = prep.dt * substeps as f64;
         let hash = scenario_hash(&prep.text);
@@ -67,14 +84,27 @@ impl<'a> AntennaSim<'a> {
             .filter(|s| {
                 s.scenario_hash == hash
                     && s.dt == prep.dt
-                    && s.version == env!("CARGO_PKG_VERSION")
+                    && s.version == super::fold::cache_version()
                     && s.q.len() == prep.model.n_slots
                     && s.time == 0.0
             });
+        let mut fold_wall = None;
         let start = match resume.cloned().or(cached) {
             Some(st) => st,
             None => {
+                if progress {
+                    eprintln!(
+                        "hoopsim: folding the antenna to theta0 = {:.4} rad (CPU; cached for later runs unless --no-fold-cache) ...",
+                        model.theta0
+                    );
+                }
+                let clock = std::time::Instant::now();
                 let st = fold_state(prep, model, h, substeps, hash)?;
+                let wall = clock.elapsed().as_secs_f64();
+                fold_wall = Some(wall);
+                if progress {
+                    eprintln!("hoopsim: folded in {wall:.2} s wall");
+                }
                 if let Some(p) = fold_cache {
                     st.write(p).map_err(|source| HoopError::Io {
                         context: format!("cannot write fold cache {}", p.display()),
@@ -90,16 +120,13 @@ impl<'a> AntennaSim<'a> {
             .ok_or_else(|| HoopError::Backend("state file has no truss section".into()))?;
         backend.set_state(&start.q, &start.v, start.time, start.net_steps);
         backend.set_accumulators(start.net_accumulators.0, start.net_accumulators.1);
-        if !model.anchor_joints.is_empty() {
-            // Anchor targets at the current joints, so the energy below is the real one.
-            let c = model.truss.geom.configure(&snap.state.theta);
-            let (p, v) = super::schedule::anchor_motion(model, &c, &snap.state);
-            backend.set_anchor_motion(&p, &v);
-        }
         let mut run = AntennaRun::new(snap.state, h);
         run.motor_started = snap.motor_started;
         run.energy = snap.energy;
         run.macro_steps = snap.macro_steps;
+        run.last_net_force = snap.last_net_force;
+        // Anchor targets at the current joints, so the energy below is the real one.
+        run.aim_anchors(model, backend);
         let mut sim = AntennaSim {
             prep,
             model,
@@ -108,6 +135,7 @@ impl<'a> AntennaSim<'a> {
             substeps,
             e0: 0.0,
             topics: None,
+            fold_wall,
         };
         sim.e0 = if start.energy_reference.is_nan() {
             sim.totals().0
@@ -115,6 +143,16 @@ impl<'a> AntennaSim<'a> {
             start.energy_reference
         };
         Ok(sim)
+    }
+
+    /// The host side of the run (truss state, motor start, truss energy flows).
+    pub fn truss_run(&self) -> &AntennaRun {
+        &self.run
+    }
+
+    /// The net backend the deployment runs on.
+    pub fn net(&self) -> &dyn NetBackend {
+        &*self.backend
     }
 
     /// (stored energy, input work, dissipated, scale) of the whole antenna [J].
@@ -330,6 +368,9 @@ impl Sim for AntennaSim<'_> {
     fn positions(&self) -> Vec<[f64; 3]> {
         self.backend.positions()
     }
+    fn slot(&self, slot: usize) -> ([f64; 3], [f64; 3]) {
+        self.backend.slot(slot)
+    }
     fn take_events(&mut self) -> Vec<(f64, String)> {
         self.run
             .pending_events
@@ -389,6 +430,7 @@ impl Sim for AntennaSim<'_> {
             motor_started: self.run.motor_started,
             energy: self.run.energy,
             macro_steps: self.run.macro_steps,
+            last_net_force: self.run.last_net_force.clone(),
         };
         SimState::of_backend(&*self.backend, scenario_hash, self.e0, Some(truss))
     }
@@ -436,7 +478,7 @@ fn start_state(
     SimState {
         scenario_hash: hash,
         dt: prep.dt,
-        version: env!("CARGO_PKG_VERSION").to_string(),
+        version: super::fold::cache_version(),
         time: 0.0,
         net_steps: 0,
         q,
@@ -448,6 +490,7 @@ fn start_state(
             motor_started: None,
             energy: Default::default(),
             macro_steps: 0,
+            last_net_force: Vec::new(),
         }),
     }
 }

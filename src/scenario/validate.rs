@@ -2,6 +2,7 @@
 
 use super::schema::*;
 use crate::net::admit::num;
+use std::collections::HashSet;
 use std::fmt;
 use std::path::Path;
 
@@ -204,16 +205,15 @@ impl Checker {
             self.fail(key, format!("value {}; must lie in [0, 1]", num(v)));
         }
     }
-    fn name(&mut self, key: String, name: &str, seen: &mut Vec<String>) {
+    /// Hashed, so that a scenario of 10^6 named nodes validates in linear time.
+    fn name<'a>(&mut self, key: String, name: &'a str, seen: &mut HashSet<&'a str>) {
         if name.trim().is_empty() {
             self.fail(key, "empty name; give every entry a unique name".into());
-        } else if seen.iter().any(|s| s == name) {
+        } else if !seen.insert(name) {
             self.fail(
                 key,
                 format!("duplicate name \"{name}\"; names must be unique"),
             );
-        } else {
-            seen.push(name.to_string());
         }
     }
     fn target(
@@ -298,7 +298,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     );
     c.non_negative("output.scene_interval".into(), s.output.scene_interval);
 
-    let mut names = Vec::new();
+    let mut names = HashSet::new();
     for (i, m) in s.materials.iter().enumerate() {
         let k = format!("material[{i}]");
         c.name(format!("{k}.name"), &m.name, &mut names);
@@ -342,16 +342,16 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         c.non_negative(format!("{k}.damping_axial"), m.damping_axial);
         c.non_negative(format!("{k}.damping_bending"), m.damping_bending);
     }
-    let mut names = Vec::new();
+    let mut names = HashSet::new();
     for (i, g) in s.groups.iter().enumerate() {
         c.name(format!("group[{i}].name"), &g.name, &mut names);
     }
-    let mut names = Vec::new();
+    let mut names = HashSet::new();
     for (i, n) in s.nodes.iter().enumerate() {
         c.name(format!("node[{i}].name"), &n.name, &mut names);
         c.position(format!("node[{i}].position"), n.position);
     }
-    let mut names = Vec::new();
+    let mut names = HashSet::new();
     let mut total_elements = 0usize;
     for (i, cb) in s.cables.iter().enumerate() {
         let k = format!("cable[{i}]");
@@ -469,13 +469,18 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
             );
         }
     }
-    let mut names = Vec::new();
+    let mut names = HashSet::new();
     for (i, p) in s.probes.iter().enumerate() {
         let k = format!("probe[{i}]");
         c.name(format!("{k}.name"), &p.name, &mut names);
         c.target(&k, &p.node, &p.cable, p.at);
     }
     super::validate_antenna::validate_antenna(s, &mut c.errors);
+    super::initial_velocity::validate_initial_velocities(
+        &s.initial_velocities,
+        s.truss.is_some(),
+        &mut c.errors,
+    );
     if s.cables.is_empty() && s.truss.is_none() {
         c.fail(
             "cable".into(),
