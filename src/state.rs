@@ -12,6 +12,10 @@ use std::path::Path;
 const MAGIC: &[u8; 13] = b"HOOPSIM-STATE";
 const VERSION: u32 = 3;
 
+/// Largest magnitude of any value in a state file (SI units): far beyond any physical
+/// state of a net, small enough that squares and products stay finite.
+pub const MAX_STATE_VALUE: f64 = 1e100;
+
 /// Host-side antenna state at a macro-step boundary.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrussSnapshot {
@@ -237,7 +241,15 @@ impl SimState {
             1 => {
                 let theta = r.list()?;
                 let theta_dot = r.list()?;
-                let latched = r.list()?.iter().map(|x| *x != 0.0).collect();
+                let latched = r
+                    .list()?
+                    .iter()
+                    .map(|x| match *x {
+                        0.0 => Ok(false),
+                        1.0 => Ok(true),
+                        x => Err(format!("state file: latched flag {x}; must be 0 or 1")),
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
                 let lock_time = r.list()?.into_iter().map(unopt).collect();
                 let base = r.list()?;
                 let base_vel = r.list()?;
@@ -270,7 +282,13 @@ impl SimState {
             }
             k => return Err(format!("state file: unknown section tag {k}")),
         };
-        Ok(SimState {
+        if r.at != b.len() {
+            return Err(format!(
+                "state file has {} trailing bytes after the end of the state",
+                b.len() - r.at
+            ));
+        }
+        let st = SimState {
             scenario_hash,
             dt,
             version,
@@ -281,7 +299,77 @@ impl SimState {
             net_accumulators,
             energy_reference,
             truss,
-        })
+        };
+        st.check_values()?;
+        Ok(st)
+    }
+
+    /// Every value must be one a run can continue from: finite, and within
+    /// [`MAX_STATE_VALUE`] in magnitude (a position of 1e300 m is no state to resume);
+    /// times and the step >= 0; optional times (lock, motor start) NaN or finite.
+    pub fn check_values(&self) -> Result<(), String> {
+        let bad = |what: &str, x: f64| -> Result<(), String> {
+            if x.is_finite() && x.abs() <= MAX_STATE_VALUE {
+                Ok(())
+            } else {
+                Err(format!(
+                    "{what} is {}; a state value must be finite and within +-{MAX_STATE_VALUE:e}",
+                    crate::net::admit::num(x)
+                ))
+            }
+        };
+        bad("dt", self.dt)?;
+        if self.dt <= 0.0 {
+            return Err(format!("dt is {}; must be > 0", self.dt));
+        }
+        bad("time", self.time)?;
+        if self.time < 0.0 {
+            return Err(format!("time is {}; must be >= 0", self.time));
+        }
+        for (name, list) in [("q", &self.q), ("v", &self.v)] {
+            for (i, x) in list.iter().enumerate() {
+                for c in 0..3 {
+                    bad(&format!("{name}[{i}][{c}]"), x[c])?;
+                }
+            }
+        }
+        bad("the work of loads", self.net_accumulators.0)?;
+        bad("the dissipated energy", self.net_accumulators.1)?;
+        bad("the energy reference", self.energy_reference)?;
+        if let Some(t) = &self.truss {
+            let s = &t.state;
+            for (name, list) in [
+                ("theta", &s.theta),
+                ("theta_dot", &s.theta_dot),
+                ("base", &s.base.to_vec()),
+                ("base_vel", &s.base_vel.to_vec()),
+            ] {
+                for (i, x) in list.iter().enumerate() {
+                    bad(&format!("{name}[{i}]"), *x)?;
+                }
+            }
+            let n = s.theta.len();
+            if s.theta_dot.len() != n || s.latched.len() != n || s.lock_time.len() != n {
+                return Err(format!(
+                    "truss lists differ in length (theta {n}, theta_dot {}, latched {}, lock times {})",
+                    s.theta_dot.len(),
+                    s.latched.len(),
+                    s.lock_time.len()
+                ));
+            }
+            for (i, x) in s.lock_time.iter().enumerate() {
+                if let Some(x) = x {
+                    bad(&format!("lock_time[{i}]"), *x)?;
+                }
+            }
+            if let Some(x) = t.motor_started {
+                bad("motor start time", x)?;
+            }
+            bad("the spring work", t.energy.work_springs)?;
+            bad("the cable work", t.energy.work_cable)?;
+            bad("the truss dissipation", t.energy.dissipated)?;
+        }
+        Ok(())
     }
 
     /// Writes the state atomically (a unique temporary file, then rename).
