@@ -16,6 +16,7 @@ pub mod fuzz;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod net;
+pub mod outcome;
 pub mod plot;
 pub mod record;
 pub mod report;
@@ -24,4 +25,5 @@ pub mod scenario;
 pub mod signals;
 pub mod solver;
 pub mod state;
+pub mod sweep;
 pub mod truss;

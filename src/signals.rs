@@ -8,12 +8,13 @@
 
 use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 
-static STOP: AtomicBool = AtomicBool::new(false);
+/// Set once a termination signal arrived (the flag the run loop and sweep workers poll).
+pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 static SIGNAL: AtomicI32 = AtomicI32::new(0);
 
 /// The flag the run loop polls; set by any of the handled signals.
 pub fn stop_flag() -> &'static AtomicBool {
-    &STOP
+    &INTERRUPTED
 }
 
 /// The first signal received, if any (2 SIGINT, 15 SIGTERM, 1 SIGHUP).
@@ -32,12 +33,13 @@ pub fn exit_code() -> i32 {
 #[cfg(unix)]
 extern "C" fn on_signal(sig: libc::c_int) {
     let _ = SIGNAL.compare_exchange(0, sig, Ordering::SeqCst, Ordering::SeqCst);
-    STOP.store(true, Ordering::SeqCst);
+    INTERRUPTED.store(true, Ordering::SeqCst);
 }
 
-/// Installs the handler for SIGINT, SIGTERM and SIGHUP (idempotent). A second signal
-/// does not kill the process either: the run stops at its next chunk boundary.
-pub fn install() {
+/// Installs the handler for SIGINT, SIGTERM and SIGHUP (idempotent) and returns the flag.
+/// A second signal does not kill the process either: the run stops at its next chunk
+/// boundary.
+pub fn install() -> &'static AtomicBool {
     #[cfg(unix)]
     for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
         // SAFETY: a zeroed sigaction with a handler that only touches atomics; sa_mask
@@ -54,7 +56,8 @@ pub fn install() {
     {
         let _ = ctrlc::set_handler(|| {
             let _ = SIGNAL.compare_exchange(0, 2, Ordering::SeqCst, Ordering::SeqCst);
-            STOP.store(true, Ordering::SeqCst);
+            INTERRUPTED.store(true, Ordering::SeqCst);
         });
     }
+    &INTERRUPTED
 }

@@ -20,6 +20,10 @@ mod fuzz;
 mod recording;
 #[path = "cli/robust_io.rs"]
 mod robust_io;
+#[path = "cli/scale.rs"]
+mod scale;
 #[allow(dead_code)] // each test binary uses a subset
 #[path = "support.rs"]
 mod support;
+#[path = "cli/sweep.rs"]
+mod sweep;

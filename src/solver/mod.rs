@@ -1,11 +1,12 @@
 //! The net integrator (backends), the stable step, and the run loop.
 
 pub mod backend;
-pub mod budget;
 pub mod checkpoint;
 pub mod cpu;
 mod cpu_elements;
 mod cpu_step;
+pub mod ended;
+pub mod estimate;
 pub mod limits;
 pub mod net_sim;
 pub mod net_topics;

@@ -8,7 +8,9 @@ use crate::error::HoopError;
 use crate::net::mass::MassSolver;
 use crate::net::model::NetModel;
 use crate::net::stable_dt::{StableStep, stable_step};
-use crate::scenario::{Precision, Scenario, ScenarioError, load_scenario, parse_scenario};
+use crate::scenario::{
+    Precision, Scenario, ScenarioError, SetOverride, apply_overrides, load_scenario, parse_scenario,
+};
 use std::path::Path;
 
 /// A validated scenario with its model and chosen step, ready to run or to report on.
@@ -31,8 +33,12 @@ pub struct Prepared {
     pub steps: u64,
     /// Truss, drive and coupling of an antenna scenario.
     pub antenna: Option<crate::antenna::AntennaModel>,
+    /// The `--set` overrides applied to the file (already in `text`).
+    pub sets: Vec<SetOverride>,
     /// Counts and memory estimated before the model was built.
-    pub budget: super::budget::Budget,
+    pub budget: crate::scenario::budget::Budget,
+    /// Mass added per group by `simulation.mass_scaling_dt`.
+    pub mass_scaling: Vec<crate::net::mass_scaling::GroupScaling>,
 }
 
 /// CLI overrides of scenario values.
@@ -46,6 +52,8 @@ pub struct Overrides {
     pub force_dt: bool,
     /// Replaces simulation.threads.
     pub threads: Option<usize>,
+    /// `--set table.key=value` overrides of the scenario file, in order.
+    pub sets: Vec<SetOverride>,
 }
 
 /// The default scenario (`hoopsim run` without a file): scenarios/jiang2020.toml as it was
@@ -58,26 +66,34 @@ pub const DEFAULT_SCENARIO_NAME: &str = "built-in scenarios/jiang2020.toml";
 impl Prepared {
     /// Loads a scenario file and prepares it.
     pub fn from_file(path: &Path, ov: &Overrides) -> Result<Prepared, HoopError> {
-        let (scenario, text) = load_scenario(path)?;
-        Prepared::new(path.display().to_string(), text, scenario, ov)
+        if ov.sets.is_empty() {
+            let (scenario, text) = load_scenario(path)?;
+            return Prepared::new(path.display().to_string(), text, scenario, ov);
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            ScenarioError::new("file", format!("cannot read {}: {e}", path.display()))
+        })?;
+        Prepared::from_text_at(&path.display().to_string(), &text, ov)
     }
 
     /// Prepares the built-in default scenario ([`DEFAULT_SCENARIO`], the paper's antenna),
     /// the same wherever hoopsim is started.
     pub fn default_scenario(ov: &Overrides) -> Result<Prepared, HoopError> {
-        let scenario = parse_scenario(DEFAULT_SCENARIO)?;
-        Prepared::new(
-            DEFAULT_SCENARIO_NAME.into(),
-            DEFAULT_SCENARIO.to_string(),
-            scenario,
-            ov,
-        )
+        let text = apply_overrides(DEFAULT_SCENARIO, &ov.sets)?;
+        let scenario = parse_scenario(&text)?;
+        Prepared::new(DEFAULT_SCENARIO_NAME.into(), text, scenario, ov)
     }
 
     /// Prepares scenario text (tests and benchmarks).
     pub fn from_text(text: &str, ov: &Overrides) -> Result<Prepared, HoopError> {
-        let scenario = parse_scenario(text)?;
-        Prepared::new("<text>".into(), text.to_string(), scenario, ov)
+        Prepared::from_text_at("<text>", text, ov)
+    }
+
+    /// Prepares scenario text from `path` (for messages), with the overrides applied.
+    pub fn from_text_at(path: &str, text: &str, ov: &Overrides) -> Result<Prepared, HoopError> {
+        let text = apply_overrides(text, &ov.sets)?;
+        let scenario = parse_scenario(&text)?;
+        Prepared::new(path.to_string(), text, scenario, ov)
     }
 
     fn new(
@@ -117,7 +133,7 @@ impl Prepared {
             scenario.simulation.threads = t;
         }
         let force = ov.force_dt || scenario.simulation.force_dt;
-        let budget = super::budget::refuse_beyond_machine(&scenario)?;
+        let budget = crate::scenario::budget::refuse_beyond_machine(&scenario)?;
         let expanded = crate::antenna::expand_scenario(&mut scenario)?;
         let mut model = NetModel::build(&scenario)?;
         let antenna = match expanded {
@@ -135,6 +151,9 @@ impl Prepared {
             None => None,
         };
         crate::net::admit::admit(&model, &scenario)?;
+        let mass_scaling = scenario.simulation.mass_scaling_dt.map_or(Vec::new(), |t| {
+            crate::net::mass_scaling::apply(&mut model, t, scenario.simulation.dt_strain_margin)
+        });
         let mass = MassSolver::<f64>::new(&model, model.mass_kind, &model.fixed_mask());
         let mut stable = stable_step(
             &model,
@@ -214,7 +233,9 @@ impl Prepared {
             duration,
             steps,
             antenna,
+            sets: ov.sets.clone(),
             budget,
+            mass_scaling,
         })
     }
 
