@@ -7,6 +7,7 @@ mod cpu_elements;
 mod cpu_step;
 pub mod ended;
 pub mod estimate;
+pub mod limits;
 pub mod net_sim;
 pub mod net_topics;
 pub mod prepare;
