@@ -24,11 +24,11 @@ use crate::scenario::MassKind;
 /// Elements per parallel work item (a multiple of every lane count).
 const WORK_ITEM: usize = 256;
 
-/// Below this many elements `threads = 0` (auto) runs on one thread: the substep then
-/// takes of order 10 us and the team's barriers (six per substep with consistent mass)
-/// and the serial separator eat the gain. Measured with `hoopsim bench` (README, "CPU
-/// threads").
-pub const AUTO_PARALLEL_ELEMENTS: usize = 1024;
+/// Below this many elements `threads = 0` (auto) runs on one thread. Kept at the value
+/// measured for the previous rayon fork-join (2 threads 0.8x at 1024 elements, 1.3x at
+/// 16 384): the team's own speed-up could not be measured on the shared 2-core machine
+/// (README, "Speed"), so the rule is not lowered without an idle measurement.
+pub const AUTO_PARALLEL_ELEMENTS: usize = 8192;
 
 /// Thread count for `threads = 0`: all cores for large nets, one for small ones.
 pub fn auto_threads(elements: usize) -> usize {
