@@ -68,7 +68,7 @@ fn friction_causes_the_asynchrony() {
     for w in spreads.windows(2) {
         assert!(
             w[1] > w[0],
-            "spread must rise with friction: {spreads:.3e?}"
+            "spread must rise with friction: {spreads:?}"
         );
     }
 }
