@@ -150,6 +150,7 @@ impl Prepared {
             }
             None => None,
         };
+        crate::net::admit::admit(&model, &scenario)?;
         let mass_scaling = scenario.simulation.mass_scaling_dt.map_or(Vec::new(), |t| {
             crate::net::mass_scaling::apply(&mut model, t, scenario.simulation.dt_strain_margin)
         });
@@ -172,6 +173,7 @@ impl Prepared {
                 );
             }
         }
+        super::limits::check_bound(&stable)?;
         let sim = &scenario.simulation;
         let dt = match sim.dt {
             Some(dt) => {
@@ -204,13 +206,23 @@ impl Prepared {
             }
         };
         let duration = sim.duration;
-        let steps = match &antenna {
-            Some(a) => {
-                let k = a.substeps as u64;
-                ((duration / (dt * k as f64)) - 1e-9).ceil().max(1.0) as u64 * k
-            }
-            None => (duration / dt - 1e-9).ceil().max(1.0) as u64,
+        let dt_key = if ov.dt.is_some() {
+            "--dt"
+        } else {
+            "simulation.dt"
         };
+        let span_key = if ov.until.is_some() {
+            "--until"
+        } else {
+            "simulation.duration"
+        };
+        let k = antenna.as_ref().map_or(1, |a| a.substeps as u64);
+        let steps = super::limits::substeps(duration, dt, stable.dt_max, k, dt_key, span_key)?;
+        if let Some(a) = &antenna {
+            let f = &scenario.fold;
+            let span = a.truss.lock_angle - a.theta0;
+            super::limits::fold_substeps(span, f.rate, f.settle, dt * k as f64, k)?;
+        }
         Ok(Prepared {
             path,
             text,
