@@ -97,6 +97,7 @@ pub fn check_report(p: &Prepared) -> String {
         "stable dt bound     {:.6e} s (omega_max {:.4e} rad/s, set by {})",
         p.stable.dt_max, p.stable.omega_max, p.stable.limited_by
     );
+    s.push_str(&p.plan.report(p.scenario.simulation.integrator));
     let _ = writeln!(s, "chosen dt           {:.6e} s", p.dt);
     let _ = writeln!(s, "duration            {} s", p.duration);
     let _ = writeln!(s, "steps               {}", p.steps);

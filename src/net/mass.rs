@@ -66,7 +66,7 @@ pub fn assemble(model: &NetModel, kind: MassKind) -> BTreeMap<(u32, u32), f64> {
 }
 
 /// Reverse Cuthill-McKee order of the free slots (fewer envelope entries, less fill).
-fn rcm_order(n: usize, free: &[bool], adj: &[Vec<u32>]) -> Vec<u32> {
+pub(crate) fn rcm_order(n: usize, free: &[bool], adj: &[Vec<u32>]) -> Vec<u32> {
     let mut visited = vec![false; n];
     let mut order = Vec::with_capacity(n);
     let mut by_degree: Vec<u32> = (0..n as u32).filter(|&i| free[i as usize]).collect();

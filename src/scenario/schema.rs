@@ -82,6 +82,12 @@ pub struct Simulation {
     /// Mass-proportional damping coefficient [1/s].
     #[serde(default)]
     pub mass_damping: f64,
+    /// Net integrator: explicit, implicit or auto.
+    #[serde(default)]
+    pub integrator: super::implicit::Integrator,
+    /// Controls of the implicit integrator.
+    #[serde(default)]
+    pub implicit: super::implicit::ImplicitSpec,
 }
 
 fn default_safety() -> f64 {

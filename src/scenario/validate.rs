@@ -246,6 +246,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     }
     c.non_negative("simulation.dt_strain_margin".into(), sim.dt_strain_margin);
     c.non_negative("simulation.mass_damping".into(), sim.mass_damping);
+    c.errors.extend(sim.implicit.check());
     c.vector("simulation.gravity".into(), sim.gravity);
     if sim.threads > 1024 {
         c.fail(

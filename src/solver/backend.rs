@@ -85,4 +85,9 @@ pub trait NetBackend {
     fn accumulators(&self) -> (f64, f64);
     /// Restores the energy accumulators from a checkpoint.
     fn set_accumulators(&mut self, work_loads: f64, dissipated: f64);
+    /// Solver counters for the run summary (the implicit backend's Newton iterations and
+    /// factorizations); None for the explicit backends.
+    fn solver_report(&self) -> Option<String> {
+        None
+    }
 }

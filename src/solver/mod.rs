@@ -2,6 +2,7 @@
 
 pub mod backend;
 pub mod cpu;
+pub mod implicit;
 pub mod run;
 pub mod select;
 

@@ -34,6 +34,8 @@ pub struct Prepared {
     pub steps: u64,
     /// Truss, drive and coupling of an antenna scenario.
     pub antenna: Option<crate::antenna::AntennaModel>,
+    /// Which net integrator runs (`simulation.integrator`) and the estimates behind it.
+    pub plan: super::implicit::choice::Plan,
 }
 
 /// CLI overrides of scenario values.
@@ -122,10 +124,12 @@ impl Prepared {
             &mass,
             scenario.simulation.dt_strain_margin,
         );
+        let mut truss_bound = f64::INFINITY;
         if let Some(a) = &antenna {
             // The truss macro step H = K dt must be stable too.
             let h = crate::antenna::build::truss_stable_step(&a.truss, a.theta0);
             let per_substep = h / a.substeps as f64;
+            truss_bound = per_substep;
             if per_substep < stable.dt_max {
                 stable.dt_max = per_substep;
                 stable.limited_by = format!(
@@ -135,7 +139,23 @@ impl Prepared {
             }
         }
         let sim = &scenario.simulation;
+        let dt_key = if ov.dt.is_some() {
+            "--dt"
+        } else {
+            "simulation.dt"
+        };
+        let explicit_ok = sim.dt.is_none_or(|dt| dt <= stable.dt_max || force);
+        let plan = super::implicit::choice::plan(
+            &scenario,
+            &model,
+            explicit_ok.then(|| sim.dt.unwrap_or(sim.dt_safety * stable.dt_max)),
+            sim.dt.map(|dt| (dt, dt_key)),
+            truss_bound,
+            force,
+        )?;
+        let implicit = plan.chosen == crate::scenario::Integrator::Implicit;
         let dt = match sim.dt {
+            _ if implicit => plan.implicit_dt,
             Some(dt) => {
                 if dt > stable.dt_max && !force {
                     let key = if ov.dt.is_some() {
@@ -183,6 +203,7 @@ impl Prepared {
             duration,
             steps,
             antenna,
+            plan,
         })
     }
 
@@ -193,6 +214,13 @@ impl Prepared {
 
     /// Builds a CPU backend for a variant of the model (e.g. the damped fold model).
     pub fn cpu_backend_for(&self, model: &NetModel) -> Result<Box<dyn NetBackend>, HoopError> {
+        if self.plan.chosen == crate::scenario::Integrator::Implicit {
+            return Ok(Box::new(super::implicit::choice::backend(
+                model,
+                self.dt,
+                &self.scenario,
+            )));
+        }
         let threads = self.scenario.simulation.threads;
         Ok(match self.scenario.simulation.precision {
             Precision::F64 => Box::new(
@@ -523,7 +551,10 @@ pub fn execute_with(
         wall,
         steps,
         elements: model.elements.len(),
-        backend: describe,
+        backend: match backend.solver_report() {
+            Some(r) => format!("{describe}; {r}"),
+            None => describe,
+        },
         output: out.map(Path::to_path_buf),
         output_bytes: 0,
         energy_residual: residual,

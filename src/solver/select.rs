@@ -45,6 +45,20 @@ impl Prepared {
         model: &NetModel,
         choice: BackendChoice,
     ) -> Result<Selected, HoopError> {
+        if self.plan.chosen == crate::scenario::Integrator::Implicit {
+            // The implicit integrator exists on the CPU only.
+            if choice == BackendChoice::Gpu {
+                return Err(crate::scenario::ScenarioError::new(
+                    "--backend",
+                    "value gpu; the implicit integrator (simulation.integrator) runs on the CPU only: use --backend cpu or auto, or integrator = \"explicit\"",
+                )
+                .into());
+            }
+            return Ok(Selected {
+                backend: self.cpu_backend_for(model)?,
+                note: None,
+            });
+        }
         match choice {
             BackendChoice::Cpu => Ok(Selected {
                 backend: self.cpu_backend_for(model)?,

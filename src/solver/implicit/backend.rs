@@ -1,0 +1,320 @@
+//! The implicit net backend: generalized-alpha steps solved by Newton (newton.rs) behind
+//! the same [`NetBackend`] contract as the explicit CPU and GPU backends, so the run
+//! loop, the antenna schedule, the recorder and the state files drive it unchanged.
+//!
+//! Bookkeeping: the kinetic energy uses v_n (the scheme's velocity is synchronous, no
+//! half-step correction needed); the work of point loads per step is F(t_af) . (q_{n+1} -
+//! q_n); the physical dissipation per step is h times the damping power at the alpha_f
+//! instant. The scheme's own numerical dissipation (rho_inf < 1) is not in either term,
+//! so it shows up in the energy balance residual; see README "Implicit integrator".
+
+use super::newton::{Newton, NewtonOptions, NewtonStats, SchemeState};
+use super::scheme::GeneralizedAlpha;
+use super::system::{AnchorTargets, System};
+use crate::net::mass::MassSolver;
+use crate::net::model::{NetModel, PinMode};
+use crate::solver::backend::{Divergence, Energies, GroupStats, NetBackend};
+
+/// The scheme and Newton controls.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImplicitOptions {
+    /// Spectral radius at infinity, in [0, 1].
+    pub rho_inf: f64,
+    /// Newton controls.
+    pub newton: NewtonOptions,
+}
+
+/// The implicit CPU net integrator (f64, one thread).
+pub struct ImplicitBackend {
+    sys: System,
+    newton: Newton,
+    scheme: GeneralizedAlpha,
+    opts: ImplicitOptions,
+    st: SchemeState,
+    mass: MassSolver<f64>,
+    h: f64,
+    t: f64,
+    steps: u64,
+    anchors: AnchorTargets,
+    anchor_sum: Vec<[f64; 3]>,
+    anchor_count: u64,
+    work_loads: f64,
+    dissipated: f64,
+}
+
+impl ImplicitBackend {
+    /// Sets up the system from the model's initial state, with step `h`.
+    pub fn new(model: &NetModel, h: f64, opts: ImplicitOptions) -> ImplicitBackend {
+        let sys = System::new(model);
+        let newton = Newton::new(&sys);
+        let n = model.n_slots;
+        let mass = MassSolver::<f64>::new(model, model.mass_kind, &sys.fixed);
+        let anchors = AnchorTargets {
+            targets: model
+                .anchors
+                .iter()
+                .map(|a| (model.q0[a.slot as usize], [0.0; 3]))
+                .collect(),
+            t0: 0.0,
+        };
+        let mut b = ImplicitBackend {
+            st: SchemeState {
+                q: model.q0.clone(),
+                v: vec![[0.0; 3]; n],
+                a: vec![[0.0; 3]; n],
+            },
+            anchor_sum: vec![[0.0; 3]; model.anchors.len()],
+            anchor_count: 0,
+            sys,
+            newton,
+            scheme: GeneralizedAlpha::new(opts.rho_inf),
+            opts,
+            mass,
+            h,
+            t: 0.0,
+            steps: 0,
+            anchors,
+            work_loads: 0.0,
+            dissipated: 0.0,
+        };
+        b.start_accelerations();
+        b
+    }
+
+    /// Solver counters.
+    pub fn stats(&self) -> NewtonStats {
+        self.newton.stats
+    }
+
+    /// Stored off-diagonal entries of the Newton factor (per triangle).
+    pub fn factor_len(&self) -> usize {
+        self.newton.matrix.envelope_len()
+    }
+
+    /// The scheme's start: a_0 from M_ff a_f = F_f(q, v, t) - M_fp a_p (the accelerations
+    /// the equations of motion give; prescribed slots take their motion's).
+    fn start_accelerations(&mut self) {
+        let n = self.sys.model.n_slots;
+        let mut a = vec![[0.0; 3]; n];
+        for p in &self.sys.model.pins {
+            if p.mode == PinMode::Fixed {
+                a[p.slot as usize] = p.target(self.t).2;
+            }
+        }
+        let mut f = vec![[0.0; 3]; n];
+        if self
+            .sys
+            .forces(&self.st.q, &self.st.v, self.t, &self.anchors, &mut f)
+            .is_ok()
+        {
+            self.mass.subtract_coupling(&a, &mut f);
+            let mut out = a.clone();
+            let mut scratch = Vec::new();
+            self.mass.solve(&f, &mut out, &mut scratch);
+            for s in 0..n {
+                if !self.sys.fixed[s] {
+                    a[s] = out[s];
+                }
+            }
+        }
+        self.st.a = a;
+    }
+
+    fn step(&mut self) -> Result<(), Divergence> {
+        let q_old = self.st.q.clone();
+        let h = self.h;
+        let t_a = self.t + (1.0 - self.scheme.alpha_f) * h;
+        let r = self
+            .newton
+            .step(
+                &mut self.sys,
+                &self.scheme,
+                &self.opts.newton,
+                &mut self.st,
+                self.t,
+                h,
+                &self.anchors,
+            )
+            .map_err(|e| Divergence {
+                time: self.t + h,
+                step: self.steps,
+                element: e.element,
+                reason: e.reason,
+            })?;
+        for l in &self.sys.model.loads {
+            if t_a >= l.start && t_a < l.end {
+                let s = l.slot as usize;
+                for c in 0..3 {
+                    self.work_loads += l.force[c] * (self.st.q[s][c] - q_old[s][c]);
+                }
+            }
+        }
+        let alpha = self.sys.model.mass_damping;
+        let mut diss = r.powers.dissipation;
+        if alpha > 0.0 {
+            diss += alpha * 2.0 * self.sys.kinetic_energy(&self.st.v, true);
+        }
+        self.dissipated += diss * h;
+        for (sum, f) in self.anchor_sum.iter_mut().zip(&self.sys.anchor_last) {
+            for c in 0..3 {
+                sum[c] += f[c];
+            }
+        }
+        self.anchor_count += 1;
+        self.steps += 1;
+        self.t = self.steps as f64 * h;
+        Ok(())
+    }
+}
+
+impl NetBackend for ImplicitBackend {
+    fn advance(&mut self, steps: u64) -> Result<(), Divergence> {
+        for _ in 0..steps {
+            self.step()?;
+        }
+        Ok(())
+    }
+    fn time(&self) -> f64 {
+        self.t
+    }
+    fn steps_taken(&self) -> u64 {
+        self.steps
+    }
+    fn dt(&self) -> f64 {
+        self.h
+    }
+    fn positions(&self) -> Vec<[f64; 3]> {
+        self.st.q[..self.sys.model.n_nodes].to_vec()
+    }
+    fn slot(&self, slot: usize) -> ([f64; 3], [f64; 3]) {
+        (self.st.q[slot], self.st.v[slot])
+    }
+    fn state(&self) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+        (self.st.q.clone(), self.st.v.clone())
+    }
+    fn energies(&mut self) -> Energies {
+        let t = self.t;
+        let mut f = vec![[0.0; 3]; self.sys.model.n_slots];
+        let _ = self
+            .sys
+            .forces(&self.st.q, &self.st.v, t, &self.anchors, &mut f);
+        let strain = self.sys.out.iter().map(|o| o.energy).sum();
+        let q = &self.st.q;
+        let model = &self.sys.model;
+        let mut gravity = 0.0;
+        for (s, g) in model.gravity_load.iter().enumerate() {
+            gravity -= g[0] * q[s][0] + g[1] * q[s][1] + g[2] * q[s][2];
+        }
+        let mut penalty = 0.0;
+        for p in &model.pins {
+            if let PinMode::Penalty { stiffness, .. } = p.mode {
+                let (x, _, _) = p.target(t);
+                let s = p.slot as usize;
+                let d: f64 = (0..3).map(|c| (x[c] - q[s][c]).powi(2)).sum();
+                penalty += 0.5 * stiffness * d;
+            }
+        }
+        for (i, an) in model.anchors.iter().enumerate() {
+            let (p, pv) = self.anchors.targets[i];
+            let s = an.slot as usize;
+            let d: f64 = (0..3)
+                .map(|c| (p[c] + pv[c] * (t - self.anchors.t0) - q[s][c]).powi(2))
+                .sum();
+            penalty += 0.5 * an.stiffness * d;
+        }
+        Energies {
+            kinetic: self.sys.kinetic_energy(&self.st.v, false),
+            strain,
+            gravity,
+            penalty,
+            work_loads: self.work_loads,
+            dissipated: self.dissipated,
+        }
+    }
+    fn group_stats(&self) -> Vec<GroupStats> {
+        let model = &self.sys.model;
+        let mut acc = vec![(0.0f64, f64::NEG_INFINITY, f64::INFINITY, 0usize); model.groups.len()];
+        for (e, o) in model.elements.iter().zip(&self.sys.out) {
+            let a = &mut acc[e.group as usize];
+            a.0 += o.tension;
+            a.1 = a.1.max(o.tension);
+            a.2 = a.2.min(o.tension);
+            a.3 += 1;
+        }
+        acc.iter()
+            .map(|a| {
+                if a.3 == 0 {
+                    GroupStats::default()
+                } else {
+                    GroupStats {
+                        mean: a.0 / a.3 as f64,
+                        max: a.1,
+                        min: a.2,
+                    }
+                }
+            })
+            .collect()
+    }
+    fn element_tensions(&self) -> Vec<f64> {
+        self.sys.out.iter().map(|o| o.tension).collect()
+    }
+    fn describe(&self) -> String {
+        format!(
+            "cpu f64 implicit (generalized-alpha, rho_inf {}, h = {:e} s, {} mass, {})",
+            self.opts.rho_inf,
+            self.h,
+            match self.sys.model.mass_kind {
+                crate::scenario::MassKind::Consistent => "consistent",
+                crate::scenario::MassKind::Lumped => "lumped",
+            },
+            if self.newton.matrix.is_symmetric() {
+                "LDL^T"
+            } else {
+                "LU"
+            }
+        )
+    }
+    fn solver_report(&self) -> Option<String> {
+        let s = self.newton.stats;
+        Some(format!(
+            "{} steps, {} Newton iterations ({:.2} per step, at most {}), {} factorizations of {} DOFs (envelope {} entries)",
+            s.steps,
+            s.iterations,
+            s.iterations as f64 / s.steps.max(1) as f64,
+            s.max_iterations,
+            s.factorizations,
+            self.newton.matrix.n(),
+            self.newton.matrix.envelope_len()
+        ))
+    }
+    fn set_anchor_motion(&mut self, positions: &[[f64; 3]], velocities: &[[f64; 3]]) {
+        for (i, t) in self.anchors.targets.iter_mut().enumerate() {
+            *t = (positions[i], velocities[i]);
+        }
+        self.anchors.t0 = self.t;
+    }
+    fn take_anchor_reactions(&mut self) -> Vec<[f64; 3]> {
+        let k = self.anchor_count.max(1) as f64;
+        let out = self.anchor_sum.iter().map(|f| f.map(|x| x / k)).collect();
+        self.anchor_sum.iter_mut().for_each(|f| *f = [0.0; 3]);
+        self.anchor_count = 0;
+        out
+    }
+    /// Replaces (q, v) and restarts the scheme from the equations' acceleration at that
+    /// state (the algorithmic acceleration is not part of a state file).
+    fn set_state(&mut self, q: &[[f64; 3]], v: &[[f64; 3]], time: f64, steps: u64) {
+        self.st.q = q.to_vec();
+        self.st.v = v.to_vec();
+        self.t = time;
+        self.steps = steps;
+        self.anchors.t0 = time;
+        self.start_accelerations();
+    }
+    fn accumulators(&self) -> (f64, f64) {
+        (self.work_loads, self.dissipated)
+    }
+    fn set_accumulators(&mut self, work_loads: f64, dissipated: f64) {
+        self.work_loads = work_loads;
+        self.dissipated = dissipated;
+    }
+}

@@ -1,0 +1,259 @@
+//! One generalized-alpha step solved by Newton's method on the exact tangent.
+//!
+//! Unknown: the free slots' algorithmic acceleration a_{n+1} (q and v follow from
+//! Newmark's update). Residual R = M ((1 - am) a_{n+1} + am a_n) - F(q_af, v_af, t_af);
+//! its Jacobian is J = (1 - am) M + (1 - af) (beta h^2 K + gamma h C), K = -dF/dq,
+//! C = -dF/dv, assembled exactly (system.rs) and factored on a fixed envelope.
+//!
+//! The factor is kept while Newton contracts fast: with `reuse_tangent` it carries over
+//! iterations and steps and is refreshed at the current iterate as soon as one
+//! correction shrinks by less than `REFRESH_RATIO` (a tension-only element switching, a
+//! large rotation). Without reuse it is refreshed every iteration (full Newton). Either
+//! way the converged step satisfies the same residual tolerance; the tangent only sets
+//! how fast it gets there.
+
+use super::profile::ProfileMatrix;
+use super::scheme::GeneralizedAlpha;
+use super::system::{AnchorTargets, Powers, System};
+use crate::net::model::PinMode;
+
+/// A reused factor is refreshed when a Newton correction is larger than this fraction
+/// of the previous one (linear contraction slower than 4x per iteration).
+const REFRESH_RATIO: f64 = 0.25;
+
+/// Newton controls (`[simulation.implicit]`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NewtonOptions {
+    /// Converged when the largest correction of q is below tol * max(1 m, |q|_inf).
+    pub tol: f64,
+    /// Iterations before the step is declared failed.
+    pub max_iter: u32,
+    /// Keep the factor across iterations and steps while it contracts.
+    pub reuse_tangent: bool,
+}
+
+/// Solver counters, reported in the run summary.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct NewtonStats {
+    /// Steps taken.
+    pub steps: u64,
+    /// Newton iterations in all (each one force evaluation and one solve).
+    pub iterations: u64,
+    /// Tangent assemblies and factorizations.
+    pub factorizations: u64,
+    /// Most iterations one step needed.
+    pub max_iterations: u32,
+}
+
+/// The state the scheme carries: q, v and the algorithmic acceleration a per slot.
+#[derive(Clone, Debug)]
+pub struct SchemeState {
+    /// Slot values.
+    pub q: Vec<[f64; 3]>,
+    /// Slot rates.
+    pub v: Vec<[f64; 3]>,
+    /// Algorithmic accelerations.
+    pub a: Vec<[f64; 3]>,
+}
+
+/// Why a step failed: time, slot with the largest residual or the bad element, reason.
+pub struct StepFailure {
+    /// Element concerned.
+    pub element: usize,
+    /// What happened.
+    pub reason: String,
+}
+
+/// What a converged step leaves for the bookkeeping.
+pub struct StepResult {
+    /// Powers of the last force evaluation (at the alpha_f instant).
+    pub powers: Powers,
+    /// Iterations this step took.
+    pub iterations: u32,
+}
+
+/// Work buffers and the factor of the Newton matrix.
+pub struct Newton {
+    /// The Newton matrix (pattern fixed at setup).
+    pub matrix: ProfileMatrix,
+    /// Whether `matrix` holds a valid factor.
+    pub factor_valid: bool,
+    f: Vec<[f64; 3]>,
+    qa: Vec<[f64; 3]>,
+    va: Vec<[f64; 3]>,
+    rhs: Vec<f64>,
+    /// Counters.
+    pub stats: NewtonStats,
+}
+
+impl Newton {
+    /// Buffers for `sys`, with the envelope analysed once.
+    pub fn new(sys: &System) -> Newton {
+        let n = sys.model.n_slots;
+        Newton {
+            matrix: ProfileMatrix::new(sys.n_dofs(), sys.pattern(), sys.symmetric),
+            factor_valid: false,
+            f: vec![[0.0; 3]; n],
+            qa: vec![[0.0; 3]; n],
+            va: vec![[0.0; 3]; n],
+            rhs: vec![0.0; sys.n_dofs()],
+            stats: NewtonStats::default(),
+        }
+    }
+
+    /// Advances `st` from t to t + h. On failure `st` is left at t.
+    #[allow(clippy::too_many_arguments)]
+    pub fn step(
+        &mut self,
+        sys: &mut System,
+        scheme: &GeneralizedAlpha,
+        opts: &NewtonOptions,
+        st: &mut SchemeState,
+        t: f64,
+        h: f64,
+        anchors: &AnchorTargets,
+    ) -> Result<StepResult, StepFailure> {
+        let GeneralizedAlpha {
+            alpha_m: am,
+            alpha_f: af,
+            beta,
+            gamma,
+            ..
+        } = *scheme;
+        let n = sys.model.n_slots;
+        let t_new = t + h;
+        let t_a = t + (1.0 - af) * h;
+        let mut qn = vec![[0.0; 3]; n];
+        let mut vn = vec![[0.0; 3]; n];
+        let mut an = st.a.clone();
+        // Predictor: a_{n+1} = a_n; prescribed slots take their motion at t_{n+1}.
+        for s in 0..n {
+            for c in 0..3 {
+                qn[s][c] = st.q[s][c] + h * st.v[s][c] + h * h * 0.5 * st.a[s][c];
+                vn[s][c] = st.v[s][c] + h * st.a[s][c];
+            }
+        }
+        for p in &sys.model.pins {
+            if p.mode == PinMode::Fixed {
+                let (x, xd, xdd) = p.target(t_new);
+                let s = p.slot as usize;
+                qn[s] = x;
+                vn[s] = xd;
+                an[s] = xdd;
+            }
+        }
+        let scale = st.q.iter().flatten().fold(1.0f64, |m, x| m.max(x.abs()));
+        let m_coef = 1.0 - am;
+        let (cq, cv) = ((1.0 - af) * beta * h * h, (1.0 - af) * gamma * h);
+        let mut prev = f64::INFINITY;
+        let mut refresh = !self.factor_valid || !opts.reuse_tangent;
+        for it in 1..=opts.max_iter {
+            for s in 0..n {
+                for c in 0..3 {
+                    self.qa[s][c] = (1.0 - af) * qn[s][c] + af * st.q[s][c];
+                    self.va[s][c] = (1.0 - af) * vn[s][c] + af * st.v[s][c];
+                }
+            }
+            let powers = sys
+                .forces(&self.qa, &self.va, t_a, anchors, &mut self.f)
+                .map_err(|(element, reason)| StepFailure { element, reason })?;
+            // R = M a_{1-am} - F on the free rows (a includes the prescribed slots).
+            let mut amix = an.clone();
+            for s in 0..n {
+                for c in 0..3 {
+                    amix[s][c] = (1.0 - am) * an[s][c] + am * st.a[s][c];
+                }
+            }
+            let mut bad = None;
+            for (k, &s) in sys.order.iter().enumerate() {
+                let ma = sys.mass_row(s as usize, &amix, false);
+                for c in 0..3 {
+                    let r = ma[c] - self.f[s as usize][c];
+                    self.rhs[3 * k + c] = -r;
+                    if !r.is_finite() && bad.is_none() {
+                        bad = Some(s as usize);
+                    }
+                }
+            }
+            if let Some(s) = bad {
+                return Err(StepFailure {
+                    element: element_of_slot(sys, s),
+                    reason: format!("non-finite Newton residual at slot {s}"),
+                });
+            }
+            if refresh {
+                sys.assemble(&self.qa, &self.va, m_coef, cq, cv, &mut self.matrix);
+                self.stats.factorizations += 1;
+                self.factor_valid = false;
+                if let Err(p) = self.matrix.factor() {
+                    return Err(StepFailure {
+                        element: element_of_slot(sys, sys.order[p.row / 3] as usize),
+                        reason: format!(
+                            "Newton matrix singular (pivot {:e} at DOF {})",
+                            p.value, p.row
+                        ),
+                    });
+                }
+                self.factor_valid = true;
+                refresh = false;
+            }
+            self.matrix.solve(&mut self.rhs);
+            let mut dq = 0.0f64;
+            for (k, &s) in sys.order.iter().enumerate() {
+                let s = s as usize;
+                for c in 0..3 {
+                    let da = self.rhs[3 * k + c];
+                    an[s][c] += da;
+                    dq = dq.max((beta * h * h * da).abs());
+                }
+            }
+            for &s in &sys.order {
+                let s = s as usize;
+                for c in 0..3 {
+                    let base_q = st.q[s][c] + h * st.v[s][c] + h * h * (0.5 - beta) * st.a[s][c];
+                    let base_v = st.v[s][c] + h * (1.0 - gamma) * st.a[s][c];
+                    qn[s][c] = base_q + beta * h * h * an[s][c];
+                    vn[s][c] = base_v + gamma * h * an[s][c];
+                }
+            }
+            self.stats.iterations += 1;
+            if !dq.is_finite() {
+                return Err(StepFailure {
+                    element: 0,
+                    reason: "non-finite Newton correction".into(),
+                });
+            }
+            if dq <= opts.tol * scale {
+                st.q = qn;
+                st.v = vn;
+                st.a = an;
+                self.stats.steps += 1;
+                self.stats.max_iterations = self.stats.max_iterations.max(it);
+                return Ok(StepResult {
+                    powers,
+                    iterations: it,
+                });
+            }
+            if !opts.reuse_tangent || dq > REFRESH_RATIO * prev {
+                refresh = true;
+            }
+            prev = dq;
+        }
+        Err(StepFailure {
+            element: 0,
+            reason: format!(
+                "Newton did not converge in {} iterations (last correction above {:e} x {scale:.3e} m)",
+                opts.max_iter, opts.tol
+            ),
+        })
+    }
+}
+
+/// The first element touching `slot` (for divergence messages).
+fn element_of_slot(sys: &System, slot: usize) -> usize {
+    sys.model
+        .elements
+        .iter()
+        .position(|e| e.slots.contains(&(slot as u32)))
+        .unwrap_or(0)
+}

@@ -1,0 +1,409 @@
+//! The discrete system the implicit integrator solves: DOF numbering of the free slots,
+//! the slot-level mass matrix, and the net force F(q, v, t) with everything the explicit
+//! path applies (elements, gravity, point loads, penalty pins, host anchors) and its exact
+//! Jacobian assembled into the Newton matrix.
+//!
+//! Fixed pins are eliminated: their rows are dropped and their prescribed values enter
+//! the residual through the full-vector products (M a includes M_fp a_p), exactly as the
+//! explicit mass solve moves the coupling to the right-hand side.
+
+use super::dual::Dual;
+use super::profile::ProfileMatrix;
+use crate::net::element::{ElementOutput, ElementParams, StrainMeasure, element_forces_dyn};
+use crate::net::model::{NetModel, PinMode};
+
+/// Anchor targets set by the host: (position at `t0`, velocity) per anchor.
+#[derive(Clone, Debug)]
+pub struct AnchorTargets {
+    /// Target position and velocity per anchor.
+    pub targets: Vec<([f64; 3], [f64; 3])>,
+    /// Time the positions refer to [s].
+    pub t0: f64,
+}
+
+/// Powers of one force evaluation [W].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Powers {
+    /// Dissipated by Kelvin-Voigt damping, penalty-pin and anchor dampers.
+    pub dissipation: f64,
+}
+
+/// What went wrong in a force evaluation: element and reason.
+pub type BadElement = (usize, String);
+
+/// The static part of the implicit system, built once.
+pub struct System {
+    /// The model.
+    pub model: NetModel,
+    /// Prescribed (fixed-pin) slots.
+    pub fixed: Vec<bool>,
+    /// Slot -> position in the solve order (`u32::MAX` for fixed slots).
+    pub pos: Vec<u32>,
+    /// Free slots in solve order.
+    pub order: Vec<u32>,
+    mass_start: Vec<usize>,
+    mass_col: Vec<u32>,
+    mass_val: Vec<f64>,
+    params: Vec<ElementParams<f64>>,
+    kinds: Vec<(StrainMeasure, bool)>,
+    energy_limit: Vec<f64>,
+    /// Element outputs of the last force evaluation (model order).
+    pub out: Vec<ElementOutput<f64>>,
+    /// Anchor forces on the net of the last force evaluation [N].
+    pub anchor_last: Vec<[f64; 3]>,
+    /// Whether every group is free of Kelvin-Voigt damping (symmetric tangent).
+    pub symmetric: bool,
+}
+
+impl System {
+    /// Numbers the DOFs and assembles the mass matrix.
+    pub fn new(model: &NetModel) -> System {
+        let model = model.clone();
+        let n = model.n_slots;
+        let fixed = model.fixed_mask();
+        let free: Vec<bool> = fixed.iter().map(|f| !f).collect();
+        let mut adj = vec![Vec::new(); n];
+        for e in &model.elements {
+            for &a in &e.slots {
+                for &b in &e.slots {
+                    if a != b {
+                        adj[a as usize].push(b);
+                    }
+                }
+            }
+        }
+        for l in &mut adj {
+            l.sort_unstable();
+            l.dedup();
+        }
+        let order = crate::net::mass::rcm_order(n, &free, &adj);
+        let mut pos = vec![u32::MAX; n];
+        for (k, &s) in order.iter().enumerate() {
+            pos[s as usize] = k as u32;
+        }
+        let m = crate::net::mass::assemble(&model, model.mass_kind);
+        let mut rows: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
+        for (&(i, j), &v) in &m {
+            rows[i as usize].push((j, v));
+            if i != j {
+                rows[j as usize].push((i, v));
+            }
+        }
+        let mut mass_start = vec![0];
+        let (mut mass_col, mut mass_val) = (Vec::new(), Vec::new());
+        for r in &mut rows {
+            r.sort_by_key(|x| x.0);
+            for &(c, v) in r.iter() {
+                mass_col.push(c);
+                mass_val.push(v);
+            }
+            mass_start.push(mass_col.len());
+        }
+        let params = model
+            .elements
+            .iter()
+            .map(|e| {
+                let g = &model.groups[e.group as usize];
+                ElementParams {
+                    l0: e.l0,
+                    ea: g.ea,
+                    ei: if g.bending { g.ei } else { 0.0 },
+                    beta_axial: g.beta_axial,
+                    beta_bending: g.beta_bending,
+                    tension_only: if g.tension_only { 1.0 } else { 0.0 },
+                }
+            })
+            .collect();
+        let kinds = model
+            .elements
+            .iter()
+            .map(|e| {
+                let g = &model.groups[e.group as usize];
+                (g.strain, g.bending)
+            })
+            .collect();
+        // The explicit backend's divergence test: energy above 50 EA L0 is a strain of
+        // order 10, the step has blown up.
+        let energy_limit = model
+            .elements
+            .iter()
+            .map(|e| {
+                let g = &model.groups[e.group as usize];
+                50.0 * (g.ea * e.l0 + g.ei / e.l0)
+            })
+            .collect();
+        let symmetric = model
+            .groups
+            .iter()
+            .all(|g| g.beta_axial == 0.0 && (g.beta_bending == 0.0 || !g.bending));
+        let zero = ElementOutput {
+            force: [[0.0; 3]; 4],
+            tension: 0.0,
+            energy: 0.0,
+            dissipation: 0.0,
+        };
+        System {
+            out: vec![zero; model.elements.len()],
+            anchor_last: vec![[0.0; 3]; model.anchors.len()],
+            fixed,
+            pos,
+            order,
+            mass_start,
+            mass_col,
+            mass_val,
+            params,
+            kinds,
+            energy_limit,
+            symmetric,
+            model,
+        }
+    }
+
+    /// Free DOFs (three per free slot).
+    pub fn n_dofs(&self) -> usize {
+        3 * self.order.len()
+    }
+
+    /// (M x)_s for slot s; `free_only` restricts the sum to free columns.
+    #[inline]
+    pub fn mass_row(&self, s: usize, x: &[[f64; 3]], free_only: bool) -> [f64; 3] {
+        let mut acc = [0.0; 3];
+        for k in self.mass_start[s]..self.mass_start[s + 1] {
+            let c = self.mass_col[k] as usize;
+            if free_only && self.fixed[c] {
+                continue;
+            }
+            let m = self.mass_val[k];
+            for i in 0..3 {
+                acc[i] += m * x[c][i];
+            }
+        }
+        acc
+    }
+
+    /// 1/2 v^T M v over all slots [J].
+    pub fn kinetic_energy(&self, v: &[[f64; 3]], free_only: bool) -> f64 {
+        let mut ke = 0.0;
+        for s in 0..v.len() {
+            if free_only && self.fixed[s] {
+                continue;
+            }
+            let mv = self.mass_row(s, v, free_only);
+            ke += 0.5 * (mv[0] * v[s][0] + mv[1] * v[s][1] + mv[2] * v[s][2]);
+        }
+        ke
+    }
+
+    /// The net force F(q, v, t) on every slot into `f` (elements, gravity, loads, penalty
+    /// pins, anchors, mass-proportional damping), element outputs into `self.out`.
+    pub fn forces(
+        &mut self,
+        q: &[[f64; 3]],
+        v: &[[f64; 3]],
+        t: f64,
+        anchors: &AnchorTargets,
+        f: &mut [[f64; 3]],
+    ) -> Result<Powers, BadElement> {
+        f.copy_from_slice(&self.model.gravity_load);
+        let mut dissipation = 0.0;
+        for (ie, e) in self.model.elements.iter().enumerate() {
+            let eq = e.slots.map(|s| q[s as usize]);
+            let ev = e.slots.map(|s| v[s as usize]);
+            let (strain, bending) = self.kinds[ie];
+            let o = element_forces_dyn(&eq, &ev, &self.params[ie], strain, bending);
+            let en = o.energy;
+            let f0 = o.force[0][0] + o.force[3][2];
+            if !(en.is_finite() && f0.is_finite() && en <= self.energy_limit[ie]) {
+                let g = &self.model.groups[e.group as usize];
+                let why = if en.is_finite() && f0.is_finite() {
+                    format!("strain energy {en:.3e} J exceeds 50 EA L0 (strain of order 10)")
+                } else {
+                    "non-finite force or energy".to_string()
+                };
+                return Err((ie, format!("element {ie} (group \"{}\"): {why}", g.name)));
+            }
+            for (k, &s) in e.slots.iter().enumerate() {
+                for c in 0..3 {
+                    f[s as usize][c] += o.force[k][c];
+                }
+            }
+            dissipation += o.dissipation;
+            self.out[ie] = o;
+        }
+        for l in &self.model.loads {
+            if t >= l.start && t < l.end {
+                for c in 0..3 {
+                    f[l.slot as usize][c] += l.force[c];
+                }
+            }
+        }
+        for p in &self.model.pins {
+            if let PinMode::Penalty { stiffness, damping } = p.mode {
+                let s = p.slot as usize;
+                let (x, xd, _) = p.target(t);
+                for c in 0..3 {
+                    let rel_v = xd[c] - v[s][c];
+                    f[s][c] += stiffness * (x[c] - q[s][c]) + damping * rel_v;
+                    dissipation += damping * rel_v * rel_v;
+                }
+            }
+        }
+        let dt_anchor = t - anchors.t0;
+        for (i, an) in self.model.anchors.iter().enumerate() {
+            let s = an.slot as usize;
+            let (p, pv) = anchors.targets[i];
+            let mut force = [0.0; 3];
+            for c in 0..3 {
+                let rel_v = pv[c] - v[s][c];
+                force[c] = an.stiffness * (p[c] + pv[c] * dt_anchor - q[s][c]) + an.damping * rel_v;
+                f[s][c] += force[c];
+                dissipation += an.damping * rel_v * rel_v;
+            }
+            self.anchor_last[i] = force;
+        }
+        let alpha = self.model.mass_damping;
+        if alpha > 0.0 {
+            for s in 0..f.len() {
+                if !self.fixed[s] {
+                    let mv = self.mass_row(s, v, true);
+                    for c in 0..3 {
+                        f[s][c] -= alpha * mv[c];
+                    }
+                }
+            }
+        }
+        Ok(Powers { dissipation })
+    }
+
+    /// The nonzero pattern of the Newton matrix (free DOF pairs), for the envelope.
+    pub fn pattern(&self) -> Vec<(usize, usize)> {
+        let mut nz = Vec::new();
+        for e in &self.model.elements {
+            for &a in &e.slots {
+                for &b in &e.slots {
+                    let (pa, pb) = (self.pos[a as usize], self.pos[b as usize]);
+                    if pa != u32::MAX && pb != u32::MAX && pa >= pb {
+                        for c in 0..3 {
+                            nz.push((3 * pa as usize + c, 3 * pb as usize));
+                        }
+                    }
+                }
+            }
+        }
+        nz
+    }
+
+    /// Assembles J = m_coef M - dF along the combined directions (dq = cq, dv = cv per
+    /// unit DOF), i.e. m_coef M + cq K + cv C with K = -dF/dq, C = -dF/dv, at (q, v):
+    /// elements through the kernel on dual numbers (exact), penalty pins and anchors
+    /// (k and c on the diagonal), mass-proportional damping (alpha M in C).
+    pub fn assemble(
+        &self,
+        q: &[[f64; 3]],
+        v: &[[f64; 3]],
+        m_coef: f64,
+        cq: f64,
+        cv: f64,
+        j: &mut ProfileMatrix,
+    ) {
+        j.zero();
+        let dof = |s: u32, c: usize| -> Option<usize> {
+            let p = self.pos[s as usize];
+            (p != u32::MAX).then_some(3 * p as usize + c)
+        };
+        for (ie, e) in self.model.elements.iter().enumerate() {
+            let jac = element_jacobian(
+                &e.slots.map(|s| q[s as usize]),
+                &e.slots.map(|s| v[s as usize]),
+                &self.params[ie],
+                self.kinds[ie],
+                cq,
+                cv,
+            );
+            for (r, &sr) in e.slots.iter().enumerate() {
+                for cr in 0..3 {
+                    let Some(i) = dof(sr, cr) else { continue };
+                    for (k, &sk) in e.slots.iter().enumerate() {
+                        for ck in 0..3 {
+                            if let Some(col) = dof(sk, ck) {
+                                j.add(i, col, jac[3 * r + cr][3 * k + ck]);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let mass_damp = cv * self.model.mass_damping;
+        for (s, &ps) in self.pos.iter().enumerate() {
+            if ps == u32::MAX {
+                continue;
+            }
+            for k in self.mass_start[s]..self.mass_start[s + 1] {
+                let pc = self.pos[self.mass_col[k] as usize];
+                if pc == u32::MAX {
+                    continue;
+                }
+                let m = (m_coef + mass_damp) * self.mass_val[k];
+                for c in 0..3 {
+                    j.add(3 * ps as usize + c, 3 * pc as usize + c, m);
+                }
+            }
+        }
+        let mut diag = |s: u32, k: f64, d: f64| {
+            if let Some(i0) = dof(s, 0) {
+                for c in 0..3 {
+                    j.add(i0 + c, i0 + c, cq * k + cv * d);
+                }
+            }
+        };
+        for p in &self.model.pins {
+            if let PinMode::Penalty { stiffness, damping } = p.mode {
+                diag(p.slot, stiffness, damping);
+            }
+        }
+        for an in &self.model.anchors {
+            diag(an.slot, an.stiffness, an.damping);
+        }
+    }
+}
+
+/// The element's -dF along the 12 combined directions (coordinate k,c moved by cq with its
+/// rate moved by cv): row 3 r + c_r, column 3 k + c_k. Exact (forward-mode duals through
+/// the same kernel the explicit path runs).
+pub fn element_jacobian(
+    e: &[[f64; 3]; 4],
+    ed: &[[f64; 3]; 4],
+    p: &ElementParams<f64>,
+    kind: (StrainMeasure, bool),
+    cq: f64,
+    cv: f64,
+) -> [[f64; 12]; 12] {
+    type D = Dual<12>;
+    let seed = |x: &[[f64; 3]; 4], scale: f64| -> [[D; 3]; 4] {
+        std::array::from_fn(|k| {
+            std::array::from_fn(|c| {
+                let mut d = [0.0; 12];
+                d[3 * k + c] = scale;
+                Dual { v: x[k][c], d }
+            })
+        })
+    };
+    let pd = ElementParams {
+        l0: D::constant(p.l0),
+        ea: D::constant(p.ea),
+        ei: D::constant(p.ei),
+        beta_axial: D::constant(p.beta_axial),
+        beta_bending: D::constant(p.beta_bending),
+        tension_only: D::constant(p.tension_only),
+    };
+    let o = element_forces_dyn(&seed(e, cq), &seed(ed, cv), &pd, kind.0, kind.1);
+    let mut jac = [[0.0; 12]; 12];
+    for r in 0..4 {
+        for c in 0..3 {
+            for k in 0..12 {
+                jac[3 * r + c][k] = -o.force[r][c].d[k];
+            }
+        }
+    }
+    jac
+}
