@@ -407,3 +407,67 @@ pub fn element_jacobian(
     }
     jac
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The dual-number Jacobian equals central finite differences of the element force
+    /// for every kernel variant (strain measure x bending), with Kelvin-Voigt damping and
+    /// tension-only switching on, at a stretched, bent, moving configuration.
+    ///
+    /// Tolerance: central differences with step eps = 1e-6 (coordinates are O(1)) carry a
+    /// truncation error ~ eps^2 |F'''| ~ 1e-12 |J| and a rounding error ~ 1e-16 |F| / eps ~
+    /// 1e-10 |J|; 1e-7 of the largest entry leaves a wide margin, while a wrong term (a
+    /// missing factor, a sign) is an O(1) error of some entry.
+    #[test]
+    fn element_jacobian_matches_finite_differences() {
+        let e = [
+            [0.0, 0.0, 0.0],
+            [1.02, 0.1, -0.05],
+            [0.98, 0.2, 0.1],
+            [0.95, 0.25, 0.12],
+        ];
+        let ed = [
+            [0.1, -0.2, 0.05],
+            [0.02, 0.3, -0.1],
+            [-0.05, 0.1, 0.2],
+            [0.1, 0.0, -0.3],
+        ];
+        let p = ElementParams {
+            l0: 1.0,
+            ea: 1.0e3,
+            ei: 2.0,
+            beta_axial: 0.01,
+            beta_bending: 0.02,
+            tension_only: 1.0,
+        };
+        let (cq, cv) = (0.7, 0.3);
+        for strain in [StrainMeasure::Green, StrainMeasure::Engineering] {
+            for bending in [true, false] {
+                let jac = element_jacobian(&e, &ed, &p, (strain, bending), cq, cv);
+                let big = jac.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+                let eps = 1e-6;
+                for j in 0..12 {
+                    let (k, c) = (j / 3, j % 3);
+                    let shifted = |s: f64| {
+                        let (mut a, mut b) = (e, ed);
+                        a[k][c] += s * eps * cq;
+                        b[k][c] += s * eps * cv;
+                        element_forces_dyn(&a, &b, &p, strain, bending).force
+                    };
+                    let (fp, fm) = (shifted(1.0), shifted(-1.0));
+                    for r in 0..12 {
+                        let fd = -(fp[r / 3][r % 3] - fm[r / 3][r % 3]) / (2.0 * eps);
+                        let err = (fd - jac[r][j]).abs();
+                        assert!(
+                            err < 1e-7 * big,
+                            "{strain:?} bending {bending}: J[{r}][{j}] = {} vs FD {fd}",
+                            jac[r][j]
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
