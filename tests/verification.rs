@@ -14,6 +14,8 @@ mod determinism;
 mod element_identities;
 #[path = "verification/energy.rs"]
 mod energy;
+#[path = "verification/implicit.rs"]
+mod implicit;
 #[path = "verification/refinement.rs"]
 mod refinement;
 #[allow(dead_code)] // each test binary uses a subset

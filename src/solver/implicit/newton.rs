@@ -146,7 +146,22 @@ impl Newton {
         let m_coef = 1.0 - am;
         let (cq, cv) = ((1.0 - af) * beta * h * h, (1.0 - af) * gamma * h);
         let mut prev = f64::INFINITY;
+        // Line search state: the last accepted iterate, its residual norm and correction.
+        let mut base: Option<(Vec<[f64; 3]>, f64, Vec<f64>)> = None;
+        let mut lambda = 1.0f64;
         let mut refresh = !self.factor_valid || !opts.reuse_tangent;
+        let order = sys.order.clone();
+        let set_qv = |an: &[[f64; 3]], qn: &mut [[f64; 3]], vn: &mut [[f64; 3]]| {
+            for &s in &order {
+                let s = s as usize;
+                for c in 0..3 {
+                    let base_q = st.q[s][c] + h * st.v[s][c] + h * h * (0.5 - beta) * st.a[s][c];
+                    let base_v = st.v[s][c] + h * (1.0 - gamma) * st.a[s][c];
+                    qn[s][c] = base_q + beta * h * h * an[s][c];
+                    vn[s][c] = base_v + gamma * h * an[s][c];
+                }
+            }
+        };
         for it in 1..=opts.max_iter {
             for s in 0..n {
                 for c in 0..3 {
@@ -165,11 +180,13 @@ impl Newton {
                 }
             }
             let mut bad = None;
+            let mut norm2 = 0.0;
             for (k, &s) in sys.order.iter().enumerate() {
                 let ma = sys.mass_row(s as usize, &amix, false);
                 for c in 0..3 {
                     let r = ma[c] - self.f[s as usize][c];
                     self.rhs[3 * k + c] = -r;
+                    norm2 += r * r;
                     if !r.is_finite() && bad.is_none() {
                         bad = Some(s as usize);
                     }
@@ -180,6 +197,27 @@ impl Newton {
                     element: element_of_slot(sys, s),
                     reason: format!("non-finite Newton residual at slot {s}"),
                 });
+            }
+            self.stats.iterations += 1;
+            // Backtracking on the residual norm: a correction that does not reduce it
+            // (near the kink of a tension-only element at eps = 0, where full Newton
+            // steps can cycle between two active sets) is halved, down to 1/64.
+            if let Some((a_base, n_base, d_base)) = &base
+                && norm2 > (1.0 - 1e-4 * lambda) * n_base
+                && lambda > 1.0 / 64.0
+            {
+                lambda *= 0.5;
+                for (k, &s) in sys.order.iter().enumerate() {
+                    let s = s as usize;
+                    for c in 0..3 {
+                        an[s][c] = a_base[s][c] + lambda * d_base[3 * k + c];
+                    }
+                }
+                set_qv(&an, &mut qn, &mut vn);
+                if opts.reuse_tangent {
+                    refresh = true;
+                }
+                continue;
             }
             if refresh {
                 sys.assemble(&self.qa, &self.va, m_coef, cq, cv, &mut self.matrix);
@@ -198,31 +236,25 @@ impl Newton {
                 refresh = false;
             }
             self.matrix.solve(&mut self.rhs);
-            let mut dq = 0.0f64;
-            for (k, &s) in sys.order.iter().enumerate() {
-                let s = s as usize;
-                for c in 0..3 {
-                    let da = self.rhs[3 * k + c];
-                    an[s][c] += da;
-                    dq = dq.max((beta * h * h * da).abs());
-                }
-            }
-            for &s in &sys.order {
-                let s = s as usize;
-                for c in 0..3 {
-                    let base_q = st.q[s][c] + h * st.v[s][c] + h * h * (0.5 - beta) * st.a[s][c];
-                    let base_v = st.v[s][c] + h * (1.0 - gamma) * st.a[s][c];
-                    qn[s][c] = base_q + beta * h * h * an[s][c];
-                    vn[s][c] = base_v + gamma * h * an[s][c];
-                }
-            }
-            self.stats.iterations += 1;
+            let dq = self
+                .rhs
+                .iter()
+                .fold(0.0f64, |m, da| m.max((beta * h * h * da).abs()));
             if !dq.is_finite() {
                 return Err(StepFailure {
                     element: 0,
                     reason: "non-finite Newton correction".into(),
                 });
             }
+            base = Some((an.clone(), norm2, self.rhs.clone()));
+            lambda = 1.0;
+            for (k, &s) in sys.order.iter().enumerate() {
+                let s = s as usize;
+                for c in 0..3 {
+                    an[s][c] += self.rhs[3 * k + c];
+                }
+            }
+            set_qv(&an, &mut qn, &mut vn);
             if dq <= opts.tol * scale {
                 st.q = qn;
                 st.v = vn;
