@@ -277,14 +277,15 @@ impl NetBackend for ImplicitBackend {
     fn solver_report(&self) -> Option<String> {
         let s = self.newton.stats;
         Some(format!(
-            "{} steps, {} Newton iterations ({:.2} per step, at most {}), {} factorizations of {} DOFs (envelope {} entries)",
+            "{} steps, {} Newton iterations ({:.2} per step, at most {}), {} factorizations of {} DOFs (envelope {} entries), {} steps with a frozen tension-only set",
             s.steps,
             s.iterations,
             s.iterations as f64 / s.steps.max(1) as f64,
             s.max_iterations,
             s.factorizations,
             self.newton.matrix.n(),
-            self.newton.matrix.envelope_len()
+            self.newton.matrix.envelope_len(),
+            s.frozen_steps
         ))
     }
     fn set_anchor_motion(&mut self, positions: &[[f64; 3]], velocities: &[[f64; 3]]) {

@@ -43,6 +43,8 @@ pub struct NewtonStats {
     pub factorizations: u64,
     /// Most iterations one step needed.
     pub max_iterations: u32,
+    /// Steps whose tension-only active set was frozen (newton.rs).
+    pub frozen_steps: u64,
 }
 
 /// The state the scheme carries: q, v and the algorithmic acceleration a per slot.
@@ -150,6 +152,7 @@ impl Newton {
         let mut base: Option<(Vec<[f64; 3]>, f64, Vec<f64>)> = None;
         let mut lambda = 1.0f64;
         let mut refresh = !self.factor_valid || !opts.reuse_tangent;
+        sys.frozen = None;
         let order = sys.order.clone();
         let set_qv = |an: &[[f64; 3]], qn: &mut [[f64; 3]], vn: &mut [[f64; 3]]| {
             for &s in &order {
@@ -204,9 +207,22 @@ impl Newton {
             // steps can cycle between two active sets) is halved, down to 1/64.
             if let Some((a_base, n_base, d_base)) = &base
                 && norm2 > (1.0 - 1e-4 * lambda) * n_base
-                && lambda > 1.0 / 64.0
+                && (lambda > 1.0 / 64.0 || sys.frozen.is_none())
             {
-                lambda *= 0.5;
+                if sys.frozen.is_none() {
+                    // The full step did not reduce the residual: with the exact tangent
+                    // that is the active set of tension-only elements switching (the
+                    // force has a kink at eps = 0, and with Kelvin-Voigt damping a jump,
+                    // which has no root between the sets). Freeze the set where the last
+                    // accepted iterate has it and solve that smooth problem from there;
+                    // on it, backtracking halves non-reducing steps down to 1/64.
+                    sys.freeze_active_set();
+                    self.stats.frozen_steps += 1;
+                    lambda = 0.0;
+                    refresh = true;
+                } else {
+                    lambda *= 0.5;
+                }
                 for (k, &s) in sys.order.iter().enumerate() {
                     let s = s as usize;
                     for c in 0..3 {
@@ -256,6 +272,7 @@ impl Newton {
             }
             set_qv(&an, &mut qn, &mut vn);
             if dq <= opts.tol * scale {
+                sys.frozen = None;
                 st.q = qn;
                 st.v = vn;
                 st.a = an;
@@ -271,6 +288,7 @@ impl Newton {
             }
             prev = dq;
         }
+        sys.frozen = None;
         Err(StepFailure {
             element: 0,
             reason: format!(

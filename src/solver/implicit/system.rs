@@ -53,6 +53,10 @@ pub struct System {
     pub anchor_last: Vec<[f64; 3]>,
     /// Whether every group is free of Kelvin-Voigt damping (symmetric tangent).
     pub symmetric: bool,
+    /// A frozen active set for the tension-only elements (true: taut, held bilateral;
+    /// false: slack, no axial force), set by Newton for the rest of a step whose active
+    /// set cycles; None: every Gauss point switches on its own strain.
+    pub frozen: Option<Vec<bool>>,
 }
 
 impl System {
@@ -155,8 +159,33 @@ impl System {
             kinds,
             energy_limit,
             symmetric,
+            frozen: None,
             model,
         }
+    }
+
+    /// Element parameters with the frozen active set applied.
+    fn params_of(&self, ie: usize) -> ElementParams<f64> {
+        let p = self.params[ie];
+        match &self.frozen {
+            Some(f) if p.tension_only > 0.0 => {
+                if f[ie] {
+                    ElementParams {
+                        tension_only: 0.0,
+                        ..p
+                    }
+                } else {
+                    ElementParams { ea: 0.0, ..p }
+                }
+            }
+            _ => p,
+        }
+    }
+
+    /// Freezes the active set at the last force evaluation: an element is taut when its
+    /// mean section force is positive.
+    pub fn freeze_active_set(&mut self) {
+        self.frozen = Some(self.out.iter().map(|o| o.tension > 0.0).collect());
     }
 
     /// Free DOFs (three per free slot).
@@ -210,7 +239,7 @@ impl System {
             let eq = e.slots.map(|s| q[s as usize]);
             let ev = e.slots.map(|s| v[s as usize]);
             let (strain, bending) = self.kinds[ie];
-            let o = element_forces_dyn(&eq, &ev, &self.params[ie], strain, bending);
+            let o = element_forces_dyn(&eq, &ev, &self.params_of(ie), strain, bending);
             let en = o.energy;
             let f0 = o.force[0][0] + o.force[3][2];
             if !(en.is_finite() && f0.is_finite() && en <= self.energy_limit[ie]) {
@@ -315,7 +344,7 @@ impl System {
             let jac = element_jacobian(
                 &e.slots.map(|s| q[s as usize]),
                 &e.slots.map(|s| v[s as usize]),
-                &self.params[ie],
+                &self.params_of(ie),
                 self.kinds[ie],
                 cq,
                 cv,
