@@ -56,12 +56,23 @@ fn implicit_string_and_bar_frequencies() {
     }
 }
 
-/// The cantilever's settled tip deflection P l^3 / 3EI within the explicit test's 1% at
-/// h = 1e-3 s (damped transient resolved: alpha h < 0.01). The catenary case is not run
-/// implicitly: its cable is tension-only with Kelvin-Voigt damping, whose force jumps
-/// when an element goes taut, and Newton stalls there (README "Implicit integrator").
+/// Static closed forms reached by damped settling, where the implicit step is limited by
+/// accuracy only: Irvine's catenary sag (0.5%) and the cantilever's tip deflection
+/// P l^3 / 3EI (1%) at h = 1e-3 s, the explicit tests' bounds and budgets
+/// (closed_forms.rs); the damped transients are resolved (alpha h < 0.01). The catenary
+/// is tension-only with Kelvin-Voigt damping: it exercises the frozen active set of
+/// newton.rs (measured: sag within 2e-8 of Irvine's).
 #[test]
-fn implicit_cantilever_statics() {
+fn implicit_catenary_and_cantilever_statics() {
+    let prep = prepare(&implicit(&scenario_text("catenary.toml"), 1e-3, 0.8, "consistent"));
+    let node = probe_node(&prep, "mid");
+    let s = sample_node(&prep, node, 100);
+    let (_, x, v) = *s.last().unwrap();
+    let exact = irvine_mid_sag(10.0, 10.2, 1.0e4, 0.5 * 9.81);
+    let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    eprintln!("implicit catenary: sag {:.6} m vs {exact:.6} m, speed {speed:.1e}", -x[2]);
+    assert!(speed < 1e-4 && rel(-x[2], exact) < 5e-3);
+
     let prep = prepare(&implicit(
         &scenario_text("cantilever.toml"),
         1e-3,
@@ -176,4 +187,21 @@ fn implicit_energy_behaviour() {
         let bound = if rho == 1.0 { 1e-2 } else { 5e-2 };
         assert!(-low < bound * ke, "energy lost {low}");
     }
+}
+
+/// Irvine's elastic catenary mid sag (as closed_forms.rs).
+fn irvine_mid_sag(l: f64, l0: f64, ea: f64, w: f64) -> f64 {
+    let v = w * l0 / 2.0;
+    let span = |h: f64| h * l0 / ea + 2.0 * h / w * (v / h).asinh();
+    let (mut lo, mut hi) = (1e-6, 1e7);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if span(mid) < l {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    let h = 0.5 * (lo + hi);
+    w * l0 * l0 / (8.0 * ea) + h / w * ((1.0 + (v / h).powi(2)).sqrt() - 1.0)
 }
