@@ -4,7 +4,9 @@
 
 pub mod build;
 pub mod fold;
+pub mod history;
 pub mod schedule;
 pub mod sim;
+pub mod surface;
 
 pub use build::{AntennaModel, expand_scenario};

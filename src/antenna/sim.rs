@@ -4,10 +4,15 @@
 use super::build::AntennaModel;
 use super::fold::fold;
 use super::schedule::AntennaRun;
+use super::surface::{FrontSurface, front_surface};
 use crate::error::HoopError;
+use crate::outcome::deployment::{DeploymentFigures, DeploymentTracker};
+use crate::outcome::surface::{SurfaceAccuracy, surface_accuracy};
 use crate::record::scene::RodSet;
 use crate::record::{Recorder, TopicId};
-use crate::solver::run::{NetTopics, Prepared, Sim, record_net_topics, register_net_topics};
+use crate::solver::net_topics::{NetTopics, record_net_topics, register_net_topics};
+use crate::solver::prepare::Prepared;
+use crate::solver::sim::Sim;
 use crate::solver::{Divergence, NetBackend};
 use crate::state::{SimState, TrussSnapshot, scenario_hash};
 use std::path::Path;
@@ -21,6 +26,13 @@ pub struct AntennaSim<'a> {
     substeps: u64,
     e0: f64,
     topics: Option<Topics>,
+    /// Per-macro-step extremes for the outcome metrics.
+    tracker: DeploymentTracker,
+    /// The front net's design surface, when there is a net.
+    front: Option<FrontSurface>,
+    /// Wall time of the fold this run made [s]; None when it started from a state (a
+    /// resume or the fold cache).
+    pub fold_wall: Option<f64>,
 }
 
 struct Topics {
@@ -33,6 +45,7 @@ struct Topics {
     attenuation: TopicId,
     ring: TopicId,
     energy: TopicId,
+    surface: Option<TopicId>,
     net: NetTopics,
 }
 
@@ -58,6 +71,18 @@ impl<'a> AntennaSim<'a> {
         resume: Option<&SimState>,
         fold_cache: Option<&Path>,
     ) -> Result<AntennaSim<'a>, HoopError> {
+        Self::new_reporting(prep, model, backend, resume, fold_cache, false)
+    }
+
+    /// [`AntennaSim::new`], saying on stderr (`progress`) when it folds and how long it took.
+    pub fn new_reporting(
+        prep: &'a Prepared,
+        model: &'a AntennaModel,
+        backend: &'a mut dyn NetBackend,
+        resume: Option<&SimState>,
+        fold_cache: Option<&Path>,
+        progress: bool,
+    ) -> Result<AntennaSim<'a>, HoopError> {
         let substeps = model.substeps as u64;
         let h = prep.dt * substeps as f64;
         let hash = scenario_hash(&prep.text);
@@ -67,14 +92,27 @@ impl<'a> AntennaSim<'a> {
             .filter(|s| {
                 s.scenario_hash == hash
                     && s.dt == prep.dt
-                    && s.version == env!("CARGO_PKG_VERSION")
+                    && s.version == super::fold::cache_version()
                     && s.q.len() == prep.model.n_slots
                     && s.time == 0.0
             });
+        let mut fold_wall = None;
         let start = match resume.cloned().or(cached) {
             Some(st) => st,
             None => {
+                if progress {
+                    eprintln!(
+                        "hoopsim: folding the antenna to theta0 = {:.4} rad (CPU; cached for later runs unless --no-fold-cache) ...",
+                        model.theta0
+                    );
+                }
+                let clock = std::time::Instant::now();
                 let st = fold_state(prep, model, h, substeps, hash)?;
+                let wall = clock.elapsed().as_secs_f64();
+                fold_wall = Some(wall);
+                if progress {
+                    eprintln!("hoopsim: folded in {wall:.2} s wall");
+                }
                 if let Some(p) = fold_cache {
                     st.write(p).map_err(|source| HoopError::Io {
                         context: format!("cannot write fold cache {}", p.display()),
@@ -90,16 +128,16 @@ impl<'a> AntennaSim<'a> {
             .ok_or_else(|| HoopError::Backend("state file has no truss section".into()))?;
         backend.set_state(&start.q, &start.v, start.time, start.net_steps);
         backend.set_accumulators(start.net_accumulators.0, start.net_accumulators.1);
-        if !model.anchor_joints.is_empty() {
-            // Anchor targets at the current joints, so the energy below is the real one.
-            let c = model.truss.geom.configure(&snap.state.theta);
-            let (p, v) = super::schedule::anchor_motion(model, &c, &snap.state);
-            backend.set_anchor_motion(&p, &v);
-        }
         let mut run = AntennaRun::new(snap.state, h);
         run.motor_started = snap.motor_started;
         run.energy = snap.energy;
         run.macro_steps = snap.macro_steps;
+        run.last_net_force = snap.last_net_force;
+        if let Some(p) = snap.progress {
+            run.progress = p;
+        }
+        // Anchor targets at the current joints, so the energy below is the real one.
+        run.aim_anchors(model, backend);
         let mut sim = AntennaSim {
             prep,
             model,
@@ -108,6 +146,9 @@ impl<'a> AntennaSim<'a> {
             substeps,
             e0: 0.0,
             topics: None,
+            tracker: DeploymentTracker::default(),
+            front: front_surface(&prep.scenario, model, &prep.model),
+            fold_wall,
         };
         sim.e0 = if start.energy_reference.is_nan() {
             sim.totals().0
@@ -115,6 +156,16 @@ impl<'a> AntennaSim<'a> {
             start.energy_reference
         };
         Ok(sim)
+    }
+
+    /// The host side of the run (truss state, motor start, truss energy flows).
+    pub fn truss_run(&self) -> &AntennaRun {
+        &self.run
+    }
+
+    /// The net backend the deployment runs on.
+    pub fn net(&self) -> &dyn NetBackend {
+        &*self.backend
     }
 
     /// (stored energy, input work, dissipated, scale) of the whole antenna [J].
@@ -161,6 +212,12 @@ impl Sim for AntennaSim<'_> {
         for _ in 0..units {
             self.run
                 .macro_step(self.model, self.backend, self.substeps)?;
+            self.tracker.observe(
+                &self.model.truss,
+                &self.run.state,
+                self.run.time(),
+                self.run.last_drive.motor_force,
+            );
         }
         Ok(())
     }
@@ -265,6 +322,19 @@ impl Sim for AntennaSim<'_> {
             attenuation: reg(rec, "/drive/attenuation", pulleys)?,
             ring: reg(rec, "/truss/ring", ring)?,
             energy: reg(rec, "/energy", energy)?,
+            surface: match self.front {
+                Some(_) => Some(rec.add_scalar_topic(
+                    "/surface/front",
+                    &[
+                        ("rms_design", "RMS normal distance of the front-net nodes to the design paraboloid [m]"),
+                        ("rms_best_fit", "RMS normal distance to the best-fit paraboloid [m]"),
+                        ("rms_design_half_path", "RMS half-path-length error against the design paraboloid (JPL convention) [m]"),
+                        ("rms_best_fit_half_path", "RMS half-path-length error against the best-fit paraboloid [m]"),
+                        ("best_fit_focal_length", "focal length of the best-fit paraboloid [m]"),
+                    ],
+                )?),
+                None => None,
+            },
             net: register_net_topics(rec, &self.prep.model)?,
         });
         Ok(())
@@ -320,6 +390,19 @@ impl Sim for AntennaSim<'_> {
             ],
         )?;
         rec.write_scalars(tp.energy, t, &fields)?;
+        if let (Some(id), Some(a)) = (tp.surface, self.surface()) {
+            rec.write_scalars(
+                id,
+                t,
+                &[
+                    a.rms_design_m,
+                    a.rms_best_fit_m,
+                    a.rms_design_half_path_m,
+                    a.rms_best_fit_half_path_m,
+                    a.best_fit_focal_length_m,
+                ],
+            )?;
+        }
         record_net_topics(rec, &tp.net, &self.prep.model, &*self.backend)?;
         Ok((residual, scale))
     }
@@ -330,12 +413,18 @@ impl Sim for AntennaSim<'_> {
     fn positions(&self) -> Vec<[f64; 3]> {
         self.backend.positions()
     }
+    fn slot(&self, slot: usize) -> ([f64; 3], [f64; 3]) {
+        self.backend.slot(slot)
+    }
     fn take_events(&mut self) -> Vec<(f64, String)> {
         self.run
             .pending_events
             .drain(..)
             .map(|e| (e.time, e.message))
             .collect()
+    }
+    fn solver_report(&self) -> Option<String> {
+        self.backend.solver_report()
     }
     fn lock_times(&self) -> Vec<Option<f64>> {
         self.run.state.lock_time.clone()
@@ -383,12 +472,38 @@ impl Sim for AntennaSim<'_> {
             },
         ]
     }
+    fn deployment(&self) -> Option<DeploymentFigures> {
+        let s = &self.run.state;
+        Some(DeploymentFigures {
+            theta: s.theta.clone(),
+            latched: s.latched.clone(),
+            recent_progress: self.tracker.recent_progress(&s.latched),
+            motor_peak_force: self.tracker.motor_peak_force,
+            motor_work: self.run.energy.work_cable,
+            spread_at_first_lock: self.tracker.spread_at_first_lock,
+            peak_lock_torque: self.tracker.peak_lock_torque,
+        })
+    }
+    fn surface(&self) -> Option<SurfaceAccuracy> {
+        let f = self.front.as_ref()?;
+        let points: Vec<[f64; 3]> = f
+            .nodes
+            .iter()
+            .map(|&n| self.backend.slot(n as usize).0)
+            .collect();
+        Some(surface_accuracy(
+            &f.design.shifted(self.run.state.base),
+            &points,
+        ))
+    }
     fn snapshot(&self, scenario_hash: u64) -> SimState {
         let truss = TrussSnapshot {
             state: self.run.state.clone(),
             motor_started: self.run.motor_started,
             energy: self.run.energy,
             macro_steps: self.run.macro_steps,
+            last_net_force: self.run.last_net_force.clone(),
+            progress: Some(self.run.progress),
         };
         SimState::of_backend(&*self.backend, scenario_hash, self.e0, Some(truss))
     }
@@ -436,7 +551,7 @@ fn start_state(
     SimState {
         scenario_hash: hash,
         dt: prep.dt,
-        version: env!("CARGO_PKG_VERSION").to_string(),
+        version: super::fold::cache_version(),
         time: 0.0,
         net_steps: 0,
         q,
@@ -448,6 +563,8 @@ fn start_state(
             motor_started: None,
             energy: Default::default(),
             macro_steps: 0,
+            last_net_force: Vec::new(),
+            progress: None,
         }),
     }
 }

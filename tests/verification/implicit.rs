@@ -64,13 +64,21 @@ fn implicit_string_and_bar_frequencies() {
 /// newton.rs (measured: sag within 2e-8 of Irvine's).
 #[test]
 fn implicit_catenary_and_cantilever_statics() {
-    let prep = prepare(&implicit(&scenario_text("catenary.toml"), 1e-3, 0.8, "consistent"));
+    let prep = prepare(&implicit(
+        &scenario_text("catenary.toml"),
+        1e-3,
+        0.8,
+        "consistent",
+    ));
     let node = probe_node(&prep, "mid");
     let s = sample_node(&prep, node, 100);
     let (_, x, v) = *s.last().unwrap();
     let exact = irvine_mid_sag(10.0, 10.2, 1.0e4, 0.5 * 9.81);
     let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    eprintln!("implicit catenary: sag {:.6} m vs {exact:.6} m, speed {speed:.1e}", -x[2]);
+    eprintln!(
+        "implicit catenary: sag {:.6} m vs {exact:.6} m, speed {speed:.1e}",
+        -x[2]
+    );
     assert!(speed < 1e-4 && rel(-x[2], exact) < 5e-3);
 
     let prep = prepare(&implicit(
@@ -196,11 +204,7 @@ fn irvine_mid_sag(l: f64, l0: f64, ea: f64, w: f64) -> f64 {
     let (mut lo, mut hi) = (1e-6, 1e7);
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
-        if span(mid) < l {
-            lo = mid
-        } else {
-            hi = mid
-        }
+        if span(mid) < l { lo = mid } else { hi = mid }
     }
     let h = 0.5 * (lo + hi);
     w * l0 * l0 / (8.0 * ea) + h / w * ((1.0 + (v / h).powi(2)).sqrt() - 1.0)

@@ -109,8 +109,7 @@ impl ImplicitBackend {
         {
             self.mass.subtract_coupling(&a, &mut f);
             let mut out = a.clone();
-            let mut scratch = Vec::new();
-            self.mass.solve(&f, &mut out, &mut scratch);
+            self.mass.solve(&f, &mut out);
             for s in 0..n {
                 if !self.sys.fixed[s] {
                     a[s] = out[s];
