@@ -216,7 +216,7 @@ mod tests {
             let d = i.abs_diff(j);
             if i == j {
                 6.0 + i as f64 * 0.1
-            } else if d <= 2 && (i + j) % 3 != 0 {
+            } else if d <= 2 && !(i + j).is_multiple_of(3) {
                 let base = 1.0 / (1.0 + d as f64);
                 if sym || i > j { base } else { 0.5 * base + 0.1 }
             } else {
