@@ -3,7 +3,7 @@
 //!
 //! DOFs are 3-vector "slots": one position slot per node (shared by every cable through
 //! the node) and one gradient slot per (cable, node) pair, so cables crossing at a node
-//! share its position only while each keeps its own tangent (model.md section 3).
+//! share its position only while each keeps its own tangent (docs/model.md section 3).
 
 use super::element::{StrainMeasure, consistent_line_load};
 use crate::scenario::{
@@ -32,6 +32,8 @@ pub struct GroupParams {
     pub bending: bool,
     /// Tension-only cable.
     pub tension_only: bool,
+    /// Curvature measure of the bending energy.
+    pub curvature: super::element::CurvatureMeasure,
 }
 
 /// One element: its four slots [r_a, r_a,x, r_b, r_b,x], group and stress-free length.
@@ -278,6 +280,7 @@ fn resolve_group(s: &Scenario, i: usize) -> Result<GroupParams, ScenarioError> {
         strain: g.strain,
         bending: g.bending,
         tension_only: g.tension_only,
+        curvature: g.curvature,
     })
 }
 

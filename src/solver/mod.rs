@@ -8,6 +8,7 @@ mod cpu_step;
 pub mod ended;
 pub mod estimate;
 pub mod implicit;
+pub mod limits;
 pub mod net_sim;
 pub mod net_topics;
 pub mod prepare;
