@@ -97,6 +97,7 @@ pub fn check_report(p: &Prepared) -> String {
         "stable dt bound     {:.6e} s (omega_max {:.4e} rad/s, set by {})",
         p.stable.dt_max, p.stable.omega_max, p.stable.limited_by
     );
+    s.push_str(&p.plan.report(p.scenario.simulation.integrator));
     for g in &p.mass_scaling {
         let _ = writeln!(
             s,

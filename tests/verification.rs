@@ -14,6 +14,8 @@ mod determinism;
 mod element_identities;
 #[path = "verification/energy.rs"]
 mod energy;
+#[path = "verification/implicit.rs"]
+mod implicit;
 #[path = "verification/initial_velocity.rs"]
 mod initial_velocity;
 #[path = "verification/numbering.rs"]

@@ -423,6 +423,9 @@ impl Sim for AntennaSim<'_> {
             .map(|e| (e.time, e.message))
             .collect()
     }
+    fn solver_report(&self) -> Option<String> {
+        self.backend.solver_report()
+    }
     fn lock_times(&self) -> Vec<Option<f64>> {
         self.run.state.lock_time.clone()
     }

@@ -287,6 +287,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     }
     c.non_negative("simulation.dt_strain_margin".into(), sim.dt_strain_margin);
     c.non_negative("simulation.mass_damping".into(), sim.mass_damping);
+    c.errors.extend(sim.implicit.check());
     if let Some(t) = sim.mass_scaling_dt {
         c.positive("simulation.mass_scaling_dt".into(), t);
     }

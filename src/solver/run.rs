@@ -227,7 +227,10 @@ fn drive<S: Sim>(
         fold_wall: ends.fold_wall,
         steps,
         elements: model.elements.len(),
-        backend: ends.describe,
+        backend: match sim.solver_report() {
+            Some(r) => format!("{}; {r}", ends.describe),
+            None => ends.describe,
+        },
         output: out.map(Path::to_path_buf),
         output_bytes: 0,
         energy_residual: residual,

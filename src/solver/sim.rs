@@ -33,6 +33,10 @@ pub trait Sim {
     fn take_events(&mut self) -> Vec<(f64, String)>;
     /// Lock time of each cell (antenna runs).
     fn lock_times(&self) -> Vec<Option<f64>>;
+    /// The net backend's solver counters (implicit integrator), for the summary.
+    fn solver_report(&self) -> Option<String> {
+        None
+    }
     /// Tension of every element (model order) at the last force evaluation [N].
     fn element_tensions(&self) -> Vec<f64>;
     /// Tension statistics per group at the last force evaluation.
