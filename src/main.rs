@@ -1,15 +1,34 @@
 //! hoopsim command line: a thin client of the library.
 
 use clap::{Parser, Subcommand};
-use hoopsim::error::{EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_OK, HoopError};
+use hoopsim::error::{EXIT_DIVERGED, EXIT_OK, HoopError};
 use hoopsim::scenario::ScenarioError;
 use hoopsim::solver::run::{Outcome, Overrides, Prepared, RunOptions, execute_with};
 use hoopsim::solver::select::BackendChoice;
 use hoopsim::state::SimState;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
 
-static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+/// Writes to stdout without panicking: `hoopsim check s.toml | head -1` (EPIPE) ends
+/// quietly with 141 (128 + SIGPIPE, as a shell tool killed by the pipe), a full or closed
+/// stdout with a message and exit 1, never a panic with 101.
+fn emit(args: std::fmt::Arguments) {
+    use std::io::Write;
+    let mut o = std::io::stdout().lock();
+    if let Err(e) = o.write_fmt(args).and_then(|_| o.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(141);
+        }
+        eprintln!("error: cannot write to stdout: {e}");
+        std::process::exit(hoopsim::error::EXIT_FAILURE);
+    }
+}
+
+macro_rules! out {
+    ($($t:tt)*) => { emit(format_args!($($t)*)) };
+}
+macro_rules! outln {
+    ($($t:tt)*) => { emit(format_args!("{}\n", format_args!($($t)*))) };
+}
 
 /// Deployment dynamics of hoop-truss mesh reflector antennas (ANCF cable net).
 #[derive(Parser)]
@@ -147,12 +166,161 @@ enum Command {
         #[arg(long)]
         csv: Option<PathBuf>,
     },
+    /// Run a parameter sweep or Monte Carlo study (README "Sweeps"), or merge shard results.
+    Sweep(SweepArgs),
     /// List every GPU adapter (name, backend, type, key limits, f64 support) and the one
     /// `--backend auto` picks.
     Info,
 }
 
+/// Mesa's Vulkan drivers load libwayland, which prints "error: XDG_RUNTIME_DIR is invalid
+/// or not set in the environment" (twice) on every adapter probe when the variable is
+/// unset or not a directory, as in ssh sessions, containers and batch jobs. Point it at a
+/// private directory then (a wayland connection there simply fails, quietly).
+fn quiet_wayland_probe() {
+    #[cfg(unix)]
+    {
+        let valid =
+            std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_dir());
+        if !valid {
+            // SAFETY: geteuid has no preconditions.
+            let uid = unsafe { libc::geteuid() };
+            let dir = std::env::temp_dir().join(format!("hoopsim-runtime-{uid}"));
+            let made = std::fs::create_dir_all(&dir).and_then(|_| {
+                use std::os::unix::fs::PermissionsExt;
+                std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700))
+            });
+            if made.is_ok() {
+                // SAFETY: called first thing in main, before any thread exists.
+                unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+            }
+        }
+    }
+}
+
+/// `hoopsim sweep SWEEP.toml [options]` or `hoopsim sweep merge SWEEP.toml DIR...`.
+#[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true)]
+struct SweepArgs {
+    #[command(subcommand)]
+    merge: Option<SweepCommand>,
+    /// Sweep file (TOML).
+    file: Option<PathBuf>,
+    /// Results directory (default: out/<sweep name>/).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads, one variant each (default: all cores).
+    #[arg(long)]
+    workers: Option<usize>,
+    /// Run only shard I of N (variants with id % N == I).
+    #[arg(long, value_parser = hoopsim::sweep::parse_shard)]
+    shard: Option<(usize, usize)>,
+    /// Record every variant to <out>/mcap/variant_<id>.mcap.
+    #[arg(long)]
+    mcap: bool,
+    /// Do not draw the figures.
+    #[arg(long)]
+    no_figures: bool,
+}
+
+#[derive(Subcommand)]
+enum SweepCommand {
+    /// Combine the results of shard directories into the table a single run would write.
+    Merge {
+        /// Sweep file (TOML).
+        file: PathBuf,
+        /// Shard result directories.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Where to write outcomes.csv (default: the first directory).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+fn sweep_command(a: SweepArgs) -> Result<i32, HoopError> {
+    use hoopsim::sweep::{exec, figures, spec, write_table};
+    if let Some(SweepCommand::Merge { file, dirs, out }) = a.merge {
+        let sweep = spec::load_sweep(&file)?;
+        let out = out.unwrap_or_else(|| dirs[0].clone());
+        std::fs::create_dir_all(&out).map_err(|source| HoopError::Io {
+            context: format!("cannot create {}", out.display()),
+            source,
+        })?;
+        let (rows, missing) = write_table(&sweep, &dirs, &out)?;
+        outln!(
+            "{rows} variants merged into {}",
+            out.join("outcomes.csv").display()
+        );
+        if !missing.is_empty() {
+            eprintln!("missing variants (not finished in any shard): {missing:?}");
+            return Ok(hoopsim::signals::exit_code());
+        }
+        return Ok(EXIT_OK);
+    }
+    let Some(file) = a.file else {
+        return Err(
+            ScenarioError::new("sweep", "give a sweep file: hoopsim sweep SWEEP.toml").into(),
+        );
+    };
+    let sweep = spec::load_sweep(&file)?;
+    let stem = file
+        .file_stem()
+        .map_or("sweep".into(), |s| s.to_string_lossy().to_string());
+    let out = a.out.unwrap_or_else(|| PathBuf::from("out").join(stem));
+    let workers = match a.workers {
+        Some(0) => {
+            return Err(ScenarioError::new("--workers", "value 0; must be >= 1").into());
+        }
+        Some(w) => w,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let opts = exec::SweepOptions {
+        out: out.clone(),
+        workers,
+        shard: a.shard.unwrap_or((0, 1)),
+        mcap: a.mcap,
+        progress: true,
+    };
+    let interrupt = hoopsim::signals::install();
+    eprintln!(
+        "sweep: {} variants, shard {}/{}, {workers} workers, results in {}",
+        sweep.variants.len(),
+        opts.shard.0,
+        opts.shard.1,
+        out.display()
+    );
+    let r = exec::run_sweep(&sweep, &opts, interrupt)?;
+    outln!(
+        "{} variants in this shard: {} run now, {} already done, {} unfinished; {:.2} s wall",
+        r.shard_variants,
+        r.ran,
+        r.skipped,
+        r.unfinished,
+        r.wall
+    );
+    if r.unfinished > 0 {
+        eprintln!("interrupted: rerun the same command to finish the remaining variants");
+        return Ok(hoopsim::signals::exit_code());
+    }
+    if opts.shard.1 == 1 {
+        let (rows, _) = write_table(&sweep, std::slice::from_ref(&out), &out)?;
+        outln!(
+            "table: {} ({rows} rows)",
+            out.join("outcomes.csv").display()
+        );
+        if !a.no_figures {
+            let (results, _) = exec::collect(&sweep, std::slice::from_ref(&out))?;
+            for f in figures::draw(&sweep, &results, &out)? {
+                outln!("figure: {}", f.display());
+            }
+        }
+    }
+    Ok(EXIT_OK)
+}
+
 fn main() {
+    quiet_wayland_probe();
     let cli = Cli::parse();
     let code = match run(cli) {
         Ok(code) => code,
@@ -227,6 +395,20 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             } else {
                 Some(out.unwrap_or_else(|| PathBuf::from("out").join(format!("{stem}.mcap"))))
             };
+            {
+                // Before anything runs: no output may be an input, a special file or
+                // another output.
+                let mut inputs: Vec<(&str, &Path)> = scenario
+                    .as_deref()
+                    .map(|p| ("scenario", p))
+                    .into_iter()
+                    .collect();
+                inputs.extend(resume.as_deref().map(|p| ("--resume", p)));
+                let mut outputs = Vec::new();
+                outputs.extend(out.as_deref().map(|p| ("--out", p)));
+                outputs.extend(checkpoint.as_deref().map(|p| ("--checkpoint", p)));
+                hoopsim::safe_write::check_outputs(&inputs, &outputs)?;
+            }
             if let Some(dir) = out
                 .as_ref()
                 .and_then(|p| p.parent())
@@ -237,7 +419,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                     source,
                 })?;
             }
-            let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
+            hoopsim::signals::install();
             let selected = prep.backend(backend)?;
             if let Some(note) = &selected.note {
                 eprintln!("{note}");
@@ -267,24 +449,25 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 &prep,
                 backend.as_mut(),
                 out.as_deref(),
-                &INTERRUPTED,
+                hoopsim::signals::stop_flag(),
                 true,
                 &opts,
             )?;
             if json {
                 eprint!("{}", s.report());
-                println!("{}", s.outcomes.to_json());
+                outln!("{}", s.outcomes.to_json());
             } else {
-                print!("{}", s.report());
+                out!("{}", s.report());
             }
             Ok(match s.outcome {
                 Outcome::Completed => EXIT_OK,
                 Outcome::Interrupted => {
                     eprintln!(
-                        "interrupted at t = {:.6} s; recording finalised",
+                        "interrupted by signal {} at t = {:.6} s; recording finalised",
+                        hoopsim::signals::received().unwrap_or(2),
                         s.sim_time
                     );
-                    EXIT_INTERRUPTED
+                    hoopsim::signals::exit_code()
                 }
                 Outcome::Diverged(d) => {
                     eprintln!(
@@ -311,12 +494,12 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 sets: set,
             };
             let (prep, _) = prepare(scenario.as_deref(), &ov)?;
-            print!("{}", hoopsim::report::check_report(&prep));
+            out!("{}", hoopsim::report::check_report(&prep));
             if let Some(choice) = backend {
-                println!("{:<20}{}", "backend", prep.backend_plan(choice)?);
+                outln!("{:<20}{}", "backend", prep.backend_plan(choice)?);
             }
             for line in hoopsim::solver::estimate::estimate_lines(&prep) {
-                println!("wall-time estimate  {line}");
+                outln!("wall-time estimate  {line}");
             }
             Ok(EXIT_OK)
         }
@@ -330,6 +513,12 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             )?;
             let out =
                 out.unwrap_or_else(|| PathBuf::from("out").join(format!("{stem}.fold.state")));
+            let inputs: Vec<(&str, &Path)> = scenario
+                .as_deref()
+                .map(|p| ("scenario", p))
+                .into_iter()
+                .collect();
+            hoopsim::safe_write::check_outputs(&inputs, &[("--out", out.as_path())])?;
             if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
                 std::fs::create_dir_all(dir).map_err(|source| HoopError::Io {
                     context: format!("cannot create {}", dir.display()),
@@ -355,7 +544,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 context: format!("cannot write {}", out.display()),
                 source,
             })?;
-            println!(
+            outln!(
                 "folded to theta0 = {:.6} rad in {:.2} s wall; state written to {}",
                 a.theta0,
                 start.elapsed().as_secs_f64(),
@@ -386,7 +575,7 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             let figures = hoopsim::plot::plot_recording(&recording, &out, &opts)?;
             for f in &figures {
                 let files: Vec<String> = f.files.iter().map(|p| p.display().to_string()).collect();
-                println!(
+                outln!(
                     "{:<24} x [{:.4e}, {:.4e}]  y [{:.4e}, {:.4e}]  {}",
                     f.name,
                     f.x_range.0,
@@ -418,13 +607,14 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             let cases = cases?;
             let base = cases[0].best();
             let base_total = cases[0].best_total();
-            println!(
+            outln!(
                 "{} for {:.3} s simulated, best of {repeat}:",
-                prep.path, prep.duration
+                prep.path,
+                prep.duration
             );
             for c in &cases {
                 let walls: Vec<String> = c.walls.iter().map(|w| format!("{w:.3}")).collect();
-                println!(
+                outln!(
                     "{:<20} loop best {:.3} s  ratio {:.3}  whole run best {:.3} s  ratio {:.3}  file {:>10} bytes  (loop, all: {} s)",
                     c.name,
                     c.best(),
@@ -441,15 +631,16 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             let csv = csv.unwrap_or_else(|| beside(&recording, "-csv"));
             let files = hoopsim::export::export_csv(&recording, &csv)?;
             for f in &files {
-                println!("{:<40} {:>7} rows  {}", f.topic, f.rows, f.path.display());
+                outln!("{:<40} {:>7} rows  {}", f.topic, f.rows, f.path.display());
             }
             Ok(EXIT_OK)
         }
+        Command::Sweep(a) => sweep_command(a),
         Command::Info => {
             #[cfg(feature = "gpu")]
-            print!("{}", hoopsim::gpu::context::info_report());
+            out!("{}", hoopsim::gpu::context::info_report());
             #[cfg(not(feature = "gpu"))]
-            println!(
+            outln!(
                 "GPU backend: not built (cargo feature `gpu` off); --backend auto runs the CPU backend"
             );
             Ok(EXIT_OK)

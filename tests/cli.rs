@@ -12,10 +12,18 @@ mod common;
 mod cpu_only;
 #[path = "cli/defaults.rs"]
 mod defaults;
+#[path = "cli/extremes.rs"]
+mod extremes;
+#[path = "cli/fuzz.rs"]
+mod fuzz;
 #[path = "cli/recording.rs"]
 mod recording;
+#[path = "cli/robust_io.rs"]
+mod robust_io;
 #[path = "cli/scale.rs"]
 mod scale;
 #[allow(dead_code)] // each test binary uses a subset
 #[path = "support.rs"]
 mod support;
+#[path = "cli/sweep.rs"]
+mod sweep;

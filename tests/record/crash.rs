@@ -4,10 +4,14 @@
 use crate::common::{TempPath, binary, hoopsim, scenario};
 use std::collections::BTreeMap;
 use std::process::{Child, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// Starts a long jiang2020 run (30 s simulated, several seconds of wall time) recording to
-/// `out`, and returns once the recording exists and has been flushed a few times.
+/// `out`, and returns once the recording has been flushed a few times (it holds 200 kB).
+///
+/// The wait is on the file's content, never on the wall clock: on a loaded machine the
+/// fold before the first record may take a minute, and that is no failure. The loop ends
+/// when the condition holds or when the child exits (a failure).
 fn start_long_run(out: &TempPath) -> Child {
     let mut child = binary()
         .args([
@@ -22,33 +26,15 @@ fn start_long_run(out: &TempPath) -> Child {
         .stderr(Stdio::null())
         .spawn()
         .expect("spawn hoopsim");
-    let start = Instant::now();
-    while !out.path.exists() {
-        assert!(
-            start.elapsed() < Duration::from_secs(60),
-            "no recording after 60 s"
-        );
+    // Flushes happen every simulated second and every 2 s of wall time; 200 kB is
+    // several flushes of jiang2020's topics.
+    while std::fs::metadata(&out.path).map_or(0, |m| m.len()) < 200_000 {
         assert!(
             child.try_wait().unwrap().is_none(),
-            "the run ended before writing"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    // Flushes happen every simulated second and every 2 s of wall time.
-    let seen = Instant::now();
-    while seen.elapsed() < Duration::from_millis(2500)
-        || std::fs::metadata(&out.path).map_or(0, |m| m.len()) < 200_000
-    {
-        assert!(
-            start.elapsed() < Duration::from_secs(120),
-            "recording does not grow"
+            "the run ended before its recording reached 200 kB: make it longer"
         );
         std::thread::sleep(Duration::from_millis(50));
     }
-    assert!(
-        child.try_wait().unwrap().is_none(),
-        "the run ended before the signal: make it longer"
-    );
     child
 }
 
@@ -118,26 +104,29 @@ fn sigkill_leaves_the_flushed_prefix_readable() {
 
 #[test]
 fn sigint_finishes_an_indexed_file_and_exits_130() {
-    let out = TempPath::new("interrupted.mcap");
+    stop_by_signal("INT", 130);
+}
+
+/// Batch schedulers and `timeout` send SIGTERM, a closed terminal SIGHUP: both stop the
+/// run like Ctrl-C, with the recording finalised and exit 128 + signal.
+#[test]
+fn sigterm_and_sighup_finish_the_file_and_exit_128_plus_signal() {
+    stop_by_signal("TERM", 143);
+    stop_by_signal("HUP", 129);
+}
+
+fn stop_by_signal(signal: &str, code: i32) {
+    let out = TempPath::new(&format!("interrupted-{signal}.mcap"));
     let mut child = start_long_run(&out);
     let pid = child.id().to_string();
     let kill = std::process::Command::new("kill")
-        .args(["-INT", &pid])
+        .args([format!("-{signal}").as_str(), &pid])
         .status()
         .expect("run kill");
     assert!(kill.success());
-    let start = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(30),
-            "no exit after SIGINT"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    assert_eq!(status.code(), Some(130));
+    // No wall-clock limit: the run stops at its next chunk boundary, however slow.
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(code), "SIG{signal}");
 
     let bytes = std::fs::read(&out.path).unwrap();
     let summary = mcap::Summary::read(&bytes)
