@@ -135,7 +135,7 @@ pub fn deploy_history(
         });
         if let Some(extra) = stop_after_last_lock {
             let locks = &sim.truss_run().state.lock_time;
-            if let Some(last) = locks.iter().map(|t| *t).collect::<Option<Vec<f64>>>() {
+            if let Some(last) = locks.iter().copied().collect::<Option<Vec<f64>>>() {
                 let last = last.into_iter().fold(0.0, f64::max);
                 if sim.time() >= last + extra {
                     break;

@@ -238,7 +238,7 @@ fn draw_histograms(
         / n;
     let se = (jam * (1.0 - jam) / n).sqrt();
     let root = BitMapBackend::new(&path, (900, 300 * outs.len().max(1) as u32)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&path)(e.to_string()))?;
+    root.fill(&WHITE).map_err(|e| err(path)(e.to_string()))?;
     let root = root
         .titled(
             &format!(
@@ -249,7 +249,7 @@ fn draw_histograms(
             ),
             ("sans-serif", 18),
         )
-        .map_err(|e| err(&path)(e.to_string()))?;
+        .map_err(|e| err(path)(e.to_string()))?;
     let panels = root.split_evenly((outs.len().max(1), 1));
     for (i, (name, v)) in outs.iter().enumerate() {
         let vals: Vec<f64> = v.iter().flatten().copied().collect();
@@ -266,20 +266,20 @@ fn draw_histograms(
             .x_label_area_size(34)
             .y_label_area_size(44)
             .build_cartesian_2d(lo..hi, 0..top + 1)
-            .map_err(|e| err(&path)(e.to_string()))?;
+            .map_err(|e| err(path)(e.to_string()))?;
         chart
             .configure_mesh()
             .x_desc(name.as_str())
             .y_desc("variants")
             .label_style(("sans-serif", 12))
             .draw()
-            .map_err(|e| err(&path)(e.to_string()))?;
+            .map_err(|e| err(path)(e.to_string()))?;
         chart
             .draw_series(counts.iter().enumerate().map(|(b, &c)| {
                 let x0 = lo + b as f64 * w;
                 Rectangle::new([(x0, 0), (x0 + w, c)], BLUE.mix(0.6).filled())
             }))
-            .map_err(|e| err(&path)(e.to_string()))?;
+            .map_err(|e| err(path)(e.to_string()))?;
     }
     root.present().map_err(|e| err(path)(e.to_string()))?;
     Ok(())

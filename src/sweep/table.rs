@@ -10,18 +10,21 @@ use super::exec::VariantResult;
 use super::spec::Sweep;
 use crate::outcome::Outcomes;
 
+/// How a column reads its value from a variant's outcome (None: empty cell).
+pub type Getter = Box<dyn Fn(&Outcomes) -> Option<f64>>;
+
 /// One scalar column of the table.
 pub struct Column {
     /// Header.
     pub name: String,
     /// Value of a variant's outcome (None: empty cell).
-    pub get: Box<dyn Fn(&Outcomes) -> Option<f64>>,
+    pub get: Getter,
 }
 
 /// The numeric outcome columns, for the CSV and the figures; `groups` names the cable
 /// groups (from the first variant that ran).
 pub fn outcome_columns(groups: &[String]) -> Vec<Column> {
-    let col = |name: &str, get: Box<dyn Fn(&Outcomes) -> Option<f64>>| Column {
+    let col = |name: &str, get: Getter| Column {
         name: name.to_string(),
         get,
     };
