@@ -12,6 +12,7 @@ pub mod antenna;
 pub mod bench;
 pub mod error;
 pub mod export;
+pub mod fuzz;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod net;
@@ -19,6 +20,7 @@ pub mod outcome;
 pub mod plot;
 pub mod record;
 pub mod report;
+pub mod safe_write;
 pub mod scenario;
 pub mod signals;
 pub mod solver;

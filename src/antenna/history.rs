@@ -41,6 +41,8 @@ pub struct History {
     pub max_abs_residual: f64,
     /// Work done on the antenna (springs, motor cable, loads) at the end [J].
     pub work: f64,
+    /// Numerical dissipation of the implicit closure and lock stops (part of D) [J].
+    pub stops_numerical: f64,
     /// Energy scale max(|E|, |W|, |D|) at the end [J].
     pub scale: f64,
     /// Macro step [s].
@@ -156,6 +158,7 @@ pub fn deploy_history(
         residuals,
         max_abs_residual: max_abs_residual.max(residual.abs()),
         work,
+        stops_numerical: run.energy.stops_numerical,
         scale,
         h: run.h,
     })

@@ -75,8 +75,20 @@ pub enum ReadError {
 }
 
 impl ReadError {
-    /// As the library's error (an I/O failure, exit code 1).
+    /// As the library's error: a file that cannot be read is an I/O failure (exit 1); a
+    /// file that is not an MCAP recording is bad input naming the `recording` argument
+    /// (exit 2), with the reader's cause.
     pub fn into_hoop(self) -> crate::error::HoopError {
+        if let ReadError::Mcap { path, source } = &self {
+            return crate::scenario::ScenarioError::new(
+                "recording",
+                format!(
+                    "{} is not a hoopsim MCAP recording: {source}",
+                    path.display()
+                ),
+            )
+            .into();
+        }
         let context = self.to_string();
         let source = match self {
             ReadError::Io { source, .. } => source,
@@ -99,8 +111,18 @@ impl Recording {
         })
     }
 
+    /// Refuses what is not an MCAP file before reading it leniently: an empty file, random
+    /// bytes or a TOML file would otherwise read as a recording with nothing in it.
+    fn check_magic(bytes: &[u8]) -> Result<(), mcap::McapError> {
+        if bytes.len() < mcap::MAGIC.len() || bytes[..mcap::MAGIC.len()] != *mcap::MAGIC {
+            return Err(mcap::McapError::BadMagic);
+        }
+        Ok(())
+    }
+
     /// Reads an MCAP file held in memory.
     pub fn from_bytes(bytes: &[u8]) -> Result<Recording, mcap::McapError> {
+        Self::check_magic(bytes)?;
         let mut rec = Recording {
             finished: matches!(mcap::Summary::read(bytes), Ok(Some(_))),
             clean: true,
