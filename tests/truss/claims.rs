@@ -66,10 +66,7 @@ fn friction_causes_the_asynchrony() {
     }
     assert!(spreads[0] <= 3e-3, "frictionless spread {:.3e}", spreads[0]);
     for w in spreads.windows(2) {
-        assert!(
-            w[1] > w[0],
-            "spread must rise with friction: {spreads:?}"
-        );
+        assert!(w[1] > w[0], "spread must rise with friction: {spreads:?}");
     }
 }
 
