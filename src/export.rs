@@ -54,7 +54,8 @@ pub fn export_csv(mcap: &Path, dir: &Path) -> Result<Vec<Exported>, HoopError> {
     })?;
     let mut written = Vec::new();
     for (topic, data, columns) in rec.flat_topics() {
-        let text = topic_csv(&columns, data.messages.iter().map(|(_, p)| p.as_slice()));
+        let rows = data.messages.iter().map(|(_, p)| data.decode(p));
+        let text = topic_csv(&columns, rows.map(|v| v.unwrap_or(Value::Null)));
         let path = dir.join(csv_name(topic));
         std::fs::write(&path, text).map_err(|source| HoopError::Io {
             context: format!("cannot write {}", path.display()),
@@ -70,7 +71,8 @@ pub fn export_csv(mcap: &Path, dir: &Path) -> Result<Vec<Exported>, HoopError> {
 }
 
 /// The CSV text of one topic: header with units, then one row per message.
-pub fn topic_csv<'a>(columns: &[Column], payloads: impl Iterator<Item = &'a [u8]>) -> String {
+/// `rows` are the messages as JSON ([`crate::record::read::TopicData::decode`]).
+pub fn topic_csv(columns: &[Column], rows: impl Iterator<Item = Value>) -> String {
     let mut out = String::new();
     let header: Vec<String> = columns
         .iter()
@@ -81,9 +83,7 @@ pub fn topic_csv<'a>(columns: &[Column], payloads: impl Iterator<Item = &'a [u8]
         .collect();
     out.push_str(&header.join(","));
     out.push('\n');
-    for payload in payloads {
-        // serde_json with float_roundtrip parses every number exactly.
-        let value: Value = serde_json::from_slice(payload).unwrap_or(Value::Null);
+    for value in rows {
         for (i, c) in columns.iter().enumerate() {
             if i > 0 {
                 out.push(',');

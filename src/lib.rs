@@ -21,3 +21,4 @@ pub mod scenario;
 pub mod solver;
 pub mod state;
 pub mod truss;
+pub mod version;

@@ -13,7 +13,7 @@ static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
 /// Deployment dynamics of hoop-truss mesh reflector antennas (ANCF cable net).
 #[derive(Parser)]
-#[command(name = "hoopsim", version, about)]
+#[command(name = "hoopsim", version = hoopsim::version::describe(), about)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -124,6 +124,15 @@ enum Command {
         /// Directory for the CSV files (created if needed).
         #[arg(long)]
         csv: PathBuf,
+    },
+    /// Write a Foxglove layout for a recording: its own cells, groups and probes, the 3D
+    /// scene, the Log panel and one plot per scalar topic.
+    Layout {
+        /// Recording (MCAP) to read.
+        recording: PathBuf,
+        /// Layout file (default: the recording's path with .layout.json).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// List every GPU adapter (name, backend, type, key limits, f64 support) and the one
     /// `--backend auto` picks.
@@ -371,6 +380,12 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             for f in &files {
                 println!("{:<40} {:>7} rows  {}", f.topic, f.rows, f.path.display());
             }
+            Ok(EXIT_OK)
+        }
+        Command::Layout { recording, out } => {
+            let out = out.unwrap_or_else(|| recording.with_extension("layout.json"));
+            let panels = hoopsim::record::layout::write_layout(&recording, &out)?;
+            println!("{} ({panels} panels)", out.display());
             Ok(EXIT_OK)
         }
         Command::Info => {

@@ -24,7 +24,7 @@ mod draw;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use serde_json::Value;
+use prost::Message as _;
 
 use crate::error::HoopError;
 use crate::record::read::{ReadError, Recording, unit_of};
@@ -148,12 +148,9 @@ fn group_names(rec: &Recording) -> Vec<String> {
 
 /// Description of a field in a topic's schema.
 fn description(rec: &Recording, topic: &str, field: &str) -> String {
-    rec.topics
-        .get(topic)
-        .and_then(|d| d.schema.as_ref())
-        .and_then(|s| s["properties"][field]["description"].as_str())
-        .unwrap_or(field)
-        .to_string()
+    rec.description(topic, field)
+        .filter(|d| !d.is_empty())
+        .unwrap_or_else(|| field.to_string())
 }
 
 /// "quantity [unit]" axis label from the unit of a field's description.
@@ -327,15 +324,8 @@ fn nearest<'a>(rec: &'a Recording, topic: &str, t: f64) -> Option<(f64, &'a [u8]
     Some((best.0 as f64 * 1e-9, best.1.as_slice()))
 }
 
-fn numbers(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .map(|a| a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect())
-        .unwrap_or_default()
-}
-
-fn point(p: &Value) -> [f64; 3] {
-    let c = |k: &str| p[k].as_f64().unwrap_or(f64::NAN);
-    [c("x"), c("y"), c("z")]
+fn point(p: &foxglove::messages::Point3) -> [f64; 3] {
+    [p.x, p.y, p.z]
 }
 
 /// Configuration snapshots at `times` (or four evenly spaced ones) from `/net/positions`,
@@ -379,13 +369,14 @@ pub(crate) fn snapshots(rec: &Recording, times: &[f64]) -> Vec<Snapshot> {
         let Some((t, payload)) = nearest(rec, crate::record::POSITIONS_TOPIC, want) else {
             continue;
         };
-        let Ok(v) = serde_json::from_slice::<Value>(payload) else {
+        let Ok(cloud) = foxglove::messages::PointCloud::decode(payload) else {
             continue;
         };
-        let flat = numbers(&v["positions"]);
-        let nodes: Vec<[f64; 3]> = flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+        let Some(nodes) = crate::record::scene::cloud_positions(&cloud) else {
+            continue;
+        };
         let mut snap = Snapshot {
-            t: v["t"].as_f64().unwrap_or(t),
+            t,
             net: Vec::new(),
             rods: Vec::new(),
             points: Vec::new(),
@@ -400,19 +391,11 @@ pub(crate) fn snapshots(rec: &Recording, times: &[f64]) -> Vec<Snapshot> {
             snap.points = nodes;
         }
         if let Some((_, scene)) = nearest(rec, crate::record::SCENE_TOPIC, snap.t)
-            && let Ok(scene) = serde_json::from_slice::<Value>(scene)
+            && let Ok(scene) = foxglove::messages::SceneUpdate::decode(scene)
         {
-            for entity in scene["entities"].as_array().into_iter().flatten() {
-                if entity["id"] != "truss" {
-                    continue;
-                }
-                for line in entity["lines"].as_array().into_iter().flatten() {
-                    let pts: Vec<[f64; 3]> = line["points"]
-                        .as_array()
-                        .into_iter()
-                        .flatten()
-                        .map(point)
-                        .collect();
+            for entity in scene.entities.iter().filter(|e| e.id == "truss") {
+                for line in &entity.lines {
+                    let pts: Vec<[f64; 3]> = line.points.iter().map(point).collect();
                     snap.rods.extend(pts.chunks_exact(2).map(|c| [c[0], c[1]]));
                 }
             }

@@ -30,8 +30,9 @@
 //!   call blocks on it: the next call joins the thread and reports the panic as
 //!   [`RecordError::Writer`].
 //!
-//! Messages are JSON built by hand into one reused buffer on the writer thread (field
-//! names are escaped once, at registration).
+//! Messages are protobuf: the scalar topics with a descriptor of their own (see `proto`),
+//! positions, scene and log through the `foxglove` crate's typed messages. Only `/events`
+//! is JSON, built with serde_json (so every string is escaped).
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -47,8 +48,8 @@ use mcap::records::{MessageHeader, Metadata};
 use serde_json::{Value, json};
 
 use super::{
-    CHUNK_SIZE, EVENTS_TOPIC, EventLevel, LOG_SCHEMA, LOG_TOPIC, METADATA_NAME, POSITIONS_TOPIC,
-    RESERVED_METADATA_KEYS, RecordError, RunMetadata, sim_time_ns,
+    CHUNK_SIZE, EVENTS_TOPIC, EventLevel, LOG_TOPIC, METADATA_NAME, POSITIONS_TOPIC,
+    RESERVED_METADATA_KEYS, RecordError, RunMetadata, proto, scene, sim_time_ns,
 };
 
 /// Batches the channel to the writer thread holds before `send` blocks the simulation.
@@ -76,16 +77,17 @@ pub struct TopicId {
     index: u32,
 }
 
-/// Handle of a JSON topic with a schema of its own, registered with
-/// [`Recorder::add_json_topic`] (e.g. the foxglove.SceneUpdate scene).
+/// Handle of a topic whose messages the caller encodes (a JSON topic of
+/// [`Recorder::add_json_topic`], or a Foxglove message of [`Recorder::add_foxglove_topic`]
+/// such as the foxglove.SceneUpdate scene).
 #[derive(Clone, Copy, Debug)]
-pub struct JsonTopicId {
+pub struct RawTopicId {
     recorder: u32,
     index: u32,
 }
 
-/// An encoder run on the writer thread: appends one complete JSON document to the buffer.
-pub type JsonEncoder = Box<dyn FnOnce(&mut Vec<u8>) + Send>;
+/// An encoder run on the writer thread: appends one complete message to the buffer.
+pub type MessageEncoder = Box<dyn FnOnce(&mut Vec<u8>) + Send>;
 
 /// The file sink: a `BufWriter<File>` that remembers the furthest byte handed to it, so
 /// [`Recorder::bytes_written`] needs neither a syscall nor access into the mcap writer.
@@ -133,18 +135,15 @@ impl Seek for Sink {
 /// One call of the recorder, as queued for the writer thread. Numbers and bytes live in the
 /// batch's arenas (`start`, `len` index them), so a message costs no allocation of its own.
 enum Command {
-    /// Registers a scalar topic: channel, schema and the JSON-escaped field names.
-    AddScalar {
-        topic: String,
-        schema_name: String,
-        schema: Vec<u8>,
-        keys: Vec<String>,
-    },
-    /// Registers a JSON topic with a given schema.
-    AddJson {
-        topic: String,
-        schema_name: String,
-        schema: Vec<u8>,
+    /// Registers a scalar topic (a protobuf channel).
+    AddScalar(RawChannel),
+    /// Registers a topic whose messages come encoded.
+    AddRaw(RawChannel),
+    /// `attach`: an attachment record.
+    Attach {
+        name: String,
+        media_type: String,
+        data: Vec<u8>,
     },
     /// `write_scalars`: values in `nums[start..start + len]`.
     Scalars {
@@ -153,20 +152,26 @@ enum Command {
         start: usize,
         len: usize,
     },
-    /// `write_positions`: x, y, z of every node in `nums[start..start + len]`.
-    Positions { t: f64, start: usize, len: usize },
-    /// `write_json`: the document in `bytes[start..start + len]`.
-    Json {
+    /// `write_positions`: x, y, z of every node in `nums[start..start + len]`, its tension
+    /// bin in `bytes[bins..bins + len / 3]`.
+    Positions {
+        t: f64,
+        start: usize,
+        len: usize,
+        bins: usize,
+    },
+    /// `write_raw`: the message in `bytes[start..start + len]`.
+    Raw {
         topic: u32,
         t: f64,
         start: usize,
         len: usize,
     },
-    /// `write_json_with`: the document is built by `encode` on the writer thread.
+    /// `write_with`: the message is built by `encode` on the writer thread.
     Encode {
         topic: u32,
         t: f64,
-        encode: JsonEncoder,
+        encode: MessageEncoder,
     },
     /// `log_event`: one message on /events and one on /log.
     Event {
@@ -183,6 +188,16 @@ enum Command {
     Flush,
     /// `finish`: write the summary and stop.
     Finish,
+}
+
+/// What a channel is registered with: topic, schema and channel metadata.
+struct RawChannel {
+    topic: String,
+    schema_name: String,
+    schema_encoding: &'static str,
+    message_encoding: &'static str,
+    schema: Vec<u8>,
+    metadata: BTreeMap<String, String>,
 }
 
 /// Commands and the arenas they index, sent to the writer as one unit.
@@ -208,7 +223,7 @@ struct Shared {
     error: Mutex<Option<RecordError>>,
 }
 
-/// Records one simulation run into an MCAP file (JSON messages, zstd chunks, indexed), the
+/// Records one simulation run into an MCAP file (protobuf messages, zstd chunks, indexed), the
 /// encoding and writing done on a writer thread (see the module documentation).
 ///
 /// Dropping a recorder without [`finish`](Self::finish) still writes the summary (the writer
@@ -220,8 +235,10 @@ pub struct Recorder {
     bytes: Arc<AtomicU64>,
     /// Topic name and field count of every scalar topic, for validation on this thread.
     scalars: Vec<(String, usize)>,
-    /// Topic names of the JSON topics.
+    /// Topic names of the raw topics.
     json: Vec<String>,
+    /// Message type names of the scalar topics, kept distinct.
+    type_names: Vec<String>,
     /// The batch being filled.
     batch: Batch,
     /// To the writer; `None` once the writer has stopped (after an error) or finished.
@@ -254,6 +271,9 @@ impl Recorder {
         // No zstd worker threads: the writer thread compresses, the solver owns the rest.
         let mut writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
+            // Level 9 instead of 3: 2-6% smaller on protobuf doubles for 0.2 s of the writer
+            // thread per jiang2020 run (off the solver's thread; see README).
+            .compression_level(9)
             .chunk_size(Some(CHUNK_SIZE))
             .compression_threads(0)
             .library(format!("hoopsim {}", meta.version))
@@ -263,10 +283,32 @@ impl Recorder {
         writer
             .write_metadata(&Metadata { name, metadata })
             .map_err(|e| mcap_error(path, "writing the metadata record".into(), e))?;
+        // The scenario file itself, byte for byte, as an attachment a viewer can open.
+        if !meta.scenario_text.is_empty() {
+            let attachment = mcap::Attachment {
+                log_time: 0,
+                create_time: 0,
+                name: meta.scenario_path.clone(),
+                media_type: "application/toml".into(),
+                data: std::borrow::Cow::Borrowed(meta.scenario_text.as_bytes()),
+            };
+            writer
+                .attach(&attachment)
+                .map_err(|e| mcap_error(path, "writing the scenario attachment".into(), e))?;
+        }
         let mut out = Output::new(writer, path);
-        let positions = out.add_channel(POSITIONS_TOPIC, &positions_schema())?;
-        let events = out.add_channel(EVENTS_TOPIC, &events_schema())?;
-        let log = out.add_raw_channel(LOG_TOPIC, "foxglove.Log", LOG_SCHEMA.as_bytes())?;
+        let positions = out.add_channel(foxglove_channel::<foxglove::messages::PointCloud>(
+            POSITIONS_TOPIC,
+        ))?;
+        let events = out.add_channel(RawChannel {
+            topic: EVENTS_TOPIC.into(),
+            schema_name: "events".into(),
+            schema_encoding: "jsonschema",
+            message_encoding: "json",
+            schema: serde_json::to_vec(&events_schema()).map_err(RecordError::Json)?,
+            metadata: BTreeMap::new(),
+        })?;
+        let log = out.add_channel(foxglove_channel::<foxglove::messages::Log>(LOG_TOPIC))?;
         let state = Writer {
             out,
             scalars: Vec::new(),
@@ -301,6 +343,7 @@ impl Recorder {
             bytes,
             scalars: Vec::new(),
             json: Vec::new(),
+            type_names: Vec::new(),
             batch: Batch::default(),
             tx: Some(tx),
             recycled,
@@ -311,15 +354,16 @@ impl Recorder {
         })
     }
 
-    /// Registers a JSON topic (message_encoding "json", schema encoding "jsonschema").
-    /// `fields` are (name, description) pairs; the description carries the unit, e.g.
-    /// `("kinetic", "kinetic energy [J]")`.
+    /// Registers a scalar topic: a protobuf message `hoopsim.<TypeName>` of doubles, `t`
+    /// (simulated time \[s\]) then `fields` in order (see `proto`). `fields` are (name,
+    /// description) pairs; the description carries the unit, e.g.
+    /// `("kinetic", "kinetic energy [J]")`, and is stored in the channel's metadata under the
+    /// field's name ("t" maps to "simulated time [s]").
     ///
-    /// The schema is an object with a required number property `"t"` (simulated time \[s\]) and
-    /// one required `number`-or-`null` property per field (null marks a non-finite value).
-    /// Its name is the topic with '/' replaced by '.', dots trimmed: "/hoopsim/energy" gives
-    /// "hoopsim.energy". A topic may be registered once; field names must be distinct, non-empty
-    /// and not "t".
+    /// The topic may be any string without control characters (quotes, backslashes and
+    /// non-ASCII letters are fine: the type name is derived with [`proto::type_name_of`]);
+    /// it may be registered once. Field names must be distinct protobuf identifiers and not
+    /// "t".
     pub fn add_scalar_topic(
         &mut self,
         topic: &str,
@@ -329,45 +373,56 @@ impl Recorder {
             topic: topic.to_string(),
             reason,
         };
+        check_topic_name(topic)?;
         self.check_free(topic)?;
-        let mut properties = serde_json::Map::new();
-        properties.insert("t".into(), time_property());
+        let mut metadata = BTreeMap::new();
+        metadata.insert(proto::TIME_FIELD.to_string(), "simulated time [s]".to_string());
         for &(name, description) in fields {
-            if name.is_empty() || properties.contains_key(name) {
-                return Err(invalid(
-                    "field names must be non-empty, distinct and not \"t\"",
-                ));
+            proto::check_field_name(name).map_err(invalid)?;
+            if metadata.insert(name.to_string(), description.to_string()).is_some() {
+                return Err(invalid("field names must be distinct"));
             }
-            let property = json!({"type": ["number", "null"], "description": description});
-            properties.insert(name.to_string(), property);
         }
-        let required: Vec<&str> = std::iter::once("t")
-            .chain(fields.iter().map(|f| f.0))
-            .collect();
-        let schema = json!({
-            "type": "object",
-            "title": topic,
-            "description": "hoopsim scalar series; null marks a value that was not finite",
-            "properties": properties,
-            "required": required,
-        });
         let index = u32::try_from(self.scalars.len()).map_err(|_| invalid("too many topics"))?;
-        let schema_name = schema_name(topic)?;
-        let schema = serde_json::to_vec(&schema).map_err(RecordError::Json)?;
-        let keys = fields
-            .iter()
-            .map(|f| Value::from(f.0).to_string())
-            .collect();
-        self.push(Command::AddScalar {
+        let type_name = self.unique_type_name(topic);
+        let names: Vec<&str> = fields.iter().map(|f| f.0).collect();
+        let schema = proto::scalar_descriptor(&type_name, &names);
+        self.push(Command::AddScalar(RawChannel {
             topic: topic.to_string(),
-            schema_name,
+            schema_name: format!("{}.{type_name}", proto::PACKAGE),
+            schema_encoding: "protobuf",
+            message_encoding: "protobuf",
             schema,
-            keys,
-        })?;
+            metadata,
+        }))?;
         self.scalars.push((topic.to_string(), fields.len()));
+        self.type_names.push(type_name);
         Ok(TopicId {
             recorder: self.id,
             index,
+        })
+    }
+
+    /// [`proto::type_name_of`] the topic, with "_2", "_3", ... appended when another topic
+    /// of this recorder already maps to it, so every schema names its own type.
+    fn unique_type_name(&self, topic: &str) -> String {
+        let base = proto::type_name_of(topic);
+        let mut name = base.clone();
+        let mut k = 1;
+        while self.type_names.contains(&name) {
+            k += 1;
+            name = format!("{base}_{k}");
+        }
+        name
+    }
+
+    /// Stores `data` as an MCAP attachment (times 0, so reruns give the same bytes), e.g.
+    /// the scenario file. Attachments sit between chunks, so this closes the open chunk.
+    pub fn attach(&mut self, name: &str, media_type: &str, data: &[u8]) -> Result<(), RecordError> {
+        self.push(Command::Attach {
+            name: name.to_string(),
+            media_type: media_type.to_string(),
+            data: data.to_vec(),
         })
     }
 
@@ -382,35 +437,53 @@ impl Recorder {
         Ok(())
     }
 
-    /// Registers a JSON topic with a given schema (name and jsonschema text), for messages
-    /// of an external format such as foxglove.SceneUpdate. Such messages carry their own
-    /// timestamps and no `"t"` field; the caller builds the JSON ([`Self::write_json`]) or
-    /// hands over a builder ([`Self::write_json_with`]).
+    /// Registers a JSON topic with a given schema (name and jsonschema text). Its messages
+    /// carry their own timestamps and no `"t"` field; the caller builds the JSON
+    /// ([`Self::write_raw`]) or hands over a builder ([`Self::write_with`]).
     pub fn add_json_topic(
         &mut self,
         topic: &str,
         schema_name: &str,
         schema: &str,
-    ) -> Result<JsonTopicId, RecordError> {
-        self.check_free(topic)?;
-        let index = u32::try_from(self.json.len()).map_err(|_| RecordError::InvalidTopic {
-            topic: topic.to_string(),
-            reason: "too many topics",
-        })?;
-        self.push(Command::AddJson {
+    ) -> Result<RawTopicId, RecordError> {
+        self.add_raw_topic(RawChannel {
             topic: topic.to_string(),
             schema_name: schema_name.to_string(),
+            schema_encoding: "jsonschema",
+            message_encoding: "json",
             schema: schema.as_bytes().to_vec(),
+            metadata: BTreeMap::new(),
+        })
+    }
+
+    /// Registers a topic of the Foxglove message type `T` (e.g.
+    /// `foxglove::messages::SceneUpdate`): its protobuf schema from the `foxglove` crate,
+    /// message encoding "protobuf". The caller encodes each message ([`Self::write_with`]).
+    pub fn add_foxglove_topic<T: foxglove::Encode>(
+        &mut self,
+        topic: &str,
+    ) -> Result<RawTopicId, RecordError> {
+        self.add_raw_topic(foxglove_channel::<T>(topic))
+    }
+
+    fn add_raw_topic(&mut self, channel: RawChannel) -> Result<RawTopicId, RecordError> {
+        let topic = channel.topic.clone();
+        check_topic_name(&topic)?;
+        self.check_free(&topic)?;
+        let index = u32::try_from(self.json.len()).map_err(|_| RecordError::InvalidTopic {
+            topic: topic.clone(),
+            reason: "too many topics",
         })?;
-        self.json.push(topic.to_string());
-        Ok(JsonTopicId {
+        self.push(Command::AddRaw(channel))?;
+        self.json.push(topic);
+        Ok(RawTopicId {
             recorder: self.id,
             index,
         })
     }
 
     /// The index of a JSON topic of this recorder.
-    fn json_index(&self, topic: JsonTopicId) -> Result<u32, RecordError> {
+    fn json_index(&self, topic: RawTopicId) -> Result<u32, RecordError> {
         if topic.recorder == self.id && (topic.index as usize) < self.json.len() {
             Ok(topic.index)
         } else {
@@ -421,35 +494,36 @@ impl Recorder {
         }
     }
 
-    /// Writes `json` (one complete JSON document, not checked) on a topic of
-    /// [`Self::add_json_topic`], stamped with `t_sim`.
-    pub fn write_json(
+    /// Writes `message` (one complete message in the topic's encoding, not checked) on a
+    /// topic of [`Self::add_json_topic`] or [`Self::add_foxglove_topic`], stamped `t_sim`.
+    pub fn write_raw(
         &mut self,
-        topic: JsonTopicId,
+        topic: RawTopicId,
         t_sim: f64,
-        json: &[u8],
+        message: &[u8],
     ) -> Result<(), RecordError> {
         let topic = self.json_index(topic)?;
         let start = self.batch.bytes.len();
-        self.batch.bytes.extend_from_slice(json);
-        self.push(Command::Json {
+        self.batch.bytes.extend_from_slice(message);
+        self.push(Command::Raw {
             topic,
             t: t_sim,
             start,
-            len: json.len(),
+            len: message.len(),
         })
     }
 
-    /// Writes the JSON document that `encode` appends to the (empty) buffer it is given, on
-    /// a topic of [`Self::add_json_topic`], stamped with `t_sim`. `encode` runs on the writer
-    /// thread, so the caller only moves the numbers it needs into the closure (a scene
-    /// update: positions and tensions) and the encoding costs the simulation nothing.
+    /// Writes the message that `encode` appends to the (empty) buffer it is given, on a
+    /// topic of [`Self::add_json_topic`] or [`Self::add_foxglove_topic`], stamped with
+    /// `t_sim`. `encode` runs on the writer thread, so the caller only moves the numbers it
+    /// needs into the closure (a scene update: positions and tensions) and the encoding
+    /// costs the simulation nothing.
     ///
     /// The closure's data is not counted by the batch limits, so the batch is sent at once:
     /// at most one such message per batch keeps the queue's memory bounded.
-    pub fn write_json_with(
+    pub fn write_with(
         &mut self,
-        topic: JsonTopicId,
+        topic: RawTopicId,
         t_sim: f64,
         encode: impl FnOnce(&mut Vec<u8>) + Send + 'static,
     ) -> Result<(), RecordError> {
@@ -475,10 +549,10 @@ impl Recorder {
         })
     }
 
-    /// Writes one message `{"t": t_sim, field_i: values[i], ...}` stamped with `t_sim`.
+    /// Writes one message `t = t_sim, field_i = values[i], ...` stamped with `t_sim`.
     ///
     /// `values.len()` must equal the field count (else [`RecordError::FieldCount`]); non-finite
-    /// values are written as JSON null, as the schema says.
+    /// values are stored as they are (protobuf doubles hold NaN and infinities).
     pub fn write_scalars(
         &mut self,
         topic: TopicId,
@@ -507,25 +581,32 @@ impl Recorder {
         })
     }
 
-    /// Node positions snapshot on "/net/positions":
-    /// `{"t": t, "count": n, "positions": [x0, y0, z0, x1, ...]}` in metres.
+    /// Node positions snapshot on "/net/positions" \[m\]: a foxglove.PointCloud (x, y, z as
+    /// FLOAT32 and the tension bin of each node, see [`scene::point_cloud`]) stamped
+    /// `t_sim`. `bins` has one entry per node ([`scene::node_tension_bins`]); missing
+    /// entries are 0 (slack).
     pub fn write_positions(
         &mut self,
         t_sim: f64,
         positions: &[[f64; 3]],
+        bins: &[u8],
     ) -> Result<(), RecordError> {
         let start = self.batch.nums.len();
         self.batch.nums.extend(positions.iter().flatten());
+        let at = self.batch.bytes.len();
+        let n = positions.len();
+        self.batch.bytes.extend((0..n).map(|i| bins.get(i).copied().unwrap_or(0)));
         self.push(Command::Positions {
             t: t_sim,
             start,
-            len: positions.len() * 3,
+            len: n * 3,
+            bins: at,
         })
     }
 
-    /// Event on "/events": `{"t": t, "level": "info"|"warning"|"error", "message": "..."}`,
-    /// and the same event as a foxglove.Log message on "/log" (level INFO = 2,
-    /// WARNING = 3, ERROR = 4; name "hoopsim").
+    /// Event on "/events": `{"t": t, "level": "info"|"warning"|"error", "message": "..."}`
+    /// (JSON built by serde_json), and the same event as a foxglove.Log message on "/log"
+    /// (protobuf; level INFO = 2, WARNING = 3, ERROR = 4; name "hoopsim").
     pub fn log_event(
         &mut self,
         t_sim: f64,
@@ -670,18 +751,6 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
-/// The schema name of a topic: '/' replaced by '.', dots trimmed; an empty name is refused.
-fn schema_name(topic: &str) -> Result<String, RecordError> {
-    let name = topic.replace('/', ".").trim_matches('.').to_string();
-    if name.is_empty() {
-        return Err(RecordError::InvalidTopic {
-            topic: topic.to_string(),
-            reason: "the topic has no name",
-        });
-    }
-    Ok(name)
-}
-
 /// One registered MCAP channel and its next sequence number.
 struct Channel {
     id: u16,
@@ -689,16 +758,11 @@ struct Channel {
     sequence: u32,
 }
 
-/// A scalar topic: its channel and its field names, already JSON-escaped with quotes.
-struct ScalarTopic {
-    channel: Channel,
-    keys: Vec<String>,
-}
 
 /// The writer thread's state: the MCAP output and the topic tables.
 struct Writer {
     out: Output,
-    scalars: Vec<ScalarTopic>,
+    scalars: Vec<Channel>,
     positions: Channel,
     events: Channel,
     log: Channel,
@@ -742,22 +806,31 @@ impl Writer {
         acks: &Sender<()>,
     ) -> Result<Next, RecordError> {
         match command {
-            Command::AddScalar {
-                topic,
-                schema_name,
-                schema,
-                keys,
-            } => {
-                let channel = self.out.add_raw_channel(&topic, &schema_name, &schema)?;
-                self.scalars.push(ScalarTopic { channel, keys });
+            Command::AddScalar(raw) => {
+                let channel = self.out.add_channel(raw)?;
+                self.scalars.push(channel);
             }
-            Command::AddJson {
-                topic,
-                schema_name,
-                schema,
-            } => {
-                let channel = self.out.add_raw_channel(&topic, &schema_name, &schema)?;
+            Command::AddRaw(raw) => {
+                let channel = self.out.add_channel(raw)?;
                 self.json.push(channel);
+            }
+            Command::Attach {
+                name,
+                media_type,
+                data,
+            } => {
+                let out = &mut self.out;
+                let what = format!("writing the attachment {name:?}");
+                let attachment = mcap::Attachment {
+                    log_time: 0,
+                    create_time: 0,
+                    name,
+                    media_type,
+                    data: std::borrow::Cow::Owned(data),
+                };
+                out.writer
+                    .attach(&attachment)
+                    .map_err(|e| mcap_error(&out.path, what, e))?;
             }
             Command::Scalars {
                 topic,
@@ -765,32 +838,29 @@ impl Writer {
                 start,
                 len,
             } => {
-                let scalar = &mut self.scalars[topic as usize];
                 let values = &batch.nums[start..start + len];
-                let buf = self.out.begin(t)?;
-                for (key, &value) in scalar.keys.iter().zip(values) {
-                    buf.push(b',');
-                    buf.extend_from_slice(key.as_bytes());
-                    buf.push(b':');
-                    push_f64(buf, value)?;
-                }
-                buf.push(b'}');
-                self.out.emit(&mut scalar.channel, t)?;
+                self.out.buf.clear();
+                proto::encode_scalars(&mut self.out.buf, t, values);
+                self.out.emit(&mut self.scalars[topic as usize], t)?;
             }
-            Command::Positions { t, start, len } => {
-                let values = &batch.nums[start..start + len];
-                let buf = self.out.begin(t)?;
-                buf.extend_from_slice(format!(",\"count\":{},\"positions\":[", len / 3).as_bytes());
-                for (i, &coordinate) in values.iter().enumerate() {
-                    if i > 0 {
-                        buf.push(b',');
-                    }
-                    push_f64(buf, coordinate)?;
-                }
-                buf.extend_from_slice(b"]}");
+            Command::Positions {
+                t,
+                start,
+                len,
+                bins,
+            } => {
+                let nodes: Vec<[f64; 3]> = batch.nums[start..start + len]
+                    .chunks_exact(3)
+                    .map(|c| [c[0], c[1], c[2]])
+                    .collect();
+                let bins = &batch.bytes[bins..bins + len / 3];
+                self.out.buf.clear();
+                let cloud = scene::point_cloud(t, &nodes, bins);
+                prost::Message::encode(&cloud, &mut self.out.buf)
+                    .map_err(|e| self.out.encode_error(POSITIONS_TOPIC, e))?;
                 self.out.emit(&mut self.positions, t)?;
             }
-            Command::Json {
+            Command::Raw {
                 topic,
                 t,
                 start,
@@ -838,24 +908,21 @@ impl Writer {
         buf.push(b'}');
         self.out.emit(&mut self.events, t_sim)?;
 
-        let ns = sim_time_ns(t_sim);
-        let code = match level {
-            EventLevel::Info => 2,
-            EventLevel::Warning => 3,
-            EventLevel::Error => 4,
+        let log = foxglove::messages::Log {
+            timestamp: Some(scene::timestamp(t_sim)),
+            level: match level {
+                EventLevel::Info => foxglove::messages::log::Level::Info,
+                EventLevel::Warning => foxglove::messages::log::Level::Warning,
+                EventLevel::Error => foxglove::messages::log::Level::Error,
+            } as i32,
+            message: message.to_string(),
+            name: "hoopsim".into(),
+            file: String::new(),
+            line: 0,
         };
-        let buf = &mut self.out.buf;
-        buf.clear();
-        buf.extend_from_slice(
-            format!(
-                "{{\"timestamp\":{{\"sec\":{},\"nsec\":{}}},\"level\":{code},\"message\":",
-                ns / 1_000_000_000,
-                ns % 1_000_000_000
-            )
-            .as_bytes(),
-        );
-        serde_json::to_writer(&mut *buf, message).map_err(RecordError::Json)?;
-        buf.extend_from_slice(b",\"name\":\"hoopsim\",\"file\":\"\",\"line\":0}");
+        self.out.buf.clear();
+        prost::Message::encode(&log, &mut self.out.buf)
+            .map_err(|e| self.out.encode_error(LOG_TOPIC, e))?;
         self.out.emit(&mut self.log, t_sim)
     }
 
@@ -887,41 +954,30 @@ impl Output {
         }
     }
 
-    /// Registers a "jsonschema" schema named after `topic` and a "json" channel using it.
-    fn add_channel(&mut self, topic: &str, schema: &Value) -> Result<Channel, RecordError> {
-        let name = schema_name(topic)?;
-        let data = serde_json::to_vec(schema).map_err(RecordError::Json)?;
-        let fail = |e| mcap_error(&self.path, format!("registering topic {topic}"), e);
+    /// Registers the schema and the channel of `raw`.
+    fn add_channel(&mut self, raw: RawChannel) -> Result<Channel, RecordError> {
+        let topic = raw.topic;
+        let fail = |e| mcap_error(&self.path, format!("registering topic {topic:?}"), e);
         let writer = &mut self.writer;
         let schema_id = writer
-            .add_schema(&name, "jsonschema", &data)
+            .add_schema(&raw.schema_name, raw.schema_encoding, &raw.schema)
             .map_err(fail)?;
-        let id = (writer.add_channel(schema_id, topic, "json", &BTreeMap::new())).map_err(fail)?;
+        let id = writer
+            .add_channel(schema_id, &topic, raw.message_encoding, &raw.metadata)
+            .map_err(fail)?;
         Ok(Channel {
             id,
-            topic: topic.to_string(),
+            topic,
             sequence: 0,
         })
     }
 
-    /// Registers a schema given as bytes (encoding "jsonschema") and a "json" channel.
-    fn add_raw_channel(
-        &mut self,
-        topic: &str,
-        schema_name: &str,
-        schema: &[u8],
-    ) -> Result<Channel, RecordError> {
-        let fail = |e| mcap_error(&self.path, format!("registering topic {topic}"), e);
-        let writer = &mut self.writer;
-        let schema_id = writer
-            .add_schema(schema_name, "jsonschema", schema)
-            .map_err(fail)?;
-        let id = (writer.add_channel(schema_id, topic, "json", &BTreeMap::new())).map_err(fail)?;
-        Ok(Channel {
-            id,
-            topic: topic.to_string(),
-            sequence: 0,
-        })
+    /// A protobuf encoding failure (not expected: the buffer grows as needed).
+    fn encode_error(&self, topic: &str, e: prost::EncodeError) -> RecordError {
+        RecordError::Writer {
+            path: self.path.clone(),
+            reason: format!("could not encode a message on {topic}: {e}"),
+        }
     }
 
     /// Starts a message in the buffer: `{"t":<t_sim>`.
@@ -996,24 +1052,35 @@ fn time_property() -> Value {
     json!({"type": "number", "description": "simulated time [s]"})
 }
 
-/// Schema of "/net/positions".
-fn positions_schema() -> Value {
-    json!({
-        "type": "object",
-        "title": POSITIONS_TOPIC,
-        "description": "cable-net node positions, world frame",
-        "properties": {
-            "t": time_property(),
-            "count": {"type": "integer", "minimum": 0, "description": "number of nodes n"},
-            "positions": {
-                "type": "array",
-                "items": {"type": ["number", "null"]},
-                "description": "flattened [x0, y0, z0, x1, ...], 3*count values [m]; \
-                                null marks a non-finite coordinate",
-            },
-        },
-        "required": ["t", "count", "positions"],
-    })
+/// The channel of a Foxglove message type: the `foxglove` crate's schema (name, encoding
+/// "protobuf", descriptor) and message encoding.
+fn foxglove_channel<T: foxglove::Encode>(topic: &str) -> RawChannel {
+    let schema = T::get_schema().expect("every foxglove message type has a schema");
+    RawChannel {
+        topic: topic.to_string(),
+        schema_name: schema.name,
+        schema_encoding: "protobuf",
+        message_encoding: "protobuf",
+        schema: schema.data.into_owned(),
+        metadata: BTreeMap::new(),
+    }
+}
+
+/// Refuses an empty topic, one without a name after the slashes, or one with a control
+/// character (a viewer would show it garbled or not at all); every other string is a
+/// valid MCAP topic and is stored as given.
+pub fn check_topic_name(topic: &str) -> Result<(), RecordError> {
+    let invalid = |reason| RecordError::InvalidTopic {
+        topic: topic.to_string(),
+        reason,
+    };
+    if topic.trim_matches('/').is_empty() {
+        return Err(invalid("the topic has no name"));
+    }
+    if topic.chars().any(char::is_control) {
+        return Err(invalid("topic names must not contain control characters"));
+    }
+    Ok(())
 }
 
 /// Schema of "/events".

@@ -3,27 +3,28 @@
 //! One file per run, readable by Foxglove and the `mcap` CLI, so a run can be plotted and
 //! replayed without custom tooling. The output contract:
 //!
-//! - Header, then one metadata record named [`METADATA_NAME`] holding the [`RunMetadata`].
-//! - Every message is JSON (message encoding `"json"`) with a `"jsonschema"` schema whose name
-//!   is the topic with '/' replaced by '.' ("/hoopsim/energy" → "hoopsim.energy").
-//! - Every hoopsim message carries `"t"`, the simulated time \[s\]; its log_time and
-//!   publish_time are the same instant in nanoseconds ([`sim_time_ns`]), one clock for all
-//!   topics. Sequence numbers count from 0 per channel.
+//! - Header (library "hoopsim <version> (<commit>)"), then one metadata record named
+//!   [`METADATA_NAME`] holding the [`RunMetadata`], then the scenario file as an attachment.
+//! - Messages are protobuf (message and schema encoding `"protobuf"`, the schema a
+//!   `FileDescriptorSet`), read natively by Foxglove and the official readers
+//!   (`mcap-protobuf-support`): scalar topics ([`Recorder::add_scalar_topic`]) are messages
+//!   `hoopsim.<Type>` of doubles, `t` first (see [`proto`]), their field descriptions with
+//!   units in the channel metadata; [`POSITIONS_TOPIC`] is a foxglove.PointCloud,
+//!   [`SCENE_TOPIC`] a foxglove.SceneUpdate and [`LOG_TOPIC`] a foxglove.Log, all from the
+//!   `foxglove` crate's typed messages and schemas. Only [`EVENTS_TOPIC`] is JSON (with a
+//!   jsonschema), built by serde_json.
+//! - Every scalar and event message carries `t`, the simulated time \[s\]; Foxglove
+//!   messages carry the same instant in their `timestamp`; log_time and publish_time are
+//!   that instant in nanoseconds ([`sim_time_ns`]), one clock for all topics. Sequence
+//!   numbers count from 0 per channel.
 //! - Fixed topics [`POSITIONS_TOPIC`], [`EVENTS_TOPIC`] and [`LOG_TOPIC`] exist from
-//!   creation; scalar topics are added with [`Recorder::add_scalar_topic`].
-//! - Foxglove messages ([`LOG_TOPIC`]: foxglove.Log, [`SCENE_TOPIC`]: foxglove.SceneUpdate)
-//!   use Foxglove's official JSON schemas ([`LOG_SCHEMA`], [`SCENE_UPDATE_SCHEMA`]) under
-//!   the schema names "foxglove.Log" and "foxglove.SceneUpdate", so Foxglove recognises
-//!   them; they carry the time in their own `timestamp` fields (sec, nsec) instead of "t",
-//!   with log_time and publish_time on the same clock.
+//!   creation.
 //! - Metadata records: [`METADATA_NAME`] (the run), [`NET_METADATA_NAME`] (the net
 //!   topology), and [`SUMMARY_METADATA_NAME`] (the run summary, written at the end).
 //! - Messages go into zstd chunks of about [`CHUNK_SIZE`] uncompressed bytes; `finish` writes
 //!   the summary (statistics, chunk and metadata indexes).
-//! - Numbers are written in shortest round-trip form, so an exact parser (Python's `json`,
-//!   Rust's `str::parse`, serde_json with its `float_roundtrip` feature) gets the very `f64`
-//!   back; serde_json's default parser can be 1 ulp off. A non-finite value is written as
-//!   `null`, and the schemas say so.
+//! - Scalars are exact `f64` (non-finite values as they are); positions and scene
+//!   coordinates are `f32` (for viewing). `/events` numbers are shortest round-trip JSON.
 //!
 //! # Killed runs
 //!
@@ -46,12 +47,15 @@
 //!
 //! (`mcap recover` from the CLI rebuilds the index of such a file.)
 
+pub mod layout;
 mod mcap_writer;
+pub mod proto;
 pub mod read;
 pub mod scene;
 
 pub use mcap_writer::{
-    BATCH_BYTES, BATCH_COMMANDS, JsonEncoder, JsonTopicId, QUEUE_BATCHES, Recorder, TopicId,
+    BATCH_BYTES, BATCH_COMMANDS, MessageEncoder, QUEUE_BATCHES, RawTopicId, Recorder, TopicId,
+    check_topic_name,
 };
 
 use std::path::PathBuf;
@@ -65,15 +69,8 @@ pub const EVENTS_TOPIC: &str = "/events";
 /// Topic of the events as foxglove.Log messages, registered at creation.
 pub const LOG_TOPIC: &str = "/log";
 
-/// Topic of the 3D scene (foxglove.SceneUpdate, JSON), registered when the scene is on.
+/// Topic of the 3D scene (foxglove.SceneUpdate, protobuf), registered when the scene is on.
 pub const SCENE_TOPIC: &str = "/scene";
-
-/// Foxglove's official JSON schema of foxglove.SceneUpdate (from the @foxglove/schemas
-/// package, version 2.1.0), stored as the schema of [`SCENE_TOPIC`].
-pub const SCENE_UPDATE_SCHEMA: &str = include_str!("../../foxglove/schemas/SceneUpdate.json");
-
-/// Foxglove's official JSON schema of foxglove.Log (same source), the schema of [`LOG_TOPIC`].
-pub const LOG_SCHEMA: &str = include_str!("../../foxglove/schemas/Log.json");
 
 /// Name of the metadata record of the net topology: keys "nodes" (count), "groups" (JSON
 /// array of group names), "edges" (JSON array [a0, b0, a1, b1, ...] of the end nodes of
@@ -258,21 +255,25 @@ mod tests {
         by_topic
     }
 
-    fn payload(message: &mcap::Message) -> Value {
-        serde_json::from_slice(&message.data).unwrap()
+    fn topic_data(message: &mcap::Message) -> read::TopicData {
+        read::TopicData::of_channel(&message.channel)
     }
 
-    /// The numbers of a payload as written, parsed exactly by `str::parse` (serde_json's default
-    /// float parser can be 1 ulp off); keys are skipped and `null` reads as NaN.
+    fn payload(message: &mcap::Message) -> Value {
+        topic_data(message).decode(&message.data).expect("decodes")
+    }
+
+    /// The values of a scalar message exactly as stored, `t` first.
     fn exact_numbers(message: &mcap::Message) -> Vec<f64> {
-        let text = std::str::from_utf8(&message.data).unwrap();
-        text.split([',', ':', '[', ']', '{', '}'])
-            .filter(|token| !token.is_empty() && !token.starts_with('"'))
-            .map(|token| match token {
-                "null" => f64::NAN,
-                _ => token.parse().unwrap(),
-            })
-            .collect()
+        let n = topic_data(message).scalar_fields.expect("a scalar topic").len();
+        proto::decode_scalars(&message.data, n).unwrap()
+    }
+
+    /// The node positions of a point cloud message.
+    fn cloud(message: &mcap::Message) -> Vec<[f64; 3]> {
+        let cloud: foxglove::messages::PointCloud =
+            prost::Message::decode(message.data.as_ref()).unwrap();
+        scene::cloud_positions(&cloud).unwrap()
     }
 
     /// Exact comparison that also tells -0.0 from 0.0.
@@ -316,7 +317,7 @@ mod tests {
             }
             if i % 10 == 0 {
                 let nodes: Vec<_> = (0..3).map(|k| node(i, k)).collect();
-                rec.write_positions(t, &nodes).unwrap();
+                rec.write_positions(t, &nodes, &[]).unwrap();
             }
             if i == 25 {
                 rec.flush().unwrap(); // a second chunk
@@ -355,13 +356,16 @@ mod tests {
                 .find(|c| c.topic == topic)
                 .unwrap();
             let schema = channel.schema.as_ref().expect("schema");
-            assert_eq!(schema.encoding, "jsonschema");
-            let name = match topic {
-                LOG_TOPIC => "foxglove.Log".to_string(),
-                _ => topic.replace('/', ".").trim_matches('.').to_string(),
+            let (name, encoding) = match topic {
+                LOG_TOPIC => ("foxglove.Log".to_string(), "protobuf"),
+                POSITIONS_TOPIC => ("foxglove.PointCloud".to_string(), "protobuf"),
+                EVENTS_TOPIC => ("events".to_string(), "json"),
+                _ => (format!("hoopsim.{}", proto::type_name_of(topic)), "protobuf"),
             };
             assert_eq!(schema.name, name);
-            assert_eq!(channel.message_encoding, "json");
+            let schema_encoding = if encoding == "json" { "jsonschema" } else { encoding };
+            assert_eq!(schema.encoding, schema_encoding);
+            assert_eq!(channel.message_encoding, encoding);
             assert_eq!(stats.channel_message_counts[&channel.id], count, "{topic}");
         }
         assert_eq!(stats.message_count, 82);
@@ -369,18 +373,26 @@ mod tests {
         let energy_schema = summary
             .schemas
             .values()
-            .find(|s| s.name == "hoopsim.energy");
-        let schema: Value = serde_json::from_slice(&energy_schema.unwrap().data).unwrap();
-        let number = |d: &str| serde_json::json!({"type": ["number", "null"], "description": d});
-        let expected = serde_json::json!({
-            "t": {"type": "number", "description": "simulated time [s]"},
-            "kinetic": number("kinetic energy [J]"),
-            "potential": number("potential energy [J]"),
-        });
-        assert_eq!(schema["properties"], expected);
+            .find(|s| s.name == "hoopsim.hoopsim_energy");
+        let fields = proto::scalar_fields(&energy_schema.unwrap().data).unwrap();
+        assert_eq!(fields, ["t", "kinetic", "potential"]);
+        let energy_channel = summary
+            .channels
+            .values()
+            .find(|c| c.topic == "/hoopsim/energy")
+            .unwrap();
+        let descriptions: Vec<(&str, &str)> = energy_channel
+            .metadata
+            .iter()
+            .map(|(k, v)| (k.as_str(), v.as_str()))
+            .collect();
         assert_eq!(
-            schema["required"],
-            serde_json::json!(["t", "kinetic", "potential"])
+            descriptions,
+            [
+                ("kinetic", "kinetic energy [J]"),
+                ("potential", "potential energy [J]"),
+                ("t", "simulated time [s]"),
+            ]
         );
 
         let index = summary
@@ -398,12 +410,19 @@ mod tests {
         let by_topic = read_linear(&bytes);
         let total: usize = by_topic.values().map(Vec::len).sum();
         assert_eq!(total, 82);
-        for (topic, messages) in by_topic.iter().filter(|(t, _)| *t != LOG_TOPIC) {
+        for (topic, messages) in by_topic.iter() {
             for (seq, m) in messages.iter().enumerate() {
                 assert_eq!(m.sequence as usize, seq, "{topic}");
                 assert_eq!(m.publish_time, m.log_time);
-                let t = payload(m)["t"].as_f64().unwrap();
-                assert_eq!(m.log_time, sim_time_ns(t), "{topic}");
+                let v = payload(m);
+                let own = match topic.as_str() {
+                    LOG_TOPIC | POSITIONS_TOPIC => {
+                        let ts = &v["timestamp"];
+                        ts["sec"].as_u64().unwrap() * 1_000_000_000 + ts["nsec"].as_u64().unwrap()
+                    }
+                    _ => sim_time_ns(v["t"].as_f64().unwrap()),
+                };
+                assert_eq!(m.log_time, own, "{topic}");
             }
             assert!(messages.windows(2).all(|w| w[0].log_time <= w[1].log_time));
         }
@@ -425,12 +444,13 @@ mod tests {
         for (j, m) in by_topic[POSITIONS_TOPIC].iter().enumerate() {
             let i = 10 * j as u64;
             assert_eq!(m.log_time, i * 1_000_000);
-            let json = payload(m);
-            assert_eq!(json["count"], 3);
-            assert_eq!(json["positions"].as_array().unwrap().len(), 9);
-            let mut expected = vec![i as f64 * 1e-3, 3.0];
-            expected.extend((0..3).flat_map(|k| node(i, k)));
-            assert_same(&exact_numbers(m), &expected);
+            // Viewing geometry: within half the cloud's grid (2^-15 m at this extent).
+            let got: Vec<f64> = cloud(m).into_iter().flatten().collect();
+            let expected: Vec<f64> = (0..3).flat_map(|k| node(i, k)).collect();
+            assert_eq!(got.len(), expected.len());
+            for (g, e) in got.iter().zip(&expected) {
+                assert!((g - e).abs() <= 2f64.powi(-16), "{g} vs {e}");
+            }
         }
         let event = payload(&by_topic[EVENTS_TOPIC][0]);
         assert_eq!(event["level"], "warning");
@@ -439,17 +459,12 @@ mod tests {
         // The same event as foxglove.Log, stamped in its own timestamp field.
         let log = &by_topic[LOG_TOPIC][0];
         assert_eq!(log.log_time, 49_000_000);
-        assert_eq!(
-            payload(log),
-            serde_json::json!({
-                "timestamp": {"sec": 0, "nsec": 49_000_000},
-                "level": 3,
-                "message": "line \"one\"\nline two",
-                "name": "hoopsim",
-                "file": "",
-                "line": 0,
-            })
-        );
+        let log: foxglove::messages::Log = prost::Message::decode(log.data.as_ref()).unwrap();
+        let stamp = log.timestamp.unwrap();
+        assert_eq!((stamp.sec(), stamp.nsec()), (0, 49_000_000));
+        assert_eq!(log.level, foxglove::messages::log::Level::Warning as i32);
+        assert_eq!(log.message, "line \"one\"\nline two");
+        assert_eq!(log.name, "hoopsim");
     }
 
     /// Counts per topic of a linear read.
@@ -526,6 +541,10 @@ mod tests {
         assert!(invalid(rec.add_scalar_topic("/x", &[("a", ""), ("a", "")])));
         assert!(invalid(rec.add_scalar_topic("/x", &[("", "")])));
         assert!(invalid(rec.add_scalar_topic("//", &[])));
+        assert!(invalid(rec.add_scalar_topic("/x", &[("a b", "")])));
+        assert!(invalid(rec.add_scalar_topic("/x", &[("é", "")])));
+        assert!(invalid(rec.add_scalar_topic("/x\u{7}", &[])));
+        assert!(invalid(rec.add_scalar_topic("/x\n", &[])));
 
         let other_path = temp_path("misuse-other");
         let mut other = Recorder::create(&other_path, &meta()).unwrap();
@@ -537,10 +556,10 @@ mod tests {
         other.finish().unwrap();
         std::fs::remove_file(&other_path).unwrap();
 
-        // Non-finite values become null; negative times clamp to 0.
+        // Non-finite values are kept (read back as null); negative times clamp to 0.
         rec.write_scalars(e, -1.0, &[f64::NAN, f64::NEG_INFINITY])
             .unwrap();
-        rec.write_positions(0.5, &[[f64::INFINITY, 1.0, 2.0]])
+        rec.write_positions(0.5, &[[f64::INFINITY, 1.0, 2.0]], &[3])
             .unwrap();
         rec.finish().unwrap();
         let bytes = std::fs::read(&path).unwrap();
@@ -552,8 +571,8 @@ mod tests {
             payload(m),
             serde_json::json!({"t": -1.0, "a": null, "b": null})
         );
-        let p = payload(&by_topic[POSITIONS_TOPIC][0]);
-        assert_eq!(p["positions"], serde_json::json!([null, 1.0, 2.0]));
+        let p = cloud(&by_topic[POSITIONS_TOPIC][0]);
+        assert!(p[0][0].is_nan() && p[0][1..] == [1.0, 2.0]);
         assert_eq!(by_topic[POSITIONS_TOPIC][0].log_time, 500_000_000);
     }
 
@@ -590,12 +609,12 @@ mod tests {
             rec.write_scalars(e, t, &energy(i)).unwrap();
             if i % 100 == 0 {
                 let nodes: Vec<_> = (0..50).map(|k| node(i, k)).collect();
-                rec.write_positions(t, &nodes).unwrap();
-                rec.write_json_with(j, t, move |buf| {
+                rec.write_positions(t, &nodes, &[]).unwrap();
+                rec.write_with(j, t, move |buf| {
                     buf.extend_from_slice(format!("{{\"i\":{i}}}").as_bytes())
                 })
                 .unwrap();
-                rec.write_json(j, t, b"{\"raw\":true}").unwrap();
+                rec.write_raw(j, t, b"{\"raw\":true}").unwrap();
             }
             if i % 1000 == 999 {
                 rec.log_event(t, EventLevel::Info, "tick").unwrap();
@@ -687,7 +706,7 @@ mod tests {
         let path = temp_path("panic");
         let mut rec = Recorder::create(&path, &meta()).unwrap();
         let j = rec.add_json_topic("/doc", "doc", "{}").unwrap();
-        rec.write_json_with(j, 0.0, |_| panic!("encoder exploded"))
+        rec.write_with(j, 0.0, |_| panic!("encoder exploded"))
             .unwrap();
         let err = rec.flush().unwrap_err();
         assert!(
@@ -695,7 +714,7 @@ mod tests {
             "{err:?}"
         );
         assert!(matches!(
-            rec.write_json(j, 0.0, b"{}"),
+            rec.write_raw(j, 0.0, b"{}"),
             Err(RecordError::Writer { .. })
         ));
         drop(rec);

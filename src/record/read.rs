@@ -8,6 +8,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use prost::Message as _;
 use serde_json::Value;
 
 /// One channel of a recording: its schema and every message, in file (= time) order.
@@ -15,11 +16,15 @@ use serde_json::Value;
 pub struct TopicData {
     /// Schema name (e.g. "truss.theta").
     pub schema_name: String,
-    /// Schema encoding ("jsonschema" for every hoopsim topic).
+    /// Schema encoding ("protobuf", or "jsonschema" for `/events`).
     pub schema_encoding: String,
     /// The schema parsed as JSON, when its encoding is "jsonschema".
     pub schema: Option<Value>,
-    /// Message encoding ("json").
+    /// Field names (`t` first) of a hoopsim scalar topic (protobuf, see `record::proto`).
+    pub scalar_fields: Option<Vec<String>>,
+    /// The channel's metadata: a scalar topic's field descriptions by field name.
+    pub channel_metadata: BTreeMap<String, String>,
+    /// Message encoding ("protobuf" or "json").
     pub message_encoding: String,
     /// (log_time \[ns\], payload) of every message.
     pub messages: Vec<(u64, Vec<u8>)>,
@@ -123,25 +128,10 @@ impl Recording {
                 break;
             };
             let channel = &message.channel;
-            let topic = rec.topics.entry(channel.topic.clone()).or_insert_with(|| {
-                let (name, encoding, schema) = match &channel.schema {
-                    Some(s) => (
-                        s.name.clone(),
-                        s.encoding.clone(),
-                        (s.encoding == "jsonschema")
-                            .then(|| serde_json::from_slice(&s.data).ok())
-                            .flatten(),
-                    ),
-                    None => Default::default(),
-                };
-                TopicData {
-                    schema_name: name,
-                    schema_encoding: encoding,
-                    schema,
-                    message_encoding: channel.message_encoding.clone(),
-                    messages: Vec::new(),
-                }
-            });
+            let topic = rec
+                .topics
+                .entry(channel.topic.clone())
+                .or_insert_with(|| TopicData::of_channel(channel));
             topic
                 .messages
                 .push((message.log_time, message.data.into_owned()));
@@ -149,22 +139,33 @@ impl Recording {
         Ok(rec)
     }
 
-    /// Topics whose schema is flat (every property a number or a string), with their
-    /// columns in the schema's `required` order (`t` first for hoopsim topics).
+    /// Topics with a flat row per message (the protobuf scalar topics, and JSON topics
+    /// whose every property is a number or a string), with their columns in field order
+    /// (`t` first for hoopsim topics).
     pub fn flat_topics(&self) -> Vec<(&str, &TopicData, Vec<Column>)> {
         self.topics
             .iter()
-            .filter_map(|(name, data)| {
-                let columns = flat_columns(data.schema.as_ref()?)?;
-                (data.message_encoding == "json").then_some((name.as_str(), data, columns))
-            })
+            .filter_map(|(name, data)| Some((name.as_str(), data, data.columns()?)))
             .collect()
     }
 
     /// The numeric series of `field` on `topic` as (t \[s\], value) pairs, value NaN where
-    /// the message holds null. None if the topic is absent.
+    /// the message holds a non-finite value or none. None if the topic is absent.
     pub fn series(&self, topic: &str, field: &str) -> Option<Vec<(f64, f64)>> {
         let data = self.topics.get(topic)?;
+        if let Some(names) = &data.scalar_fields {
+            let k = names.iter().position(|n| n == field);
+            return Some(
+                data.messages
+                    .iter()
+                    .filter_map(|(_, payload)| {
+                        let v = super::proto::decode_scalars(payload, names.len())?;
+                        let value = k.map_or(f64::NAN, |k| v[k]);
+                        Some((v[0], if value.is_finite() { value } else { f64::NAN }))
+                    })
+                    .collect(),
+            );
+        }
         Some(
             data.messages
                 .iter()
@@ -177,18 +178,107 @@ impl Recording {
         )
     }
 
-    /// The field names (schema `required` order, without `t`) of a scalar topic.
+    /// The numeric field names (field order, without `t`) of a scalar topic.
     pub fn fields(&self, topic: &str) -> Vec<String> {
-        let Some(schema) = self.topics.get(topic).and_then(|d| d.schema.as_ref()) else {
-            return Vec::new();
-        };
-        flat_columns(schema)
+        self.topics
+            .get(topic)
+            .and_then(TopicData::columns)
             .unwrap_or_default()
             .into_iter()
             .filter(|c| c.numeric && c.name != "t")
             .map(|c| c.name)
             .collect()
     }
+
+    /// The description (with unit) of `field` on `topic`, if recorded.
+    pub fn description(&self, topic: &str, field: &str) -> Option<String> {
+        let columns = self.topics.get(topic)?.columns()?;
+        let column = columns.into_iter().find(|c| c.name == field)?;
+        Some(column.description)
+    }
+}
+
+impl TopicData {
+    /// The schema and encodings of `channel`, with no messages yet.
+    pub fn of_channel(channel: &mcap::Channel) -> TopicData {
+        let (name, encoding, schema, scalar_fields) = match &channel.schema {
+            Some(s) => (
+                s.name.clone(),
+                s.encoding.clone(),
+                (s.encoding == "jsonschema")
+                    .then(|| serde_json::from_slice(&s.data).ok())
+                    .flatten(),
+                (s.encoding == "protobuf" && s.name.starts_with("hoopsim."))
+                    .then(|| super::proto::scalar_fields(&s.data))
+                    .flatten(),
+            ),
+            None => Default::default(),
+        };
+        TopicData {
+            schema_name: name,
+            schema_encoding: encoding,
+            schema,
+            scalar_fields,
+            channel_metadata: channel.metadata.clone(),
+            message_encoding: channel.message_encoding.clone(),
+            messages: Vec::new(),
+        }
+    }
+
+    /// The columns of a flat topic (see [`Recording::flat_topics`]), None for the others.
+    pub fn columns(&self) -> Option<Vec<Column>> {
+        if let Some(names) = &self.scalar_fields {
+            return Some(
+                names
+                    .iter()
+                    .map(|name| {
+                        let description =
+                            self.channel_metadata.get(name).cloned().unwrap_or_default();
+                        Column {
+                            name: name.clone(),
+                            unit: unit_of(&description),
+                            description,
+                            numeric: true,
+                        }
+                    })
+                    .collect(),
+            );
+        }
+        if self.message_encoding != "json" {
+            return None;
+        }
+        flat_columns(self.schema.as_ref()?)
+    }
+
+    /// One message as JSON, whatever its encoding: a scalar message as
+    /// `{"t": .., field: .., ...}` (a non-finite value as null), a Foxglove message
+    /// (foxglove.SceneUpdate, foxglove.Log, foxglove.PointCloud) in the field names of
+    /// its schema, a JSON message as it is. None if it does not decode.
+    pub fn decode(&self, payload: &[u8]) -> Option<Value> {
+        if let Some(names) = &self.scalar_fields {
+            let values = super::proto::decode_scalars(payload, names.len())?;
+            let object = names
+                .iter()
+                .zip(values)
+                .map(|(n, v)| (n.clone(), Value::from(v)))
+                .collect();
+            return Some(Value::Object(object));
+        }
+        if self.message_encoding == "json" {
+            return serde_json::from_slice(payload).ok();
+        }
+        use foxglove::messages::{Log, PointCloud, SceneUpdate};
+        match self.schema_name.as_str() {
+            "foxglove.SceneUpdate" => to_json(SceneUpdate::decode(payload).ok()?),
+            "foxglove.Log" => to_json(Log::decode(payload).ok()?),
+            "foxglove.PointCloud" => to_json(PointCloud::decode(payload).ok()?),
+            _ => None,
+        }
+    }
+}
+
+fn to_json<T: serde::Serialize>(message: T) -> Option<Value> {
+    serde_json::to_value(message).ok()
 }
 
 /// The unit in the trailing brackets of a schema description: "angle [rad]" gives "rad".

@@ -174,6 +174,16 @@ impl Checker {
     fn name(&mut self, key: String, name: &str, seen: &mut Vec<String>) {
         if name.trim().is_empty() {
             self.fail(key, "empty name; give every entry a unique name".into());
+        } else if let Some(c) = name.chars().find(|c| c.is_control()) {
+            // Names become topic names and viewer labels, where a control character is
+            // invisible or garbles the display; quotes, backslashes and any letters are fine.
+            self.fail(
+                key,
+                format!(
+                    "name {name:?} contains the control character U+{:04X}; use printable characters",
+                    c as u32
+                ),
+            );
         } else if seen.iter().any(|s| s == name) {
             self.fail(
                 key,

@@ -475,7 +475,7 @@ pub fn execute_with(
             let meta = RunMetadata {
                 scenario_path: prep.path.clone(),
                 scenario_text: prep.text.clone(),
-                version: env!("CARGO_PKG_VERSION").to_string(),
+                version: crate::version::describe().to_string(),
                 backend: describe.clone(),
                 dt: prep.dt,
                 extra,
@@ -900,28 +900,37 @@ impl Sim for NetSim<'_> {
     }
 }
 
-/// The /scene topic of a run: its handle, the element end nodes and the probes, shared
-/// with the writer thread's encoder closures.
+/// The end nodes of every element, for the node tension bins of `/net/positions`.
+fn net_edges(model: &NetModel) -> Vec<(u32, u32)> {
+    model
+        .elements
+        .iter()
+        .map(|e| (e.slots[0], e.slots[2]))
+        .collect()
+}
+
+/// Records the net as a point cloud: positions and each node's tension bin.
+fn write_net(rec: &mut Recorder, sim: &dyn Sim, edges: &[(u32, u32)]) -> Result<(), HoopError> {
+    let nodes = sim.positions();
+    let bins =
+        crate::record::scene::node_tension_bins(nodes.len(), edges, &sim.element_tensions());
+    rec.write_positions(sim.time(), &nodes, &bins)?;
+    Ok(())
+}
+
+/// The /scene topic of a run: its handle and the probes, shared with the writer thread's
+/// encoder closures.
 struct Scene {
-    topic: crate::record::JsonTopicId,
-    edges: std::sync::Arc<[(u32, u32)]>,
+    topic: crate::record::RawTopicId,
     probes: std::sync::Arc<[(String, u32)]>,
 }
 
 impl Scene {
     fn new(rec: &mut Recorder, model: &NetModel) -> Result<Scene, HoopError> {
-        let topic = rec.add_json_topic(
-            crate::record::SCENE_TOPIC,
-            "foxglove.SceneUpdate",
-            crate::record::SCENE_UPDATE_SCHEMA,
-        )?;
+        let topic =
+            rec.add_foxglove_topic::<foxglove::messages::SceneUpdate>(crate::record::SCENE_TOPIC)?;
         Ok(Scene {
             topic,
-            edges: model
-                .elements
-                .iter()
-                .map(|e| (e.slots[0], e.slots[2]))
-                .collect(),
             probes: model
                 .probes
                 .iter()
@@ -931,24 +940,22 @@ impl Scene {
     }
 
     /// Queues one scene update: this thread only gathers the positions, tensions and rods;
-    /// the JSON (the bulk of the cost) is built on the recorder's writer thread.
+    /// the message (the bulk of the cost) is built on the recorder's writer thread.
     fn write(&mut self, rec: &mut Recorder, sim: &dyn Sim) -> Result<(), HoopError> {
         let t = sim.time();
         let nodes = sim.positions();
-        let tensions = sim.element_tensions();
         let rods = sim.rods();
-        let edges = std::sync::Arc::clone(&self.edges);
         let probes = std::sync::Arc::clone(&self.probes);
-        rec.write_json_with(self.topic, t, move |buf| {
+        rec.write_with(self.topic, t, move |buf| {
             let frame = crate::record::scene::SceneFrame {
                 t,
                 nodes: &nodes,
-                edges: &edges,
-                tensions: &tensions,
                 rods: &rods,
                 probes: &probes,
             };
-            crate::record::scene::scene_update_json(&frame, buf);
+            let scene = crate::record::scene::scene_update(&frame);
+            // A Vec grows as needed: encoding cannot run out of room.
+            let _ = prost::Message::encode(&scene, buf);
         })?;
         Ok(())
     }
@@ -971,6 +978,7 @@ fn run_loop(
     let scene_every = (prep.scenario.output.scene_interval > 0.0)
         .then(|| every(prep.scenario.output.scene_interval));
     let flush_every = every(1.0);
+    let edges = net_edges(&prep.model);
     let mut scene = None;
     if let Some(r) = rec.as_deref_mut() {
         sim.register(r)?;
@@ -986,7 +994,7 @@ fn run_loop(
     if let Some(r) = rec.as_deref_mut() {
         (residual, scale) = sim.record(r)?;
         if pos_every.is_some() {
-            r.write_positions(0.0, &sim.positions())?;
+            write_net(r, sim, &edges)?;
         }
         if let Some(sc) = scene.as_mut() {
             sc.write(r, sim)?;
@@ -1035,7 +1043,7 @@ fn run_loop(
             if let Some(p) = pos_every
                 && (s.is_multiple_of(p) || s == total)
             {
-                r.write_positions(sim.time(), &sim.positions())?;
+                write_net(r, sim, &edges)?;
             }
             if let (Some(p), Some(sc)) = (scene_every, scene.as_mut())
                 && (s.is_multiple_of(p) || s == total)

@@ -58,7 +58,7 @@ pub fn report_number(report: &str, label: &str) -> f64 {
         .unwrap_or_else(|e| panic!("\"{label}\" value {field:?} is not a number ({e})"))
 }
 
-/// Every message of a finished MCAP file as (topic, JSON payload), in file order.
+/// Every message of a finished MCAP file as (topic, payload decoded to JSON), in file order.
 ///
 /// Fails the test unless the file has a summary with statistics (it was finished), every
 /// message reads without error, and the count matches the statistics.
@@ -74,8 +74,9 @@ pub fn read_mcap(path: &Path) -> Vec<(String, serde_json::Value)> {
         .enumerate()
     {
         let m = m.unwrap_or_else(|e| panic!("message {i} of {}: {e}", path.display()));
-        let value: serde_json::Value = serde_json::from_slice(&m.data)
-            .unwrap_or_else(|e| panic!("message {i} on {} is not JSON: {e}", m.channel.topic));
+        let value = hoopsim::record::read::TopicData::of_channel(&m.channel)
+            .decode(&m.data)
+            .unwrap_or_else(|| panic!("message {i} on {} does not decode", m.channel.topic));
         messages.push((m.channel.topic.clone(), value));
     }
     assert_eq!(

@@ -58,7 +58,9 @@ fn peak_mean(path: &std::path::Path, topic: &str, until: f64, window: usize) -> 
         .filter_map(|m| m.ok())
         .filter(|m| m.channel.topic == topic && m.log_time as f64 <= until * 1e9)
         .map(|m| {
-            serde_json::from_slice::<serde_json::Value>(&m.data).unwrap()["mean"]
+            hoopsim::record::read::TopicData::of_channel(&m.channel)
+                .decode(&m.data)
+                .unwrap()["mean"]
                 .as_f64()
                 .unwrap()
         })

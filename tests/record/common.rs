@@ -61,15 +61,15 @@ pub struct Msg {
     pub log_time: u64,
     pub publish_time: u64,
     pub data: Vec<u8>,
+    /// The payload decoded by the library's reader (protobuf or JSON).
+    pub decoded: serde_json::Value,
 }
 
 impl Msg {
+    /// The payload as JSON (scalars as `{"t": .., field: ..}`, Foxglove messages in their
+    /// schema's field names).
     pub fn json(&self) -> serde_json::Value {
-        serde_json::from_slice(&self.data).expect("JSON payload")
-    }
-
-    pub fn text(&self) -> &str {
-        std::str::from_utf8(&self.data).expect("utf-8 payload")
+        self.decoded.clone()
     }
 }
 
@@ -84,7 +84,11 @@ pub fn messages(path: &Path) -> Vec<Msg> {
         .expect("message stream")
         .map(|m| {
             let m = m.expect("message reads");
+            let decoded = hoopsim::record::read::TopicData::of_channel(&m.channel)
+                .decode(&m.data)
+                .unwrap_or_else(|| panic!("a message on {} does not decode", m.channel.topic));
             Msg {
+                decoded,
                 topic: m.channel.topic.clone(),
                 log_time: m.log_time,
                 publish_time: m.publish_time,
@@ -111,27 +115,16 @@ pub fn schemas(
         .collect()
 }
 
-/// The numbers of a payload of numbers only, in text order, parsed exactly by
-/// `str::parse` from the raw JSON text (keys skipped, `null` read as NaN).
-pub fn exact_numbers(text: &str) -> Vec<f64> {
-    text.split([',', ':', '[', ']', '{', '}'])
-        .map(str::trim)
-        .filter(|token| !token.is_empty() && !token.starts_with('"'))
-        .map(|token| match token {
-            "null" => f64::NAN,
-            _ => token
-                .parse()
-                .unwrap_or_else(|e| panic!("token {token:?}: {e}")),
-        })
-        .collect()
-}
-
-/// Whether a jsonschema describes an object of numbers only (a scalar topic).
-pub fn is_scalar_schema(schema: &serde_json::Value) -> bool {
-    schema["properties"].as_object().is_some_and(|p| {
-        p.values().all(|v| {
-            let t = &v["type"];
-            t == "number" || *t == serde_json::json!(["number", "null"])
-        })
-    })
+/// The exact values (`t` first) of every message of a scalar topic, decoded from the
+/// protobuf payloads; None if `topic` is not a scalar topic.
+pub fn scalar_rows(path: &Path, topic: &str) -> Option<(Vec<String>, Vec<Vec<f64>>)> {
+    let rec = hoopsim::record::read::Recording::open(path).expect("recording reads");
+    let data = rec.topics.get(topic)?;
+    let names = data.scalar_fields.clone()?;
+    let rows = data
+        .messages
+        .iter()
+        .map(|(_, p)| hoopsim::record::proto::decode_scalars(p, names.len()).expect("decodes"))
+        .collect();
+    Some((names, rows))
 }

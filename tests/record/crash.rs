@@ -59,7 +59,9 @@ fn linear(bytes: &[u8]) -> Vec<(String, u32, u64, serde_json::Value)> {
     let mut out = Vec::new();
     for m in mcap::MessageStream::new_with_options(bytes, opts).expect("header reads") {
         let Ok(m) = m else { break };
-        let v = serde_json::from_slice(&m.data).expect("JSON payload");
+        let v = hoopsim::record::read::TopicData::of_channel(&m.channel)
+            .decode(&m.data)
+            .expect("payload decodes");
         out.push((m.channel.topic.clone(), m.sequence, m.log_time, v));
     }
     out

@@ -1,10 +1,7 @@
 //! `hoopsim export --csv`: one CSV per scalar topic, header with units, numbers that
-//! round-trip bit-exactly to the JSON recorded in the MCAP.
+//! round-trip bit-exactly to the doubles recorded (protobuf) in the MCAP.
 
-use crate::common::{
-    TempPath, exact_numbers, hoopsim, is_scalar_schema, messages, record, scenario, schemas,
-};
-use std::collections::BTreeMap;
+use crate::common::{TempPath, hoopsim, record, scalar_rows, scenario};
 
 /// Runs, exports, and compares every number of every scalar topic bit for bit.
 fn export_round_trips(scenario_file: &str, until: &str, expect_topics: &[&str]) {
@@ -12,31 +9,26 @@ fn export_round_trips(scenario_file: &str, until: &str, expect_topics: &[&str]) 
     let dir = TempPath::new("csv");
     let r = hoopsim(["export", mcap.str(), "--csv", dir.str()]).ok();
 
-    let schemas = schemas(&mcap.path);
-    let mut by_topic: BTreeMap<&str, Vec<&str>> = BTreeMap::new();
-    let all = messages(&mcap.path);
-    for m in &all {
-        by_topic.entry(&m.topic).or_default().push(m.text());
-    }
+    let bytes = std::fs::read(&mcap.path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
     let mut checked = 0;
-    for (topic, (_, _, schema)) in &schemas {
-        if !is_scalar_schema(schema) {
+    for channel in summary.channels.values() {
+        let topic = channel.topic.as_str();
+        let Some((fields, messages)) = scalar_rows(&mcap.path, topic) else {
             continue;
-        }
+        };
         let name = format!("{}.csv", topic.trim_start_matches('/').replace('/', "."));
         assert!(r.stdout.contains(&name), "{name} not listed:\n{}", r.stdout);
         let text =
             std::fs::read_to_string(dir.path.join(&name)).unwrap_or_else(|e| panic!("{name}: {e}"));
         let mut lines = text.lines();
-        // Header: field names in schema order with the unit of each description.
+        // Header: field names in field order with the unit of each description (from the
+        // channel metadata).
         let header = lines.next().expect("header row");
-        let expected: Vec<String> = schema["required"]
-            .as_array()
-            .unwrap()
+        let expected: Vec<String> = fields
             .iter()
             .map(|f| {
-                let f = f.as_str().unwrap();
-                let d = schema["properties"][f]["description"].as_str().unwrap();
+                let d = &channel.metadata[f];
                 let unit = &d[d.rfind('[').unwrap()..];
                 format!("{f} {unit}")
             })
@@ -44,9 +36,9 @@ fn export_round_trips(scenario_file: &str, until: &str, expect_topics: &[&str]) 
         assert_eq!(header, expected.join(","), "{name}");
         assert!(header.starts_with("t [s],"), "{name}: {header}");
         let rows: Vec<&str> = lines.collect();
-        let payloads = &by_topic[topic.as_str()];
-        assert_eq!(rows.len(), payloads.len(), "{name}: rows vs messages");
-        for (row, payload) in rows.iter().zip(payloads) {
+        assert_eq!(rows.len(), messages.len(), "{name}: rows vs messages");
+        let canonical = |x: f64| if x.is_nan() { f64::NAN.to_bits() } else { x.to_bits() };
+        for (row, values) in rows.iter().zip(&messages) {
             let csv: Vec<u64> = row
                 .split(',')
                 .map(|c| match c {
@@ -54,17 +46,11 @@ fn export_round_trips(scenario_file: &str, until: &str, expect_topics: &[&str]) 
                     _ => c.parse::<f64>().unwrap().to_bits(),
                 })
                 .collect();
-            let json: Vec<u64> = exact_numbers(payload)
+            let recorded: Vec<u64> = values
                 .iter()
-                .map(|x| {
-                    if x.is_nan() {
-                        f64::NAN.to_bits()
-                    } else {
-                        x.to_bits()
-                    }
-                })
+                .map(|&x| if x.is_finite() { canonical(x) } else { f64::NAN.to_bits() })
                 .collect();
-            assert_eq!(csv, json, "{name}: {row} vs {payload}");
+            assert_eq!(csv, recorded, "{name}: {row} vs {values:?}");
             checked += csv.len();
         }
     }

@@ -1,15 +1,17 @@
 //! The recording of an antenna run read back with the mcap crate: every topic present with
 //! its schema, timestamps monotone and equal to the recorded simulated time, expected
-//! counts, and the foxglove.SceneUpdate scene and foxglove.Log events.
+//! counts, and the foxglove.SceneUpdate scene, foxglove.PointCloud positions and
+//! foxglove.Log events (protobuf, the `foxglove` crate's schemas).
 
 use crate::common::{TempPath, hoopsim, messages, record, scenario, schemas};
+use foxglove::Encode;
+use foxglove::messages::{Log, PointCloud, SceneUpdate};
+use prost::Message as _;
 use std::collections::BTreeMap;
 
-const SCENE_SCHEMA: &str = include_str!("../../foxglove/schemas/SceneUpdate.json");
-const LOG_SCHEMA: &str = include_str!("../../foxglove/schemas/Log.json");
-
-fn stamp_ns(ts: &serde_json::Value) -> u64 {
-    ts["sec"].as_u64().unwrap() * 1_000_000_000 + ts["nsec"].as_u64().unwrap()
+fn stamp_ns(ts: Option<foxglove::messages::Timestamp>) -> u64 {
+    let ts = ts.expect("timestamp");
+    u64::from(ts.sec()) * 1_000_000_000 + u64::from(ts.nsec())
 }
 
 #[test]
@@ -44,22 +46,30 @@ fn antenna_recording_topics_times_counts_and_scene() {
         .chain(&["/net/positions", "/events", "/log", "/scene"])
     {
         let (name, encoding, _) = &schemas[*topic];
-        assert_eq!(encoding, "jsonschema", "{topic}");
         let expected = match *topic {
             "/scene" => "foxglove.SceneUpdate".to_string(),
             "/log" => "foxglove.Log".to_string(),
-            t => t.trim_start_matches('/').replace('/', "."),
+            "/net/positions" => "foxglove.PointCloud".to_string(),
+            "/events" => "events".to_string(),
+            t => format!("hoopsim.{}", t.trim_start_matches('/').replace('/', "_")),
         };
+        let expected_encoding = if *topic == "/events" { "jsonschema" } else { "protobuf" };
+        assert_eq!(encoding, expected_encoding, "{topic}");
         assert_eq!(name, &expected, "{topic}");
         assert!(by_topic.contains_key(topic), "no messages on {topic}");
     }
+    // The Foxglove topics carry the foxglove crate's own schemas, byte for byte.
+    let bytes = std::fs::read(&mcap.path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let schema_data = |topic: &str| {
+        let c = summary.channels.values().find(|c| c.topic == topic).unwrap();
+        c.schema.as_ref().unwrap().data.to_vec()
+    };
+    assert_eq!(schema_data("/scene"), SceneUpdate::get_schema().unwrap().data.to_vec());
+    assert_eq!(schema_data("/log"), Log::get_schema().unwrap().data.to_vec());
     assert_eq!(
-        schemas["/scene"].2,
-        serde_json::from_str::<serde_json::Value>(SCENE_SCHEMA).unwrap()
-    );
-    assert_eq!(
-        schemas["/log"].2,
-        serde_json::from_str::<serde_json::Value>(LOG_SCHEMA).unwrap()
+        schema_data("/net/positions"),
+        PointCloud::get_schema().unwrap().data.to_vec()
     );
 
     // Times: log = publish = the message's own simulated time, non-decreasing per topic.
@@ -69,11 +79,19 @@ fn antenna_recording_topics_times_counts_and_scene() {
             assert_eq!(m.log_time, m.publish_time, "{topic}");
             assert!(m.log_time >= last, "{topic}: time goes back");
             last = m.log_time;
-            let v = m.json();
             let own = match *topic {
-                "/log" => stamp_ns(&v["timestamp"]),
-                "/scene" => stamp_ns(&v["entities"][0]["timestamp"]),
-                _ => (v["t"].as_f64().unwrap() * 1e9).round() as u64,
+                "/log" => stamp_ns(Log::decode(m.data.as_slice()).unwrap().timestamp),
+                "/net/positions" => {
+                    stamp_ns(PointCloud::decode(m.data.as_slice()).unwrap().timestamp)
+                }
+                "/scene" => {
+                    let scene = SceneUpdate::decode(m.data.as_slice()).unwrap();
+                    let stamps: Vec<u64> =
+                        scene.entities.iter().map(|e| stamp_ns(e.timestamp)).collect();
+                    assert!(stamps.windows(2).all(|w| w[0] == w[1]), "{stamps:?}");
+                    stamps[0]
+                }
+                _ => (m.json()["t"].as_f64().unwrap() * 1e9).round() as u64,
             };
             assert_eq!(m.log_time, own, "{topic}");
         }
@@ -108,41 +126,32 @@ fn antenna_recording_topics_times_counts_and_scene() {
     assert_eq!(theta.as_object().unwrap().len(), cells + 1);
 
     // The scene: the whole net binned by tension, 49 rods, two probe spheres.
-    let nodes = by_topic["/net/positions"][0].json()["count"]
-        .as_u64()
+    // The net: a point cloud of every node with its tension bin, some taut at the end.
+    let cloud = PointCloud::decode(by_topic["/net/positions"].last().unwrap().data.as_slice())
         .unwrap();
-    let elements: usize = 1609;
+    let nodes = hoopsim::record::scene::cloud_positions(&cloud).unwrap().len();
+    assert_eq!(nodes, 506);
+    let bins: Vec<u8> = cloud.data.chunks_exact(13).map(|p| p[12]).collect();
+    assert!(bins.iter().all(|&b| b <= 4) && bins.contains(&4), "{bins:?}");
+    // The scene: 49 rods and two probe spheres.
     for m in &by_topic["/scene"] {
-        let v = m.json();
-        let ents = v["entities"].as_array().unwrap();
-        let ids: Vec<&str> = ents.iter().map(|e| e["id"].as_str().unwrap()).collect();
-        assert_eq!(ids, ["net", "truss", "probes"]);
-        let net_lines = ents[0]["lines"].as_array().unwrap();
-        assert!(!net_lines.is_empty() && net_lines.len() <= 5);
-        let points: usize = net_lines
-            .iter()
-            .map(|l| l["points"].as_array().unwrap().len())
-            .sum();
-        assert_eq!(points, 2 * elements);
-        assert!(net_lines.iter().all(|l| l["type"] == 2));
-        let rods: Vec<usize> = ents[1]["lines"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|l| l["points"].as_array().unwrap().len() / 2)
-            .collect();
+        let scene = SceneUpdate::decode(m.data.as_slice()).unwrap();
+        let ents = &scene.entities;
+        let ids: Vec<&str> = ents.iter().map(|e| e.id.as_str()).collect();
+        assert_eq!(ids, ["truss", "probes"]);
+        let rods: Vec<usize> = ents[0].lines.iter().map(|l| l.points.len() / 2).collect();
         assert_eq!(
             rods,
             [cells + 1, 2 * cells, cells],
             "verticals, horizontals, diagonals"
         );
-        assert_eq!(ents[2]["spheres"].as_array().unwrap().len(), 2);
+        assert!(ents[0].lines.iter().all(|l| l.r#type == 2), "LINE_LIST");
+        assert_eq!(ents[1].spheres.len(), 2);
     }
-    assert!(nodes > 0);
     // The log says the run completed, at INFO level.
-    let log = by_topic["/log"].last().unwrap().json();
-    assert_eq!(log["level"], 2);
-    assert_eq!(log["message"], "run completed");
+    let log = Log::decode(by_topic["/log"].last().unwrap().data.as_slice()).unwrap();
+    assert_eq!(log.level, foxglove::messages::log::Level::Info as i32);
+    assert_eq!(log.message, "run completed");
 }
 
 #[test]
@@ -161,18 +170,18 @@ fn scene_interval_from_the_cli_and_the_scenario() {
     // t = 0, every ~0.001 s (a whole number of steps), and the end.
     let n = counts(&fine.path)["/scene"];
     assert!((11..=12).contains(&n), "{n} scene updates");
-    // A plain cable scene: the net and the probes, no truss.
+    // A plain cable scene: the probes, no truss.
     let scene = messages(&fine.path)
         .into_iter()
         .find(|m| m.topic == "/scene")
         .unwrap();
-    let ids: Vec<String> = scene.json()["entities"]
-        .as_array()
+    let ids: Vec<String> = SceneUpdate::decode(scene.data.as_slice())
         .unwrap()
+        .entities
         .iter()
-        .map(|e| e["id"].as_str().unwrap().to_string())
+        .map(|e| e.id.clone())
         .collect();
-    assert_eq!(ids, ["net", "probes"]);
+    assert_eq!(ids, ["probes"]);
 
     let text = std::fs::read_to_string(&taut).unwrap();
     let file = TempPath::new("scene.toml");

@@ -10,7 +10,11 @@ fn topic(path: &std::path::Path, name: &str) -> Vec<serde_json::Value> {
         .unwrap()
         .filter_map(|m| m.ok())
         .filter(|m| m.channel.topic == name)
-        .map(|m| serde_json::from_slice(&m.data).unwrap())
+        .map(|m| {
+            hoopsim::record::read::TopicData::of_channel(&m.channel)
+                .decode(&m.data)
+                .unwrap()
+        })
         .collect()
 }
 
