@@ -32,7 +32,10 @@ mod tests {
         assert!(text.starts_with(VERSION), "{text}");
         match git_commit() {
             Some(c) => {
-                assert!(c.len() >= 40 && c.chars().all(|ch| ch.is_ascii_hexdigit()), "{c}");
+                assert!(
+                    c.len() >= 40 && c.chars().all(|ch| ch.is_ascii_hexdigit()),
+                    "{c}"
+                );
                 assert!(text.contains(c));
             }
             None => assert!(text.contains("unknown")),

@@ -42,7 +42,10 @@ pub fn message_path(topic: &str, field: &str) -> String {
 fn title(rec: &Recording, topic: &str, fields: &[String]) -> String {
     let units: Vec<Option<String>> = fields
         .iter()
-        .map(|f| rec.description(topic, f).and_then(|d| super::read::unit_of(&d)))
+        .map(|f| {
+            rec.description(topic, f)
+                .and_then(|d| super::read::unit_of(&d))
+        })
         .collect();
     match units.first() {
         Some(Some(u)) if units.iter().all(|x| x.as_deref() == Some(u.as_str())) => {
@@ -209,7 +212,10 @@ mod tests {
 
     #[test]
     fn message_paths_quote_what_needs_it() {
-        assert_eq!(message_path("/truss/theta", "cell_13"), "/truss/theta.cell_13");
+        assert_eq!(
+            message_path("/truss/theta", "cell_13"),
+            "/truss/theta.cell_13"
+        );
         assert_eq!(
             message_path("/probe/mid \"x\"", "speed"),
             "\"/probe/mid \\\"x\\\"\".speed"

@@ -376,10 +376,16 @@ impl Recorder {
         check_topic_name(topic)?;
         self.check_free(topic)?;
         let mut metadata = BTreeMap::new();
-        metadata.insert(proto::TIME_FIELD.to_string(), "simulated time [s]".to_string());
+        metadata.insert(
+            proto::TIME_FIELD.to_string(),
+            "simulated time [s]".to_string(),
+        );
         for &(name, description) in fields {
             proto::check_field_name(name).map_err(invalid)?;
-            if metadata.insert(name.to_string(), description.to_string()).is_some() {
+            if metadata
+                .insert(name.to_string(), description.to_string())
+                .is_some()
+            {
                 return Err(invalid("field names must be distinct"));
             }
         }
@@ -595,7 +601,9 @@ impl Recorder {
         self.batch.nums.extend(positions.iter().flatten());
         let at = self.batch.bytes.len();
         let n = positions.len();
-        self.batch.bytes.extend((0..n).map(|i| bins.get(i).copied().unwrap_or(0)));
+        self.batch
+            .bytes
+            .extend((0..n).map(|i| bins.get(i).copied().unwrap_or(0)));
         self.push(Command::Positions {
             t: t_sim,
             start,
@@ -757,7 +765,6 @@ struct Channel {
     topic: String,
     sequence: u32,
 }
-
 
 /// The writer thread's state: the MCAP output and the topic tables.
 struct Writer {

@@ -265,7 +265,10 @@ mod tests {
 
     /// The values of a scalar message exactly as stored, `t` first.
     fn exact_numbers(message: &mcap::Message) -> Vec<f64> {
-        let n = topic_data(message).scalar_fields.expect("a scalar topic").len();
+        let n = topic_data(message)
+            .scalar_fields
+            .expect("a scalar topic")
+            .len();
         proto::decode_scalars(&message.data, n).unwrap()
     }
 
@@ -360,10 +363,17 @@ mod tests {
                 LOG_TOPIC => ("foxglove.Log".to_string(), "protobuf"),
                 POSITIONS_TOPIC => ("foxglove.PointCloud".to_string(), "protobuf"),
                 EVENTS_TOPIC => ("events".to_string(), "json"),
-                _ => (format!("hoopsim.{}", proto::type_name_of(topic)), "protobuf"),
+                _ => (
+                    format!("hoopsim.{}", proto::type_name_of(topic)),
+                    "protobuf",
+                ),
             };
             assert_eq!(schema.name, name);
-            let schema_encoding = if encoding == "json" { "jsonschema" } else { encoding };
+            let schema_encoding = if encoding == "json" {
+                "jsonschema"
+            } else {
+                encoding
+            };
             assert_eq!(schema.encoding, schema_encoding);
             assert_eq!(channel.message_encoding, encoding);
             assert_eq!(stats.channel_message_counts[&channel.id], count, "{topic}");
@@ -444,12 +454,12 @@ mod tests {
         for (j, m) in by_topic[POSITIONS_TOPIC].iter().enumerate() {
             let i = 10 * j as u64;
             assert_eq!(m.log_time, i * 1_000_000);
-            // Viewing geometry: within half the cloud's grid (2^-15 m at this extent).
+            // Viewing geometry: within half the cloud's grid (2^-14 m at this extent).
             let got: Vec<f64> = cloud(m).into_iter().flatten().collect();
             let expected: Vec<f64> = (0..3).flat_map(|k| node(i, k)).collect();
             assert_eq!(got.len(), expected.len());
             for (g, e) in got.iter().zip(&expected) {
-                assert!((g - e).abs() <= 2f64.powi(-16), "{g} vs {e}");
+                assert!((g - e).abs() <= 2f64.powi(-15), "{g} vs {e}");
             }
         }
         let event = payload(&by_topic[EVENTS_TOPIC][0]);

@@ -46,7 +46,9 @@ pub fn check_field_name(name: &str) -> Result<(), &'static str> {
         return Err("field names must not be \"t\" (the time field)");
     }
     if !is_identifier(name) {
-        return Err("field names must be identifiers: a letter or '_', then letters, digits or '_'");
+        return Err(
+            "field names must be identifiers: a letter or '_', then letters, digits or '_'",
+        );
     }
     Ok(())
 }
@@ -217,6 +219,9 @@ mod tests {
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&back[1..]), bits(&values));
         assert!(decode_scalars(&buf[..buf.len() - 1], 21).is_none());
-        assert!(decode_scalars(&[0x0a, 0x00], 2).is_none(), "wire type 2 refused");
+        assert!(
+            decode_scalars(&[0x0a, 0x00], 2).is_none(),
+            "wire type 2 refused"
+        );
     }
 }

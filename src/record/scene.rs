@@ -15,17 +15,17 @@
 //! were 0.8 MB of a 2.5 MB recording, the same geometry as the point cloud a second time.
 //!
 //! Precision: the viewing geometry is quantised. A cloud coordinate is rounded to a grid of
-//! 2^(floor(log2 extent) - 13) m, extent being the largest |coordinate| of that frame (at
-//! most 122 ppm of it, i.e. 1/8000: 0.12 mm on the 2.5 m jiang2020 net, far below a pixel
-//! of any view of the whole net), then stored as f32; the rounded values repeat from frame
+//! 2^(floor(log2 extent) - 12) m, extent being the largest |coordinate| of that frame (at
+//! most 1/4096 of it: 0.24 mm on the 2.5 m jiang2020 net, a quarter pixel in a 1000-pixel
+//! view of the whole net), then stored as f32; the rounded values repeat from frame
 //! to frame where the net is still, which zstd then stores almost for free (0.77 MB of f32
-//! -> 0.52 MB on jiang2020). Scene coordinates are the nearest f32. The exact motion is on
+//! -> 0.48 MB on jiang2020). Scene coordinates are the nearest f32. The exact motion is on
 //! the scalar topics (`/probe/<name>`, `/truss/*`) in f64.
 
 use foxglove::messages::{
     Color, Duration, KeyValuePair, LinePrimitive, PackedElementField, Point3, PointCloud, Pose,
-    Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3,
-    line_primitive, packed_element_field,
+    Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3, line_primitive,
+    packed_element_field,
 };
 
 /// Number of tension bins of the positive tensions (plus one for slack elements).
@@ -88,7 +88,11 @@ pub fn timestamp(t: f64) -> Timestamp {
 
 /// A scene coordinate: the nearest f32, non-finite as 0 (a viewer cannot draw it).
 fn coordinate(x: f64) -> f64 {
-    if x.is_finite() { f64::from(x as f32) } else { 0.0 }
+    if x.is_finite() {
+        f64::from(x as f32)
+    } else {
+        0.0
+    }
 }
 
 fn point(p: &[f64; 3]) -> Point3 {
@@ -159,8 +163,13 @@ pub fn scene_update(frame: &SceneFrame) -> SceneUpdate {
     if !frame.rods.is_empty() {
         let mut truss = entity(frame.t, "truss", Vec::new());
         for set in frame.rods {
-            let points = set.segments.iter().flat_map(|s| [point(&s[0]), point(&s[1])]);
-            truss.lines.push(line_list(4.0, rod_colour(set.name), points.collect()));
+            let points = set
+                .segments
+                .iter()
+                .flat_map(|s| [point(&s[0]), point(&s[1])]);
+            truss
+                .lines
+                .push(line_list(4.0, rod_colour(set.name), points.collect()));
         }
         entities.push(truss);
     }
@@ -175,10 +184,18 @@ pub fn scene_update(frame: &SceneFrame) -> SceneUpdate {
         for (_, n) in frame.probes {
             let at = point(frame.nodes.get(*n as usize).unwrap_or(&[0.0; 3]));
             let mut pose = identity();
-            pose.position = Some(Vector3 { x: at.x, y: at.y, z: at.z });
+            pose.position = Some(Vector3 {
+                x: at.x,
+                y: at.y,
+                z: at.z,
+            });
             probes.spheres.push(SpherePrimitive {
                 pose: Some(pose),
-                size: Some(Vector3 { x: 0.06, y: 0.06, z: 0.06 }),
+                size: Some(Vector3 {
+                    x: 0.06,
+                    y: 0.06,
+                    z: 0.06,
+                }),
                 color: Some(colour(PROBE)),
             });
         }
@@ -214,7 +231,7 @@ pub fn node_tension_bins(n_nodes: usize, edges: &[(u32, u32)], tensions: &[f64])
     bins
 }
 
-/// The grid a frame's coordinates are rounded to: 2^(floor(log2 extent) - 13) m (see the
+/// The grid a frame's coordinates are rounded to: 2^(floor(log2 extent) - 12) m (see the
 /// module documentation); 0 (no rounding) for an empty or non-finite frame.
 pub fn cloud_grid(nodes: &[[f64; 3]]) -> f64 {
     let extent = nodes
@@ -224,7 +241,7 @@ pub fn cloud_grid(nodes: &[[f64; 3]]) -> f64 {
         .filter(|x| x.is_finite())
         .fold(0.0, |m: f64, x| m.max(x.abs()));
     if extent > 0.0 {
-        2f64.powi(extent.log2().floor() as i32 - 13)
+        2f64.powi(extent.log2().floor() as i32 - 12)
     } else {
         0.0
     }
@@ -248,13 +265,12 @@ pub fn point_cloud(t: f64, nodes: &[[f64; 3]], bins: &[u8]) -> PointCloud {
         }
         data.push(bins.get(i).copied().unwrap_or(0));
     }
-    let field = |name: &str, offset: u32, kind: packed_element_field::NumericType| {
-        PackedElementField {
+    let field =
+        |name: &str, offset: u32, kind: packed_element_field::NumericType| PackedElementField {
             name: name.into(),
             offset,
             r#type: kind as i32,
-        }
-    };
+        };
     let float = packed_element_field::NumericType::Float32;
     PointCloud {
         timestamp: Some(timestamp(t)),
@@ -337,25 +353,44 @@ mod tests {
         assert_eq!(rod.r#type, line_primitive::Type::LineList as i32);
         assert_eq!(rod.points[1].z, f64::from(-1.2f32));
         assert_eq!(scene.entities[1].metadata[0].value, probes[0].0);
-        assert_eq!(scene.entities[1].spheres[0].pose.unwrap().position.unwrap().x, 1.0);
+        assert_eq!(
+            scene.entities[1].spheres[0]
+                .pose
+                .unwrap()
+                .position
+                .unwrap()
+                .x,
+            1.0
+        );
     }
 
     #[test]
     fn cloud_rounds_to_its_grid_and_keeps_the_bins() {
-        // Extent 3 m: grid 2^(1 - 13) = 0.24 mm, so every coordinate within half of it.
-        let nodes = [[0.1, -2.0, f64::INFINITY], [1.0, 2.0, 3.0], [0.123456, 1e-7, -0.5]];
-        assert_eq!(cloud_grid(&nodes), 2f64.powi(-12));
+        // Extent 3 m: grid 2^(1 - 12) = 0.49 mm, so every coordinate within half of it.
+        let nodes = [
+            [0.1, -2.0, f64::INFINITY],
+            [1.0, 2.0, 3.0],
+            [0.123456, 1e-7, -0.5],
+        ];
+        assert_eq!(cloud_grid(&nodes), 2f64.powi(-11));
         let cloud = point_cloud(0.5, &nodes, &[1, 4]);
         let back = cloud_positions(&cloud).unwrap();
         for (got, want) in back.iter().flatten().zip(nodes.iter().flatten()) {
             if want.is_finite() {
-                assert!((got - want).abs() <= 2f64.powi(-13) * 1.0001, "{got} vs {want}");
+                assert!(
+                    (got - want).abs() <= 2f64.powi(-12) * 1.0001,
+                    "{got} vs {want}"
+                );
             } else {
                 assert!(got.is_nan());
             }
         }
         assert_eq!(back[1], [1.0, 2.0, 3.0], "grid points are exact");
-        let bins: Vec<u8> = cloud.data.chunks_exact(POINT_STRIDE).map(|p| p[12]).collect();
+        let bins: Vec<u8> = cloud
+            .data
+            .chunks_exact(POINT_STRIDE)
+            .map(|p| p[12])
+            .collect();
         assert_eq!(bins, [1, 4, 0]);
         assert_eq!(cloud_grid(&[]), 0.0);
     }

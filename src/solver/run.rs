@@ -912,8 +912,7 @@ fn net_edges(model: &NetModel) -> Vec<(u32, u32)> {
 /// Records the net as a point cloud: positions and each node's tension bin.
 fn write_net(rec: &mut Recorder, sim: &dyn Sim, edges: &[(u32, u32)]) -> Result<(), HoopError> {
     let nodes = sim.positions();
-    let bins =
-        crate::record::scene::node_tension_bins(nodes.len(), edges, &sim.element_tensions());
+    let bins = crate::record::scene::node_tension_bins(nodes.len(), edges, &sim.element_tensions());
     rec.write_positions(sim.time(), &nodes, &bins)?;
     Ok(())
 }

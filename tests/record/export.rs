@@ -37,7 +37,13 @@ fn export_round_trips(scenario_file: &str, until: &str, expect_topics: &[&str]) 
         assert!(header.starts_with("t [s],"), "{name}: {header}");
         let rows: Vec<&str> = lines.collect();
         assert_eq!(rows.len(), messages.len(), "{name}: rows vs messages");
-        let canonical = |x: f64| if x.is_nan() { f64::NAN.to_bits() } else { x.to_bits() };
+        let canonical = |x: f64| {
+            if x.is_nan() {
+                f64::NAN.to_bits()
+            } else {
+                x.to_bits()
+            }
+        };
         for (row, values) in rows.iter().zip(&messages) {
             let csv: Vec<u64> = row
                 .split(',')
@@ -48,7 +54,13 @@ fn export_round_trips(scenario_file: &str, until: &str, expect_topics: &[&str]) 
                 .collect();
             let recorded: Vec<u64> = values
                 .iter()
-                .map(|&x| if x.is_finite() { canonical(x) } else { f64::NAN.to_bits() })
+                .map(|&x| {
+                    if x.is_finite() {
+                        canonical(x)
+                    } else {
+                        f64::NAN.to_bits()
+                    }
+                })
                 .collect();
             assert_eq!(csv, recorded, "{name}: {row} vs {values:?}");
             checked += csv.len();

@@ -53,7 +53,11 @@ fn antenna_recording_topics_times_counts_and_scene() {
             "/events" => "events".to_string(),
             t => format!("hoopsim.{}", t.trim_start_matches('/').replace('/', "_")),
         };
-        let expected_encoding = if *topic == "/events" { "jsonschema" } else { "protobuf" };
+        let expected_encoding = if *topic == "/events" {
+            "jsonschema"
+        } else {
+            "protobuf"
+        };
         assert_eq!(encoding, expected_encoding, "{topic}");
         assert_eq!(name, &expected, "{topic}");
         assert!(by_topic.contains_key(topic), "no messages on {topic}");
@@ -62,11 +66,21 @@ fn antenna_recording_topics_times_counts_and_scene() {
     let bytes = std::fs::read(&mcap.path).unwrap();
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
     let schema_data = |topic: &str| {
-        let c = summary.channels.values().find(|c| c.topic == topic).unwrap();
+        let c = summary
+            .channels
+            .values()
+            .find(|c| c.topic == topic)
+            .unwrap();
         c.schema.as_ref().unwrap().data.to_vec()
     };
-    assert_eq!(schema_data("/scene"), SceneUpdate::get_schema().unwrap().data.to_vec());
-    assert_eq!(schema_data("/log"), Log::get_schema().unwrap().data.to_vec());
+    assert_eq!(
+        schema_data("/scene"),
+        SceneUpdate::get_schema().unwrap().data.to_vec()
+    );
+    assert_eq!(
+        schema_data("/log"),
+        Log::get_schema().unwrap().data.to_vec()
+    );
     assert_eq!(
         schema_data("/net/positions"),
         PointCloud::get_schema().unwrap().data.to_vec()
@@ -86,8 +100,11 @@ fn antenna_recording_topics_times_counts_and_scene() {
                 }
                 "/scene" => {
                     let scene = SceneUpdate::decode(m.data.as_slice()).unwrap();
-                    let stamps: Vec<u64> =
-                        scene.entities.iter().map(|e| stamp_ns(e.timestamp)).collect();
+                    let stamps: Vec<u64> = scene
+                        .entities
+                        .iter()
+                        .map(|e| stamp_ns(e.timestamp))
+                        .collect();
                     assert!(stamps.windows(2).all(|w| w[0] == w[1]), "{stamps:?}");
                     stamps[0]
                 }
@@ -127,12 +144,17 @@ fn antenna_recording_topics_times_counts_and_scene() {
 
     // The scene: the whole net binned by tension, 49 rods, two probe spheres.
     // The net: a point cloud of every node with its tension bin, some taut at the end.
-    let cloud = PointCloud::decode(by_topic["/net/positions"].last().unwrap().data.as_slice())
-        .unwrap();
-    let nodes = hoopsim::record::scene::cloud_positions(&cloud).unwrap().len();
+    let cloud =
+        PointCloud::decode(by_topic["/net/positions"].last().unwrap().data.as_slice()).unwrap();
+    let nodes = hoopsim::record::scene::cloud_positions(&cloud)
+        .unwrap()
+        .len();
     assert_eq!(nodes, 506);
     let bins: Vec<u8> = cloud.data.chunks_exact(13).map(|p| p[12]).collect();
-    assert!(bins.iter().all(|&b| b <= 4) && bins.contains(&4), "{bins:?}");
+    assert!(
+        bins.iter().all(|&b| b <= 4) && bins.contains(&4),
+        "{bins:?}"
+    );
     // The scene: 49 rods and two probe spheres.
     for m in &by_topic["/scene"] {
         let scene = SceneUpdate::decode(m.data.as_slice()).unwrap();
