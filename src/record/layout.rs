@@ -224,6 +224,67 @@ mod tests {
         assert_eq!(message_path("/probe/é", "x"), "\"/probe/é\".x");
     }
 
+    /// A recording with a `/truss/theta` topic of `cells` cells, a probe with quotes, and
+    /// the fixed topics, read back and laid out.
+    fn layout_for(cells: usize) -> Value {
+        let path = std::env::temp_dir().join(format!(
+            "hoopsim-layout-{cells}-{}.mcap",
+            std::process::id()
+        ));
+        let mut rec = crate::record::Recorder::create(&path, &Default::default()).unwrap();
+        let names: Vec<(String, String)> = (1..=cells)
+            .map(|k| (format!("cell_{k}"), format!("angle of cell {k} [rad]")))
+            .collect();
+        let fields: Vec<(&str, &str)> =
+            names.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+        let theta = rec.add_scalar_topic("/truss/theta", &fields).unwrap();
+        let probe = rec
+            .add_scalar_topic("/probe/mid \"x\"", &[("speed", "speed [m/s]")])
+            .unwrap();
+        rec.write_scalars(theta, 0.0, &vec![0.5; cells]).unwrap();
+        rec.write_scalars(probe, 0.0, &[1.0]).unwrap();
+        rec.write_positions(0.0, &[[0.0, 0.0, 1.0]], &[0]).unwrap();
+        rec.log_event(0.0, crate::record::EventLevel::Info, "start").unwrap();
+        rec.finish().unwrap();
+        let read = Recording::open(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        layout_of(&read)
+    }
+
+    #[test]
+    fn generated_layout_has_every_cell_the_log_panel_and_no_title() {
+        for cells in [12, 24] {
+            let layout = layout_for(cells);
+            let config = layout["configById"].as_object().unwrap();
+            assert_eq!(config["RosOut!log"]["topicToRender"], "/log");
+            assert!(config.values().all(|p| p.get("title").is_none()));
+            let paths: Vec<&str> = config
+                .values()
+                .flat_map(|p| p["paths"].as_array().into_iter().flatten())
+                .map(|p| p["value"].as_str().unwrap())
+                .collect();
+            for k in 1..=cells {
+                let want = format!("/truss/theta.cell_{k}");
+                assert!(paths.contains(&want.as_str()), "{cells} cells: {want} missing");
+            }
+            assert!(!paths.contains(&format!("/truss/theta.cell_{}", cells + 1).as_str()));
+            assert!(paths.contains(&"\"/probe/mid \\\"x\\\"\".speed"), "{paths:?}");
+            let theta = config
+                .values()
+                .find(|p| p["foxglovePanelTitle"] == "/truss/theta [rad]")
+                .expect("a theta plot titled with its unit");
+            assert_eq!(theta["paths"].as_array().unwrap().len(), cells);
+            assert_eq!(theta["paths"][cells - 1]["label"], format!("cell {cells}"));
+            let scene = &config["3D!scene"]["topics"];
+            assert_eq!(scene["/net/positions"]["colorField"], "tension_bin");
+            // Every panel sits in the tree once.
+            let tree = layout["layout"].to_string();
+            for id in config.keys() {
+                assert_eq!(tree.matches(&format!("\"{id}\"")).count(), 1, "{id}");
+            }
+        }
+    }
+
     #[test]
     fn split_tree_holds_every_panel_once() {
         let panels: Vec<String> = (0..7).map(|i| format!("Plot!{i}")).collect();

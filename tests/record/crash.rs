@@ -37,7 +37,8 @@ fn start_long_run(out: &TempPath) -> Child {
     // Flushes happen every simulated second and every 2 s of wall time.
     let seen = Instant::now();
     while seen.elapsed() < Duration::from_millis(2500)
-        || std::fs::metadata(&out.path).map_or(0, |m| m.len()) < 200_000
+        // About 1.5 simulated seconds of the protobuf recording (jiang2020: ~0.2 MB/s).
+        || std::fs::metadata(&out.path).map_or(0, |m| m.len()) < 350_000
     {
         assert!(
             start.elapsed() < Duration::from_secs(120),
