@@ -12,8 +12,10 @@ pub mod antenna;
 pub mod bench;
 pub mod error;
 pub mod export;
+#[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod net;
+pub mod outcome;
 pub mod plot;
 pub mod record;
 pub mod report;

@@ -8,8 +8,14 @@ mod bad_input;
 mod check_report;
 #[path = "cli/common.rs"]
 mod common;
+#[path = "cli/cpu_only.rs"]
+mod cpu_only;
+#[path = "cli/defaults.rs"]
+mod defaults;
 #[path = "cli/recording.rs"]
 mod recording;
+#[path = "cli/scale.rs"]
+mod scale;
 #[allow(dead_code)] // each test binary uses a subset
 #[path = "support.rs"]
 mod support;

@@ -36,6 +36,9 @@ pub struct Scenario {
     /// Nodes whose position and velocity are recorded as scalar topics.
     #[serde(default, rename = "probe")]
     pub probes: Vec<ProbeSpec>,
+    /// Initial velocities (`[[initial_velocity]]`, plain cable structures only).
+    #[serde(default, rename = "initial_velocity")]
+    pub initial_velocities: Vec<super::InitialVelocitySpec>,
     /// The hoop truss (antenna scenarios).
     pub truss: Option<super::antenna::TrussSpec>,
     /// Springs, motor and pulleys (with `truss`).
@@ -82,6 +85,10 @@ pub struct Simulation {
     /// Mass-proportional damping coefficient [1/s].
     #[serde(default)]
     pub mass_damping: f64,
+    /// Selective mass scaling: the step [s] every group's elements are lifted to by
+    /// added mass (net::mass_scaling); none by default.
+    #[serde(default)]
+    pub mass_scaling_dt: Option<f64>,
 }
 
 fn default_safety() -> f64 {
@@ -176,6 +183,9 @@ pub struct Material {
     /// Kelvin-Voigt retardation time of the curvature [s].
     #[serde(default)]
     pub damping_bending: f64,
+    /// Breaking load of the cord [N] (optional): the outcome reports the safety factor
+    /// breaking_load / peak tension per group.
+    pub breaking_load: Option<f64>,
 }
 
 /// `[[group]]`

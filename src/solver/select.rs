@@ -9,8 +9,9 @@
 //! and it does use a software adapter (that is how CI tests the GPU code).
 
 use super::backend::NetBackend;
-use super::run::Prepared;
+use super::prepare::Prepared;
 use crate::error::HoopError;
+#[cfg(feature = "gpu")]
 use crate::gpu::{GpuBackend, GpuContext, GpuError};
 use crate::net::model::NetModel;
 
@@ -50,10 +51,21 @@ impl Prepared {
                 backend: self.cpu_backend_for(model)?,
                 note: None,
             }),
+            #[cfg(feature = "gpu")]
             BackendChoice::Gpu => Ok(Selected {
                 backend: Box::new(GpuBackend::new(model, self.dt)?),
                 note: None,
             }),
+            #[cfg(not(feature = "gpu"))]
+            BackendChoice::Gpu => Err(HoopError::GpuNotBuilt("--backend gpu")),
+            #[cfg(not(feature = "gpu"))]
+            BackendChoice::Auto => Ok(Selected {
+                backend: self.cpu_backend_for(model)?,
+                note: Some(
+                    "backend auto: using the CPU (built without the `gpu` cargo feature)".into(),
+                ),
+            }),
+            #[cfg(feature = "gpu")]
             BackendChoice::Auto => {
                 let cpu = |why: String| -> Result<Selected, HoopError> {
                     Ok(Selected {
@@ -84,6 +96,63 @@ impl Prepared {
                     }
                     Err(e @ (GpuError::Unsupported(_) | GpuError::Device(_))) => cpu(e.to_string()),
                     Err(e) => Err(e.into()),
+                }
+            }
+        }
+    }
+}
+
+impl Prepared {
+    /// What `choice` would run for this scenario, checked as `run` checks it (the GPU
+    /// model support and adapter; exit 4 when `gpu` has none or is not built) but without
+    /// building the backend (no mass factorization, no GPU buffers): `check --backend`.
+    pub fn backend_plan(&self, choice: BackendChoice) -> Result<String, HoopError> {
+        let sim = &self.scenario.simulation;
+        let cpu = format!(
+            "cpu {}, {} mass",
+            match sim.precision {
+                crate::scenario::Precision::F64 => "f64",
+                crate::scenario::Precision::F32 => "f32",
+            },
+            match self.model.mass_kind {
+                crate::scenario::MassKind::Consistent => "consistent",
+                crate::scenario::MassKind::Lumped => "lumped",
+            }
+        );
+        match choice {
+            BackendChoice::Cpu => Ok(cpu),
+            #[cfg(not(feature = "gpu"))]
+            BackendChoice::Gpu => Err(HoopError::GpuNotBuilt("--backend gpu")),
+            #[cfg(not(feature = "gpu"))]
+            BackendChoice::Auto => Ok(format!(
+                "{cpu} (auto: built without the `gpu` cargo feature)"
+            )),
+            #[cfg(feature = "gpu")]
+            BackendChoice::Gpu => {
+                GpuBackend::supports(&self.model)?;
+                let ctx = GpuContext::new()?;
+                Ok(format!(
+                    "gpu on {}{}",
+                    ctx.adapter_name(),
+                    if ctx.is_software() {
+                        " (software adapter)"
+                    } else {
+                        ""
+                    }
+                ))
+            }
+            #[cfg(feature = "gpu")]
+            BackendChoice::Auto => {
+                if let Err(e) = GpuBackend::supports(&self.model) {
+                    return Ok(format!("{cpu} (auto: {e})"));
+                }
+                match GpuContext::new() {
+                    Err(e) => Ok(format!("{cpu} (auto: {e})")),
+                    Ok(ctx) if ctx.is_software() => Ok(format!(
+                        "{cpu} (auto: the only GPU adapter, {}, is a software rasteriser)",
+                        ctx.adapter_name()
+                    )),
+                    Ok(ctx) => Ok(format!("gpu on {} (auto)", ctx.adapter_name())),
                 }
             }
         }
