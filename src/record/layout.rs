@@ -235,8 +235,10 @@ mod tests {
         let names: Vec<(String, String)> = (1..=cells)
             .map(|k| (format!("cell_{k}"), format!("angle of cell {k} [rad]")))
             .collect();
-        let fields: Vec<(&str, &str)> =
-            names.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+        let fields: Vec<(&str, &str)> = names
+            .iter()
+            .map(|(a, b)| (a.as_str(), b.as_str()))
+            .collect();
         let theta = rec.add_scalar_topic("/truss/theta", &fields).unwrap();
         let probe = rec
             .add_scalar_topic("/probe/mid \"x\"", &[("speed", "speed [m/s]")])
@@ -244,7 +246,8 @@ mod tests {
         rec.write_scalars(theta, 0.0, &vec![0.5; cells]).unwrap();
         rec.write_scalars(probe, 0.0, &[1.0]).unwrap();
         rec.write_positions(0.0, &[[0.0, 0.0, 1.0]], &[0]).unwrap();
-        rec.log_event(0.0, crate::record::EventLevel::Info, "start").unwrap();
+        rec.log_event(0.0, crate::record::EventLevel::Info, "start")
+            .unwrap();
         rec.finish().unwrap();
         let read = Recording::open(&path).unwrap();
         std::fs::remove_file(&path).unwrap();
@@ -265,10 +268,16 @@ mod tests {
                 .collect();
             for k in 1..=cells {
                 let want = format!("/truss/theta.cell_{k}");
-                assert!(paths.contains(&want.as_str()), "{cells} cells: {want} missing");
+                assert!(
+                    paths.contains(&want.as_str()),
+                    "{cells} cells: {want} missing"
+                );
             }
             assert!(!paths.contains(&format!("/truss/theta.cell_{}", cells + 1).as_str()));
-            assert!(paths.contains(&"\"/probe/mid \\\"x\\\"\".speed"), "{paths:?}");
+            assert!(
+                paths.contains(&"\"/probe/mid \\\"x\\\"\".speed"),
+                "{paths:?}"
+            );
             let theta = config
                 .values()
                 .find(|p| p["foxglovePanelTitle"] == "/truss/theta [rad]")

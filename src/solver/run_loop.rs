@@ -30,8 +30,7 @@ fn write_net<S: Sim + ?Sized>(
     edges: &[(u32, u32)],
 ) -> Result<(), HoopError> {
     let nodes = sim.positions();
-    let bins =
-        crate::record::scene::node_tension_bins(nodes.len(), edges, &sim.element_tensions());
+    let bins = crate::record::scene::node_tension_bins(nodes.len(), edges, &sim.element_tensions());
     rec.write_positions(sim.time(), &nodes, &bins)?;
     Ok(())
 }
