@@ -27,3 +27,4 @@ pub mod solver;
 pub mod state;
 pub mod sweep;
 pub mod truss;
+pub mod version;

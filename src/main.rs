@@ -32,7 +32,7 @@ macro_rules! outln {
 
 /// Deployment dynamics of hoop-truss mesh reflector antennas (ANCF cable net).
 #[derive(Parser)]
-#[command(name = "hoopsim", version, about)]
+#[command(name = "hoopsim", version = hoopsim::version::describe(), about)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -165,6 +165,15 @@ enum Command {
         /// .mcap>-csv next to the recording).
         #[arg(long)]
         csv: Option<PathBuf>,
+    },
+    /// Write a Foxglove layout for a recording: its own cells, groups and probes, the 3D
+    /// scene, the Log panel and one plot per scalar topic.
+    Layout {
+        /// Recording (MCAP) to read.
+        recording: PathBuf,
+        /// Layout file (default: the recording's path with .layout.json).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Run a parameter sweep or Monte Carlo study (README "Sweeps"), or merge shard results.
     Sweep(SweepArgs),
@@ -633,6 +642,12 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             for f in &files {
                 outln!("{:<40} {:>7} rows  {}", f.topic, f.rows, f.path.display());
             }
+            Ok(EXIT_OK)
+        }
+        Command::Layout { recording, out } => {
+            let out = out.unwrap_or_else(|| recording.with_extension("layout.json"));
+            let panels = hoopsim::record::layout::write_layout(&recording, &out)?;
+            println!("{} ({panels} panels)", out.display());
             Ok(EXIT_OK)
         }
         Command::Sweep(a) => sweep_command(a),

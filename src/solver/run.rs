@@ -131,7 +131,7 @@ fn open_recording(
     let meta = RunMetadata {
         scenario_path: prep.path.clone(),
         scenario_text: prep.text.clone(),
-        version: env!("CARGO_PKG_VERSION").to_string(),
+        version: crate::version::describe().to_string(),
         backend: describe.to_string(),
         dt: prep.dt,
         extra,

@@ -28,10 +28,11 @@ fn start_long_run(out: &TempPath) -> Child {
         .expect("spawn hoopsim");
     // Flushes happen every simulated second and every 2 s of wall time; 200 kB is
     // several flushes of jiang2020's topics.
-    while std::fs::metadata(&out.path).map_or(0, |m| m.len()) < 200_000 {
+    // (350 kB: about 1.5 simulated seconds of the protobuf recording, ~0.2 MB/s.)
+    while std::fs::metadata(&out.path).map_or(0, |m| m.len()) < 350_000 {
         assert!(
             child.try_wait().unwrap().is_none(),
-            "the run ended before its recording reached 200 kB: make it longer"
+            "the run ended before its recording reached 350 kB: make it longer"
         );
         std::thread::sleep(Duration::from_millis(50));
     }
@@ -45,7 +46,9 @@ fn linear(bytes: &[u8]) -> Vec<(String, u32, u64, serde_json::Value)> {
     let mut out = Vec::new();
     for m in mcap::MessageStream::new_with_options(bytes, opts).expect("header reads") {
         let Ok(m) = m else { break };
-        let v = serde_json::from_slice(&m.data).expect("JSON payload");
+        let v = hoopsim::record::read::TopicData::of_channel(&m.channel)
+            .decode(&m.data)
+            .expect("payload decodes");
         out.push((m.channel.topic.clone(), m.sequence, m.log_time, v));
     }
     out
