@@ -128,7 +128,7 @@ fn probe_values_are_in_the_summary_with_and_without_recording() {
                 .find(|l| l.starts_with(&format!("probe {} ", p.name)))
                 .unwrap_or_else(|| panic!("no probe line for {}:\n{out}", p.name));
             let nums: Vec<f64> = line
-                .split(|ch: char| ch == '[' || ch == ']' || ch == ',')
+                .split(['[', ']', ','])
                 .filter_map(|w| w.trim().parse().ok())
                 .collect();
             assert_eq!(nums.len(), 6, "{line}");

@@ -115,6 +115,7 @@ impl System {
                     beta_axial: g.beta_axial,
                     beta_bending: g.beta_bending,
                     tension_only: if g.tension_only { 1.0 } else { 0.0 },
+                    material_curvature: g.curvature.flag(),
                 }
             })
             .collect();
@@ -424,6 +425,7 @@ pub fn element_jacobian(
         beta_axial: D::constant(p.beta_axial),
         beta_bending: D::constant(p.beta_bending),
         tension_only: D::constant(p.tension_only),
+        material_curvature: D::constant(p.material_curvature),
     };
     let o = element_forces_dyn(&seed(e, cq), &seed(ed, cv), &pd, kind.0, kind.1);
     let mut jac = [[0.0; 12]; 12];
@@ -463,37 +465,41 @@ mod tests {
             [-0.05, 0.1, 0.2],
             [0.1, 0.0, -0.3],
         ];
-        let p = ElementParams {
-            l0: 1.0,
-            ea: 1.0e3,
-            ei: 2.0,
-            beta_axial: 0.01,
-            beta_bending: 0.02,
-            tension_only: 1.0,
-        };
-        let (cq, cv) = (0.7, 0.3);
-        for strain in [StrainMeasure::Green, StrainMeasure::Engineering] {
-            for bending in [true, false] {
-                let jac = element_jacobian(&e, &ed, &p, (strain, bending), cq, cv);
-                let big = jac.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
-                let eps = 1e-6;
-                for j in 0..12 {
-                    let (k, c) = (j / 3, j % 3);
-                    let shifted = |s: f64| {
-                        let (mut a, mut b) = (e, ed);
-                        a[k][c] += s * eps * cq;
-                        b[k][c] += s * eps * cv;
-                        element_forces_dyn(&a, &b, &p, strain, bending).force
-                    };
-                    let (fp, fm) = (shifted(1.0), shifted(-1.0));
-                    for r in 0..12 {
-                        let fd = -(fp[r / 3][r % 3] - fm[r / 3][r % 3]) / (2.0 * eps);
-                        let err = (fd - jac[r][j]).abs();
-                        assert!(
-                            err < 1e-7 * big,
-                            "{strain:?} bending {bending}: J[{r}][{j}] = {} vs FD {fd}",
-                            jac[r][j]
-                        );
+        // Both curvature measures (frenet 0, material 1): the tangent must be exact for each.
+        for material_curvature in [0.0, 1.0] {
+            let p = ElementParams {
+                l0: 1.0,
+                ea: 1.0e3,
+                ei: 2.0,
+                beta_axial: 0.01,
+                beta_bending: 0.02,
+                tension_only: 1.0,
+                material_curvature,
+            };
+            let (cq, cv) = (0.7, 0.3);
+            for strain in [StrainMeasure::Green, StrainMeasure::Engineering] {
+                for bending in [true, false] {
+                    let jac = element_jacobian(&e, &ed, &p, (strain, bending), cq, cv);
+                    let big = jac.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+                    let eps = 1e-6;
+                    for j in 0..12 {
+                        let (k, c) = (j / 3, j % 3);
+                        let shifted = |s: f64| {
+                            let (mut a, mut b) = (e, ed);
+                            a[k][c] += s * eps * cq;
+                            b[k][c] += s * eps * cv;
+                            element_forces_dyn(&a, &b, &p, strain, bending).force
+                        };
+                        let (fp, fm) = (shifted(1.0), shifted(-1.0));
+                        for r in 0..12 {
+                            let fd = -(fp[r / 3][r % 3] - fm[r / 3][r % 3]) / (2.0 * eps);
+                            let err = (fd - jac[r][j]).abs();
+                            assert!(
+                                err < 1e-7 * big,
+                                "{strain:?} bending {bending} material {material_curvature}: J[{r}][{j}] = {} vs FD {fd}",
+                                jac[r][j]
+                            );
+                        }
                     }
                 }
             }
