@@ -12,8 +12,14 @@ mod common;
 mod cpu_only;
 #[path = "cli/defaults.rs"]
 mod defaults;
+#[path = "cli/extremes.rs"]
+mod extremes;
+#[path = "cli/fuzz.rs"]
+mod fuzz;
 #[path = "cli/recording.rs"]
 mod recording;
+#[path = "cli/robust_io.rs"]
+mod robust_io;
 #[path = "cli/scale.rs"]
 mod scale;
 #[allow(dead_code)] // each test binary uses a subset

@@ -6,12 +6,14 @@
 
 pub mod antenna;
 pub mod budget;
+mod implicit;
 mod initial_velocity;
 pub mod overrides;
 mod schema;
 mod validate;
 mod validate_antenna;
 
+pub use implicit::{ImplicitSpec, Integrator};
 pub use initial_velocity::InitialVelocitySpec;
 pub use overrides::{SetOverride, apply_overrides, overrides_metadata};
 pub use schema::*;

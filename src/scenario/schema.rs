@@ -85,6 +85,12 @@ pub struct Simulation {
     /// Mass-proportional damping coefficient [1/s].
     #[serde(default)]
     pub mass_damping: f64,
+    /// Net integrator: explicit, implicit or auto.
+    #[serde(default)]
+    pub integrator: super::implicit::Integrator,
+    /// Controls of the implicit integrator.
+    #[serde(default)]
+    pub implicit: super::implicit::ImplicitSpec,
     /// Selective mass scaling: the step [s] every group's elements are lifted to by
     /// added mass (net::mass_scaling); none by default.
     #[serde(default)]
@@ -205,6 +211,9 @@ pub struct Group {
     /// Cables of this group carry no compression (slack).
     #[serde(default)]
     pub tension_only: bool,
+    /// Curvature measure of the bending energy: `frenet` (default) or `material`.
+    #[serde(default)]
+    pub curvature: crate::net::element::CurvatureMeasure,
 }
 
 fn default_strain() -> StrainMeasure {

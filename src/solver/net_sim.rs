@@ -128,6 +128,9 @@ impl Sim for NetSim<'_> {
     fn take_events(&mut self) -> Vec<(f64, String)> {
         Vec::new()
     }
+    fn solver_report(&self) -> Option<String> {
+        self.backend.solver_report()
+    }
     fn lock_times(&self) -> Vec<Option<f64>> {
         Vec::new()
     }

@@ -131,7 +131,7 @@ fn open_recording(
     let meta = RunMetadata {
         scenario_path: prep.path.clone(),
         scenario_text: prep.text.clone(),
-        version: env!("CARGO_PKG_VERSION").to_string(),
+        version: crate::version::describe().to_string(),
         backend: describe.to_string(),
         dt: prep.dt,
         extra,
@@ -227,7 +227,10 @@ fn drive<S: Sim>(
         fold_wall: ends.fold_wall,
         steps,
         elements: model.elements.len(),
-        backend: ends.describe,
+        backend: match sim.solver_report() {
+            Some(r) => format!("{}; {r}", ends.describe),
+            None => ends.describe,
+        },
         output: out.map(Path::to_path_buf),
         output_bytes: 0,
         energy_residual: residual,
