@@ -66,10 +66,12 @@ pub fn straight_cable_scenario(
     mass: &str,
     threads: usize,
 ) -> String {
+    // The bench advances the backend for its own substep count; `duration` only has to
+    // pass preparation's substep limit (1e10), which 1 ms does at any bench size.
     format!(
         r#"
 [simulation]
-duration = 1e9
+duration = 1e-3
 precision = "{precision}"
 mass = "{mass}"
 threads = {threads}

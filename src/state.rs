@@ -53,7 +53,8 @@ pub struct SimState {
     pub v: Vec<[f64; 3]>,
     /// Net work of loads and dissipation [J].
     pub net_accumulators: (f64, f64),
-    /// The run's starting energy E0 [J], so a resumed run reports the same balance.
+    /// The run's starting energy E0 [J], so a resumed run reports the same balance; NaN
+    /// in a fold result (no run has started: the run takes its own start energy).
     pub energy_reference: f64,
     /// The truss side, for antenna scenarios.
     pub truss: Option<TrussSnapshot>,
@@ -352,7 +353,11 @@ impl SimState {
         }
         bad("the work of loads", self.net_accumulators.0)?;
         bad("the dissipated energy", self.net_accumulators.1)?;
-        bad("the energy reference", self.energy_reference)?;
+        // NaN marks a state that has not started a run yet (a fold result): the run
+        // takes its own start energy as the reference. Anything else must be a value.
+        if !self.energy_reference.is_nan() {
+            bad("the energy reference", self.energy_reference)?;
+        }
         if let Some(t) = &self.truss {
             let s = &t.state;
             for (name, list) in [

@@ -48,8 +48,15 @@ fn built_in_scenario_and_fold_default_outside_the_repository() {
         shipped_scenario("jiang2020.toml").to_str().unwrap(),
     ])
     .ok();
-    // Identical but for the first line, which names the scenario source.
-    let body = |r: &str| r.lines().skip(1).collect::<Vec<_>>().join("\n");
+    // Identical but for the first line, which names the scenario source, and the
+    // wall-time estimate lines, which quote a rate measured on the machine at that moment.
+    let body = |r: &str| {
+        r.lines()
+            .skip(1)
+            .filter(|l| !l.starts_with("wall-time estimate"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
     assert!(
         builtin
             .stdout

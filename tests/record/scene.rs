@@ -170,10 +170,29 @@ fn antenna_recording_topics_times_counts_and_scene() {
         assert!(ents[0].lines.iter().all(|l| l.r#type == 2), "LINE_LIST");
         assert_eq!(ents[1].spheres.len(), 2);
     }
-    // The log says the run completed, at INFO level.
-    let log = Log::decode(by_topic["/log"].last().unwrap().data.as_slice()).unwrap();
-    assert_eq!(log.level, foxglove::messages::log::Level::Info as i32);
-    assert_eq!(log.message, "run completed");
+    // The log says the run completed, at INFO level, then how the deployment ended: 0.5 s
+    // of a ~5 s deployment leaves every cell unlocked and still moving, "incomplete", a
+    // WARNING.
+    let logs: Vec<Log> = by_topic["/log"]
+        .iter()
+        .map(|m| Log::decode(m.data.as_slice()).unwrap())
+        .collect();
+    let n = logs.len();
+    assert!(n >= 2, "{n} log messages");
+    assert_eq!(
+        logs[n - 2].level,
+        foxglove::messages::log::Level::Info as i32
+    );
+    assert_eq!(logs[n - 2].message, "run completed");
+    assert_eq!(
+        logs[n - 1].level,
+        foxglove::messages::log::Level::Warning as i32
+    );
+    assert!(
+        logs[n - 1].message.starts_with("deployment incomplete"),
+        "{}",
+        logs[n - 1].message
+    );
 }
 
 #[test]

@@ -57,7 +57,7 @@ fn identical_across_runs_and_thread_counts() {
 #[test]
 fn split_mass_solve_identical_across_thread_counts() {
     let text = hoopsim::bench::straight_cable_scenario(2048, true, "f64", "consistent", 1)
-        .replace("duration = 1e9", "duration = 1e9\nmass_damping = 0.5");
+        .replace("duration = 1e-3", "duration = 1e-3\nmass_damping = 0.5");
     let prep = Prepared::from_text(&text, &Overrides::default()).unwrap();
     assert!(prep.model.n_slots >= hoopsim::net::mass::SPLIT_MIN_SLOTS);
     let run = |threads: usize| {
