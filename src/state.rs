@@ -54,7 +54,8 @@ pub struct SimState {
     /// Net work of loads and dissipation [J].
     pub net_accumulators: (f64, f64),
     /// The run's starting energy E0 [J], so a resumed run reports the same balance; NaN
-    /// in a fold result (no run has started: the run takes its own start energy).
+    /// only in a state with no net step taken (a fold result): the run takes its own start
+    /// energy.
     pub energy_reference: f64,
     /// The truss side, for antenna scenarios.
     pub truss: Option<TrussSnapshot>,
@@ -353,9 +354,10 @@ impl SimState {
         }
         bad("the work of loads", self.net_accumulators.0)?;
         bad("the dissipated energy", self.net_accumulators.1)?;
-        // NaN marks a state that has not started a run yet (a fold result): the run
-        // takes its own start energy as the reference. Anything else must be a value.
-        if !self.energy_reference.is_nan() {
+        // NaN marks a state from which no run has started yet (a fold result: no net
+        // step taken): the run then takes its own start energy as the reference. A state
+        // that has stepped must carry a value.
+        if !(self.energy_reference.is_nan() && self.net_steps == 0) {
             bad("the energy reference", self.energy_reference)?;
         }
         if let Some(t) = &self.truss {

@@ -165,6 +165,11 @@ fn state_files_are_validated_on_load() {
             );
         }
     }
+    // A fold result (no net step taken) carries NaN as its energy reference: accepted.
+    let mut fold = st.clone();
+    fold.net_steps = 0;
+    fold.energy_reference = f64::NAN;
+    assert!(SimState::from_bytes(&fold.to_bytes()).is_ok());
     // Through the CLI: exit 2 naming --resume.
     let mut s = st.clone();
     s.q[0][0] = f64::NAN;
