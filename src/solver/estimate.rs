@@ -86,6 +86,13 @@ pub fn estimate_lines(p: &Prepared) -> Vec<String> {
     lines
 }
 
+/// Without the `gpu` feature there is no GPU backend to measure.
+#[cfg(not(feature = "gpu"))]
+fn gpu_line(_p: &Prepared) -> String {
+    "gpu: not measured (built without the `gpu` feature)".into()
+}
+
+#[cfg(feature = "gpu")]
 fn gpu_line(p: &Prepared) -> String {
     if let Err(e) = crate::gpu::GpuBackend::supports(&p.model) {
         return format!("gpu: not measured ({e})");
