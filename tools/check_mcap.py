@@ -43,7 +43,12 @@ class JsonDecoderFactory(McapDecoderFactory):
         return json.loads if message_encoding == "json" else None
 
 
-FACTORIES = [DecoderFactory(), JsonDecoderFactory()]
+def factories():
+    """Fresh decoder factories for each file: mcap-protobuf-support caches the classes it
+    builds by schema name, so a factory shared across recordings would decode one file's
+    messages with another file's descriptors (hoopsim's scalar schemas differ per run:
+    one field per cell or probe)."""
+    return [DecoderFactory(), JsonDecoderFactory()]
 
 OFFICIAL = {"/scene": SceneUpdate, "/net/positions": PointCloud, "/log": Log}
 
@@ -65,7 +70,7 @@ def message_time_ns(topic, decoded):
 
 def check(path, expect_topics):
     with open(path, "rb") as f:
-        reader = make_reader(f, decoder_factories=FACTORIES)
+        reader = make_reader(f, decoder_factories=factories())
         summary = reader.get_summary()
         assert summary is not None, "no summary section (file not finished)"
         assert summary.statistics is not None, "no statistics"
@@ -130,7 +135,7 @@ def schema_fields(paths):
     fields = {}
     for path in paths:
         with open(path, "rb") as f:
-            reader = make_reader(f, decoder_factories=FACTORIES)
+            reader = make_reader(f, decoder_factories=factories())
             summary = reader.get_summary()
             for channel in summary.channels.values():
                 fields.setdefault(channel.topic, set())
