@@ -3,45 +3,7 @@
 //! jiang2020 scenario broken in one place) go through `check` only: an antenna `run` folds
 //! the net first and is slower.
 
-use crate::common::{TempFile, hoopsim, shipped_scenario};
-
-/// A small valid scenario every case below breaks in one place.
-const BASE: &str = r#"[simulation]
-duration = 0.01
-
-[[material]]
-name = "wire"
-EA = 1.0e5
-rhoA = 0.01
-
-[[group]]
-name = "g"
-material = "wire"
-
-[[node]]
-name = "a"
-position = [0.0, 0.0, 0.0]
-
-[[cable]]
-name = "c"
-group = "g"
-points = ["a", [1.0, 0.0, 0.0]]
-elements = 4
-pretension = 10.0
-
-[[pin]]
-node = "a"
-
-[[pin]]
-cable = "c"
-at = 1.0
-"#;
-
-/// BASE with the first `from` replaced by `to`; `from` must occur, so no case is a no-op.
-fn edit(from: &str, to: &str) -> String {
-    assert!(BASE.contains(from), "{from:?} is not in the base scenario");
-    BASE.replacen(from, to, 1)
-}
+use crate::common::{BASE, TempFile, edit, hoopsim, shipped_scenario};
 
 /// BASE followed by more tables.
 fn append(extra: &str) -> String {

@@ -96,3 +96,41 @@ pub fn topic_counts(messages: &[(String, serde_json::Value)]) -> HashMap<&str, u
     }
     counts
 }
+
+/// A small valid scenario that the refusal tests (bad_input, extremes) break in one place.
+pub const BASE: &str = r#"[simulation]
+duration = 0.01
+
+[[material]]
+name = "wire"
+EA = 1.0e5
+rhoA = 0.01
+
+[[group]]
+name = "g"
+material = "wire"
+
+[[node]]
+name = "a"
+position = [0.0, 0.0, 0.0]
+
+[[cable]]
+name = "c"
+group = "g"
+points = ["a", [1.0, 0.0, 0.0]]
+elements = 4
+pretension = 10.0
+
+[[pin]]
+node = "a"
+
+[[pin]]
+cable = "c"
+at = 1.0
+"#;
+
+/// BASE with the first `from` replaced by `to`; `from` must occur, so no case is a no-op.
+pub fn edit(from: &str, to: &str) -> String {
+    assert!(BASE.contains(from), "{from:?} is not in the base scenario");
+    BASE.replacen(from, to, 1)
+}

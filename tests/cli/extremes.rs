@@ -2,46 +2,10 @@
 //! `check`, never a panic or a saturated count; values whose derived physics over- or
 //! underflows are refused with the responsible key; numbers in messages are short.
 
-use crate::common::{TempFile, hoopsim, shipped_scenario};
+use crate::common::{BASE, TempFile, edit, hoopsim, shipped_scenario};
 use hoopsim::error::HoopError;
 use hoopsim::fuzz::check_case;
 use hoopsim::solver::run::{Overrides, Prepared};
-
-const BASE: &str = r#"[simulation]
-duration = 0.01
-
-[[material]]
-name = "wire"
-EA = 1.0e5
-rhoA = 0.01
-
-[[group]]
-name = "g"
-material = "wire"
-
-[[node]]
-name = "a"
-position = [0.0, 0.0, 0.0]
-
-[[cable]]
-name = "c"
-group = "g"
-points = ["a", [1.0, 0.0, 0.0]]
-elements = 4
-pretension = 10.0
-
-[[pin]]
-node = "a"
-
-[[pin]]
-cable = "c"
-at = 1.0
-"#;
-
-fn edit(from: &str, to: &str) -> String {
-    assert!(BASE.contains(from), "{from:?} is not in the base scenario");
-    BASE.replacen(from, to, 1)
-}
 
 /// The key of the refusal, failing the test on acceptance or another error.
 fn refused_key(text: &str, ov: &Overrides) -> String {
