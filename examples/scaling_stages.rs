@@ -80,7 +80,8 @@ fn main() {
         .expect("anchors");
     }
     stage("mass and stable step", elements, || {
-        let mass = MassSolver::<f64>::new(&model, model.mass_kind, &model.fixed_mask());
+        let mass = MassSolver::<f64>::new(&model, model.mass_kind, &model.fixed_mask())
+            .expect("a positive definite mass");
         stable_step(
             &model,
             &model.q0,

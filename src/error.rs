@@ -34,6 +34,21 @@ pub enum HoopError {
         /// The cause.
         source: std::io::Error,
     },
+    /// A simulation stage that runs before the run loop (the antenna's fold) diverged:
+    /// exit 3, like a divergence in the run, with the time, step and element.
+    #[error(
+        "the {stage} diverged at t = {:.6e} s (step {}, element {}): {}",
+        divergence.time,
+        divergence.step,
+        divergence.element,
+        divergence.reason
+    )]
+    Diverged {
+        /// "fold".
+        stage: &'static str,
+        /// Where and why.
+        divergence: crate::solver::Divergence,
+    },
     /// The backend could not be set up.
     #[error("backend: {0}")]
     Backend(String),
@@ -58,7 +73,56 @@ impl HoopError {
             #[cfg(feature = "gpu")]
             HoopError::Gpu(crate::gpu::GpuError::Unsupported(_)) => EXIT_INVALID_INPUT,
             HoopError::GpuNotBuilt(_) => EXIT_NO_GPU,
+            HoopError::Diverged { .. } => EXIT_DIVERGED,
             _ => EXIT_FAILURE,
         }
+    }
+}
+
+impl HoopError {
+    /// The message with its whole cause chain: each source's text appended after ": "
+    /// unless the message so far already says it (`Io` prints its source itself), so the
+    /// OS's reason ("No space left on device (os error 28)") always reaches the user.
+    pub fn chain(&self) -> String {
+        error_chain(self)
+    }
+}
+
+/// [`HoopError::chain`] for any error.
+pub fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let text = c.to_string();
+        if !s.contains(&text) {
+            s.push_str(": ");
+            s.push_str(&text);
+        }
+        cause = c.source();
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_chain_carries_the_os_error_once() {
+        let os = std::io::Error::from_raw_os_error(28);
+        let io = HoopError::Io {
+            context: "cannot write x".into(),
+            source: std::io::Error::from_raw_os_error(28),
+        };
+        let text = io.chain();
+        assert_eq!(text.matches(&os.to_string()).count(), 1, "{text}");
+        let rec = HoopError::Record(crate::record::RecordError::Io {
+            path: "r.mcap".into(),
+            what: "writing",
+            source: os,
+        });
+        let text = rec.chain();
+        assert!(text.contains("recording r.mcap: writing failed"), "{text}");
+        assert!(text.ends_with("(os error 28)"), "{text}");
     }
 }

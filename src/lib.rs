@@ -15,6 +15,7 @@ pub mod export;
 pub mod fuzz;
 #[cfg(feature = "gpu")]
 pub mod gpu;
+pub mod lock;
 pub mod net;
 pub mod outcome;
 pub mod plot;
@@ -25,6 +26,7 @@ pub mod scenario;
 pub mod signals;
 pub mod solver;
 pub mod state;
+pub mod state_totals;
 pub mod sweep;
 pub mod truss;
 pub mod version;

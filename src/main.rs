@@ -334,7 +334,7 @@ fn main() {
     let code = match run(cli) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", e.chain());
             e.exit_code()
         }
     };
@@ -352,6 +352,17 @@ fn prepare(scenario: Option<&Path>, ov: &Overrides) -> Result<(Prepared, String)
             Ok((Prepared::from_file(p, ov)?, stem))
         }
         None => Ok((Prepared::default_scenario(ov)?, "jiang2020".into())),
+    }
+}
+
+/// Creates the directory an output goes into (and its parents).
+fn create_parent(path: &Path) -> Result<(), HoopError> {
+    match path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        Some(dir) => std::fs::create_dir_all(dir).map_err(|source| HoopError::Io {
+            context: format!("cannot create {}", dir.display()),
+            source,
+        }),
+        None => Ok(()),
     }
 }
 
@@ -404,30 +415,23 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             } else {
                 Some(out.unwrap_or_else(|| PathBuf::from("out").join(format!("{stem}.mcap"))))
             };
-            {
-                // Before anything runs: no output may be an input, a special file or
-                // another output.
-                let mut inputs: Vec<(&str, &Path)> = scenario
-                    .as_deref()
-                    .map(|p| ("scenario", p))
-                    .into_iter()
-                    .collect();
-                inputs.extend(resume.as_deref().map(|p| ("--resume", p)));
-                let mut outputs = Vec::new();
-                outputs.extend(out.as_deref().map(|p| ("--out", p)));
-                outputs.extend(checkpoint.as_deref().map(|p| ("--checkpoint", p)));
-                hoopsim::safe_write::check_outputs(&inputs, &outputs)?;
+            // Before anything runs: no output may be an input, a special file or another
+            // output, nor one that another hoopsim process is writing (locked until the
+            // end of this command).
+            let mut inputs: Vec<(&str, &Path)> = scenario
+                .as_deref()
+                .map(|p| ("scenario", p))
+                .into_iter()
+                .collect();
+            inputs.extend(resume.as_deref().map(|p| ("--resume", p)));
+            let mut outputs = Vec::new();
+            outputs.extend(out.as_deref().map(|p| ("--out", p)));
+            outputs.extend(checkpoint.as_deref().map(|p| ("--checkpoint", p)));
+            hoopsim::safe_write::check_outputs(&inputs, &outputs)?;
+            for (_, p) in &outputs {
+                create_parent(p)?;
             }
-            if let Some(dir) = out
-                .as_ref()
-                .and_then(|p| p.parent())
-                .filter(|d| !d.as_os_str().is_empty())
-            {
-                std::fs::create_dir_all(dir).map_err(|source| HoopError::Io {
-                    context: format!("cannot create {}", dir.display()),
-                    source,
-                })?;
-            }
+            let _locks = hoopsim::lock::lock_outputs(&outputs)?;
             hoopsim::signals::install();
             let selected = prep.backend(backend)?;
             if let Some(note) = &selected.note {
@@ -528,12 +532,8 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 .into_iter()
                 .collect();
             hoopsim::safe_write::check_outputs(&inputs, &[("--out", out.as_path())])?;
-            if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-                std::fs::create_dir_all(dir).map_err(|source| HoopError::Io {
-                    context: format!("cannot create {}", dir.display()),
-                    source,
-                })?;
-            }
+            create_parent(&out)?;
+            let _lock = hoopsim::lock::lock_outputs(&[("--out", out.as_path())])?;
             let Some(a) = &prep.antenna else {
                 return Err(ScenarioError::new(
                     "truss",

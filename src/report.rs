@@ -84,13 +84,15 @@ pub fn check_report(p: &Prepared) -> String {
             net.focal_length_front, net.focal_length_rear, net.offset, drop, net.form_finding
         );
     }
-    let mass = crate::net::mass::MassSolver::<f64>::new(m, m.mass_kind, &m.fixed_mask());
+    // Prepared factored this mass already, so the error arm is not expected here.
+    let factor = crate::net::mass::MassSolver::<f64>::new(m, m.mass_kind, &m.fixed_mask())
+        .map_or(0, |mass| mass.factor_len());
     let _ = writeln!(
         s,
         "mass matrix         {:?} ({} factor entries, {:.2} per free slot)",
         m.mass_kind,
-        mass.factor_len(),
-        mass.factor_len() as f64 / m.fixed_mask().iter().filter(|f| !**f).count().max(1) as f64
+        factor,
+        factor as f64 / m.fixed_mask().iter().filter(|f| !**f).count().max(1) as f64
     );
     let _ = writeln!(
         s,

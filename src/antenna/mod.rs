@@ -4,6 +4,7 @@
 
 pub mod build;
 pub mod fold;
+pub mod fold_cache;
 pub mod history;
 pub mod schedule;
 pub mod sim;

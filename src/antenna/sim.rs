@@ -86,41 +86,15 @@ impl<'a> AntennaSim<'a> {
         let substeps = model.substeps as u64;
         let h = prep.dt * substeps as f64;
         let hash = scenario_hash(&prep.text);
-        let cached = fold_cache
-            .filter(|p| p.exists())
-            .and_then(|p| SimState::read(p).ok())
-            .filter(|s| {
-                s.scenario_hash == hash
-                    && s.dt == prep.dt
-                    && s.version == super::fold::cache_version()
-                    && s.q.len() == prep.model.n_slots
-                    && s.time == 0.0
-            });
-        let mut fold_wall = None;
-        let start = match resume.cloned().or(cached) {
-            Some(st) => st,
-            None => {
-                if progress {
-                    eprintln!(
-                        "hoopsim: folding the antenna to theta0 = {:.4} rad (CPU; cached for later runs unless --no-fold-cache) ...",
-                        model.theta0
-                    );
-                }
-                let clock = std::time::Instant::now();
-                let st = fold_state(prep, model, h, substeps, hash)?;
-                let wall = clock.elapsed().as_secs_f64();
-                fold_wall = Some(wall);
-                if progress {
-                    eprintln!("hoopsim: folded in {wall:.2} s wall");
-                }
-                if let Some(p) = fold_cache {
-                    st.write(p).map_err(|source| HoopError::Io {
-                        context: format!("cannot write fold cache {}", p.display()),
-                        source,
-                    })?;
-                }
-                st
-            }
+        let (start, fold_wall) = match resume {
+            Some(st) => (st.clone(), None),
+            None => super::fold_cache::cached_or_fold(
+                prep,
+                model,
+                (h, substeps, hash),
+                fold_cache,
+                progress,
+            )?,
         };
         let snap = start
             .truss
@@ -527,10 +501,10 @@ pub fn fold_state(
         let mut fb = prep.cpu_backend_for(&damped)?;
         let f = &prep.scenario.fold;
         let folded = fold(model, fb.as_mut(), h, substeps, f.rate, f.settle).map_err(|d| {
-            HoopError::Backend(format!(
-                "the fold diverged at t = {:.4e} s: {}",
-                d.time, d.reason
-            ))
+            HoopError::Diverged {
+                stage: "fold",
+                divergence: d,
+            }
         })?;
         let (q, v) = fb.state();
         return Ok(start_state(prep, hash, q, v, folded));

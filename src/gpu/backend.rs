@@ -249,7 +249,15 @@ impl GpuBackend {
         });
         let step = StepUniform::new(&ctx, &records);
         let consistent = model.mass_kind == MassKind::Consistent;
-        let plan = consistent.then(|| super::chebyshev::plan(model, &net.diag, &net.fixed));
+        let plan = consistent
+            .then(|| super::chebyshev::plan(model, &net.diag, &net.fixed))
+            .transpose()
+            .map_err(|e| {
+                GpuError::Unsupported(format!(
+                    "the mass matrix is not positive definite at slot {} (pivot {:e})",
+                    e.slot, e.pivot
+                ))
+            })?;
         let iter_records = plan
             .as_ref()
             .map_or(vec![IterRec::default()], |p| p.records.clone());

@@ -132,7 +132,12 @@ pub struct ChebyshevPlan {
 pub const SOLVE_TOLERANCE: f64 = 1e-6;
 
 /// Bounds and coefficients for `model`'s free slots; `diag` is M's diagonal.
-pub fn plan(model: &NetModel, diag: &[f64], fixed: &[bool]) -> ChebyshevPlan {
+/// Fails (naming the slot) when M_ff is not positive definite.
+pub fn plan(
+    model: &NetModel,
+    diag: &[f64],
+    fixed: &[bool],
+) -> Result<ChebyshevPlan, crate::net::mass::MassNotPositive> {
     let n = model.n_slots;
     let m = assemble(model, MassKind::Consistent);
     // Symmetric CSR-free product over the assembled lower triangle, free rows only.
@@ -195,7 +200,7 @@ pub fn plan(model: &NetModel, diag: &[f64], fixed: &[bool]) -> ChebyshevPlan {
     }
     let lambda_max = (1.05 * lmax).min(gersh.max(lmax));
     // Inverse iteration for lambda_min: the largest eigenvalue of M_ff^-1 D.
-    let solver = MassSolver::<f64>::new(model, MassKind::Consistent, fixed);
+    let solver = MassSolver::<f64>::new(model, MassKind::Consistent, fixed)?;
     let mut xv: Vec<[f64; 3]> = (0..n)
         .map(|s| {
             if fixed[s] {
@@ -242,12 +247,12 @@ pub fn plan(model: &NetModel, diag: &[f64], fixed: &[bool]) -> ChebyshevPlan {
         });
         r_prev = r_next;
     }
-    ChebyshevPlan {
+    Ok(ChebyshevPlan {
         lambda_min,
         lambda_max,
         iterations,
         reduction: 2.0 * rho.powi(iterations as i32),
         records,
         theta,
-    }
+    })
 }

@@ -8,6 +8,16 @@
 
 use super::real::Scalar;
 
+/// A block that is not positive definite: the first row (in solve order) whose pivot
+/// came out zero, negative or not finite, and that pivot.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NotPositiveDefinite {
+    /// Row of the block (local, solve order).
+    pub row: usize,
+    /// The pivot L_rr^2 found there.
+    pub pivot: f64,
+}
+
 /// Factor L of one block, rows in solve order.
 #[derive(Clone, Debug)]
 pub struct Envelope<T> {
@@ -24,8 +34,12 @@ pub struct Envelope<T> {
 impl<T: Scalar> Envelope<T> {
     /// Factors the n x n block given by its lower-triangle entries `(row, col, value)`
     /// (row >= col, local indices, duplicates summed). Factored in f64 whatever T is.
-    /// Returns the factor and the f64 values of L (for building coupled blocks).
-    pub fn factor(n: usize, entries: &[(u32, u32, f64)]) -> (Envelope<T>, EnvelopeF64) {
+    /// Returns the factor and the f64 values of L (for building coupled blocks), or the
+    /// first row whose pivot is not positive (the block is not positive definite).
+    pub fn factor(
+        n: usize,
+        entries: &[(u32, u32, f64)],
+    ) -> Result<(Envelope<T>, EnvelopeF64), NotPositiveDefinite> {
         let mut first: Vec<u32> = (0..n as u32).collect();
         for &(r, c, _) in entries {
             first[r as usize] = first[r as usize].min(c);
@@ -51,7 +65,10 @@ impl<T: Scalar> Envelope<T> {
                     s -= l[row_start[r] + k - fr] * l[row_start[c] + k - fc];
                 }
                 if c == r {
-                    assert!(s > 0.0, "mass matrix is not positive definite (row {r})");
+                    // `!(s > 0)` also catches a NaN from an overflowing entry.
+                    if !(s > 0.0 && s.is_finite()) {
+                        return Err(NotPositiveDefinite { row: r, pivot: s });
+                    }
                     l[row_start[r] + c - fr] = s.sqrt();
                 } else {
                     l[row_start[r] + c - fr] = s / l[row_start[c + 1] - 1];
@@ -66,14 +83,14 @@ impl<T: Scalar> Envelope<T> {
             first: first.clone(),
             row_start: row_start.clone(),
         };
-        (
+        Ok((
             env,
             EnvelopeF64 {
                 first,
                 row_start,
                 values: l,
             },
-        )
+        ))
     }
 
     /// Rows.

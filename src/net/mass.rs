@@ -17,6 +17,60 @@ use super::real::Scalar;
 use crate::scenario::MassKind;
 use std::collections::BTreeMap;
 
+/// The mass matrix of the free slots is not positive definite: the slot where the
+/// factorisation (or the lumped diagonal) found a pivot that is zero, negative or not
+/// finite. Model admission (`net::admit`) refuses the inputs known to cause it (orphan
+/// nodes, masses out of range); this is the last line, an error and never a panic.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MassNotPositive {
+    /// The slot of the failing pivot.
+    pub slot: u32,
+    /// The pivot (squared diagonal of L, or the lumped mass) [kg or kg m^2].
+    pub pivot: f64,
+}
+
+impl MassNotPositive {
+    /// The scenario key responsible and a message naming the element and cable at the
+    /// slot: the first element that uses it, its cable, and whether it is a node or a
+    /// gradient slot.
+    pub fn describe(
+        &self,
+        model: &NetModel,
+        s: &crate::scenario::Scenario,
+    ) -> crate::scenario::ScenarioError {
+        let found = model.elements.iter().enumerate().find_map(|(ei, e)| {
+            let at = e.slots.iter().position(|&x| x == self.slot)?;
+            let ci = model.cables.iter().position(|c| c.elements.contains(&ei))?;
+            Some((ei, ci, at))
+        });
+        let pivot = crate::net::admit::num(self.pivot);
+        match found {
+            Some((ei, ci, at)) => {
+                let key = if ci < s.cables.len() {
+                    format!("cable[{ci}].points")
+                } else {
+                    "net".to_string()
+                };
+                let which = if at % 2 == 0 { "node" } else { "gradient" };
+                crate::scenario::ScenarioError::new(
+                    key,
+                    format!(
+                        "the mass matrix is not positive definite at the {which} slot {} of element {ei} (cable \"{}\"): pivot {pivot}; check the cable's rhoA, lengths and coordinates",
+                        self.slot, model.cables[ci].name
+                    ),
+                )
+            }
+            None => crate::scenario::ScenarioError::new(
+                "node",
+                format!(
+                    "the mass matrix is not positive definite at slot {}, which no element uses (pivot {pivot})",
+                    self.slot
+                ),
+            ),
+        }
+    }
+}
+
 /// Factored mass matrix of the free slots, ready to solve M_ff a = f each step.
 #[derive(Clone, Debug)]
 pub struct MassSolver<T> {
@@ -184,7 +238,12 @@ pub(crate) fn rcm_order(n: usize, free: &[bool], adj: &[Vec<u32>]) -> Vec<u32> {
 
 impl<T: Scalar> MassSolver<T> {
     /// Assembles and factors the mass of the free slots (`fixed[slot]` marks eliminated ones).
-    pub fn new(model: &NetModel, kind: MassKind, fixed: &[bool]) -> MassSolver<T> {
+    /// Fails, naming the slot, when M_ff is not positive definite.
+    pub fn new(
+        model: &NetModel,
+        kind: MassKind,
+        fixed: &[bool],
+    ) -> Result<MassSolver<T>, MassNotPositive> {
         let n = model.n_slots;
         let m = assemble(model, kind);
         let free: Vec<bool> = fixed.iter().map(|f| !f).collect();
@@ -199,14 +258,18 @@ impl<T: Scalar> MassSolver<T> {
             let mut inv_diag = vec![T::splat(0.0); n];
             for (&(i, j), &v) in &m {
                 if i == j && free[i as usize] {
-                    inv_diag[i as usize] = T::splat(1.0 / v);
+                    let inv = 1.0 / v;
+                    if !(v > 0.0 && inv.is_finite()) {
+                        return Err(MassNotPositive { slot: i, pivot: v });
+                    }
+                    inv_diag[i as usize] = T::splat(inv);
                 }
             }
-            return MassSolver {
+            return Ok(MassSolver {
                 split: None,
                 inv_diag,
                 coupling,
-            };
+            });
         }
         let mut adj = vec![Vec::new(); n];
         for &(i, j) in m.keys() {
@@ -216,11 +279,11 @@ impl<T: Scalar> MassSolver<T> {
             }
         }
         let order = rcm_order(n, &free, &adj);
-        MassSolver {
-            split: Some(split_factor(&m, order, &adj)),
+        Ok(MassSolver {
+            split: Some(split_factor(&m, order, &adj)?),
             inv_diag: Vec::new(),
             coupling,
-        }
+        })
     }
 
     /// The split consistent factor (None for lumped mass).
@@ -316,7 +379,7 @@ fn split_factor<T: Scalar>(
     m: &BTreeMap<(u32, u32), f64>,
     order: Vec<u32>,
     adj: &[Vec<u32>],
-) -> Split<T> {
+) -> Result<Split<T>, MassNotPositive> {
     let nf = order.len();
     let n = adj.len();
     // side[s]: 0 or 1 for the domains, 2 for the separator, u8::MAX for fixed slots.
@@ -392,7 +455,11 @@ fn split_factor<T: Scalar>(
         if slots.is_empty() {
             continue;
         }
-        let (factor, f64_factor) = Envelope::<T>::factor(slots.len(), &inner[k]);
+        let (factor, f64_factor) =
+            Envelope::<T>::factor(slots.len(), &inner[k]).map_err(|e| MassNotPositive {
+                slot: slots[e.row],
+                pivot: e.pivot,
+            })?;
         let mut rows = Vec::with_capacity(ns);
         for entries in &border[k] {
             rows.push(f64_factor.forward_sparse(entries));
@@ -431,10 +498,13 @@ fn split_factor<T: Scalar>(
         .filter(|&(a, b)| a == b || schur[a * ns + b] != 0.0)
         .map(|(a, b)| (a as u32, b as u32, schur[a * ns + b]))
         .collect();
-    let (sep_factor, _) = Envelope::<T>::factor(ns, &sep_entries);
-    Split {
+    let (sep_factor, _) = Envelope::<T>::factor(ns, &sep_entries).map_err(|e| MassNotPositive {
+        slot: sep[e.row],
+        pivot: e.pivot,
+    })?;
+    Ok(Split {
         domains,
         sep_slots: sep,
         sep: sep_factor,
-    }
+    })
 }

@@ -30,9 +30,9 @@ pub struct DeploymentTracker {
     /// Largest |lock-stop torque| of any cell at a macro-step end [N m].
     pub peak_lock_torque: f64,
     /// (time, theta) of the macro steps within the last [`JAM_WINDOW`] (and one before).
-    history: VecDeque<(f64, Vec<f64>)>,
+    pub(crate) history: VecDeque<(f64, Vec<f64>)>,
     /// Largest angle of each cell over the macro steps dropped from `history`.
-    best_before: Vec<f64>,
+    pub(crate) best_before: Vec<f64>,
 }
 
 impl DeploymentTracker {

@@ -267,6 +267,7 @@ impl Recorder {
             source,
         })?;
         let bytes = Arc::new(AtomicU64::new(0));
+        let salvage = super::salvage::Salvage::new(&file, Arc::clone(&bytes));
         let sink = Sink::new(file, Arc::clone(&bytes));
         // No zstd worker threads: the writer thread compresses, the solver owns the rest.
         let mut writer = mcap::WriteOptions::new()
@@ -316,6 +317,8 @@ impl Recorder {
             events,
             log,
             json: Vec::new(),
+            salvage,
+            finishing: false,
         };
 
         let (tx, rx) = std::sync::mpsc::sync_channel(QUEUE_BATCHES);
@@ -774,6 +777,10 @@ struct Writer {
     events: Channel,
     log: Channel,
     json: Vec<Channel>,
+    /// Closes the file at its last flush after a write error (see `salvage`).
+    salvage: super::salvage::Salvage,
+    /// Set once `finish` has been called on the mcap writer.
+    finishing: bool,
 }
 
 /// What to do after a command.
@@ -784,9 +791,38 @@ enum Next {
 
 impl Writer {
     /// The writer thread: applies batches in order until `Finish` or until the owner drops
-    /// the channel (then it finishes the file too). The first error ends it.
+    /// the channel (then it finishes the file too). The first error ends it: the file is
+    /// then finished if the writer still can, else cut back to its last flush and closed
+    /// there (`salvage`), and the error says which.
     fn run(
         mut self,
+        rx: Receiver<Batch>,
+        acks: Sender<()>,
+        recycle: SyncSender<Batch>,
+    ) -> Result<(), RecordError> {
+        let Err(e) = self.apply_all(rx, acks, recycle) else {
+            return Ok(());
+        };
+        let Writer {
+            mut out,
+            salvage,
+            finishing,
+            ..
+        } = self;
+        // A writer that failed outside `finish` (not on I/O) may still finish the file
+        // whole. After a failed `finish` it must not be asked again: mcap's second
+        // `finish` returns the first one's summary without writing it.
+        if !finishing && out.writer.finish().is_ok() {
+            return Err(e);
+        }
+        let path = out.path.clone();
+        // The mcap writer's own drop would try to finish again: let it, before the cut.
+        drop(out);
+        Err(salvage.close(&path, e))
+    }
+
+    fn apply_all(
+        &mut self,
         rx: Receiver<Batch>,
         acks: Sender<()>,
         recycle: SyncSender<Batch>,
@@ -897,6 +933,7 @@ impl Writer {
                 out.writer
                     .flush()
                     .map_err(|e| mcap_error(&out.path, "flushing".into(), e))?;
+                self.salvage.mark();
                 // The owner waits for this; if it is gone there is no one to tell.
                 let _ = acks.send(());
             }
@@ -934,6 +971,7 @@ impl Writer {
     }
 
     fn finish(&mut self) -> Result<(), RecordError> {
+        self.finishing = true;
         let out = &mut self.out;
         let summary = out.writer.finish();
         summary

@@ -51,6 +51,7 @@ pub mod layout;
 mod mcap_writer;
 pub mod proto;
 pub mod read;
+pub mod salvage;
 pub mod scene;
 
 pub use mcap_writer::{
@@ -194,6 +195,21 @@ pub enum RecordError {
         path: PathBuf,
         /// "panicked: <message>" or "stopped after an earlier error".
         reason: String,
+    },
+    /// A write failed (`source`); the file was cut back to the end of its last flush and
+    /// closed there (see `salvage`): a complete MCAP without summary section.
+    #[error(
+        "recording {}: a write failed; the file was cut back to its last flush ({kept} bytes) and closed there (readable, not indexed)",
+        path.display()
+    )]
+    Salvaged {
+        /// The recording file.
+        path: PathBuf,
+        /// Its length now [bytes].
+        kept: u64,
+        /// The write error.
+        #[source]
+        source: Box<RecordError>,
     },
     /// JSON encoding failed (not expected in practice: only numbers and strings are encoded).
     #[error("encoding a message as JSON failed")]

@@ -196,7 +196,12 @@ impl<T: Scalar> CpuBackend<T> {
             }
         }
         let fixed = model.fixed_mask();
-        let mass = MassSolver::new(&model, model.mass_kind, &fixed);
+        let mass = MassSolver::new(&model, model.mass_kind, &fixed).map_err(|e| {
+            format!(
+                "the mass matrix is not positive definite at slot {} (pivot {:e})",
+                e.slot, e.pivot
+            )
+        })?;
         let zero = [T::splat(0.0); 3];
         let z4 = [T::splat(0.0); 4];
         let cvt = |v: &[f64; 3]| v.map(T::splat);

@@ -156,7 +156,8 @@ impl Prepared {
         let mass_scaling = scenario.simulation.mass_scaling_dt.map_or(Vec::new(), |t| {
             crate::net::mass_scaling::apply(&mut model, t, scenario.simulation.dt_strain_margin)
         });
-        let mass = MassSolver::<f64>::new(&model, model.mass_kind, &model.fixed_mask());
+        let mass = MassSolver::<f64>::new(&model, model.mass_kind, &model.fixed_mask())
+            .map_err(|e| e.describe(&model, &scenario))?;
         let mut stable = stable_step(
             &model,
             &model.q0,
@@ -272,7 +273,7 @@ impl Prepared {
                 model,
                 self.dt,
                 &self.scenario,
-            )));
+            )?));
         }
         let threads = self.scenario.simulation.threads;
         Ok(match self.scenario.simulation.precision {
@@ -293,8 +294,10 @@ impl Prepared {
         };
         let slots = self.model.n_slots * 3 * real * 5;
         let elems = self.model.elements.len() * (15 * real + 6 * real + 16 + 16);
-        let mass =
-            MassSolver::<f64>::new(&self.model, self.model.mass_kind, &self.model.fixed_mask());
-        slots + elems + mass.factor_len() * real
+        // The factor was built once already (in `new`), so it does not fail here.
+        let factor =
+            MassSolver::<f64>::new(&self.model, self.model.mass_kind, &self.model.fixed_mask())
+                .map_or(0, |m| m.factor_len());
+        slots + elems + factor * real
     }
 }

@@ -78,14 +78,18 @@ pub fn execute_with(
     };
     match &prep.antenna {
         Some(a) => {
-            let mut sim = crate::antenna::sim::AntennaSim::new_reporting(
+            let sim = crate::antenna::sim::AntennaSim::new_reporting(
                 prep,
                 a,
                 backend,
                 opts.resume.as_ref(),
                 opts.fold_cache.as_deref(),
                 progress,
-            )?;
+            );
+            let mut sim = match sim {
+                Ok(s) => s,
+                Err(e) => return Err(close_before_the_loop(rec, e)),
+            };
             let ends = RunEnds {
                 fold_wall: sim.fold_wall,
                 ..ends
@@ -139,6 +143,36 @@ fn open_recording(
     let mut r = Recorder::create(p, &meta)?;
     r.write_metadata(crate::record::NET_METADATA_NAME, net_topology(model))?;
     Ok(Some(r))
+}
+
+/// Finishes the recording of a run that failed before its loop (the fold diverged, the
+/// start state could not be made) and returns the error. A divergence is logged as an
+/// error event and summarised in the summary metadata (outcome "diverged", the stage,
+/// time, step and element), as a divergence in the run is.
+fn close_before_the_loop(rec: Option<Recorder>, e: HoopError) -> HoopError {
+    let Some(mut r) = rec else {
+        return e;
+    };
+    if let HoopError::Diverged { stage, divergence } = &e {
+        let d = divergence;
+        let _ = r.log_event(d.time, EventLevel::Error, &e.to_string());
+        let meta: std::collections::BTreeMap<String, String> = [
+            ("outcome", "diverged".to_string()),
+            ("completion", "diverged".to_string()),
+            ("diverged_in", stage.to_string()),
+            ("divergence_time_s", d.time.to_string()),
+            ("divergence_step", d.step.to_string()),
+            ("divergence_element", d.element.to_string()),
+            ("divergence", d.reason.clone()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        let _ = r.write_metadata(crate::record::SUMMARY_METADATA_NAME, meta);
+    }
+    // A recording that cannot be finished is secondary to what stopped the run.
+    let _ = r.finish();
+    e
 }
 
 /// The settings of one run that the loop and the summary need besides the sim.

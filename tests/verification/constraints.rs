@@ -38,7 +38,7 @@ fn split_mass_factor_solves_the_free_rows_exactly() {
 fn check_free_rows(model: &hoopsim::net::model::NetModel, what: &str, domains: usize) {
     use hoopsim::net::mass::{MassSolver, assemble};
     let fixed = model.fixed_mask();
-    let solver = MassSolver::<f64>::new(model, model.mass_kind, &fixed);
+    let solver = MassSolver::<f64>::new(model, model.mass_kind, &fixed).unwrap();
     let found = solver.split().map_or(0, |s| s.domains.len());
     if model.mass_kind == hoopsim::scenario::MassKind::Consistent {
         assert_eq!(found, domains, "{what}: mass domains");

@@ -43,12 +43,17 @@ pub struct ImplicitBackend {
 }
 
 impl ImplicitBackend {
-    /// Sets up the system from the model's initial state, with step `h`.
-    pub fn new(model: &NetModel, h: f64, opts: ImplicitOptions) -> ImplicitBackend {
+    /// Sets up the system from the model's initial state, with step `h`; fails (naming the
+    /// slot) when the mass matrix is not positive definite.
+    pub fn new(
+        model: &NetModel,
+        h: f64,
+        opts: ImplicitOptions,
+    ) -> Result<ImplicitBackend, crate::net::mass::MassNotPositive> {
         let sys = System::new(model);
         let newton = Newton::new(&sys);
         let n = model.n_slots;
-        let mass = MassSolver::<f64>::new(model, model.mass_kind, &sys.fixed);
+        let mass = MassSolver::<f64>::new(model, model.mass_kind, &sys.fixed)?;
         let anchors = AnchorTargets {
             targets: model
                 .anchors
@@ -78,7 +83,7 @@ impl ImplicitBackend {
             dissipated: 0.0,
         };
         b.start_accelerations();
-        b
+        Ok(b)
     }
 
     /// Solver counters.

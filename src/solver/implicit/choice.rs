@@ -157,8 +157,13 @@ impl Plan {
     }
 }
 
-/// The implicit backend for `model` with the scenario's `[simulation.implicit]` controls.
-pub fn backend(model: &NetModel, h: f64, s: &Scenario) -> super::ImplicitBackend {
+/// The implicit backend for `model` with the scenario's `[simulation.implicit]` controls
+/// (an error naming the key when the mass matrix is not positive definite).
+pub fn backend(
+    model: &NetModel,
+    h: f64,
+    s: &Scenario,
+) -> Result<super::ImplicitBackend, crate::scenario::ScenarioError> {
     let i = &s.simulation.implicit;
     super::ImplicitBackend::new(
         model,
@@ -172,4 +177,5 @@ pub fn backend(model: &NetModel, h: f64, s: &Scenario) -> super::ImplicitBackend
             },
         },
     )
+    .map_err(|e| e.describe(model, s))
 }
