@@ -182,31 +182,6 @@ enum Command {
     Info,
 }
 
-/// Mesa's Vulkan drivers load libwayland, which prints "error: XDG_RUNTIME_DIR is invalid
-/// or not set in the environment" (twice) on every adapter probe when the variable is
-/// unset or not a directory, as in ssh sessions, containers and batch jobs. Point it at a
-/// private directory then (a wayland connection there simply fails, quietly).
-fn quiet_wayland_probe() {
-    #[cfg(unix)]
-    {
-        let valid =
-            std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_dir());
-        if !valid {
-            // SAFETY: geteuid has no preconditions.
-            let uid = unsafe { libc::geteuid() };
-            let dir = std::env::temp_dir().join(format!("hoopsim-runtime-{uid}"));
-            let made = std::fs::create_dir_all(&dir).and_then(|_| {
-                use std::os::unix::fs::PermissionsExt;
-                std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700))
-            });
-            if made.is_ok() {
-                // SAFETY: called first thing in main, before any thread exists.
-                unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
-            }
-        }
-    }
-}
-
 /// `hoopsim sweep SWEEP.toml [options]` or `hoopsim sweep merge SWEEP.toml DIR...`.
 #[derive(clap::Args)]
 #[command(args_conflicts_with_subcommands = true)]
@@ -329,7 +304,9 @@ fn sweep_command(a: SweepArgs) -> Result<i32, HoopError> {
 }
 
 fn main() {
-    quiet_wayland_probe();
+    // Before any thread exists (see the function's docs).
+    #[cfg(feature = "gpu")]
+    hoopsim::gpu::quiet::quiet_wayland_probe();
     let cli = Cli::parse();
     let code = match run(cli) {
         Ok(code) => code,

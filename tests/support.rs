@@ -126,3 +126,42 @@ pub fn frequency_from_crossings(t: &[f64], y: &[f64]) -> (f64, usize) {
     let n = crossings.len() - 1;
     (n as f64 / (crossings[n] - crossings[0]), crossings.len())
 }
+
+/// Tests skipped in this test binary so far (see [`skip`]).
+static SKIPPED: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
+
+/// Writes straight to the terminal (fd 2): the test harness captures `eprintln!`, and a
+/// skip must be seen, not hidden behind "ok".
+fn to_terminal(text: &str) {
+    use std::io::Write;
+    let _ = std::io::stderr().lock().write_all(text.as_bytes());
+}
+
+/// At exit: how many tests of this binary skipped themselves, and which.
+extern "C" fn report_skips() {
+    let names = SKIPPED.lock().map(|v| v.clone()).unwrap_or_default();
+    if !names.is_empty() {
+        to_terminal(&format!(
+            "\nSKIPPED {} test(s) in this binary (they report `ok`, but did not run): {}\n",
+            names.len(),
+            names.join(", ")
+        ));
+    }
+}
+
+/// Marks the running test as skipped for `why`: a line on the terminal now (past the
+/// harness's output capture), and a count with the names when the binary exits (after
+/// the harness's own summary). Returns so the caller can `return` right after.
+pub fn skip(test: &str, why: &str) {
+    to_terminal(&format!("\nSKIPPED {test}: {why}\n"));
+    let mut names = SKIPPED.lock().unwrap_or_else(|p| p.into_inner());
+    if names.is_empty() {
+        // SAFETY: registers a plain extern "C" function that only locks a static and
+        // writes to stderr.
+        #[cfg(unix)]
+        unsafe {
+            libc::atexit(report_skips);
+        }
+    }
+    names.push(test.to_string());
+}

@@ -90,6 +90,7 @@ impl fmt::Display for AdapterReport {
 /// `WGPU_BACKEND=vulkan`; `WGPU_BACKEND=metal` hides every adapter on Linux, which is how
 /// tests check the no-adapter paths).
 pub fn instance(backends: wgpu::Backends) -> wgpu::Instance {
+    super::quiet::quiet_wayland_probe();
     wgpu::Instance::new(wgpu::InstanceDescriptor {
         backends: backends.with_env(),
         ..wgpu::InstanceDescriptor::new_without_display_handle_from_env()

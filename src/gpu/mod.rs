@@ -21,6 +21,7 @@ pub mod kernel;
 pub mod layout;
 pub mod mass_matvec;
 pub mod net_data;
+pub mod quiet;
 pub mod reduce_elements;
 pub mod reduce_slots;
 pub mod shaders;

@@ -6,8 +6,9 @@ use hoopsim::gpu::buffers::{GpuArray, Staging, StepUniform};
 use hoopsim::gpu::layout::StepRec;
 use hoopsim::solver::run::{Overrides, Prepared};
 
-/// The GPU context, or None after printing "skipped: no GPU adapter". With REQUIRE_GPU=1
-/// a missing adapter panics: CI installs lavapipe and must run these tests.
+/// The GPU context, or None after reporting the test skipped (a line on the terminal and
+/// the count at the end of the binary, `support::skip`). With REQUIRE_GPU=1 a missing
+/// adapter panics: CI installs lavapipe and must run these tests.
 pub fn gpu_or_skip(test: &str) -> Option<GpuContext> {
     match GpuContext::new() {
         Ok(c) => Some(c),
@@ -15,7 +16,7 @@ pub fn gpu_or_skip(test: &str) -> Option<GpuContext> {
             if std::env::var("REQUIRE_GPU").is_ok_and(|v| v == "1") {
                 panic!("{test}: REQUIRE_GPU=1 but {e}");
             }
-            eprintln!("{test}: skipped: no GPU adapter ({e})");
+            crate::support::skip(test, &format!("no GPU adapter ({e})"));
             None
         }
     }
