@@ -124,6 +124,25 @@ enum Command {
         #[arg(long = "set", value_name = "TABLE.KEY=VALUE")]
         set: Vec<hoopsim::scenario::SetOverride>,
     },
+    /// Solve the static equilibrium of a scenario's net (Newton with line search on the
+    /// exact tangent) and print the residual, iterations and probe positions (exit 3 when
+    /// no equilibrium is found).
+    Static {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Relative residual |F|_inf / F_ref to reach.
+        #[arg(long, default_value_t = 1e-9)]
+        tol: f64,
+        /// Newton iterations at most.
+        #[arg(long, default_value_t = 200)]
+        max_iter: u32,
+        /// Time at which loads and pin targets are taken [s].
+        #[arg(long, default_value_t = 0.0)]
+        time: f64,
+        /// Override a scenario value: --set table.key=value (repeatable).
+        #[arg(long = "set", value_name = "TABLE.KEY=VALUE")]
+        set: Vec<hoopsim::scenario::SetOverride>,
+    },
     /// Measure element-steps per second on straight cables.
     Bench(hoopsim::bench::BenchArgs),
     /// Draw the paper's figures from a recording (PNG and SVG).
@@ -355,6 +374,17 @@ fn prepare(scenario: Option<&Path>, ov: &Overrides) -> Result<(Prepared, String)
     }
 }
 
+/// A CLI number that must be finite and > 0 (`positive`) or >= 0.
+fn checked_arg(key: &str, v: f64, positive: bool) -> Result<f64, HoopError> {
+    let ok = v.is_finite() && if positive { v > 0.0 } else { v >= 0.0 };
+    if ok {
+        Ok(v)
+    } else {
+        let want = if positive { "> 0" } else { ">= 0" };
+        Err(ScenarioError::new(key, format!("value {v}; must be finite and {want}")).into())
+    }
+}
+
 /// `<dir>/<stem><suffix>` next to `recording` (the default output of export and plot).
 fn beside(recording: &Path, suffix: &str) -> PathBuf {
     let stem = recording
@@ -511,6 +541,37 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 outln!("wall-time estimate  {line}");
             }
             Ok(EXIT_OK)
+        }
+        Command::Static {
+            scenario,
+            tol,
+            max_iter,
+            time,
+            set,
+        } => {
+            use hoopsim::solver::static_solve::{StaticOptions, report_lines, solve_static};
+            let ov = Overrides {
+                sets: set,
+                ..Overrides::default()
+            };
+            let opts = StaticOptions {
+                tol: checked_arg("--tol", tol, true)?,
+                max_iter,
+                time: checked_arg("--time", time, false)?,
+            };
+            let (prep, _) = prepare(Some(&scenario), &ov)?;
+            match solve_static(&prep.model, &opts) {
+                Ok(sol) => {
+                    for line in report_lines(&prep.model, &sol, &opts) {
+                        outln!("{line}");
+                    }
+                    Ok(EXIT_OK)
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    Ok(EXIT_DIVERGED)
+                }
+            }
         }
         Command::Fold { scenario, out, set } => {
             let (prep, stem) = prepare(

@@ -104,6 +104,12 @@ impl NetData {
                 mass[e.slots[a] as usize] += m[a];
             }
         }
+        if let Some(h) = model.held.first() {
+            return Err(GpuError::Unsupported(format!(
+                "pin[{}].dofs holds part of a slot (a partial clamp); the GPU backend holds whole slots only (\"position\", \"position+gradient\"): run it with --backend cpu or simulation.integrator = \"implicit\"",
+                h.entry
+            )));
+        }
         let fixed = model.fixed_mask();
         let mut pin_of = vec![NONE; n];
         for (i, p) in model.pins.iter().enumerate() {

@@ -370,7 +370,7 @@ fn push_net(s: &mut Scenario, net: &GeneratedNet) {
         node: Some(a.node.clone()),
         cable: None,
         at: None,
-        dofs: PinDofs::Position,
+        dofs: PinDofs::position(),
         kind: PinKind::Fixed,
         stiffness: None,
         damping: 0.0,

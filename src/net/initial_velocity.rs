@@ -37,6 +37,8 @@ pub struct FixedRate {
     pub entry: usize,
     /// Prescribed rate at t = 0.
     pub rate: [f64; 3],
+    /// Components held (all three for a whole-slot pin).
+    pub comps: [bool; 3],
 }
 
 /// What the model needs to place the fields (kept free of the model's types, which
@@ -133,10 +135,17 @@ impl Placement<'_> {
                 source[s] = Some(i);
             }
         }
-        for &FixedRate { slot, entry, rate } in &self.fixed {
+        for &FixedRate {
+            slot,
+            entry,
+            rate,
+            comps,
+        } in &self.fixed
+        {
             let s = slot as usize;
+            let held = |v: [f64; 3]| [0, 1, 2].map(|c| if comps[c] { v[c] } else { 0.0 });
             if let Some(i) = source[s]
-                && !agree(v0[s], rate)
+                && !agree(held(v0[s]), held(rate))
             {
                 return Err(ScenarioError::new(
                     format!("initial_velocity[{i}]"),
@@ -148,7 +157,9 @@ impl Placement<'_> {
                     ),
                 ));
             }
-            v0[s] = rate;
+            for c in (0..3).filter(|&c| comps[c]) {
+                v0[s][c] = rate[c];
+            }
         }
         Ok(v0)
     }

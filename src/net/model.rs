@@ -6,9 +6,9 @@
 //! share its position only while each keeps its own tangent (docs/model.md section 3).
 
 use super::element::{StrainMeasure, consistent_line_load};
-use crate::scenario::{
-    CableSpec, MassKind, MotionSpec, PinDofs, PinKind, PointSpec, Scenario, ScenarioError, Target,
-};
+use super::pins::motion_of;
+pub use super::pins::{HeldComponent, Motion, Pin, PinMode};
+use crate::scenario::{CableSpec, MassKind, PinKind, PointSpec, Scenario, ScenarioError, Target};
 use std::collections::HashMap;
 
 /// Material and element options of one cable group, resolved to section values.
@@ -60,84 +60,6 @@ pub struct Cable {
     pub elements: std::ops::Range<usize>,
 }
 
-/// A prescribed trajectory relative to the initial position.
-#[derive(Clone, Copy, Debug)]
-pub enum Motion {
-    /// No motion.
-    Still,
-    /// amplitude sin(2 pi f t + phase).
-    Sine {
-        /// Amplitude [m].
-        amplitude: [f64; 3],
-        /// Angular frequency [rad/s].
-        omega: f64,
-        /// Phase [rad].
-        phase: f64,
-    },
-    /// velocity t.
-    Linear {
-        /// Velocity [m/s].
-        velocity: [f64; 3],
-    },
-}
-
-impl Motion {
-    /// Offset, velocity and acceleration at time t.
-    pub fn eval(&self, t: f64) -> ([f64; 3], [f64; 3], [f64; 3]) {
-        match *self {
-            Motion::Still => ([0.0; 3], [0.0; 3], [0.0; 3]),
-            Motion::Sine {
-                amplitude: a,
-                omega,
-                phase,
-            } => {
-                let (s, c) = (omega * t + phase).sin_cos();
-                (
-                    a.map(|x| x * s),
-                    a.map(|x| x * omega * c),
-                    a.map(|x| -x * omega * omega * s),
-                )
-            }
-            Motion::Linear { velocity: v } => (v.map(|x| x * t), v, [0.0; 3]),
-        }
-    }
-}
-
-/// How a pinned slot is held.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum PinMode {
-    /// Eliminated: the slot follows its prescribed motion exactly.
-    Fixed,
-    /// Spring-damper towards the prescribed point.
-    Penalty {
-        /// Stiffness [N/m].
-        stiffness: f64,
-        /// Damping [N s/m].
-        damping: f64,
-    },
-}
-
-/// A constraint on one slot.
-#[derive(Clone, Copy, Debug)]
-pub struct Pin {
-    /// Slot held.
-    pub slot: u32,
-    /// Enforcement.
-    pub mode: PinMode,
-    /// Value of the slot at t = 0 (target origin).
-    pub origin: [f64; 3],
-    /// Motion of the target (position slots only; gradients are held still).
-    pub motion: Motion,
-}
-
-impl Pin {
-    /// Target value, rate and second rate at time t.
-    pub fn target(&self, t: f64) -> ([f64; 3], [f64; 3], [f64; 3]) {
-        let (d, v, a) = self.motion.eval(t);
-        ([0, 1, 2].map(|i| self.origin[i] + d[i]), v, a)
-    }
-}
-
 /// A point load on a position slot, active for start <= t < end.
 #[derive(Clone, Copy, Debug)]
 pub struct Load {
@@ -185,8 +107,10 @@ pub struct NetModel {
     pub groups: Vec<GroupParams>,
     /// Cables.
     pub cables: Vec<Cable>,
-    /// Pins, at most one per slot.
+    /// Pins of whole slots, at most one per slot.
     pub pins: Vec<Pin>,
+    /// Single held components of slots no [`Pin`] holds (partial clamps).
+    pub held: Vec<HeldComponent>,
     /// Point loads.
     pub loads: Vec<Load>,
     /// Anchors to host-driven targets (empty for plain cable structures).
@@ -476,24 +400,6 @@ impl Builder {
     }
 }
 
-fn motion_of(m: &Option<MotionSpec>) -> Motion {
-    match m {
-        None => Motion::Still,
-        Some(MotionSpec::Sine {
-            amplitude,
-            frequency,
-            phase,
-        }) => Motion::Sine {
-            amplitude: *amplitude,
-            omega: 2.0 * std::f64::consts::PI * frequency,
-            phase: *phase,
-        },
-        Some(MotionSpec::Linear { velocity }) => Motion::Linear {
-            velocity: *velocity,
-        },
-    }
-}
-
 impl NetModel {
     /// Builds the model, resolving every name; errors name the key that failed.
     pub fn build(s: &Scenario) -> Result<NetModel, ScenarioError> {
@@ -550,12 +456,14 @@ impl NetModel {
         q0.extend_from_slice(&b.gradients);
         let n_slots = q0.len();
 
-        let mut pins: Vec<Pin> = Vec::new();
-        let mut pinned = std::collections::HashSet::new();
-        let mut pin_entry = Vec::new();
+        let mut entries = Vec::with_capacity(s.pins.len());
         for (i, p) in s.pins.iter().enumerate() {
             let key = format!("pin[{i}]");
             let (node, cable) = b.target(&key, &p.target())?;
+            let held = p
+                .dofs
+                .resolve()
+                .map_err(|why| ScenarioError::new(format!("{key}.dofs"), why))?;
             let mode = match p.kind {
                 PinKind::Fixed => PinMode::Fixed,
                 PinKind::Penalty => PinMode::Penalty {
@@ -563,32 +471,31 @@ impl NetModel {
                     damping: p.damping,
                 },
             };
-            let mut slots = vec![(node, motion_of(&p.motion))];
-            if p.dofs == PinDofs::PositionGradient {
+            let gradient = if held.any_gradient() {
                 let c = &b.cables[cable.expect("validated: gradient pins name a cable")];
                 let j = c
                     .nodes
                     .iter()
                     .position(|&n| n == node)
                     .expect("node on cable");
-                slots.push((c.gradient_slots[j], Motion::Still));
-            }
-            for (slot, motion) in slots {
-                if !pinned.insert(slot) {
-                    return Err(ScenarioError::new(
-                        format!("{key}.node"),
-                        "this node is already pinned by an earlier [[pin]]".to_string(),
-                    ));
-                }
-                pins.push(Pin {
-                    slot,
-                    mode,
-                    origin: q0[slot as usize],
-                    motion,
-                });
-                pin_entry.push(i);
-            }
+                Some((c.gradient_slots[j], c.name.clone()))
+            } else {
+                None
+            };
+            entries.push(super::pins::PinEntry {
+                entry: i,
+                node,
+                gradient,
+                held,
+                mode,
+                motion: motion_of(&p.motion),
+            });
         }
+        let super::pins::BuiltPins {
+            pins,
+            entries: pin_entry,
+            held,
+        } = super::pins::build_pins(&entries, &q0)?;
         let v0 = super::initial_velocity::Placement {
             cables: b
                 .cables
@@ -610,7 +517,20 @@ impl NetModel {
                     slot: p.slot,
                     entry,
                     rate: p.target(0.0).1,
+                    comps: [true; 3],
                 })
+                .chain(held.iter().map(|h| {
+                    let mut rate = [0.0; 3];
+                    rate[h.comp] = h.target(0.0).1;
+                    let mut comps = [false; 3];
+                    comps[h.comp] = true;
+                    super::initial_velocity::FixedRate {
+                        slot: h.slot,
+                        entry: h.entry,
+                        rate,
+                        comps,
+                    }
+                }))
                 .collect(),
         }
         .velocities(&s.initial_velocities)?;
@@ -649,6 +569,7 @@ impl NetModel {
             groups,
             cables: b.cables,
             pins,
+            held,
             loads,
             anchors: Vec::new(),
             probes,

@@ -1,5 +1,6 @@
 //! Serde types of a scenario file. Units are SI; see README "Scenario format".
 
+use super::pin_dofs::PinDofs;
 use crate::net::element::StrainMeasure;
 use serde::Deserialize;
 
@@ -283,17 +284,6 @@ pub struct Target {
     pub at: Option<f64>,
 }
 
-/// What a pin constrains.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
-pub enum PinDofs {
-    /// The node position only (a ball joint).
-    #[serde(rename = "position")]
-    Position,
-    /// Position and the cable's gradient at the node (a clamp).
-    #[serde(rename = "position+gradient")]
-    PositionGradient,
-}
-
 /// How a pin is enforced.
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
@@ -335,8 +325,8 @@ pub struct PinSpec {
     pub cable: Option<String>,
     /// Fraction along the cable.
     pub at: Option<f64>,
-    /// Constrained DOFs.
-    #[serde(default = "default_dofs")]
+    /// Constrained components (src/scenario/pin_dofs.rs).
+    #[serde(default)]
     pub dofs: PinDofs,
     /// Enforcement.
     #[serde(default = "default_pin_kind")]
@@ -350,9 +340,6 @@ pub struct PinSpec {
     pub motion: Option<MotionSpec>,
 }
 
-fn default_dofs() -> PinDofs {
-    PinDofs::Position
-}
 fn default_pin_kind() -> PinKind {
     PinKind::Fixed
 }

@@ -63,6 +63,8 @@ fn toml_error(text: &str, e: &toml::de::Error) -> ScenarioError {
     let raw = raw_cut.as_str();
     let message = if raw.contains("untagged enum PointSpec") {
         "each point must be the name of a [[node]] or coordinates [x, y, z]".to_string()
+    } else if raw.contains("untagged enum PinDofs") {
+        "dofs must be \"position\", \"position+gradient\" or a list of component names such as [\"x\", \"y\", \"z\", \"y'\", \"z'\"]".to_string()
     } else {
         raw.to_string()
     };
@@ -101,6 +103,11 @@ fn toml_error(text: &str, e: &toml::de::Error) -> ScenarioError {
 
 /// Longest quoted line in a message [chars]: a 50 MB one-line file is not echoed back.
 const MAX_QUOTED: usize = 80;
+
+/// A user-given name or value cut for quoting in a message.
+pub(super) fn cut_quoted(text: &str) -> String {
+    cut_to(text, MAX_QUOTED)
+}
 
 /// Text cut to `max` characters (on a char boundary), marked with "...".
 fn cut_to(line: &str, max: usize) -> String {
@@ -434,11 +441,28 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     for (i, p) in s.pins.iter().enumerate() {
         let k = format!("pin[{i}]");
         c.target(&k, &p.node, &p.cable, p.at);
-        if p.dofs == PinDofs::PositionGradient && p.cable.is_none() {
-            c.fail(
-                format!("{k}.cable"),
-                "a position+gradient pin must name the cable whose gradient it clamps".into(),
-            );
+        match p.dofs.resolve() {
+            Err(why) => c.fail(format!("{k}.dofs"), why),
+            Ok(held) => {
+                if held.any_gradient() && p.cable.is_none() {
+                    c.fail(
+                        format!("{k}.cable"),
+                        "a pin that holds gradient components must name the cable whose gradient it clamps".into(),
+                    );
+                }
+                if p.kind == PinKind::Penalty && !held.whole_slots() {
+                    c.fail(
+                        format!("{k}.dofs"),
+                        "a component list that holds part of the position or part of the gradient needs kind = \"fixed\"; penalty pins take \"position\" or \"position+gradient\"".into(),
+                    );
+                }
+                if p.motion.is_some() && !held.any_position() {
+                    c.fail(
+                        format!("{k}.motion"),
+                        "the pin holds no position component (\"x\", \"y\", \"z\") for the motion to move; gradients are held still".into(),
+                    );
+                }
+            }
         }
         match p.kind {
             PinKind::Penalty => match p.stiffness {

@@ -88,6 +88,8 @@ pub struct CpuBackend<T: Scalar> {
     pub(super) gravity: Vec<[T; 3]>,
     pub(super) fixed: Vec<bool>,
     pub(super) mass: MassSolver<T>,
+    /// Held single components (partial clamps) and their constraint solve.
+    pub(super) held: crate::net::held_solve::HeldSolve<T>,
     pub(super) energy_limit: Vec<f64>,
     /// Per team thread: its work items and its slots.
     pub(super) item_ranges: Vec<std::ops::Range<usize>>,
@@ -197,6 +199,7 @@ impl<T: Scalar> CpuBackend<T> {
         }
         let fixed = model.fixed_mask();
         let mass = MassSolver::new(&model, model.mass_kind, &fixed);
+        let held = crate::net::held_solve::HeldSolve::new(&model, &mass);
         let zero = [T::splat(0.0); 3];
         let z4 = [T::splat(0.0); 4];
         let cvt = |v: &[f64; 3]| v.map(T::splat);
@@ -245,6 +248,7 @@ impl<T: Scalar> CpuBackend<T> {
             out,
             fixed,
             mass,
+            held,
             energy_limit,
             serial: Serial {
                 dt,

@@ -50,6 +50,7 @@ struct Fixed<'a, T: Scalar> {
     gravity: &'a [[T; 3]],
     fixed: &'a [bool],
     mass: &'a crate::net::mass::MassSolver<T>,
+    held: &'a crate::net::held_solve::HeldSolve<T>,
     energy_limit: &'a [f64],
     item_ranges: Vec<Range<usize>>,
     slot_ranges: Vec<Range<usize>>,
@@ -102,6 +103,7 @@ impl<T: Scalar> CpuBackend<T> {
                 gravity: &self.gravity,
                 fixed: &self.fixed,
                 mass: &self.mass,
+                held: &self.held,
                 energy_limit: &self.energy_limit,
                 item_ranges: if team == 1 {
                     std::iter::once(0..self.work.len()).collect()
@@ -290,6 +292,21 @@ unsafe fn serial_phase<T: Scalar>(v: &View<T>, accel_only: bool, barrier: &SpinB
         serial.anchor_last[i] = force;
     }
     b.mass.subtract_coupling(a, f);
+    if !b.held.is_empty() {
+        // Held components land exactly on their target at the step's end: the
+        // acceleration that the symplectic update (v += dt (a - alpha v), q += dt v) turns
+        // into q_new = x(t + dt). The target is rounded to T first, so a still component
+        // of an f32 run stays bit-still.
+        let (dt, alpha) = (serial.dt, model.mass_damping);
+        let t_new = (serial.steps + 1) as f64 * dt;
+        b.held.apply(f, |k| {
+            let h = &model.held[k];
+            let (s, c) = (h.slot as usize, h.comp);
+            let x_new = T::splat(h.target(t_new).0).to_f64();
+            let (qc, vc) = (q[s][c].to_f64(), vel[s][c].to_f64());
+            (x_new - qc - dt * vc) / (dt * dt) + alpha * vc
+        });
+    }
     if accel_only {
         serial.fresh = Some((serial.steps, diss, power_loads));
     } else {

@@ -16,6 +16,7 @@ pub mod run;
 pub mod run_loop;
 pub mod select;
 pub mod sim;
+pub mod static_solve;
 pub mod summary;
 pub mod team;
 

@@ -60,7 +60,7 @@ impl ImplicitBackend {
         let mut b = ImplicitBackend {
             st: SchemeState {
                 q: model.q0.clone(),
-                v: vec![[0.0; 3]; n],
+                v: model.v0.clone(),
                 a: vec![[0.0; 3]; n],
             },
             anchor_sum: vec![[0.0; 3]; model.anchors.len()],
@@ -108,6 +108,9 @@ impl ImplicitBackend {
             .is_ok()
         {
             self.mass.subtract_coupling(&a, &mut f);
+            let model = &self.sys.model;
+            crate::net::held_solve::HeldSolve::new(model, &self.mass)
+                .apply(&mut f, |k| model.held[k].target(self.t).2);
             let mut out = a.clone();
             self.mass.solve(&f, &mut out);
             for s in 0..n {

@@ -144,6 +144,16 @@ impl Newton {
                 an[s] = xdd;
             }
         }
+        // Held components (partial clamps): the acceleration whose Newmark update puts q
+        // on the target at t_{n+1}; their Newton rows are the identity (system.rs), so
+        // the iterations keep it.
+        for held in &sys.model.held {
+            let (s, c) = (held.slot as usize, held.comp);
+            let base_q = st.q[s][c] + h * st.v[s][c] + h * h * (0.5 - beta) * st.a[s][c];
+            an[s][c] = (held.target(t_new).0 - base_q) / (beta * h * h);
+            qn[s][c] = base_q + beta * h * h * an[s][c];
+            vn[s][c] = st.v[s][c] + h * (1.0 - gamma) * st.a[s][c] + gamma * h * an[s][c];
+        }
         let scale = st.q.iter().flatten().fold(1.0f64, |m, x| m.max(x.abs()));
         let m_coef = 1.0 - am;
         let (cq, cv) = ((1.0 - af) * beta * h * h, (1.0 - af) * gamma * h);
@@ -187,7 +197,11 @@ impl Newton {
             for (k, &s) in sys.order.iter().enumerate() {
                 let ma = sys.mass_row(s as usize, &amix, false);
                 for c in 0..3 {
-                    let r = ma[c] - self.f[s as usize][c];
+                    let r = if sys.held_dof[3 * k + c] {
+                        0.0
+                    } else {
+                        ma[c] - self.f[s as usize][c]
+                    };
                     self.rhs[3 * k + c] = -r;
                     norm2 += r * r;
                     if !r.is_finite() && bad.is_none() {

@@ -41,6 +41,9 @@ pub struct System {
     pub pos: Vec<u32>,
     /// Free slots in solve order.
     pub order: Vec<u32>,
+    /// Per DOF (3 pos + c): held by a partial clamp (net::pins::HeldComponent); its row
+    /// and column of the Newton matrix are the identity, so its correction is zero.
+    pub held_dof: Vec<bool>,
     mass_start: Vec<usize>,
     mass_col: Vec<u32>,
     mass_val: Vec<f64>,
@@ -147,7 +150,12 @@ impl System {
             energy: 0.0,
             dissipation: 0.0,
         };
+        let mut held_dof = vec![false; 3 * order.len()];
+        for h in &model.held {
+            held_dof[3 * pos[h.slot as usize] as usize + h.comp] = true;
+        }
         System {
+            held_dof,
             out: vec![zero; model.elements.len()],
             anchor_last: vec![[0.0; 3]; model.anchors.len()],
             fixed,
@@ -339,7 +347,9 @@ impl System {
         j.zero();
         let dof = |s: u32, c: usize| -> Option<usize> {
             let p = self.pos[s as usize];
-            (p != u32::MAX).then_some(3 * p as usize + c)
+            (p != u32::MAX)
+                .then_some(3 * p as usize + c)
+                .filter(|&i| !self.held_dof[i])
         };
         for (ie, e) in self.model.elements.iter().enumerate() {
             let jac = element_jacobian(
@@ -375,14 +385,17 @@ impl System {
                 }
                 let m = (m_coef + mass_damp) * self.mass_val[k];
                 for c in 0..3 {
-                    j.add(3 * ps as usize + c, 3 * pc as usize + c, m);
+                    let (r, col) = (3 * ps as usize + c, 3 * pc as usize + c);
+                    if !self.held_dof[r] && !self.held_dof[col] {
+                        j.add(r, col, m);
+                    }
                 }
             }
         }
         let mut diag = |s: u32, k: f64, d: f64| {
-            if let Some(i0) = dof(s, 0) {
-                for c in 0..3 {
-                    j.add(i0 + c, i0 + c, cq * k + cv * d);
+            for c in 0..3 {
+                if let Some(i) = dof(s, c) {
+                    j.add(i, i, cq * k + cv * d);
                 }
             }
         };
@@ -393,6 +406,9 @@ impl System {
         }
         for an in &self.model.anchors {
             diag(an.slot, an.stiffness, an.damping);
+        }
+        for (i, _) in self.held_dof.iter().enumerate().filter(|(_, h)| **h) {
+            j.add(i, i, 1.0);
         }
     }
 }
