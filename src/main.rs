@@ -177,6 +177,22 @@ enum Command {
     },
     /// Run a parameter sweep or Monte Carlo study (README "Sweeps"), or merge shard results.
     Sweep(SweepArgs),
+    /// Run a sweep file's net-only variants as GPU batches, one dispatch per kernel and
+    /// substep for the whole batch (README "GPU ensembles"); the same results and table
+    /// as `sweep`.
+    Ensemble {
+        /// Sweep file (TOML), as for `sweep`.
+        file: PathBuf,
+        /// Results directory (default: out/<sweep name>-gpu/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Variants per batch (default 0: all in one batch).
+        #[arg(long, default_value_t = 0)]
+        batch: usize,
+        /// Do not draw the figures.
+        #[arg(long)]
+        no_figures: bool,
+    },
     /// List every GPU adapter (name, backend, type, key limits, f64 support) and the one
     /// `--backend auto` picks.
     Info,
@@ -323,6 +339,58 @@ fn sweep_command(a: SweepArgs) -> Result<i32, HoopError> {
             for f in figures::draw(&sweep, &results, &out)? {
                 outln!("figure: {}", f.display());
             }
+        }
+    }
+    Ok(EXIT_OK)
+}
+
+#[cfg(not(feature = "gpu"))]
+fn ensemble_command(_: &Path, _: Option<PathBuf>, _: usize, _: bool) -> Result<i32, HoopError> {
+    Err(HoopError::GpuNotBuilt("ensemble"))
+}
+
+#[cfg(feature = "gpu")]
+fn ensemble_command(
+    file: &Path,
+    out: Option<PathBuf>,
+    batch: usize,
+    no_figures: bool,
+) -> Result<i32, HoopError> {
+    use hoopsim::gpu::ensemble::{EnsembleOptions, run_ensemble};
+    use hoopsim::sweep::{exec, figures, spec, write_table};
+    let sweep = spec::load_sweep(file)?;
+    let stem = file
+        .file_stem()
+        .map_or("sweep".into(), |s| s.to_string_lossy().to_string());
+    let out = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{stem}-gpu")));
+    let interrupt = hoopsim::signals::install();
+    let opts = EnsembleOptions {
+        out: out.clone(),
+        batch,
+        progress: true,
+    };
+    let r = run_ensemble(&sweep, &opts, interrupt)?;
+    let unfinished = r.variants - r.skipped - r.invalid - r.ran;
+    outln!(
+        "{} variants: {} run now in {} batches at dt {:.6e} s, {} invalid, {} already done, {unfinished} unfinished; {:.2} s wall",
+        r.variants,
+        r.ran,
+        r.batches,
+        r.dt,
+        r.invalid,
+        r.skipped,
+        r.wall
+    );
+    if unfinished > 0 {
+        eprintln!("interrupted: rerun the same command to finish the remaining variants");
+        return Ok(hoopsim::signals::exit_code());
+    }
+    let (rows, _) = write_table(&sweep, std::slice::from_ref(&out), &out)?;
+    outln!("table: {} ({rows} rows)", out.join("outcomes.csv").display());
+    if !no_figures {
+        let (results, _) = exec::collect(&sweep, std::slice::from_ref(&out))?;
+        for f in figures::draw(&sweep, &results, &out)? {
+            outln!("figure: {}", f.display());
         }
     }
     Ok(EXIT_OK)
@@ -651,6 +719,12 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             Ok(EXIT_OK)
         }
         Command::Sweep(a) => sweep_command(a),
+        Command::Ensemble {
+            file,
+            out,
+            batch,
+            no_figures,
+        } => ensemble_command(&file, out, batch, no_figures),
         Command::Info => {
             #[cfg(feature = "gpu")]
             out!("{}", hoopsim::gpu::context::info_report());

@@ -14,6 +14,8 @@ mod common;
 mod consistent;
 #[path = "gpu/end_to_end.rs"]
 mod end_to_end;
+#[path = "gpu/ensemble.rs"]
+mod ensemble;
 #[path = "gpu/kernels.rs"]
 mod kernels;
 #[path = "gpu/long_horizon.rs"]

@@ -172,7 +172,12 @@ pub struct GpuBackend {
     timing: GpuTiming,
     /// Duration of the last `finish` in `submit_and_read` [s].
     last_finish: std::cell::Cell<f64>,
+    /// Ensembles: every submission's (segment, block) sums, kept until taken.
+    chunk_log: Option<Vec<ChunkSums>>,
 }
+
+/// One submission's element-segment and slot-block sums (see [`GpuBackend::keep_chunk_sums`]).
+pub(crate) type ChunkSums = (Vec<ElemSegOut>, Vec<SlotSegOut>);
 
 fn flat(v: &[[f64; 3]]) -> Vec<f32> {
     v.iter().flat_map(|x| x.map(|y| y as f32)).collect()
@@ -513,6 +518,7 @@ impl GpuBackend {
             group_counts,
             timing: GpuTiming::default(),
             last_finish: std::cell::Cell::new(0.0),
+            chunk_log: None,
         })
     }
 
@@ -545,6 +551,45 @@ impl GpuBackend {
                 .collect()
         };
         Ok((to3(&got[0]), to3(&got[1])))
+    }
+
+    /// Ensembles ([`super::ensemble`]): from now on keep every submission's segment and
+    /// block sums until [`GpuBackend::take_chunk_sums`], so that a batch can do each
+    /// variant's energy bookkeeping over its own segments in the single run's order.
+    pub(crate) fn keep_chunk_sums(&mut self) {
+        self.chunk_log = Some(Vec::new());
+    }
+
+    /// The sums kept since the last call, in submission order.
+    pub(crate) fn take_chunk_sums(&mut self) -> Vec<ChunkSums> {
+        self.chunk_log.as_mut().map(std::mem::take).unwrap_or_default()
+    }
+
+    /// Evaluates at the current state (as `energies` does) and returns the raw sums.
+    pub(crate) fn evaluate_sums(&mut self) -> Result<ChunkSums, GpuError> {
+        let r = self.evaluate()?;
+        Ok((r.eseg, r.sseg))
+    }
+
+    /// Ensembles: makes the model elements `elements` exert no force (EA, EI and damping
+    /// zero) and stops the slots `slots`, so that a diverged variant of a batch stays
+    /// finite while the others go on; nothing else in the batch changes.
+    pub(crate) fn make_inert(
+        &mut self,
+        elements: std::ops::Range<usize>,
+        slots: std::ops::Range<usize>,
+    ) {
+        for (ie, e) in self.net.elems.iter_mut().enumerate() {
+            if elements.contains(&(self.net.order[ie] as usize)) {
+                e.ea = 0.0;
+                e.ei = 0.0;
+                e.beta_axial = 0.0;
+                e.beta_bending = 0.0;
+            }
+        }
+        self.b.elems.write(&self.ctx, 0, &self.net.elems);
+        let zero = vec![0.0f32; 3 * slots.len()];
+        self.b.v.write(&self.ctx, 3 * slots.start, &zero);
     }
 
     /// The adapter in use.
@@ -746,6 +791,9 @@ impl GpuBackend {
             }
         }
         self.anchor_count += k as u64;
+        if let Some(log) = &mut self.chunk_log {
+            log.push((r.eseg.clone(), r.sseg.clone()));
+        }
         self.take_stats(&r.eseg);
         self.steps += k as u64;
         self.t = self.steps as f64 * self.dt;

@@ -15,6 +15,7 @@ pub mod buffers;
 pub mod chebyshev;
 pub mod context;
 pub mod element;
+pub mod ensemble;
 pub mod gather;
 pub mod integrate;
 pub mod kernel;

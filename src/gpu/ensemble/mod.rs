@@ -1,0 +1,20 @@
+//! GPU ensembles: many variants of a net (different EA, damping, stress-free lengths,
+//! masses, loads, pins or initial states; even different nets) stepped together in one
+//! set of GPU buffers, each kernel dispatched once per substep for the whole batch.
+//!
+//! [`union`] lays the variants out as one disjoint net, so the existing kernels serve the
+//! batch unchanged and each variant computes exactly what its single run computes;
+//! [`batch`] is the library API ([`GpuEnsemble`]: advance, per-variant energies,
+//! statistics, tensions, states, divergence isolation); [`runner`] runs prepared net-only
+//! scenarios to their [`crate::outcome::Outcomes`] on the run loop's schedule; [`sweep`]
+//! is `hoopsim ensemble SWEEP.toml`. See README "GPU ensembles".
+
+pub mod batch;
+pub mod runner;
+pub mod sweep;
+pub mod union;
+
+pub use batch::{DivergedEnd, GpuEnsemble};
+pub use runner::{BatchRun, run_batch};
+pub use sweep::{EnsembleOptions, EnsembleReport, run_ensemble};
+pub use union::{BatchLayout, VariantRanges, union_model};

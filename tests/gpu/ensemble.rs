@@ -1,0 +1,174 @@
+//! GPU ensembles (src/gpu/ensemble): each variant of a batch against its own single GPU
+//! run of the same scenario at the same dt. The arithmetic per element and slot is the
+//! same by construction (see src/gpu/ensemble/union.rs), so states, energies and outcomes
+//! must be bit-identical; the one exception is argued where it is tested (the survivors'
+//! dissipation after another variant diverged).
+
+use super::common::*;
+use hoopsim::gpu::GpuBackend;
+use hoopsim::gpu::ensemble::{GpuEnsemble, run_batch};
+use hoopsim::outcome::Outcomes;
+use hoopsim::solver::NetBackend;
+use hoopsim::solver::run::{Overrides, Prepared, RunOptions, execute_with};
+use std::sync::atomic::AtomicBool;
+
+/// Simulated span of the parity runs [s]: several output chunks (output.interval 5 ms)
+/// and the point load's window (0.1 s) still open at the end.
+const UNTIL: f64 = 0.012;
+
+fn prepare_with(sets: &[&str], dt: Option<f64>) -> Prepared {
+    let ov = Overrides {
+        until: Some(UNTIL),
+        dt,
+        sets: sets.iter().map(|s| s.parse().expect("override")).collect(),
+        ..Overrides::default()
+    };
+    Prepared::from_text(&scenario_text("crossed_net.toml"), &ov)
+        .unwrap_or_else(|e| panic!("{sets:?}: {e}"))
+}
+
+/// The variants prepared at one dt: the smallest each would choose (as `hoopsim
+/// ensemble` does), so that a single run with `--dt` of that value is the reference.
+fn variants(sets: &[&[&str]]) -> Vec<Prepared> {
+    let dt = sets
+        .iter()
+        .map(|s| prepare_with(s, None).dt)
+        .fold(f64::INFINITY, f64::min);
+    sets.iter().map(|s| prepare_with(s, Some(dt))).collect()
+}
+
+/// Different EA, pretension (stress-free lengths), Kelvin-Voigt damping, point load and
+/// gravity: every per-element and per-slot parameter kind the batch carries per variant.
+const VARIANTS: &[&[&str]] = &[
+    &[],
+    &["material[0].EA=3.1e3", "cable[2].pretension=9.0"],
+    &["material[0].damping_axial=3e-3", "load[0].force=[0.5, 0.0, -5.0]"],
+    &["simulation.gravity=[0.0, 1.0, -3.0]", "cable[11].pretension=2.0"],
+];
+
+fn single_outcome(ctx: hoopsim::gpu::GpuContext, prep: &Prepared) -> Outcomes {
+    let mut b = GpuBackend::with_context(ctx, &prep.model, prep.dt).expect("backend");
+    let s = execute_with(
+        prep,
+        &mut b,
+        None,
+        &AtomicBool::new(false),
+        false,
+        &RunOptions::default(),
+    )
+    .expect("single run");
+    s.outcomes
+}
+
+fn bits(v: &[[f64; 3]]) -> Vec<[u64; 3]> {
+    v.iter().map(|x| x.map(f64::to_bits)).collect()
+}
+
+#[test]
+fn batched_states_and_energies_equal_single_runs_bit_for_bit() {
+    let Some(ctx) = gpu_or_skip("batched_states_and_energies_equal_single_runs_bit_for_bit")
+    else {
+        return;
+    };
+    let preps = variants(VARIANTS);
+    let models: Vec<_> = preps.iter().map(|p| &p.model).collect();
+    let dt = preps[0].dt;
+    let mut ens = GpuEnsemble::with_context(ctx, &models, dt).expect("ensemble");
+    // Two calls: the per-variant bookkeeping must carry over between submissions.
+    assert!(ens.advance(150).expect("advance").is_empty());
+    assert!(ens.advance(90).expect("advance").is_empty());
+    let energies = ens.energies().expect("energies");
+    let stats = ens.group_stats();
+    let tensions = ens.element_tensions();
+    for (j, p) in preps.iter().enumerate() {
+        let ctx = gpu_or_skip("single").expect("adapter");
+        let mut b = GpuBackend::with_context(ctx, &p.model, dt).expect("backend");
+        b.advance(150).unwrap();
+        b.advance(90).unwrap();
+        let (q, v) = b.state();
+        let (bq, bv) = ens.state(j);
+        assert_eq!(bits(&bq), bits(&q), "variant {j}: positions");
+        assert_eq!(bits(&bv), bits(&v), "variant {j}: rates");
+        let e = b.energies();
+        let be = &energies[j];
+        for (name, x, y) in [
+            ("kinetic", be.kinetic, e.kinetic),
+            ("strain", be.strain, e.strain),
+            ("gravity", be.gravity, e.gravity),
+            ("penalty", be.penalty, e.penalty),
+            ("work", be.work_loads, e.work_loads),
+            ("dissipated", be.dissipated, e.dissipated),
+        ] {
+            assert_eq!(x.to_bits(), y.to_bits(), "variant {j}: {name} {x:e} vs {y:e}");
+        }
+        assert_eq!(tensions[j], b.element_tensions(), "variant {j}: tensions");
+        let s: Vec<_> = b.group_stats().iter().map(|g| (g.mean, g.max, g.min)).collect();
+        let bs: Vec<_> = stats[j].iter().map(|g| (g.mean, g.max, g.min)).collect();
+        assert_eq!(bs, s, "variant {j}: group statistics");
+    }
+    // The variants really differ (a batch of copies would pass the above trivially).
+    assert_ne!(bits(&ens.state(0).0), bits(&ens.state(1).0));
+    assert_ne!(energies[0].strain, energies[3].strain);
+}
+
+#[test]
+fn batched_outcomes_equal_each_single_run_outcome() {
+    let Some(ctx) = gpu_or_skip("batched_outcomes_equal_each_single_run_outcome") else {
+        return;
+    };
+    let preps = variants(VARIANTS);
+    let refs: Vec<&Prepared> = preps.iter().collect();
+    let run = run_batch(ctx, &refs, &AtomicBool::new(false)).expect("batch");
+    assert_eq!(run.steps, preps[0].steps);
+    for (j, p) in preps.iter().enumerate() {
+        let single = single_outcome(gpu_or_skip("single").expect("adapter"), p);
+        let batch = run.outcomes[j].as_ref().expect("finished");
+        assert_eq!(batch, &single, "variant {j}");
+    }
+}
+
+#[test]
+fn a_diverging_variant_reports_its_single_divergence_and_the_others_go_on() {
+    let Some(ctx) = gpu_or_skip("a_diverging_variant_reports_its_single_divergence") else {
+        return;
+    };
+    // Variant 1's point load (2e4 N on a 20 g/m net) tears it apart within the run.
+    let sets: &[&[&str]] = &[
+        &[],
+        &["load[0].force=[0.0, 0.0, -2e4]"],
+        &["material[0].EA=3.1e3"],
+    ];
+    let preps = variants(sets);
+    let refs: Vec<&Prepared> = preps.iter().collect();
+    let run = run_batch(ctx, &refs, &AtomicBool::new(false)).expect("batch");
+    let singles: Vec<Outcomes> = preps
+        .iter()
+        .map(|p| single_outcome(gpu_or_skip("single").expect("adapter"), p))
+        .collect();
+    let got: Vec<&Outcomes> = run.outcomes.iter().map(|o| o.as_ref().unwrap()).collect();
+    assert_eq!(singles[1].run, "diverged", "the reference must diverge");
+    assert_eq!(got[1], &singles[1], "the diverged variant: its single run's report");
+    for j in [0, 2] {
+        assert_eq!(got[j].run, "completed");
+        // The survivors' states, tensions and probes are bit-identical. Their dissipation
+        // is summed per submission in f32 (Kahan) and the divergence split one
+        // submission in two at the failing step: that sum is rounded once more, an
+        // error of at most 2^-23 of one submission's dissipation per segment, far below
+        // 1e-6 of the energy scale (which bounds every submission's dissipation).
+        let (mut a, mut b) = (got[j].clone(), singles[j].clone());
+        let bound = 1e-6 * b.energy_scale_j;
+        assert!(
+            (a.energy_residual_j - b.energy_residual_j).abs() <= bound,
+            "variant {j}: residual {} vs {} (bound {bound:e})",
+            a.energy_residual_j,
+            b.energy_residual_j
+        );
+        assert!((a.energy_scale_j - b.energy_scale_j).abs() <= bound);
+        for o in [&mut a, &mut b] {
+            o.energy_residual_j = 0.0;
+            o.energy_scale_j = 0.0;
+            o.energy_residual_relative = 0.0;
+        }
+        assert_eq!(a, b, "variant {j}: everything but the energy bookkeeping");
+    }
+}
