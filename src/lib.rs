@@ -20,6 +20,7 @@ pub mod outcome;
 pub mod plot;
 pub mod record;
 pub mod report;
+pub mod run_report;
 pub mod safe_write;
 pub mod scenario;
 pub mod signals;

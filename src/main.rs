@@ -145,6 +145,15 @@ enum Command {
         #[arg(long)]
         svg_only: bool,
     },
+    /// Write a self-contained HTML report of a run: summary, outcome metrics, energy and
+    /// stowability checks, warnings, every figure inline (SVG) and the scenario.
+    Report {
+        /// Recording (MCAP) to read; a killed run's file reads up to its last flush.
+        recording: PathBuf,
+        /// HTML file (default: the recording's path with .html).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Measure the cost of recording: a scenario run with recording off, with the scalar
     /// topics only, and with everything (scene included), interleaved in one process.
     BenchRecording {
@@ -582,16 +591,18 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             };
             let out = out.unwrap_or_else(|| beside(&recording, "-figures"));
             let figures = hoopsim::plot::plot_recording(&recording, &out, &opts)?;
+            outln!("{} figures in {}:", figures.len(), out.display());
             for f in &figures {
-                let files: Vec<String> = f.files.iter().map(|p| p.display().to_string()).collect();
+                let kinds: Vec<String> = f
+                    .files
+                    .iter()
+                    .filter_map(|p| Some(p.extension()?.to_string_lossy().into_owned()))
+                    .collect();
                 outln!(
-                    "{:<24} x [{:.4e}, {:.4e}]  y [{:.4e}, {:.4e}]  {}",
+                    "  {:<26} {} [{}]",
                     f.name,
-                    f.x_range.0,
-                    f.x_range.1,
-                    f.y_range.0,
-                    f.y_range.1,
-                    files.join(" ")
+                    f.ranges_text(),
+                    kinds.join(", ")
                 );
             }
             Ok(EXIT_OK)
@@ -641,6 +652,25 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             let files = hoopsim::export::export_csv(&recording, &csv)?;
             for f in &files {
                 outln!("{:<40} {:>7} rows  {}", f.topic, f.rows, f.path.display());
+            }
+            Ok(EXIT_OK)
+        }
+        Command::Report { recording, out } => {
+            let out = out.unwrap_or_else(|| recording.with_extension("html"));
+            hoopsim::safe_write::check_outputs(
+                &[("RECORDING", recording.as_path())],
+                &[("--out", out.as_path())],
+            )?;
+            let info = hoopsim::run_report::write_report(&recording, &out)?;
+            outln!(
+                "{} ({} bytes, {} figures, {} warnings)",
+                out.display(),
+                info.bytes,
+                info.figures,
+                info.warnings.len()
+            );
+            for w in &info.warnings {
+                outln!("  warning: {w}");
             }
             Ok(EXIT_OK)
         }

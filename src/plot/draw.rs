@@ -1,4 +1,6 @@
-//! Drawing with plotters: the same chart code on the bitmap (PNG) and SVG backends.
+//! Drawing time histories with plotters: the same chart code on the bitmap (PNG) and SVG
+//! backends. A chart is one or more panels sharing the time axis, each with its legend in
+//! a column to the right of the plots (so a 24-cell legend hides no data).
 //!
 //! Text needs a TrueType font (plotters' `ab_glyph` feature, no system font library): the
 //! first of `$HOOPSIM_FONT` and the usual DejaVu Sans / Liberation Sans / Arial paths is
@@ -10,10 +12,10 @@ use std::sync::OnceLock;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::{Chart, Figure, PlotOptions, Snapshot};
+use super::{Chart, Dash, Figure, Panel, PanelInfo, Pen, PlotOptions, short};
 use crate::error::HoopError;
 
-const FONT: &str = "sans-serif";
+pub(crate) const FONT: &str = "sans-serif";
 
 /// Candidate font files, in order of preference.
 const FONT_PATHS: [&str; 7] = [
@@ -56,22 +58,19 @@ pub(crate) fn ensure_font() -> Result<(), HoopError> {
     })
 }
 
-fn draw_error<E: std::fmt::Display>(what: &Path) -> impl FnOnce(E) -> HoopError + '_ {
+pub(crate) fn draw_error<E: std::fmt::Display>(what: &Path) -> impl FnOnce(E) -> HoopError + '_ {
     move |e| HoopError::Io {
         context: format!("cannot draw {}", what.display()),
         source: std::io::Error::other(e.to_string()),
     }
 }
 
-/// Colour of series `i` of `n`: evenly spaced hues (one per cell).
-fn colour(i: usize, n: usize) -> RGBColor {
-    if n <= 1 {
-        return RGBColor(31, 119, 180);
-    }
-    let (r, g, b) = HSLColor(i as f64 / n as f64 * 0.9, 0.8, 0.42)
-        .to_backend_color()
-        .rgb;
-    RGBColor(r, g, b)
+/// Writes a text file (an SVG), naming it on failure.
+pub(crate) fn write_file(path: &Path, text: &str) -> Result<(), HoopError> {
+    std::fs::write(path, text).map_err(|source| HoopError::Io {
+        context: format!("cannot write {}", path.display()),
+        source,
+    })
 }
 
 /// Axis range of values: min..max padded by 5% (a flat series gets a small band).
@@ -88,50 +87,148 @@ pub(crate) fn padded(lo: f64, hi: f64) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-/// The data extent (x, y) of the finite points of all curves.
-fn extent(chart: &Chart) -> ((f64, f64), (f64, f64)) {
+/// The time span of every finite point of the chart.
+fn time_extent(chart: &Chart) -> (f64, f64) {
     let mut x = (f64::INFINITY, f64::NEG_INFINITY);
-    let mut y = x;
-    for c in &chart.curves {
-        for &(px, py) in &c.points {
-            if px.is_finite() && py.is_finite() {
-                x = (x.0.min(px), x.1.max(px));
-                y = (y.0.min(py), y.1.max(py));
-            }
-        }
-    }
-    (x, y)
-}
-
-/// The legend corner holding the fewest data points.
-fn legend_corner(chart: &Chart, x: (f64, f64), y: (f64, f64)) -> SeriesLabelPosition {
-    let fx = |px: f64| (px - x.0) / (x.1 - x.0).max(1e-300);
-    let fy = |py: f64| (py - y.0) / (y.1 - y.0).max(1e-300);
-    let corners = [
-        (SeriesLabelPosition::UpperRight, true, true),
-        (SeriesLabelPosition::LowerRight, true, false),
-        (SeriesLabelPosition::UpperLeft, false, true),
-        (SeriesLabelPosition::LowerLeft, false, false),
-    ];
-    let mut best = (usize::MAX, SeriesLabelPosition::UpperRight);
-    for (pos, right, upper) in corners {
-        let count = chart
-            .curves
+    let all = chart.panels.iter().flat_map(|p| {
+        p.curves
             .iter()
             .flat_map(|c| &c.points)
-            .filter(|&&(px, py)| {
-                let (a, b) = (fx(px), fy(py));
-                (if right { a > 0.7 } else { a < 0.3 }) && (if upper { b > 0.5 } else { b < 0.5 })
-            })
-            .count();
-        if count < best.0 {
-            best = (count, pos);
+            .chain(p.bands.iter().flat_map(|b| b.lower.iter().chain(&b.upper)))
+    });
+    for &(px, py) in all {
+        if px.is_finite() && py.is_finite() {
+            x = (x.0.min(px), x.1.max(px));
         }
     }
-    best.1
+    x
 }
 
-const SIZE: (u32, u32) = (1200, 720);
+/// The y extent of a panel's finite points within the time range `x`.
+fn y_extent(panel: &Panel, x: (f64, f64)) -> (f64, f64) {
+    let mut y = (f64::INFINITY, f64::NEG_INFINITY);
+    let all = panel.curves.iter().flat_map(|c| &c.points).chain(
+        panel
+            .bands
+            .iter()
+            .flat_map(|b| b.lower.iter().chain(&b.upper)),
+    );
+    for &(px, py) in all {
+        if px.is_finite() && py.is_finite() && px >= x.0 && px <= x.1 {
+            y = (y.0.min(py), y.1.max(py));
+        }
+    }
+    y
+}
+
+/// The finite points of `points` within the time range `x`.
+fn within(points: &[(f64, f64)], x: (f64, f64)) -> Vec<(f64, f64)> {
+    points
+        .iter()
+        .copied()
+        .filter(|p| p.0.is_finite() && p.1.is_finite() && p.0 >= x.0 && p.0 <= x.1)
+        .collect()
+}
+
+const WIDTH_PLOTS: u32 = 1080;
+const LEGEND_FONT: u32 = 15;
+const LEGEND_ROW: u32 = 20;
+
+/// A legend entry: its sample (line, band or span) and its text.
+enum Sample {
+    Line(Pen),
+    Fill(RGBColor, f64),
+}
+
+struct Entry {
+    sample: Sample,
+    text: String,
+}
+
+fn entries(chart: &Chart, panel: &Panel, first: bool) -> Vec<Entry> {
+    let mut out = Vec::new();
+    for b in &panel.bands {
+        out.push(Entry {
+            sample: Sample::Fill(b.colour, 0.25),
+            text: b.label.clone(),
+        });
+    }
+    for c in &panel.curves {
+        out.push(Entry {
+            sample: Sample::Line(c.pen),
+            text: c.label.clone(),
+        });
+    }
+    if first {
+        if let Some(t) = chart.motor_start {
+            out.push(Entry {
+                sample: Sample::Line(MOTOR_PEN),
+                text: format!("motor start ({} s)", short(t)),
+            });
+        }
+        if let Some((a, b)) = chart.lock_window {
+            out.push(Entry {
+                sample: Sample::Fill(LOCK_GREY, LOCK_ALPHA),
+                text: format!("lock window ({} to {} s)", short(a), short(b)),
+            });
+        }
+        if chart
+            .panels
+            .iter()
+            .any(|p| p.curves.iter().any(|c| !c.dots.is_empty()))
+        {
+            out.push(Entry {
+                sample: Sample::Fill(BLACK, 1.0),
+                text: "dot: the cell locks".into(),
+            });
+        }
+    }
+    out
+}
+
+/// Rows that fit a panel of `height` px, and the legend columns `n` entries need.
+fn legend_columns(n: usize, height: u32) -> usize {
+    let rows = ((height.saturating_sub(30)) / LEGEND_ROW).max(1) as usize;
+    n.div_ceil(rows).max(1)
+}
+
+/// Legend column width [px] of the chart: the widest entry times the columns needed.
+fn legend_width(chart: &Chart, panel_height: u32) -> (u32, u32) {
+    let mut widest = 0usize;
+    let mut cols = 1usize;
+    for (i, p) in chart.panels.iter().enumerate() {
+        let e = entries(chart, p, i == 0);
+        widest = widest.max(e.iter().map(|e| e.text.chars().count()).max().unwrap_or(0));
+        cols = cols.max(legend_columns(e.len(), panel_height));
+    }
+    // DejaVu Sans averages ~0.55 em per character: 8.5 px at 15 px.
+    let col = (widest as f64 * 8.5) as u32 + 48;
+    (col, col * cols as u32 + 10)
+}
+
+fn size(chart: &Chart) -> ((u32, u32), u32) {
+    let panels = chart.panels.len().max(1) as u32;
+    let height = 440 + 280 * panels;
+    let panel_height = (height - 50) / panels;
+    let (col, legend) = legend_width(chart, panel_height);
+    ((WIDTH_PLOTS + legend, height), col)
+}
+
+/// The axis ranges of every panel: the chart's time window (or the data's span) and each
+/// panel's padded y extent within it.
+fn ranges(chart: &Chart) -> ((f64, f64), Vec<((f64, f64), (f64, f64))>) {
+    let (x0, x1) = chart.x_window.unwrap_or_else(|| time_extent(chart));
+    let x = if x1 > x0 { (x0, x1) } else { padded(x0, x1) };
+    let panels = chart
+        .panels
+        .iter()
+        .map(|p| {
+            let data = y_extent(p, x);
+            (padded(data.0, data.1), data)
+        })
+        .collect();
+    (x, panels)
+}
 
 /// Draws a time-history chart into PNG and/or SVG files.
 pub(crate) fn time_history(
@@ -139,253 +236,246 @@ pub(crate) fn time_history(
     dir: &Path,
     opts: &PlotOptions,
 ) -> Result<Figure, HoopError> {
-    let ((x0, x1), data_y) = extent(chart);
-    let x_range = if x1 > x0 { (x0, x1) } else { padded(x0, x1) };
-    let y_range = padded(data_y.0, data_y.1);
+    let (x, panel_ranges) = ranges(chart);
+    let (dims, col) = size(chart);
     let mut files = Vec::new();
     if opts.png {
         let path = dir.join(format!("{}.png", chart.name));
-        let root = BitMapBackend::new(&path, SIZE).into_drawing_area();
-        draw_chart(&root, chart, x_range, y_range).map_err(draw_error(&path))?;
+        let root = BitMapBackend::new(&path, dims).into_drawing_area();
+        draw_chart(&root, chart, col).map_err(draw_error(&path))?;
         root.present().map_err(draw_error(&path))?;
         files.push(path.clone());
     }
     if opts.svg {
         let path = dir.join(format!("{}.svg", chart.name));
-        let root = SVGBackend::new(&path, SIZE).into_drawing_area();
-        draw_chart(&root, chart, x_range, y_range).map_err(draw_error(&path))?;
-        root.present().map_err(draw_error(&path))?;
-        files.push(path.clone());
+        write_file(&path, &time_history_svg(chart)?)?;
+        files.push(path);
+    }
+    let panels = chart
+        .panels
+        .iter()
+        .zip(panel_ranges)
+        .map(|(p, (y_range, data_y))| PanelInfo {
+            y_label: p.y_label.clone(),
+            x_range: x,
+            y_range,
+            data_y,
+            series: p
+                .bands
+                .iter()
+                .map(|b| b.label.clone())
+                .chain(p.curves.iter().map(|c| c.label.clone()))
+                .collect(),
+        })
+        .collect();
+    let mut markers = Vec::new();
+    if let Some(t) = chart.motor_start {
+        markers.push(("motor start".to_string(), t));
+    }
+    if let Some((a, b)) = chart.lock_window {
+        markers.push(("first lock".to_string(), a));
+        markers.push(("last lock".to_string(), b));
     }
     Ok(Figure {
         name: chart.name.clone(),
         title: chart.title.clone(),
         files,
-        x_range,
-        y_range,
-        data_y,
+        x_label: chart.x_label.clone(),
+        panels,
+        markers,
     })
+}
+
+/// A time-history chart as SVG text.
+pub(crate) fn time_history_svg(chart: &Chart) -> Result<String, HoopError> {
+    let (dims, col) = size(chart);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, dims).into_drawing_area();
+        let what = Path::new(&chart.name);
+        draw_chart(&root, chart, col).map_err(draw_error(what))?;
+        root.present().map_err(draw_error(what))?;
+    }
+    Ok(svg)
+}
+
+const MOTOR_PEN: Pen = Pen {
+    colour: RGBColor(0, 0, 0),
+    dash: Dash::Dashed,
+    width: 2,
+    alpha: 0.8,
+};
+const LOCK_GREY: RGBColor = RGBColor(120, 120, 120);
+const LOCK_ALPHA: f64 = 0.18;
+
+/// A tick label: [`short`], and 0 for values within 1e-9 of the axis span of zero.
+fn tick(v: f64, range: (f64, f64)) -> String {
+    if v.abs() <= 1e-9 * (range.1 - range.0).abs() {
+        "0".into()
+    } else {
+        short(v)
+    }
+}
+
+fn style(pen: Pen) -> ShapeStyle {
+    pen.colour.mix(pen.alpha).stroke_width(pen.width)
 }
 
 fn draw_chart<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     chart: &Chart,
-    x: (f64, f64),
-    y: (f64, f64),
+    legend_col: u32,
 ) -> Result<(), String> {
     let s = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     root.fill(&WHITE).map_err(s)?;
-    let mut ctx = ChartBuilder::on(root)
-        .caption(&chart.title, (FONT, 28))
-        .margin(20)
-        .x_label_area_size(60)
-        .y_label_area_size(100)
-        .build_cartesian_2d(x.0..x.1, y.0..y.1)
+    let area = root
+        .margin(6, 0, 0, 0)
+        .titled(&chart.title, (FONT, 28))
         .map_err(s)?;
-    ctx.configure_mesh()
-        .x_desc(&chart.x_label)
-        .y_desc(&chart.y_label)
-        .label_style((FONT, 18))
-        .axis_desc_style((FONT, 20))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(s)?;
-    let n = chart.curves.len();
-    for (i, c) in chart.curves.iter().enumerate() {
-        let col = colour(i, n);
-        let style = col.stroke_width(2);
-        let points: Vec<(f64, f64)> = c
-            .points
-            .iter()
-            .copied()
-            .filter(|p| p.0.is_finite() && p.1.is_finite())
-            .collect();
-        let series = if c.dashed {
-            ctx.draw_series(DashedLineSeries::new(points, 8, 5, style))
-                .map_err(s)?
-        } else {
-            ctx.draw_series(LineSeries::new(points, style)).map_err(s)?
-        };
-        series
-            .label(c.label.clone())
-            .legend(move |(px, py)| PathElement::new(vec![(px, py), (px + 24, py)], style));
+    let (plots, legends) = area.split_horizontally(WIDTH_PLOTS);
+    let n = chart.panels.len().max(1);
+    let plot_areas = plots.split_evenly((n, 1));
+    let legend_areas = legends.split_evenly((n, 1));
+    let (x, panel_ranges) = ranges(chart);
+    for (i, (panel, (y, _))) in chart.panels.iter().zip(panel_ranges).enumerate() {
+        let bottom = i + 1 == n;
+        let mut ctx = ChartBuilder::on(&plot_areas[i])
+            .margin(14)
+            .x_label_area_size(if bottom { 56 } else { 30 })
+            .y_label_area_size(110)
+            .build_cartesian_2d(x.0..x.1, y.0..y.1)
+            .map_err(s)?;
+        // A tick a rounding error away from zero (-5.6e-17) reads as 0.
+        let fx = |v: &f64| tick(*v, x);
+        let fy = |v: &f64| tick(*v, y);
+        let mut mesh = ctx.configure_mesh();
+        mesh.y_desc(&panel.y_label)
+            .x_label_formatter(&fx)
+            .y_label_formatter(&fy)
+            .label_style((FONT, 17))
+            .axis_desc_style((FONT, 19))
+            .light_line_style(RGBColor(238, 238, 238));
+        if bottom {
+            mesh.x_desc(&chart.x_label);
+        }
+        mesh.draw().map_err(s)?;
+        if let Some((a, b)) = chart.lock_window {
+            let (a, b) = (a.max(x.0), b.min(x.1));
+            if b >= a {
+                // At least 2 px wide so that near-simultaneous locks still show.
+                let min_w = 2.0 * (x.1 - x.0) / WIDTH_PLOTS as f64;
+                let b = b.max(a + min_w);
+                ctx.draw_series(std::iter::once(Rectangle::new(
+                    [(a, y.0), (b, y.1)],
+                    LOCK_GREY.mix(LOCK_ALPHA).filled(),
+                )))
+                .map_err(s)?;
+            }
+        }
+        if let Some(t) = chart.motor_start.filter(|t| *t >= x.0 && *t <= x.1) {
+            ctx.draw_series(DashedLineSeries::new(
+                [(t, y.0), (t, y.1)],
+                10,
+                6,
+                style(MOTOR_PEN),
+            ))
+            .map_err(s)?;
+        }
+        for b in &panel.bands {
+            let mut outline = within(&b.upper, x);
+            let mut lower = within(&b.lower, x);
+            lower.reverse();
+            outline.extend(lower);
+            if outline.len() >= 3 {
+                ctx.draw_series(std::iter::once(Polygon::new(
+                    outline,
+                    b.colour.mix(0.25).filled(),
+                )))
+                .map_err(s)?;
+            }
+        }
+        for c in &panel.curves {
+            let points = within(&c.points, x);
+            let st = style(c.pen);
+            match c.pen.dash {
+                Dash::Solid => {
+                    ctx.draw_series(LineSeries::new(points, st)).map_err(s)?;
+                }
+                Dash::Dashed => {
+                    ctx.draw_series(DashedLineSeries::new(points, 9, 5, st))
+                        .map_err(s)?;
+                }
+                Dash::Dotted => {
+                    ctx.draw_series(DashedLineSeries::new(points, 2, 4, st))
+                        .map_err(s)?;
+                }
+            }
+            let dots: Vec<(f64, f64)> = c
+                .dots
+                .iter()
+                .filter(|t| **t >= x.0 && **t <= x.1)
+                .filter_map(|&t| super::series::value_at(&c.points, t).map(|v| (t, v)))
+                .collect();
+            ctx.draw_series(
+                dots.iter()
+                    .map(|&p| Circle::new(p, 5, c.pen.colour.filled())),
+            )
+            .map_err(s)?;
+            ctx.draw_series(
+                dots.iter()
+                    .map(|&p| Circle::new(p, 5, BLACK.stroke_width(1))),
+            )
+            .map_err(s)?;
+        }
+        draw_legend(&legend_areas[i], &entries(chart, panel, i == 0), legend_col).map_err(s)?;
     }
-    ctx.configure_series_labels()
-        .position(legend_corner(chart, x, y))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FONT, 16))
-        .draw()
-        .map_err(s)?;
     Ok(())
 }
 
-/// Colour of net group `g` in the configuration drawings.
-fn group_colour(g: usize) -> RGBColor {
-    const C: [RGBColor; 6] = [
-        RGBColor(31, 119, 180),
-        RGBColor(214, 39, 40),
-        RGBColor(44, 160, 44),
-        RGBColor(80, 80, 80),
-        RGBColor(148, 103, 189),
-        RGBColor(255, 127, 14),
-    ];
-    C[g % C.len()]
-}
-
-const PANEL: u32 = 420;
-
-/// Draws the configuration snapshots: one column per time, top view (x-y) above side
-/// view (x-z), common equal-aspect ranges so the unfolding reads across columns.
-pub(crate) fn configurations(
-    snaps: &[Snapshot],
-    groups: &[String],
-    dir: &Path,
-    opts: &PlotOptions,
-) -> Result<Figure, HoopError> {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    let mut grow = |p: &[f64; 3]| {
-        for k in 0..3 {
-            if p[k].is_finite() {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    entries: &[Entry],
+    col_width: u32,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let (_, h) = area.dim_in_pixel();
+    let rows = ((h.saturating_sub(30)) / LEGEND_ROW).max(1) as usize;
+    for (k, e) in entries.iter().enumerate() {
+        let (c, r) = (k / rows, k % rows);
+        let x = (c as u32 * col_width + 8) as i32;
+        let y = (r as u32 * LEGEND_ROW + 24) as i32;
+        match e.sample {
+            Sample::Line(pen) => {
+                let st = style(pen);
+                let (a, b) = ((x, y), (x + 30, y));
+                match pen.dash {
+                    Dash::Solid => area.draw(&PathElement::new(vec![a, b], st))?,
+                    Dash::Dashed => {
+                        area.draw(&PathElement::new(vec![a, (x + 11, y)], st))?;
+                        area.draw(&PathElement::new(vec![(x + 18, y), b], st))?;
+                    }
+                    Dash::Dotted => {
+                        for d in (0..30).step_by(6) {
+                            area.draw(&PathElement::new(vec![(x + d, y), (x + d + 2, y)], st))?;
+                        }
+                    }
+                }
+            }
+            Sample::Fill(colour, alpha) => {
+                if alpha >= 1.0 {
+                    area.draw(&Circle::new((x + 15, y), 5, colour.filled()))?;
+                } else {
+                    area.draw(&Rectangle::new(
+                        [(x, y - 6), (x + 30, y + 6)],
+                        colour.mix(alpha).filled(),
+                    ))?;
+                }
             }
         }
-    };
-    for s in snaps {
-        s.net.iter().flat_map(|e| &e.1).for_each(&mut grow);
-        s.rods.iter().flatten().for_each(&mut grow);
-        s.points.iter().for_each(&mut grow);
-    }
-    // One span for every axis keeps the aspect ratio true.
-    let span = (0..3)
-        .map(|k| hi[k] - lo[k])
-        .filter(|s| s.is_finite())
-        .fold(0.0, f64::max)
-        .max(1e-6)
-        * 1.08;
-    let range = |k: usize| {
-        let c = 0.5 * (lo[k] + hi[k]);
-        if c.is_finite() {
-            (c - 0.5 * span, c + 0.5 * span)
-        } else {
-            (-0.5, 0.5)
-        }
-    };
-    let views = [
-        (0usize, 1usize, "top view (x-y)"),
-        (0, 2, "side view (x-z)"),
-    ];
-    let size = (PANEL * snaps.len() as u32, 2 * PANEL + 40);
-    let name = "fig06_configurations";
-    let title = "Configurations (cf. Fig. 6)";
-    let mut files = Vec::new();
-    if opts.png {
-        let path = dir.join(format!("{name}.png"));
-        let root = BitMapBackend::new(&path, size).into_drawing_area();
-        draw_configurations(&root, snaps, groups, title, &views, &range)
-            .map_err(draw_error(&path))?;
-        root.present().map_err(draw_error(&path))?;
-        files.push(path.clone());
-    }
-    if opts.svg {
-        let path = dir.join(format!("{name}.svg"));
-        let root = SVGBackend::new(&path, size).into_drawing_area();
-        draw_configurations(&root, snaps, groups, title, &views, &range)
-            .map_err(draw_error(&path))?;
-        root.present().map_err(draw_error(&path))?;
-        files.push(path.clone());
-    }
-    Ok(Figure {
-        name: name.into(),
-        title: title.into(),
-        files,
-        x_range: range(0),
-        y_range: range(1),
-        data_y: (lo[1], hi[1]),
-    })
-}
-
-type View<'a> = (usize, usize, &'a str);
-
-fn draw_configurations<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    snaps: &[Snapshot],
-    groups: &[String],
-    title: &str,
-    views: &[View],
-    range: &dyn Fn(usize) -> (f64, f64),
-) -> Result<(), String> {
-    let s = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(s)?;
-    let root = root
-        .margin(8, 0, 0, 0)
-        .titled(title, (FONT, 26))
-        .map_err(s)?;
-    let panels = root.split_evenly((views.len(), snaps.len()));
-    let axis = ["x [m]", "y [m]", "z [m]"];
-    for (row, view) in views.iter().enumerate() {
-        for (col, snap) in snaps.iter().enumerate() {
-            let area = &panels[row * snaps.len() + col];
-            let (a, b) = (range(view.0), range(view.1));
-            let mut ctx = ChartBuilder::on(area)
-                .caption(format!("t = {:.2} s, {}", snap.t, view.2), (FONT, 17))
-                .margin(8)
-                .x_label_area_size(36)
-                .y_label_area_size(48)
-                .build_cartesian_2d(a.0..a.1, b.0..b.1)
-                .map_err(s)?;
-            ctx.configure_mesh()
-                .x_desc(axis[view.0])
-                .y_desc(axis[view.1])
-                .label_style((FONT, 12))
-                .axis_desc_style((FONT, 14))
-                .x_labels(5)
-                .y_labels(5)
-                .light_line_style(RGBColor(240, 240, 240))
-                .draw()
-                .map_err(s)?;
-            let pick = |p: &[f64; 3]| (p[view.0], p[view.1]);
-            let n_groups = snap.net.iter().map(|e| e.0 + 1).max().unwrap_or(0);
-            for g in 0..n_groups {
-                let style = group_colour(g).stroke_width(1);
-                let series = ctx
-                    .draw_series(
-                        snap.net
-                            .iter()
-                            .filter(|e| e.0 == g)
-                            .map(|e| PathElement::new(vec![pick(&e.1[0]), pick(&e.1[1])], style)),
-                    )
-                    .map_err(s)?;
-                let label = groups.get(g).cloned().unwrap_or(format!("group {g}"));
-                series
-                    .label(label)
-                    .legend(move |(px, py)| PathElement::new(vec![(px, py), (px + 16, py)], style));
-            }
-            let rod = BLACK.stroke_width(2);
-            ctx.draw_series(
-                snap.rods
-                    .iter()
-                    .map(|r| PathElement::new(vec![pick(&r[0]), pick(&r[1])], rod)),
-            )
-            .map_err(s)?;
-            ctx.draw_series(
-                snap.points
-                    .iter()
-                    .map(|p| Circle::new(pick(p), 2, group_colour(0).filled())),
-            )
-            .map_err(s)?;
-            if row == 0 && col == 0 && !snap.net.is_empty() {
-                ctx.configure_series_labels()
-                    .position(SeriesLabelPosition::UpperLeft)
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(BLACK)
-                    .label_font((FONT, 12))
-                    .draw()
-                    .map_err(s)?;
-            }
-        }
+        area.draw(&Text::new(
+            e.text.clone(),
+            (x + 38, y - 8),
+            (FONT, LEGEND_FONT).into_font().color(&BLACK),
+        ))?;
     }
     Ok(())
 }

@@ -1,4 +1,5 @@
-//! `hoopsim plot RUN.mcap --out DIR`: the paper's figures as PNG and SVG files.
+//! `hoopsim plot RUN.mcap --out DIR`: the paper's figures, and the figures that show what
+//! the paper's hide, as PNG and SVG files (and as SVG text for `hoopsim report`).
 //!
 //! From a recording (finished, or killed: it reads up to the last flush), in the manner
 //! of Jiang & Bai (2020):
@@ -8,26 +9,36 @@
 //! | `fig06_configurations` | net (and truss rods, from `/scene`) at chosen times, top and side view | Fig. 6 |
 //! | `fig07_diagonal` | diagonal length of every cell vs time (`/truss/diagonal`) | Fig. 7 |
 //! | `fig08_theta` | cell angle theta of every cell vs time (`/truss/theta`) | Fig. 8 |
-//! | `fig09_tie_tension` | mean tie tension vs time | Fig. 9 |
-//! | `fig10_net_tension` | mean front and rear net tension vs time | Fig. 10 |
+//! | `fig08a_theta_asynchrony` | theta_k minus the ring mean [mrad]: the asynchrony itself | - |
+//! | `fig08b_lock_window` | theta and theta minus the ring mean, zoomed on the locks | - |
+//! | `fig09_tie_tension` | tie tension: mean with its moving average; min-max band | Fig. 9 |
+//! | `fig10_net_tension` | front and rear net tension: the same | Fig. 10 |
 //! | `fig12_probe_outer`, `fig13_probe_inner` | velocity of the outer / inner probe node | Figs. 12-13 |
-//! | `energy` | every field of `/energy` | - |
-//! | `tension_<group>` | mean, max, min tension of a group (plain cable scenarios) | - |
+//! | `ring` | ring diameter; theta spread (max - min) [mrad] | - |
+//! | `drive` | motor force and drive-cable tension per diagonal; attenuation per pulley | - |
+//! | `energy` | stored energies and works; the balance residual on its own axis | - |
+//! | `tension_<group>` | any other group (plain cable scenarios too): as fig09 | - |
 //! | `probe_<name>` | velocity of any other probe | - |
 //!
-//! A recording without `/truss` topics (a plain cable scenario) gets what exists: energy,
-//! tensions, probes and configurations. Every figure reports its axis ranges
-//! ([`Figure`]), so a test can check that they span the recorded data.
+//! On antenna figures a dashed vertical line marks the motor start and a grey span the
+//! lock window (first to last lock); per-cell figures put a dot on each cell's curve where
+//! it locked. Series are named in plain words with units (the schema's descriptions);
+//! cells 1-12 are twelve distinct colours, 13-24 the same colours dashed. A recording
+//! without `/truss` topics (a plain cable scenario) gets what exists: energy, tensions,
+//! probes and configurations. Every figure reports its panels' axis ranges ([`Figure`]),
+//! so a test can check that they span the recorded data.
 
+mod charts;
+mod configurations;
 pub(crate) mod draw;
+pub(crate) mod series;
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use prost::Message as _;
+use plotters::style::RGBColor;
 
 use crate::error::HoopError;
-use crate::record::read::{ReadError, Recording, unit_of};
+use crate::record::read::{ReadError, Recording};
 
 pub use draw::font_path;
 
@@ -42,6 +53,21 @@ pub struct PlotOptions {
     pub svg: bool,
 }
 
+/// Axis ranges of one panel of a [`Figure`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct PanelInfo {
+    /// Y axis label with its unit, e.g. "theta [rad]".
+    pub y_label: String,
+    /// X axis range.
+    pub x_range: (f64, f64),
+    /// Y axis range.
+    pub y_range: (f64, f64),
+    /// Smallest and largest plotted y value (NaN-free) within the x range.
+    pub data_y: (f64, f64),
+    /// The series' legend names, in drawing order.
+    pub series: Vec<String>,
+}
+
 /// One figure written by [`plot_recording`].
 #[derive(Clone, Debug)]
 pub struct Figure {
@@ -51,20 +77,118 @@ pub struct Figure {
     pub title: String,
     /// Files written (PNG and/or SVG).
     pub files: Vec<PathBuf>,
-    /// Axis ranges (x, y) of the first panel.
-    pub x_range: (f64, f64),
-    /// Y axis range of the first panel.
-    pub y_range: (f64, f64),
-    /// Smallest and largest plotted y value (NaN-free), for time histories.
-    pub data_y: (f64, f64),
+    /// X axis label with its unit, e.g. "time [s]".
+    pub x_label: String,
+    /// Every panel, top to bottom.
+    pub panels: Vec<PanelInfo>,
+    /// Vertical markers (name, time [s]): "motor start", "first lock", "last lock".
+    pub markers: Vec<(String, f64)>,
 }
 
-/// One curve of a time-history chart.
+impl Figure {
+    /// The axis ranges in words, for `hoopsim plot`'s listing:
+    /// `time 0 to 7.003 s; theta 0.04909 to 1.571 rad`.
+    pub fn ranges_text(&self) -> String {
+        let mut parts = Vec::new();
+        if let Some(p) = self.panels.first() {
+            parts.push(range_words(&self.x_label, p.x_range));
+        }
+        for p in &self.panels {
+            parts.push(range_words(&p.y_label, p.data_y));
+        }
+        parts.join("; ")
+    }
+}
+
+/// "theta [rad]" and (a, b) give "theta a to b rad".
+fn range_words(label: &str, (a, b): (f64, f64)) -> String {
+    let (name, unit) = match label.rsplit_once(" [") {
+        Some((n, u)) => (n, u.trim_end_matches(']')),
+        None => (label, ""),
+    };
+    let unit = if unit.is_empty() || unit == "-" {
+        String::new()
+    } else {
+        format!(" {unit}")
+    };
+    format!("{name} {} to {}{unit}", short(a), short(b))
+}
+
+/// `x` to four significant digits, plain for moderate magnitudes, scientific otherwise.
+pub fn short(x: f64) -> String {
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    let a = x.abs();
+    if a == 0.0 {
+        "0".into()
+    } else if (1e-3..1e5).contains(&a) {
+        let digits = (3 - a.log10().floor() as i32).max(0) as usize;
+        let s = format!("{x:.digits$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
+/// Line pattern of a series.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Dash {
+    Solid,
+    Dashed,
+    Dotted,
+}
+
+/// How a series is drawn.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Pen {
+    pub colour: RGBColor,
+    pub dash: Dash,
+    pub width: u32,
+    /// Opacity: 1 for a plain series, less for a noisy raw series behind its average.
+    pub alpha: f64,
+}
+
+impl Pen {
+    pub fn solid(colour: RGBColor) -> Pen {
+        Pen {
+            colour,
+            dash: Dash::Solid,
+            width: 2,
+            alpha: 1.0,
+        }
+    }
+}
+
+/// One curve of a time-history panel.
 #[derive(Clone, Debug)]
 pub(crate) struct Curve {
     pub label: String,
     pub points: Vec<(f64, f64)>,
-    pub dashed: bool,
+    pub pen: Pen,
+    /// Lock dots drawn on this curve (times [s]).
+    pub dots: Vec<f64>,
+}
+
+/// A filled min-max band.
+#[derive(Clone, Debug)]
+pub(crate) struct Band {
+    pub label: String,
+    pub lower: Vec<(f64, f64)>,
+    pub upper: Vec<(f64, f64)>,
+    pub colour: RGBColor,
+}
+
+/// One panel (a y axis) of a chart; the panels of a chart share the time axis.
+#[derive(Clone, Debug)]
+pub(crate) struct Panel {
+    pub y_label: String,
+    pub curves: Vec<Curve>,
+    pub bands: Vec<Band>,
 }
 
 /// A time-history chart before drawing.
@@ -73,23 +197,25 @@ pub(crate) struct Chart {
     pub name: String,
     pub title: String,
     pub x_label: String,
-    pub y_label: String,
-    pub curves: Vec<Curve>,
+    pub panels: Vec<Panel>,
+    /// Time window shown (None: the recorded span).
+    pub x_window: Option<(f64, f64)>,
+    /// Motor start [s], drawn as a dashed vertical line.
+    pub motor_start: Option<f64>,
+    /// First and last lock [s], drawn as a grey span.
+    pub lock_window: Option<(f64, f64)>,
 }
 
-/// One configuration snapshot: line segments of the net and the truss.
-#[derive(Clone, Debug)]
-pub(crate) struct Snapshot {
-    pub t: f64,
-    /// (group index, segment) of every net element chord.
-    pub net: Vec<(usize, [[f64; 3]; 2])>,
-    /// Truss rod segments.
-    pub rods: Vec<[[f64; 3]; 2]>,
-    /// Net nodes drawn as points when the recording has no edge list.
-    pub points: Vec<[f64; 3]>,
+impl Chart {
+    fn is_empty(&self) -> bool {
+        self.panels
+            .iter()
+            .all(|p| p.curves.iter().all(|c| c.points.is_empty()) && p.bands.is_empty())
+    }
 }
 
-/// Writes the figures of the recording `mcap` into `dir` (created if needed).
+/// Writes the figures of the recording `mcap` into `dir` (created if needed), the paper's
+/// figures first by number, then the others by name.
 pub fn plot_recording(
     mcap: &Path,
     dir: &Path,
@@ -102,305 +228,76 @@ pub fn plot_recording(
     })?;
     draw::ensure_font()?;
     let mut figures = Vec::new();
-    for chart in charts(&rec) {
-        if chart.curves.iter().all(|c| c.points.is_empty()) {
-            continue;
+    for chart in charts::charts(&rec) {
+        if !chart.is_empty() {
+            figures.push(draw::time_history(&chart, dir, opts)?);
         }
-        figures.push(draw::time_history(&chart, dir, opts)?);
     }
-    let snapshots = snapshots(&rec, &opts.times);
+    let snapshots = configurations::snapshots(&rec, &opts.times);
     if !snapshots.is_empty() {
-        figures.push(draw::configurations(
+        figures.push(configurations::draw(
             &snapshots,
-            &group_names(&rec),
+            &configurations::group_names(&rec),
             dir,
             opts,
         )?);
     }
+    figures.sort_by(|a, b| figure_order(&a.name).cmp(&figure_order(&b.name)));
     Ok(figures)
 }
 
-/// Roles of the net groups of an antenna scenario, from the scenario text stored in the
-/// recording: (front, rear, tie). Defaults when the keys are absent.
-fn net_roles(rec: &Recording) -> Option<(String, String, String)> {
-    let text = rec
-        .metadata
-        .get(crate::record::METADATA_NAME)?
-        .get("scenario_text")?;
-    let doc: toml::Table = toml::from_str(text).ok()?;
-    let net = doc.get("net")?.as_table()?;
-    let get = |k: &str, d: &str| net.get(k).and_then(|v| v.as_str()).unwrap_or(d).to_string();
-    Some((
-        get("group_front", "front"),
-        get("group_rear", "rear"),
-        get("group_tie", "tie"),
-    ))
-}
-
-/// Group names by index, from the "net" metadata record.
-fn group_names(rec: &Recording) -> Vec<String> {
-    rec.metadata
-        .get(crate::record::NET_METADATA_NAME)
-        .and_then(|m| m.get("groups"))
-        .and_then(|g| serde_json::from_str(g).ok())
-        .unwrap_or_default()
-}
-
-/// Description of a field in a topic's schema.
-fn description(rec: &Recording, topic: &str, field: &str) -> String {
-    rec.description(topic, field)
-        .filter(|d| !d.is_empty())
-        .unwrap_or_else(|| field.to_string())
-}
-
-/// "quantity [unit]" axis label from the unit of a field's description.
-fn axis_label(rec: &Recording, topic: &str, field: &str, quantity: &str) -> String {
-    match unit_of(&description(rec, topic, field)) {
-        Some(u) => format!("{quantity} [{u}]"),
-        None => quantity.to_string(),
-    }
-}
-
-fn curve(rec: &Recording, topic: &str, field: &str, label: &str) -> Curve {
-    Curve {
-        label: label.to_string(),
-        points: rec.series(topic, field).unwrap_or_default(),
-        dashed: false,
-    }
-}
-
-/// A chart with one curve per cell of a `/truss/...` topic.
-fn per_cell(
-    rec: &Recording,
-    topic: &str,
-    name: &str,
-    title: &str,
-    quantity: &str,
-) -> Option<Chart> {
-    let fields = rec.fields(topic);
-    let first = fields.first()?;
-    let curves = fields
-        .iter()
-        .map(|f| curve(rec, topic, f, &f.replace("cell_", "cell ")))
-        .collect();
-    Some(Chart {
-        name: name.into(),
-        title: title.into(),
-        x_label: "time [s]".into(),
-        y_label: axis_label(rec, topic, first, quantity),
-        curves,
-    })
-}
-
-fn velocity(rec: &Recording, topic: &str, name: &str, title: &str) -> Chart {
-    let curves = ["vx", "vy", "vz", "speed"]
-        .iter()
-        .map(|f| {
-            let mut c = curve(rec, topic, f, f);
-            c.dashed = *f == "speed";
-            c
-        })
-        .collect();
-    Chart {
-        name: name.into(),
-        title: title.into(),
-        x_label: "time [s]".into(),
-        y_label: axis_label(rec, topic, "speed", "velocity"),
-        curves,
-    }
-}
-
-/// Every time-history chart the recording supports.
-pub(crate) fn charts(rec: &Recording) -> Vec<Chart> {
+/// Every figure of a recording as SVG text (name, title, SVG), in listing order: what
+/// `hoopsim report` inlines. The configurations use the default snapshot times.
+pub fn figures_svg(rec: &Recording) -> Result<Vec<(String, String, String)>, HoopError> {
+    draw::ensure_font()?;
     let mut out = Vec::new();
-    out.extend(per_cell(
-        rec,
-        "/truss/diagonal",
-        "fig07_diagonal",
-        "Diagonal length of each cell (cf. Fig. 7)",
-        "diagonal length",
-    ));
-    out.extend(per_cell(
-        rec,
-        "/truss/theta",
-        "fig08_theta",
-        "Cell angle theta (cf. Fig. 8)",
-        "theta",
-    ));
-    let tension = |g: &str| format!("/tension/{g}");
-    let antenna = rec.topics.contains_key("/truss/theta");
-    let roles = antenna.then(|| net_roles(rec)).flatten();
-    let mut plotted_groups = Vec::new();
-    if let Some((front, rear, tie)) = &roles {
-        if rec.topics.contains_key(&tension(tie)) {
-            out.push(Chart {
-                name: "fig09_tie_tension".into(),
-                title: format!("Mean tension of the ties, group {tie} (cf. Fig. 9)"),
-                x_label: "time [s]".into(),
-                y_label: axis_label(rec, &tension(tie), "mean", "mean tension"),
-                curves: vec![curve(rec, &tension(tie), "mean", &format!("{tie} mean"))],
-            });
-            plotted_groups.push(tie.clone());
-        }
-        let net: Vec<Curve> = [front, rear]
-            .iter()
-            .filter(|g| rec.topics.contains_key(&tension(g)))
-            .map(|g| curve(rec, &tension(g), "mean", &format!("{g} net mean")))
-            .collect();
-        if !net.is_empty() {
-            out.push(Chart {
-                name: "fig10_net_tension".into(),
-                title: "Mean tension of the front and rear nets (cf. Fig. 10)".into(),
-                x_label: "time [s]".into(),
-                y_label: "mean tension [N]".into(),
-                curves: net,
-            });
-            plotted_groups.push(front.clone());
-            plotted_groups.push(rear.clone());
+    for chart in charts::charts(rec) {
+        if !chart.is_empty() {
+            let svg = draw::time_history_svg(&chart)?;
+            out.push((chart.name.clone(), chart.title.clone(), svg));
         }
     }
-    for topic in rec.topics.keys() {
-        let Some(g) = topic.strip_prefix("/tension/") else {
-            continue;
-        };
-        if plotted_groups.iter().any(|p| p == g) {
-            continue;
-        }
-        let curves = ["mean", "max", "min"]
-            .iter()
-            .map(|f| {
-                let mut c = curve(rec, topic, f, f);
-                c.dashed = *f != "mean";
-                c
-            })
-            .collect();
-        out.push(Chart {
-            name: format!("tension_{g}"),
-            title: format!("Tension of group {g}"),
-            x_label: "time [s]".into(),
-            y_label: axis_label(rec, topic, "mean", "tension"),
-            curves,
-        });
+    let snapshots = configurations::snapshots(rec, &[]);
+    if !snapshots.is_empty() {
+        let groups = configurations::group_names(rec);
+        let (name, title, svg) = configurations::draw_svg(&snapshots, &groups)?;
+        out.push((name, title, svg));
     }
-    for topic in rec.topics.keys() {
-        let Some(p) = topic.strip_prefix("/probe/") else {
-            continue;
-        };
-        let (name, title) = match (antenna, p) {
-            (true, "outer") => (
-                "fig12_probe_outer".to_string(),
-                "Velocity of the outer net node (cf. Fig. 12)".to_string(),
-            ),
-            (true, "inner") => (
-                "fig13_probe_inner".to_string(),
-                "Velocity of the inner net node (cf. Fig. 13)".to_string(),
-            ),
-            _ => (format!("probe_{p}"), format!("Velocity of probe {p}")),
-        };
-        out.push(velocity(rec, topic, &name, &title));
-    }
-    if rec.topics.contains_key("/energy") {
-        let curves = rec
-            .fields("/energy")
-            .iter()
-            .map(|f| curve(rec, "/energy", f, f))
-            .collect();
-        out.push(Chart {
-            name: "energy".into(),
-            title: "Energies and balance residual".into(),
-            x_label: "time [s]".into(),
-            y_label: "energy [J]".into(),
-            curves,
-        });
-    }
-    out
+    out.sort_by(|a, b| figure_order(&a.0).cmp(&figure_order(&b.0)));
+    Ok(out)
 }
 
-/// The (t, payload) of the message of `topic` nearest in time to `t`.
-fn nearest<'a>(rec: &'a Recording, topic: &str, t: f64) -> Option<(f64, &'a [u8])> {
-    let ns = crate::record::sim_time_ns(t);
-    let msgs = &rec.topics.get(topic)?.messages;
-    let best = msgs.iter().min_by_key(|(time, _)| time.abs_diff(ns))?;
-    Some((best.0 as f64 * 1e-9, best.1.as_slice()))
+/// The listing order: the paper's figures (`figNN...`) by number, then the others by name.
+fn figure_order(name: &str) -> (bool, &str) {
+    (!name.starts_with("fig"), name)
 }
 
-fn point(p: &foxglove::messages::Point3) -> [f64; 3] {
-    [p.x, p.y, p.z]
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-/// Configuration snapshots at `times` (or four evenly spaced ones) from `/net/positions`,
-/// with element chords from the "net" metadata record and truss rods from `/scene`.
-pub(crate) fn snapshots(rec: &Recording, times: &[f64]) -> Vec<Snapshot> {
-    let Some(pos) = rec.topics.get(crate::record::POSITIONS_TOPIC) else {
-        return Vec::new();
-    };
-    if pos.messages.is_empty() {
-        return Vec::new();
+    #[test]
+    fn short_numbers_read_plainly() {
+        assert_eq!(short(0.0), "0");
+        assert_eq!(short(7.003014), "7.003");
+        assert_eq!(short(1.5707963), "1.571");
+        assert_eq!(short(-0.0272), "-0.0272");
+        assert_eq!(short(160.0), "160");
+        assert_eq!(short(12345.6), "12346");
+        assert_eq!(short(2.5e-5), "2.500e-5");
+        assert_eq!(short(3.2e7), "3.200e7");
     }
-    let times: Vec<f64> = if times.is_empty() {
-        let n = pos.messages.len();
-        let picks: Vec<usize> = if n <= 4 {
-            (0..n).collect()
-        } else {
-            (0..4).map(|i| i * (n - 1) / 3).collect()
-        };
-        picks
-            .iter()
-            .map(|&i| pos.messages[i].0 as f64 * 1e-9)
-            .collect()
-    } else {
-        times.to_vec()
-    };
-    let net_meta: BTreeMap<String, String> = rec
-        .metadata
-        .get(crate::record::NET_METADATA_NAME)
-        .cloned()
-        .unwrap_or_default();
-    let parse = |k: &str| -> Vec<usize> {
-        net_meta
-            .get(k)
-            .and_then(|s| serde_json::from_str(s).ok())
-            .unwrap_or_default()
-    };
-    let edges = parse("edges");
-    let edge_groups = parse("edge_groups");
-    let mut out = Vec::new();
-    for &want in &times {
-        let Some((t, payload)) = nearest(rec, crate::record::POSITIONS_TOPIC, want) else {
-            continue;
-        };
-        let Ok(cloud) = foxglove::messages::PointCloud::decode(payload) else {
-            continue;
-        };
-        let Some(nodes) = crate::record::scene::cloud_positions(&cloud) else {
-            continue;
-        };
-        let mut snap = Snapshot {
-            t,
-            net: Vec::new(),
-            rods: Vec::new(),
-            points: Vec::new(),
-        };
-        for (k, e) in edges.chunks_exact(2).enumerate() {
-            if let (Some(a), Some(b)) = (nodes.get(e[0]), nodes.get(e[1])) {
-                snap.net
-                    .push((edge_groups.get(k).copied().unwrap_or(0), [*a, *b]));
-            }
-        }
-        if snap.net.is_empty() {
-            snap.points = nodes;
-        }
-        if let Some((_, scene)) = nearest(rec, crate::record::SCENE_TOPIC, snap.t)
-            && let Ok(scene) = foxglove::messages::SceneUpdate::decode(scene)
-        {
-            for entity in scene.entities.iter().filter(|e| e.id == "truss") {
-                for line in &entity.lines {
-                    let pts: Vec<[f64; 3]> = line.points.iter().map(point).collect();
-                    snap.rods.extend(pts.chunks_exact(2).map(|c| [c[0], c[1]]));
-                }
-            }
-        }
-        out.push(snap);
+
+    #[test]
+    fn range_words_put_the_unit_last() {
+        assert_eq!(
+            range_words("theta [rad]", (0.0, 1.5708)),
+            "theta 0 to 1.571 rad"
+        );
+        assert_eq!(
+            range_words("attenuation [-]", (0.9, 1.0)),
+            "attenuation 0.9 to 1"
+        );
+        assert_eq!(range_words("count", (1.0, 2.0)), "count 1 to 2");
     }
-    out
 }
