@@ -409,6 +409,7 @@ fn state_case(rng: &mut Rng) -> Result<(), String> {
         net_accumulators: (0.0, 0.0),
         energy_reference: 1.0,
         truss: None,
+        scheme: None,
     };
     let mut b = st.to_bytes();
     for _ in 0..1 + rng.below(4) {

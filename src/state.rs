@@ -3,14 +3,23 @@
 //!
 //! Layout (little endian): magic `HOOPSIM-STATE` + u32 version, u64 FNV-1a hash of the
 //! scenario text, time, counts, then f64 arrays. NaN encodes "none" in optional times.
+//!
+//! Sections after the net: the truss (tag 0/1), then (version 4) the integrator's scheme
+//! state (tag 0/1: the implicit integrator's acceleration, factor point and counters,
+//! [`SchemeSnapshot`]). Version 3 files (no scheme section) still load, with no scheme
+//! state: exact for the explicit integrator and for fold results; an implicit resume of a
+//! stepped version 3 checkpoint is refused (`solver::checkpoint::check_resume`).
 
 use crate::antenna::schedule::TrussEnergy;
+use crate::solver::{SchemeSnapshot, TangentPoint};
 use crate::truss::dynamics::TrussState;
 use std::io::Read;
 use std::path::Path;
 
 const MAGIC: &[u8; 13] = b"HOOPSIM-STATE";
-const VERSION: u32 = 3;
+const VERSION: u32 = 4;
+/// The oldest version still read (it lacks the scheme section).
+const OLDEST_VERSION: u32 = 3;
 
 /// Largest magnitude of any value in a state file (SI units): far beyond any physical
 /// state of a net, small enough that squares and products stay finite.
@@ -59,6 +68,9 @@ pub struct SimState {
     pub energy_reference: f64,
     /// The truss side, for antenna scenarios.
     pub truss: Option<TrussSnapshot>,
+    /// The net integrator's state beyond (q, v) (implicit integrator); None for the
+    /// explicit one and for fold results.
+    pub scheme: Option<SchemeSnapshot>,
 }
 
 /// FNV-1a hash of scenario text.
@@ -144,6 +156,80 @@ impl Reader<'_> {
     }
 }
 
+/// The scheme section: tag 0 (none) or 1, then the acceleration, the factor point (tag,
+/// q, v, frozen set tag and flags) and the five counters.
+fn write_scheme(w: &mut Writer, scheme: Option<&SchemeSnapshot>) {
+    let Some(sc) = scheme else {
+        w.u(0);
+        return;
+    };
+    w.u(1);
+    w.vecs(&sc.a);
+    match &sc.tangent {
+        None => w.u(0),
+        Some(tp) => {
+            w.u(1);
+            w.vecs(&tp.q);
+            w.vecs(&tp.v);
+            match &tp.frozen {
+                None => w.u(0),
+                Some(f) => {
+                    w.u(1);
+                    w.list(&f.iter().map(|&x| if x { 1.0 } else { 0.0 }).collect::<Vec<_>>());
+                }
+            }
+        }
+    }
+    for c in sc.counters {
+        w.u(c);
+    }
+}
+
+fn read_tag(r: &mut Reader, what: &str) -> Result<bool, String> {
+    match r.u()? {
+        0 => Ok(false),
+        1 => Ok(true),
+        k => Err(format!("state file: {what} tag {k}; must be 0 or 1")),
+    }
+}
+
+fn read_scheme(r: &mut Reader) -> Result<Option<SchemeSnapshot>, String> {
+    if !read_tag(r, "scheme section")? {
+        return Ok(None);
+    }
+    let a = r.vecs()?;
+    let tangent = if read_tag(r, "factor point")? {
+        let q = r.vecs()?;
+        let v = r.vecs()?;
+        let frozen = if read_tag(r, "frozen set")? {
+            Some(
+                r.list()?
+                    .iter()
+                    .map(|x| match *x {
+                        0.0 => Ok(false),
+                        1.0 => Ok(true),
+                        x => Err(format!("state file: frozen-set flag {x}; must be 0 or 1")),
+                    })
+                    .collect::<Result<Vec<_>, _>>()?,
+            )
+        } else {
+            None
+        };
+        Some(TangentPoint { q, v, frozen })
+    } else {
+        None
+    };
+    let mut counters = [0u64; 5];
+    for c in &mut counters {
+        *c = r.u()?;
+    }
+    Ok(Some(SchemeSnapshot {
+        a,
+        tangent,
+        counters,
+    }))
+}
+
 impl SimState {
     /// The state of a running net backend (its time, step count, slots and energy
     /// accounts), stamped with this build's version, plus the truss side if any.
@@ -165,6 +251,7 @@ impl SimState {
             net_accumulators: backend.accumulators(),
             energy_reference,
             truss,
+            scheme: backend.scheme_snapshot(),
         }
     }
 
@@ -219,6 +306,7 @@ impl SimState {
                 }
             }
         }
+        write_scheme(&mut w, self.scheme.as_ref());
         w.0
     }
 
@@ -228,11 +316,12 @@ impl SimState {
             return Err("not a hoopsim state file (bad magic)".into());
         }
         let version = u32::from_le_bytes(b[13..17].try_into().expect("4 bytes"));
-        if version != VERSION {
+        if !(OLDEST_VERSION..=VERSION).contains(&version) {
             return Err(format!(
-                "state file version {version}; this hoopsim reads version {VERSION}"
+                "state file version {version}; this hoopsim reads versions {OLDEST_VERSION} to {VERSION}"
             ));
         }
+        let file_version = version;
         let mut r = Reader { b, at: 17 };
         let scenario_hash = r.u()?;
         let dt = r.f()?;
@@ -301,6 +390,11 @@ impl SimState {
             }
             k => return Err(format!("state file: unknown section tag {k}")),
         };
+        let scheme = if file_version >= 4 {
+            read_scheme(&mut r)?
+        } else {
+            None
+        };
         if r.at != b.len() {
             return Err(format!(
                 "state file has {} trailing bytes after the end of the state",
@@ -318,6 +412,7 @@ impl SimState {
             net_accumulators,
             energy_reference,
             truss,
+            scheme,
         };
         st.check_values()?;
         Ok(st)
@@ -392,6 +487,27 @@ impl SimState {
             bad("the spring work", t.energy.work_springs)?;
             bad("the cable work", t.energy.work_cable)?;
             bad("the truss dissipation", t.energy.dissipated)?;
+        }
+        if let Some(sc) = &self.scheme {
+            let n = self.q.len();
+            let mut lists = vec![("scheme acceleration", &sc.a)];
+            if let Some(tp) = &sc.tangent {
+                lists.push(("factor point q", &tp.q));
+                lists.push(("factor point v", &tp.v));
+            }
+            for (name, list) in lists {
+                if list.len() != n {
+                    return Err(format!(
+                        "{name} has {} slots, the state {n}",
+                        list.len()
+                    ));
+                }
+                for (i, x) in list.iter().enumerate() {
+                    for c in 0..3 {
+                        bad(&format!("{name}[{i}][{c}]"), x[c])?;
+                    }
+                }
+            }
         }
         Ok(())
     }

@@ -128,6 +128,9 @@ impl<'a> AntennaSim<'a> {
             .ok_or_else(|| HoopError::Backend("state file has no truss section".into()))?;
         backend.set_state(&start.q, &start.v, start.time, start.net_steps);
         backend.set_accumulators(start.net_accumulators.0, start.net_accumulators.1);
+        backend
+            .restore_scheme(start.scheme.as_ref())
+            .map_err(|m| crate::scenario::ScenarioError::new("--resume", m))?;
         let mut run = AntennaRun::new(snap.state, h);
         run.motor_started = snap.motor_started;
         run.energy = snap.energy;
@@ -566,5 +569,6 @@ fn start_state(
             last_net_force: Vec::new(),
             progress: None,
         }),
+        scheme: None,
     }
 }

@@ -49,6 +49,32 @@ pub struct Divergence {
     pub reason: String,
 }
 
+/// The part of an integrator's state beyond (q, v) that a state file must carry for an
+/// exact resume: the implicit scheme's algorithmic acceleration, the point where the
+/// reused Newton factor was assembled (so a resumed run rebuilds the very same factor)
+/// and the solver counters (so the resumed summary reports the whole run).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SchemeSnapshot {
+    /// Algorithmic acceleration per slot.
+    pub a: Vec<[f64; 3]>,
+    /// Where the current factor was assembled; None when no factor is held.
+    pub tangent: Option<TangentPoint>,
+    /// Steps, Newton iterations, factorizations, most iterations in a step, steps with a
+    /// frozen active set.
+    pub counters: [u64; 5],
+}
+
+/// The state a Newton matrix was assembled at.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TangentPoint {
+    /// Slot values (at the alpha_f instant).
+    pub q: Vec<[f64; 3]>,
+    /// Slot rates (at the alpha_f instant).
+    pub v: Vec<[f64; 3]>,
+    /// The tension-only active set frozen at assembly (per element), if one was.
+    pub frozen: Option<Vec<bool>>,
+}
+
 /// A net integrator advancing the cable network by explicit substeps.
 pub trait NetBackend {
     /// Advances `steps` substeps of the fixed step; stops at the first unphysical step.
@@ -85,6 +111,22 @@ pub trait NetBackend {
     fn accumulators(&self) -> (f64, f64);
     /// Restores the energy accumulators from a checkpoint.
     fn set_accumulators(&mut self, work_loads: f64, dissipated: f64);
+    /// The scheme state beyond (q, v) for a state file; None for the explicit backends,
+    /// whose (q, v) is their whole state.
+    fn scheme_snapshot(&self) -> Option<SchemeSnapshot> {
+        None
+    }
+    /// Restores what [`NetBackend::scheme_snapshot`] gave, after `set_state`. Backends
+    /// without such state accept only None.
+    fn restore_scheme(&mut self, snapshot: Option<&SchemeSnapshot>) -> Result<(), String> {
+        match snapshot {
+            None => Ok(()),
+            Some(_) => Err(
+                "the state carries an implicit integrator's scheme state; this run is explicit"
+                    .into(),
+            ),
+        }
+    }
     /// Solver counters for the run summary (the implicit backend's Newton iterations and
     /// factorizations); None for the explicit backends.
     fn solver_report(&self) -> Option<String> {

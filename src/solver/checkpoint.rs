@@ -41,6 +41,21 @@ pub fn check_resume(
             )
             .into());
     }
+    let implicit = prep.plan.chosen == crate::scenario::Integrator::Implicit;
+    if implicit && st.scheme.is_none() && st.net_steps > 0 {
+        return Err(ScenarioError::new(
+            "--resume",
+            "the state has no implicit scheme section (written by the explicit integrator or by a hoopsim whose state files were version 3), so an implicit run cannot continue it exactly; resume it with simulation.integrator = \"explicit\" or rerun from the start",
+        )
+        .into());
+    }
+    if !implicit && st.scheme.is_some() {
+        return Err(ScenarioError::new(
+            "--resume",
+            "the state was written by the implicit integrator and this run is explicit; set simulation.integrator = \"implicit\" to continue it",
+        )
+        .into());
+    }
     if st.q.len() != prep.model.n_slots || st.truss.is_some() != prep.antenna.is_some() {
         return Err(ScenarioError::new(
             "--resume",

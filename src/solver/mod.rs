@@ -19,4 +19,6 @@ pub mod sim;
 pub mod summary;
 pub mod team;
 
-pub use backend::{Divergence, Energies, GroupStats, NetBackend};
+pub use backend::{
+    Divergence, Energies, GroupStats, NetBackend, SchemeSnapshot, TangentPoint,
+};

@@ -24,22 +24,25 @@ impl<'a> NetSim<'a> {
         prep: &'a Prepared,
         backend: &'a mut dyn NetBackend,
         resume: Option<&crate::state::SimState>,
-    ) -> NetSim<'a> {
+    ) -> Result<NetSim<'a>, HoopError> {
         let e0 = match resume {
             Some(st) => {
                 backend.set_state(&st.q, &st.v, st.time, st.net_steps);
                 backend.set_accumulators(st.net_accumulators.0, st.net_accumulators.1);
+                backend
+                    .restore_scheme(st.scheme.as_ref())
+                    .map_err(|m| crate::scenario::ScenarioError::new("--resume", m))?;
                 st.energy_reference
             }
             None => backend.energies().mechanical(),
         };
-        NetSim {
+        Ok(NetSim {
             prep,
             backend,
             e0,
             energy: None,
             topics: None,
-        }
+        })
     }
 }
 

@@ -93,7 +93,7 @@ pub fn execute_with(
             drive(prep, &mut sim, rec, ends)
         }
         None => {
-            let mut sim = NetSim::new(prep, backend, opts.resume.as_ref());
+            let mut sim = NetSim::new(prep, backend, opts.resume.as_ref())?;
             drive(prep, &mut sim, rec, ends)
         }
     }

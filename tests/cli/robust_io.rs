@@ -128,6 +128,7 @@ fn state_files_are_validated_on_load() {
         net_accumulators: (0.0, 0.0),
         energy_reference: 1.0,
         truss: None,
+        scheme: None,
     };
     assert_eq!(SimState::from_bytes(&st.to_bytes()).unwrap(), st);
     let mut trailing = st.to_bytes();

@@ -13,7 +13,7 @@ use super::scheme::GeneralizedAlpha;
 use super::system::{AnchorTargets, System};
 use crate::net::mass::MassSolver;
 use crate::net::model::{NetModel, PinMode};
-use crate::solver::backend::{Divergence, Energies, GroupStats, NetBackend};
+use crate::solver::backend::{Divergence, Energies, GroupStats, NetBackend, SchemeSnapshot};
 
 /// The scheme and Newton controls.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -301,14 +301,59 @@ impl NetBackend for ImplicitBackend {
         out
     }
     /// Replaces (q, v) and restarts the scheme from the equations' acceleration at that
-    /// state (the algorithmic acceleration is not part of a state file).
+    /// state, with no factor held; a checkpoint's own acceleration and factor follow
+    /// through [`NetBackend::restore_scheme`].
     fn set_state(&mut self, q: &[[f64; 3]], v: &[[f64; 3]], time: f64, steps: u64) {
         self.st.q = q.to_vec();
         self.st.v = v.to_vec();
         self.t = time;
         self.steps = steps;
         self.anchors.t0 = time;
+        self.newton.factor_valid = false;
+        self.newton.factor_point = None;
         self.start_accelerations();
+    }
+    fn scheme_snapshot(&self) -> Option<SchemeSnapshot> {
+        let s = self.newton.stats;
+        Some(SchemeSnapshot {
+            a: self.st.a.clone(),
+            tangent: if self.newton.factor_valid {
+                self.newton.factor_point.clone()
+            } else {
+                None
+            },
+            counters: [
+                s.steps,
+                s.iterations,
+                s.factorizations,
+                s.max_iterations as u64,
+                s.frozen_steps,
+            ],
+        })
+    }
+    /// Takes a checkpoint's algorithmic acceleration, counters and factor (rebuilt where
+    /// the interrupted run assembled it), so the resumed run repeats the uninterrupted
+    /// one bit for bit. None (a fold result) keeps the start of `set_state`.
+    fn restore_scheme(&mut self, snapshot: Option<&SchemeSnapshot>) -> Result<(), String> {
+        let Some(sc) = snapshot else { return Ok(()) };
+        if sc.a.len() != self.st.q.len() {
+            return Err("the state's scheme acceleration does not match this model".into());
+        }
+        self.st.a = sc.a.clone();
+        let [steps, iterations, factorizations, max_iterations, frozen_steps] = sc.counters;
+        self.newton.stats = NewtonStats {
+            steps,
+            iterations,
+            factorizations,
+            max_iterations: max_iterations.min(u32::MAX as u64) as u32,
+            frozen_steps,
+        };
+        match &sc.tangent {
+            Some(p) => self
+                .newton
+                .refactor_at(&mut self.sys, &self.scheme, self.h, p.clone()),
+            None => Ok(()),
+        }
     }
     fn accumulators(&self) -> (f64, f64) {
         (self.work_loads, self.dissipated)

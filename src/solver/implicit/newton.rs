@@ -16,6 +16,7 @@ use super::profile::ProfileMatrix;
 use super::scheme::GeneralizedAlpha;
 use super::system::{AnchorTargets, Powers, System};
 use crate::net::model::PinMode;
+use crate::solver::TangentPoint;
 
 /// A reused factor is refreshed when a Newton correction is larger than this fraction
 /// of the previous one (linear contraction slower than 4x per iteration).
@@ -80,6 +81,9 @@ pub struct Newton {
     pub matrix: ProfileMatrix,
     /// Whether `matrix` holds a valid factor.
     pub factor_valid: bool,
+    /// Where the factor in `matrix` was assembled (kept for state files: a resumed run
+    /// rebuilds the same factor there, see [`Newton::refactor_at`]).
+    pub factor_point: Option<TangentPoint>,
     f: Vec<[f64; 3]>,
     qa: Vec<[f64; 3]>,
     va: Vec<[f64; 3]>,
@@ -95,6 +99,7 @@ impl Newton {
         Newton {
             matrix: ProfileMatrix::new(sys.n_dofs(), sys.pattern(), sys.symmetric),
             factor_valid: false,
+            factor_point: None,
             f: vec![[0.0; 3]; n],
             qa: vec![[0.0; 3]; n],
             va: vec![[0.0; 3]; n],
@@ -236,19 +241,13 @@ impl Newton {
                 continue;
             }
             if refresh {
-                sys.assemble(&self.qa, &self.va, m_coef, cq, cv, &mut self.matrix);
+                let point = TangentPoint {
+                    q: self.qa.clone(),
+                    v: self.va.clone(),
+                    frozen: sys.frozen.clone(),
+                };
+                self.factor_at(sys, point, m_coef, cq, cv)?;
                 self.stats.factorizations += 1;
-                self.factor_valid = false;
-                if let Err(p) = self.matrix.factor() {
-                    return Err(StepFailure {
-                        element: element_of_slot(sys, sys.order[p.row / 3] as usize),
-                        reason: format!(
-                            "Newton matrix singular (pivot {:e} at DOF {})",
-                            p.value, p.row
-                        ),
-                    });
-                }
-                self.factor_valid = true;
                 refresh = false;
             }
             self.matrix.solve(&mut self.rhs);
@@ -296,6 +295,67 @@ impl Newton {
                 opts.max_iter, opts.tol
             ),
         })
+    }
+}
+
+impl Newton {
+    /// Assembles and factors the Newton matrix at `point` (its frozen set applied).
+    fn factor_at(
+        &mut self,
+        sys: &mut System,
+        point: TangentPoint,
+        m_coef: f64,
+        cq: f64,
+        cv: f64,
+    ) -> Result<(), StepFailure> {
+        self.factor_valid = false;
+        self.factor_point = None;
+        let step_frozen = std::mem::replace(&mut sys.frozen, point.frozen.clone());
+        sys.assemble(&point.q, &point.v, m_coef, cq, cv, &mut self.matrix);
+        sys.frozen = step_frozen;
+        if let Err(p) = self.matrix.factor() {
+            return Err(StepFailure {
+                element: element_of_slot(sys, sys.order[p.row / 3] as usize),
+                reason: format!(
+                    "Newton matrix singular (pivot {:e} at DOF {})",
+                    p.value, p.row
+                ),
+            });
+        }
+        self.factor_valid = true;
+        self.factor_point = Some(point);
+        Ok(())
+    }
+
+    /// Rebuilds the factor a state file recorded (`point`), bit for bit the one the
+    /// interrupted run held: assembly and factorization are deterministic. Not counted
+    /// as a factorization (the interrupted run counted it).
+    pub fn refactor_at(
+        &mut self,
+        sys: &mut System,
+        scheme: &GeneralizedAlpha,
+        h: f64,
+        point: TangentPoint,
+    ) -> Result<(), String> {
+        if point.q.len() != sys.model.n_slots
+            || point.v.len() != sys.model.n_slots
+            || point
+                .frozen
+                .as_ref()
+                .is_some_and(|f| f.len() != sys.model.elements.len())
+        {
+            return Err("the state's Newton factor point does not match this model".into());
+        }
+        let GeneralizedAlpha {
+            alpha_m: am,
+            alpha_f: af,
+            beta,
+            gamma,
+            ..
+        } = *scheme;
+        let (cq, cv) = ((1.0 - af) * beta * h * h, (1.0 - af) * gamma * h);
+        self.factor_at(sys, point, 1.0 - am, cq, cv)
+            .map_err(|f| format!("cannot rebuild the state's Newton factor: {}", f.reason))
     }
 }
 
