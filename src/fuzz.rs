@@ -398,19 +398,7 @@ pub fn check_case(text: &str, ov: &Overrides) -> Result<bool, String> {
 
 /// Mutated bytes of a state file must parse or be refused, never panic.
 fn state_case(rng: &mut Rng) -> Result<(), String> {
-    let st = crate::state::SimState {
-        scenario_hash: 7,
-        dt: 1e-4,
-        version: "0".into(),
-        time: 0.5,
-        net_steps: 5000,
-        q: vec![[1.0, 2.0, 3.0]; 4],
-        v: vec![[0.0; 3]; 4],
-        net_accumulators: (0.0, 0.0),
-        energy_reference: 1.0,
-        truss: None,
-        scheme: None,
-    };
+    let st = crate::state::SimState::plain_net(7, 1e-4, (0.5, 5000), vec![[1.0, 2.0, 3.0]; 4], 1.0);
     let mut b = st.to_bytes();
     for _ in 0..1 + rng.below(4) {
         match rng.below(3) {

@@ -9,6 +9,11 @@
 //! [`SchemeSnapshot`]). Version 3 files (no scheme section) still load, with no scheme
 //! state: exact for the explicit integrator and for fold results; an implicit resume of a
 //! stepped version 3 checkpoint is refused (`solver::checkpoint::check_resume`).
+//!
+//! Version 5 appends the run totals (tag 0/1, [`crate::state_totals`]): the running peaks,
+//! energy scale, deployment figures and last drive output a resumed run needs for a
+//! summary and a first record of the whole run. Versions 3 and 4 still load without them
+//! (a resumed run then says that its summary covers the resumed part only).
 
 use crate::antenna::schedule::TrussEnergy;
 use crate::solver::{SchemeSnapshot, TangentPoint};
@@ -17,7 +22,7 @@ use std::io::Read;
 use std::path::Path;
 
 const MAGIC: &[u8; 13] = b"HOOPSIM-STATE";
-const VERSION: u32 = 4;
+const VERSION: u32 = 5;
 /// The oldest version still read (it lacks the scheme section).
 const OLDEST_VERSION: u32 = 3;
 
@@ -71,6 +76,9 @@ pub struct SimState {
     /// The net integrator's state beyond (q, v) (implicit integrator); None for the
     /// explicit one and for fold results.
     pub scheme: Option<SchemeSnapshot>,
+    /// The run's running totals at this point (version 5); None for fold results and
+    /// files of older versions.
+    pub totals: Option<crate::state_totals::RunTotals>,
 }
 
 /// FNV-1a hash of scenario text.
@@ -175,7 +183,11 @@ fn write_scheme(w: &mut Writer, scheme: Option<&SchemeSnapshot>) {
                 None => w.u(0),
                 Some(f) => {
                     w.u(1);
-                    w.list(&f.iter().map(|&x| if x { 1.0 } else { 0.0 }).collect::<Vec<_>>());
+                    w.list(
+                        &f.iter()
+                            .map(|&x| if x { 1.0 } else { 0.0 })
+                            .collect::<Vec<_>>(),
+                    );
                 }
             }
         }
@@ -252,6 +264,35 @@ impl SimState {
             energy_reference,
             truss,
             scheme: backend.scheme_snapshot(),
+            totals: None,
+        }
+    }
+
+    /// A plain-net state at rest, with nothing accumulated: the net's slot values `q` at
+    /// `time` after `net_steps` substeps of `dt`, zero rates, energy reference
+    /// `energy_reference` (NaN: the run takes its own), no truss, scheme or totals. What a
+    /// tool writes to start a run from a state of its own, and the tests' and the fuzzer's
+    /// base state.
+    pub fn plain_net(
+        scenario_hash: u64,
+        dt: f64,
+        (time, net_steps): (f64, u64),
+        q: Vec<[f64; 3]>,
+        energy_reference: f64,
+    ) -> SimState {
+        SimState {
+            scenario_hash,
+            dt,
+            version: env!("CARGO_PKG_VERSION").to_string(),
+            time,
+            net_steps,
+            v: vec![[0.0; 3]; q.len()],
+            q,
+            net_accumulators: (0.0, 0.0),
+            energy_reference,
+            truss: None,
+            scheme: None,
+            totals: None,
         }
     }
 
@@ -307,6 +348,7 @@ impl SimState {
             }
         }
         write_scheme(&mut w, self.scheme.as_ref());
+        crate::state_totals::write(&mut w.0, self.totals.as_ref());
         w.0
     }
 
@@ -395,6 +437,14 @@ impl SimState {
         } else {
             None
         };
+        let totals = if file_version >= 5 {
+            let mut c = crate::state_totals::Cursor { b, at: r.at };
+            let t = crate::state_totals::read(&mut c)?;
+            r.at = c.at;
+            t
+        } else {
+            None
+        };
         if r.at != b.len() {
             return Err(format!(
                 "state file has {} trailing bytes after the end of the state",
@@ -413,6 +463,7 @@ impl SimState {
             energy_reference,
             truss,
             scheme,
+            totals,
         };
         st.check_values()?;
         Ok(st)
@@ -497,10 +548,7 @@ impl SimState {
             }
             for (name, list) in lists {
                 if list.len() != n {
-                    return Err(format!(
-                        "{name} has {} slots, the state {n}",
-                        list.len()
-                    ));
+                    return Err(format!("{name} has {} slots, the state {n}", list.len()));
                 }
                 for (i, x) in list.iter().enumerate() {
                     for c in 0..3 {

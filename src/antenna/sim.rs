@@ -113,6 +113,13 @@ impl<'a> AntennaSim<'a> {
         if let Some(p) = snap.progress {
             run.progress = p;
         }
+        // A checkpoint's deployment figures and the drive output of the step that ended
+        // at it: the summary then covers the whole run and the first record is the one
+        // the uninterrupted run made at this time.
+        let resumed = start.totals.as_ref().and_then(|t| t.deployment.as_ref());
+        if let Some(d) = resumed {
+            run.last_drive = d.drive_output();
+        }
         // Anchor targets at the current joints, so the energy below is the real one.
         run.aim_anchors(model, backend);
         let mut sim = AntennaSim {
@@ -123,7 +130,7 @@ impl<'a> AntennaSim<'a> {
             substeps,
             e0: 0.0,
             topics: None,
-            tracker: DeploymentTracker::default(),
+            tracker: resumed.map_or_else(DeploymentTracker::default, |d| d.tracker()),
             front: front_surface(&prep.scenario, model, &prep.model),
             fold_wall,
         };
@@ -484,6 +491,12 @@ impl Sim for AntennaSim<'_> {
         };
         SimState::of_backend(&*self.backend, scenario_hash, self.e0, Some(truss))
     }
+    fn deployment_totals(&self) -> Option<crate::state_totals::DeploymentTotals> {
+        Some(crate::state_totals::DeploymentTotals::of(
+            &self.tracker,
+            &self.run.last_drive,
+        ))
+    }
 }
 
 /// The folded initial state (t = 0, at rest) of an antenna scenario: the fold runs on a
@@ -544,5 +557,6 @@ fn start_state(
             progress: None,
         }),
         scheme: None,
+        totals: None,
     }
 }

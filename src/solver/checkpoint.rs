@@ -7,14 +7,25 @@ use crate::error::HoopError;
 use crate::scenario::ScenarioError;
 use std::path::Path;
 
-/// Writes a checkpoint, mapping I/O failures to an error naming the path.
-pub fn write_checkpoint<S: Sim + ?Sized>(sim: &S, path: &Path, hash: u64) -> Result<(), HoopError> {
-    sim.snapshot(hash)
-        .write(path)
-        .map_err(|source| HoopError::Io {
-            context: format!("cannot write checkpoint {}", path.display()),
-            source,
-        })
+/// Writes a checkpoint with the run loop's running `peaks` and energy `scale` (and the
+/// sim's deployment figures) as its run totals, mapping I/O failures to an error naming
+/// the path.
+pub fn write_checkpoint<S: Sim + ?Sized>(
+    sim: &S,
+    path: &Path,
+    hash: u64,
+    (peaks, scale): (&[f64], f64),
+) -> Result<(), HoopError> {
+    let mut st = sim.snapshot(hash);
+    st.totals = Some(crate::state_totals::RunTotals {
+        peaks: peaks.to_vec(),
+        energy_scale: scale,
+        deployment: sim.deployment_totals(),
+    });
+    st.write(path).map_err(|source| HoopError::Io {
+        context: format!("cannot write checkpoint {}", path.display()),
+        source,
+    })
 }
 
 /// Refuses a `--resume` state that does not belong to `prep` (scenario text hash `hash`,

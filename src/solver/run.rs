@@ -74,6 +74,7 @@ pub fn execute_with(
         interrupt,
         progress,
         checkpoint: opts.checkpoint.as_deref().map(|p| (p, hash)),
+        resumed: opts.resume.as_ref().and_then(|s| s.totals.as_ref()),
         fold_wall: None,
     };
     match &prep.antenna {
@@ -182,6 +183,8 @@ struct RunEnds<'a> {
     interrupt: &'a AtomicBool,
     progress: bool,
     checkpoint: Option<(&'a Path, u64)>,
+    /// The run totals of the checkpoint a resumed run starts from.
+    resumed: Option<&'a crate::state_totals::RunTotals>,
     /// Wall time of the fold made before the loop [s]: part of what the user waited for,
     /// so added to the summary's wall time (and reported apart).
     fold_wall: Option<f64>,
@@ -203,6 +206,7 @@ fn drive<S: Sim>(
         ends.interrupt,
         ends.progress,
         ends.checkpoint,
+        ends.resumed,
     );
     let LoopResult {
         outcome,

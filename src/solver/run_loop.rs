@@ -95,6 +95,13 @@ pub struct LoopResult {
 
 /// Drives `sim` from its current state to `prep.duration`, recording into `rec` when given
 /// and writing `checkpoint` (path, scenario hash) at every flush and at the end.
+///
+/// The energy scale is the largest at the output times (recorded or not, so a run with
+/// and without a recording reports the same), the group peaks the largest at the chunk
+/// ends. A resumed run starts from the `resumed` totals of its checkpoint. Flushes (and
+/// the checkpoints written with them) happen at output times only, where the
+/// uninterrupted run also ends a chunk and takes its samples, so a run resumed from any
+/// checkpoint reports the totals the uninterrupted run reports.
 pub fn run_loop<S: Sim + ?Sized>(
     prep: &Prepared,
     sim: &mut S,
@@ -102,6 +109,7 @@ pub fn run_loop<S: Sim + ?Sized>(
     interrupt: &AtomicBool,
     progress: bool,
     checkpoint: Option<(&Path, u64)>,
+    resumed: Option<&crate::state_totals::RunTotals>,
 ) -> Result<LoopResult, HoopError> {
     let unit = sim.unit();
     let every = |interval: f64| ((interval / unit).round() as u64).max(1);
@@ -123,10 +131,12 @@ pub fn run_loop<S: Sim + ?Sized>(
     let start = Instant::now();
     let mut last_flush = Instant::now();
     let mut bar: Option<indicatif::ProgressBar> = None;
-    let (mut residual, mut scale) = (0.0, 0.0);
+    let (mut residual, mut scale) = (0.0, resumed.map_or(0.0, |t| t.energy_scale));
     let mut outcome = Outcome::Completed;
     if let Some(r) = rec.as_deref_mut() {
-        (residual, scale) = sim.record(r)?;
+        let sc;
+        (residual, sc) = sim.record(r)?;
+        scale = f64::max(scale, sc);
         if pos_every.is_some() {
             write_net(r, sim, &edges)?;
         }
@@ -136,12 +146,16 @@ pub fn run_loop<S: Sim + ?Sized>(
     }
     let chunk_cap = (2000.0 * prep.dt / unit).ceil().max(1.0) as u64;
     let mut peaks = vec![f64::NEG_INFINITY; prep.model.groups.len()];
-    let mut track_peaks = |sim: &S| {
+    if let Some(t) = resumed.filter(|t| t.peaks.len() == peaks.len()) {
+        peaks.clone_from(&t.peaks);
+    }
+    let track_peaks = |peaks: &mut [f64], sim: &S| {
         for (p, g) in peaks.iter_mut().zip(sim.group_stats()) {
             *p = p.max(g.max);
         }
     };
-    track_peaks(sim);
+    track_peaks(&mut peaks, sim);
+    let mut flush_due = false;
     while sim.units_done() < total {
         if interrupt.load(Ordering::Relaxed) {
             outcome = Outcome::Interrupted;
@@ -166,10 +180,14 @@ pub fn run_loop<S: Sim + ?Sized>(
             outcome = Outcome::Diverged(d);
             break;
         }
-        track_peaks(sim);
+        track_peaks(&mut peaks, sim);
         let s = sim.units_done();
+        let at_output = s.is_multiple_of(scalar_every) || s == total;
+        if rec.is_none() && at_output {
+            scale = f64::max(scale, sim.energy_check().1);
+        }
         if let Some(r) = rec.as_deref_mut() {
-            if s.is_multiple_of(scalar_every) || s == total {
+            if at_output {
                 let (res, sc) = sim.record(r)?;
                 residual = res;
                 scale = f64::max(scale, sc);
@@ -184,11 +202,14 @@ pub fn run_loop<S: Sim + ?Sized>(
             {
                 sc.write(r, sim)?;
             }
-            if s.is_multiple_of(flush_every) || last_flush.elapsed() > Duration::from_secs(2) {
+            flush_due |=
+                s.is_multiple_of(flush_every) || last_flush.elapsed() > Duration::from_secs(2);
+            if flush_due && at_output {
                 r.flush()?;
                 last_flush = Instant::now();
+                flush_due = false;
                 if let Some((path, hash)) = checkpoint {
-                    write_checkpoint(sim, path, hash)?;
+                    write_checkpoint(sim, path, hash, (&peaks, scale))?;
                 }
             }
         }
@@ -216,12 +237,14 @@ pub fn run_loop<S: Sim + ?Sized>(
         b.finish_and_clear();
     }
     if rec.is_none() {
-        (residual, scale) = sim.energy_check();
+        let sc;
+        (residual, sc) = sim.energy_check();
+        scale = f64::max(scale, sc);
     }
     if let Some((path, hash)) = checkpoint
         && !matches!(outcome, Outcome::Diverged(_))
     {
-        write_checkpoint(sim, path, hash)?;
+        write_checkpoint(sim, path, hash, (&peaks, scale))?;
     }
     Ok(LoopResult {
         outcome,

@@ -55,4 +55,9 @@ pub trait Sim {
     }
     /// Everything needed to continue exactly from here.
     fn snapshot(&self, scenario_hash: u64) -> crate::state::SimState;
+    /// The running deployment figures and last drive output a checkpoint carries for a
+    /// resumed run's summary and first record (antenna only).
+    fn deployment_totals(&self) -> Option<crate::state_totals::DeploymentTotals> {
+        None
+    }
 }

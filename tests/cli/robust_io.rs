@@ -117,19 +117,7 @@ fn a_closed_or_full_stdout_is_no_panic() {
 #[test]
 fn state_files_are_validated_on_load() {
     use hoopsim::state::SimState;
-    let st = SimState {
-        scenario_hash: 1,
-        dt: 1e-4,
-        version: "x".into(),
-        time: 0.1,
-        net_steps: 1000,
-        q: vec![[0.0, 1.0, 2.0]; 3],
-        v: vec![[0.0; 3]; 3],
-        net_accumulators: (0.0, 0.0),
-        energy_reference: 1.0,
-        truss: None,
-        scheme: None,
-    };
+    let st = SimState::plain_net(1, 1e-4, (0.1, 1000), vec![[0.0, 1.0, 2.0]; 3], 1.0);
     assert_eq!(SimState::from_bytes(&st.to_bytes()).unwrap(), st);
     let mut trailing = st.to_bytes();
     trailing.push(0);
