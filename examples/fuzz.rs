@@ -1,10 +1,13 @@
 //! The long fuzz run (README, "Fuzzing"): mutated shipped scenarios through parse,
 //! validation, build and the `check` report, with a watchdog that aborts on a hang.
 //!
-//! `cargo run --release --example fuzz -- --cases 1000000 [--seed N] [--max-elements N]
-//! [--time-limit S]`; run it under `ulimit -v` to bound memory as well. Prints progress
-//! every 10 000 cases and a summary; exits 1 on any failure, writing each failing case to
-//! fuzz-failures/.
+//! `cargo run --release --example fuzz -- --cases 1000000 [--seed N] [--first I]
+//! [--max-elements N] [--time-limit S] [--hang-limit S]`; run it under `ulimit -v` to bound
+//! memory as well. Prints progress every 10 000 cases and a summary; a failure is printed
+//! (with its case index, which `--first I --cases 1` reruns alone) and written to
+//! fuzz-failures/ when it happens; exits 1 if there was any. The time limit is on CPU
+//! time (a case over it fails); the watchdog aborts the run when one case has taken
+//! `--hang-limit` seconds of wall time (default 600).
 
 use hoopsim::fuzz::{FuzzConfig, run, shipped_corpus};
 use std::sync::Arc;
@@ -29,10 +32,15 @@ fn main() {
         weights,
         max_elements: arg(&args, "--max-elements", 200_000) as usize,
         time_limit: Duration::from_secs(arg(&args, "--time-limit", 60)),
+        first: arg(&args, "--first", 0),
     };
-    // Watchdog: a case must finish within twice the time limit, else the run aborts.
+    // Watchdog: a case must finish within the hang limit of wall time, else the run
+    // aborts (wall, not CPU: a hang may sleep).
     let done = Arc::new(AtomicU64::new(0));
-    let (d, limit) = (done.clone(), cfg.time_limit * 2);
+    let (d, limit) = (
+        done.clone(),
+        Duration::from_secs(arg(&args, "--hang-limit", 600)),
+    );
     std::thread::spawn(move || {
         let mut last = (u64::MAX, Instant::now());
         loop {
@@ -47,26 +55,37 @@ fn main() {
         }
     });
     let start = Instant::now();
+    let _ = std::fs::create_dir_all("fuzz-failures");
+    let mut reported = 0;
     let stats = run(&cfg, |s| {
         done.store(s.cases, Ordering::Relaxed);
+        for (k, (case, why)) in s.failures.iter().enumerate().skip(reported) {
+            let head = case.lines().next().unwrap_or_default();
+            eprintln!("FAIL {k} ({head}): {why}");
+            let _ = std::fs::write(format!("fuzz-failures/{k}.txt"), format!("# {why}\n{case}"));
+        }
+        reported = s.failures.len();
         if s.cases % 10_000 != 0 {
             return;
         }
         eprintln!(
-            "{:>9} cases  {:>8} accepted  {:>8} refused  {:>6} state  {:>6} skipped  {} failures  slowest {:.2} s  {:.0} s",
+            "{:>9} cases  {:>8} accepted  {:>8} refused  {:>6} state  {:>6} skipped  {} failures  slowest {:.2} s CPU ({:.2} s wall)  {:.0} s",
             s.cases,
             s.accepted,
             s.refused,
             s.state_cases,
             s.skipped_large,
             s.failures.len(),
+            s.slowest_cpu,
             s.slowest,
             start.elapsed().as_secs_f64()
         );
     });
     println!(
-        "seed {}: {} cases in {:.1} s: {} accepted (exit 0), {} refused (exit 2), {} state files, {} skipped (over {} elements), {} failures; slowest case {:.3} s",
+        "seed {}, cases {} to {}: {} cases in {:.1} s: {} accepted (exit 0), {} refused (exit 2), {} state files, {} skipped (over {} elements), {} failures; slowest case {:.3} s CPU, {:.3} s wall",
         cfg.seed,
+        cfg.first,
+        cfg.first + cfg.cases,
         stats.cases,
         start.elapsed().as_secs_f64(),
         stats.accepted,
@@ -75,14 +94,11 @@ fn main() {
         stats.skipped_large,
         cfg.max_elements,
         stats.failures.len(),
+        stats.slowest_cpu,
         stats.slowest
     );
     if !stats.failures.is_empty() {
-        let _ = std::fs::create_dir_all("fuzz-failures");
-        for (k, (case, why)) in stats.failures.iter().enumerate() {
-            let _ = std::fs::write(format!("fuzz-failures/{k}.txt"), format!("# {why}\n{case}"));
-            eprintln!("FAIL {k}: {why}");
-        }
+        // Each was printed and written to fuzz-failures/ when it happened.
         std::process::exit(1);
     }
 }

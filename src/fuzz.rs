@@ -85,8 +85,12 @@ pub struct FuzzStats {
     pub skipped_large: u64,
     /// State-file cases (mutated bytes parsed or refused).
     pub state_cases: u64,
-    /// Slowest case [s].
+    /// Slowest case, wall time [s].
     pub slowest: f64,
+    /// Slowest case, CPU time of the process [s] (what the time limit applies to: on a
+    /// loaded machine, or under `nice`, the wall time says more of the others than of
+    /// the case).
+    pub slowest_cpu: f64,
     /// Failures: the case text and what went wrong (panic message, error, time).
     pub failures: Vec<(String, String)>,
 }
@@ -106,6 +110,24 @@ pub struct FuzzConfig {
     pub max_elements: usize,
     /// A case taking longer than this fails.
     pub time_limit: Duration,
+    /// Index of the first case (a range of a long run can be rerun alone).
+    pub first: u64,
+}
+
+/// CPU time used by this process so far [s] (0 where it cannot be read).
+fn process_cpu_seconds() -> f64 {
+    #[cfg(unix)]
+    {
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: clock_gettime writes one timespec.
+        if unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) } == 0 {
+            return ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9;
+        }
+    }
+    0.0
 }
 
 /// Rough element count of a scenario text (cables times elements, plus the generated
@@ -428,8 +450,9 @@ pub fn run(cfg: &FuzzConfig, mut progress: impl FnMut(&FuzzStats)) -> FuzzStats 
     let mut st = FuzzStats::default();
     let hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {}));
-    for i in 0..cfg.cases {
+    for i in cfg.first..cfg.first + cfg.cases {
         let start = Instant::now();
+        let cpu0 = process_cpu_seconds();
         let mut rng = Rng::new(cfg.seed ^ i.rotate_left(17));
         if rng.chance(0.05) {
             st.state_cases += 1;
@@ -454,22 +477,22 @@ pub fn run(cfg: &FuzzConfig, mut progress: impl FnMut(&FuzzStats)) -> FuzzStats 
             continue;
         }
         let got = std::panic::catch_unwind(|| check_case(&text, &ov));
-        let wall = start.elapsed();
-        st.slowest = st.slowest.max(wall.as_secs_f64());
+        let wall = start.elapsed().as_secs_f64();
+        let cpu = process_cpu_seconds() - cpu0;
+        st.slowest = st.slowest.max(wall);
+        st.slowest_cpu = st.slowest_cpu.max(cpu);
+        let what = || format!("case {i}\n{ov:?}\n{text}");
         match got {
             Ok(Ok(true)) => st.accepted += 1,
             Ok(Ok(false)) => st.refused += 1,
-            Ok(Err(e)) => st.failures.push((format!("{ov:?}\n{text}"), e)),
-            Err(p) => st.failures.push((
-                format!("{ov:?}\n{text}"),
-                format!("panic: {}", panic_text(p.as_ref())),
-            )),
+            Ok(Err(e)) => st.failures.push((what(), e)),
+            Err(p) => st
+                .failures
+                .push((what(), format!("panic: {}", panic_text(p.as_ref())))),
         }
-        if wall > cfg.time_limit {
-            st.failures.push((
-                format!("{ov:?}\n{text}"),
-                format!("took {:.1} s", wall.as_secs_f64()),
-            ));
+        if cpu > cfg.time_limit.as_secs_f64() {
+            st.failures
+                .push((what(), format!("took {cpu:.1} s CPU ({wall:.1} s wall)")));
         }
         st.cases += 1;
         progress(&st);

@@ -536,6 +536,14 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 Some(p) => Some(SimState::read(&p).map_err(|e| ScenarioError::new("--resume", e))?),
                 None => None,
             };
+            if let Some(st) = &resume
+                && st.totals.is_none()
+                && st.net_steps > 0
+            {
+                eprintln!(
+                    "warning: the --resume state carries no run totals (an older state file version): the summary's peaks and energy scale cover the resumed part only, and the first drive record is empty"
+                );
+            }
             let fold_cache = (prep.antenna.is_some() && !no_fold_cache).then(|| {
                 let _ = std::fs::create_dir_all("out");
                 PathBuf::from("out").join(format!("{stem}.fold.state"))

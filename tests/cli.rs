@@ -8,6 +8,8 @@ mod bad_input;
 mod check_report;
 #[path = "cli/common.rs"]
 mod common;
+#[path = "cli/concurrency.rs"]
+mod concurrency;
 #[path = "cli/cpu_only.rs"]
 mod cpu_only;
 #[path = "cli/defaults.rs"]
@@ -27,3 +29,5 @@ mod scale;
 mod support;
 #[path = "cli/sweep.rs"]
 mod sweep;
+#[path = "cli/write_faults.rs"]
+mod write_faults;

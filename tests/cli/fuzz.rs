@@ -25,6 +25,7 @@ fn mutated_scenarios_get_exit_0_or_2() {
         weights,
         max_elements: 20_000,
         time_limit: Duration::from_secs(20),
+        first: 0,
     };
     let stats = run(&cfg, |_| {});
     eprintln!(

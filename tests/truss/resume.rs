@@ -103,3 +103,103 @@ fn fold_cache_is_reused_and_equivalent() {
     );
     let _ = std::fs::remove_file(cache);
 }
+
+/// Runs the coarse, early-motor jiang2020 of [`totals_cover_the_whole_run`] until `until`,
+/// recording to `out` when given, from `resume`, checkpointing to `checkpoint`.
+fn coarse_run(
+    until: f64,
+    out: Option<&std::path::Path>,
+    resume: Option<SimState>,
+    checkpoint: Option<PathBuf>,
+) -> hoopsim::solver::run::RunSummary {
+    let prep = Prepared::from_text(
+        &scenario_text("jiang2020.toml"),
+        &Overrides {
+            until: Some(until),
+            // 193 elements, and a motor that starts at ~0.23 s (the spring phase counts
+            // as stalled at once), so the drive cable is loaded at the resume time.
+            sets: ["net.subdivision=2", "drive.stall_speed=100"]
+                .map(|s| s.parse().unwrap())
+                .to_vec(),
+            ..Overrides::default()
+        },
+    )
+    .unwrap();
+    let mut b = prep.cpu_backend().unwrap();
+    let opts = RunOptions {
+        resume,
+        checkpoint,
+        fold_cache: None,
+    };
+    execute_with(
+        &prep,
+        b.as_mut(),
+        out,
+        &AtomicBool::new(false),
+        false,
+        &opts,
+    )
+    .unwrap()
+}
+
+/// The record of `topic`'s `field` at time `t` (to the bit) in a recording.
+fn at(rec: &hoopsim::record::read::Recording, topic: &str, field: &str, t: f64) -> f64 {
+    let s = rec.series(topic, field).expect("topic");
+    s.iter()
+        .find(|(ts, _)| *ts == t)
+        .unwrap_or_else(|| panic!("{topic}.{field}: no record at t = {t}"))
+        .1
+}
+
+#[test]
+fn totals_cover_the_whole_run() {
+    let (whole_mcap, resumed_mcap, state) = (tmp("w.mcap"), tmp("r.mcap"), tmp("r.state"));
+    let whole = coarse_run(0.6, Some(&whole_mcap), None, None);
+    coarse_run(0.3, None, None, Some(state.clone()));
+    let st = SimState::read(&state).unwrap();
+    let t1 = st.time;
+    assert!(st.totals.is_some(), "a checkpoint carries the run totals");
+    let resumed = coarse_run(0.6, Some(&resumed_mcap), Some(st.clone()), None);
+    // The summary of the resumed run is the whole run's: the peaks, the energy scale and
+    // every outcome (motor peak, spread at first lock, lock torque, completion...), to
+    // the bit, since the resumed steps are the uninterrupted run's steps.
+    assert_eq!(resumed.peak_tensions, whole.peak_tensions);
+    assert_eq!(resumed.energy_scale, whole.energy_scale);
+    assert_eq!(resumed.outcomes, whole.outcomes);
+    // The first record of the resumed run is the uninterrupted run's record at t1, and
+    // it shows the loaded drive (not attenuation 1, tension 0, motor force 0).
+    let w = hoopsim::record::read::Recording::open(&whole_mcap).unwrap();
+    let r = hoopsim::record::read::Recording::open(&resumed_mcap).unwrap();
+    let first = r.series("/truss/ring", "motor_force").unwrap()[0].0;
+    assert_eq!(first, t1);
+    for (topic, field) in [
+        ("/drive/attenuation", "pulley_1"),
+        ("/drive/attenuation", "pulley_11"),
+        ("/drive/cable_tension", "cell_1"),
+        ("/drive/cable_tension", "cell_12"),
+        ("/drive/spring_torque", "cell_3"),
+        ("/drive/equivalent_force", "cell_7"),
+        ("/truss/ring", "motor_force"),
+        ("/energy", "residual"),
+        ("/energy", "work_motor"),
+    ] {
+        assert_eq!(
+            at(&r, topic, field, t1),
+            at(&w, topic, field, t1),
+            "{topic}.{field}"
+        );
+    }
+    assert!(at(&r, "/truss/ring", "motor_force", t1) > 1.0);
+    assert!(at(&r, "/drive/cable_tension", "cell_12", t1) > 0.5);
+    assert!(at(&r, "/drive/attenuation", "pulley_1", t1) < 1.0);
+    // A version 4 file (no totals section) still loads, without totals.
+    let mut v4 = st.clone();
+    v4.totals = None;
+    let mut bytes = v4.to_bytes();
+    bytes.truncate(bytes.len() - 8); // the totals tag 0
+    bytes[13..17].copy_from_slice(&4u32.to_le_bytes());
+    assert_eq!(SimState::from_bytes(&bytes).unwrap(), v4);
+    for p in [whole_mcap, resumed_mcap, state] {
+        let _ = std::fs::remove_file(p);
+    }
+}
