@@ -161,6 +161,24 @@ pub fn element_forces<T: Real, const GREEN: bool, const BENDING: bool>(
     ed: &[[T; 3]; 4],
     p: &ElementParams<T>,
 ) -> ElementOutput<T> {
+    element_forces_with::<T, GREEN, BENDING, true>(e, ed, p)
+}
+
+/// [`element_forces`] with the bending Kelvin-Voigt term as a compile-time switch.
+/// `BEND_DAMPING = false` is for elements whose `beta_bending` is 0: the term is then
+/// exactly zero (0 x finite / positive), so skipping it (a division per Gauss point)
+/// gives the same bits for every finite state.
+#[inline(always)]
+pub fn element_forces_with<
+    T: Real,
+    const GREEN: bool,
+    const BENDING: bool,
+    const BEND_DAMPING: bool,
+>(
+    e: &[[T; 3]; 4],
+    ed: &[[T; 3]; 4],
+    p: &ElementParams<T>,
+) -> ElementOutput<T> {
     let zero = T::splat(0.0);
     let one = T::splat(1.0);
     let inv_l0 = one / p.l0;
@@ -222,14 +240,18 @@ pub fn element_forces<T: Real, const GREEN: bool, const BENDING: bool>(
             let two_p = T::splat(6.0) - T::splat(2.0) * m;
             axpy(&mut dk_drx, -(two_p * k2 * ginv), rx);
             let dk_drxx = scale(two_gp, cross(c, rx));
-            let k2_rate = dot(dk_drx, rxd) + dot(dk_drxx, rxxd);
             // Elastic: 1/2 EI dk2; damping: Rayleigh R = beta EI k2dot^2 / (8 (k2 + reg)).
-            let d = p.beta_bending * p.ei * k2_rate / (T::splat(4.0) * (k2 + bend_reg));
-            let coef = half * p.ei + d;
+            let coef = if BEND_DAMPING {
+                let k2_rate = dot(dk_drx, rxd) + dot(dk_drxx, rxxd);
+                let d = p.beta_bending * p.ei * k2_rate / (T::splat(4.0) * (k2 + bend_reg));
+                dissipation += wt * d * k2_rate;
+                half * p.ei + d
+            } else {
+                half * p.ei
+            };
             axpy(&mut pv, coef, dk_drx);
             mv = scale(coef, dk_drxx);
             energy += wt * half * p.ei * k2;
-            dissipation += wt * d * k2_rate;
         }
         let m_l = scale(inv_l0, mv);
         let (kba, kbb, kbc) = (T::splat(k.big_a), T::splat(k.big_b), T::splat(k.big_c));

@@ -91,56 +91,154 @@ impl<T: Scalar> Envelope<T> {
         self.values.len()
     }
 
-    /// Forward substitution L y = b, in place.
-    pub fn forward(&self, y: &mut [[T; 4]]) {
+    /// Checks the invariants the unchecked substitutions rely on, for a vector `y`.
+    fn check(&self, y: &[[T; 4]]) {
         let n = self.first.len();
         assert!(y.len() == n && self.row_start.len() == n + 1);
         assert!(self.values.len() == self.row_start[n] && self.inv_pivot.len() == n);
-        let (yp, vp) = (y.as_mut_ptr(), self.values.as_ptr());
-        // SAFETY: established in `factor` and re-checked above: row r's envelope spans
-        // columns first[r] ..= r (first[r] <= r < n) and its entries are
-        // values[row_start[r] .. row_start[r+1]] with the diagonal last, so every index
-        // below is in bounds; `y` is only accessed through `yp` inside this loop.
+    }
+
+    /// Row r of the forward substitution L y = b (y[r] holds b_r on entry and y_r on
+    /// return); `prev` is y_{r-1} as just computed. The last term of the row, column
+    /// r - 1, is taken from `prev` rather than reloaded from memory: the same operation
+    /// in the same order, without a store-to-load round trip on the latency chain.
+    ///
+    /// # Safety
+    /// `yp` points at a vector of `len()` rows that passed [`Envelope::check`]; r < len().
+    #[inline(always)]
+    unsafe fn forward_row(&self, yp: *mut [T; 4], r: usize, prev: [T; 4]) -> [T; 4] {
+        // SAFETY: row r's envelope spans columns first[r] ..= r (first[r] <= r < n) and
+        // its entries are values[row_start[r] .. row_start[r+1]] with the diagonal last
+        // (established in `factor`, re-checked by `check`), so every index is in bounds.
         // Unchecked indexing removes the per-entry bounds checks of this innermost loop,
         // which runs for every slot every substep.
         unsafe {
-            for r in 0..n {
-                let fr = *self.first.get_unchecked(r) as usize;
-                let start = *self.row_start.get_unchecked(r);
-                let mut acc = *yp.add(r);
-                for k in 0..r - fr {
+            let vp = self.values.as_ptr();
+            let fr = *self.first.get_unchecked(r) as usize;
+            let start = *self.row_start.get_unchecked(r);
+            let mut acc = *yp.add(r);
+            let m = r - fr;
+            if m > 0 {
+                for k in 0..m - 1 {
                     let lv = *vp.add(start + k);
                     let yk = &*yp.add(fr + k);
                     for c in 0..4 {
                         acc[c] -= lv * yk[c];
                     }
                 }
-                let d = *self.inv_pivot.get_unchecked(r);
-                *yp.add(r) = acc.map(|x| x * d);
+                let lv = *vp.add(start + m - 1);
+                for c in 0..4 {
+                    acc[c] -= lv * prev[c];
+                }
             }
+            let d = *self.inv_pivot.get_unchecked(r);
+            let y = acc.map(|x| x * d);
+            *yp.add(r) = y;
+            y
+        }
+    }
+
+    /// Row r of the backward substitution L^T x = y (a column sweep): x_r from y_r (or
+    /// from `carry`, y_r as the previous row's sweep left it, kept in registers), then
+    /// y_k -= L_rk x_r over the row. Returns y_{r-1} after its update when the row reaches
+    /// column r - 1 (that update is its last: rows above r were swept earlier).
+    ///
+    /// # Safety
+    /// As [`Envelope::forward_row`].
+    #[inline(always)]
+    unsafe fn backward_row(
+        &self,
+        yp: *mut [T; 4],
+        r: usize,
+        carry: Option<[T; 4]>,
+    ) -> Option<[T; 4]> {
+        // SAFETY: as in `forward_row`.
+        unsafe {
+            let vp = self.values.as_ptr();
+            let fr = *self.first.get_unchecked(r) as usize;
+            let start = *self.row_start.get_unchecked(r);
+            let d = *self.inv_pivot.get_unchecked(r);
+            let xr = carry.unwrap_or(*yp.add(r)).map(|x| x * d);
+            *yp.add(r) = xr;
+            let m = r - fr;
+            if m == 0 {
+                return None;
+            }
+            for k in 0..m - 1 {
+                let lv = *vp.add(start + k);
+                let yk = &mut *yp.add(fr + k);
+                for c in 0..4 {
+                    yk[c] -= lv * xr[c];
+                }
+            }
+            let lv = *vp.add(start + m - 1);
+            let mut last = *yp.add(r - 1);
+            for c in 0..4 {
+                last[c] -= lv * xr[c];
+            }
+            Some(last)
+        }
+    }
+
+    /// Forward substitution L y = b, in place.
+    pub fn forward(&self, y: &mut [[T; 4]]) {
+        self.check(y);
+        let yp = y.as_mut_ptr();
+        let mut prev = [T::splat(0.0); 4];
+        for r in 0..self.first.len() {
+            // SAFETY: checked above; r < len.
+            prev = unsafe { self.forward_row(yp, r, prev) };
         }
     }
 
     /// Backward substitution L^T x = y (column sweeps over the rows of L), in place.
     pub fn backward(&self, y: &mut [[T; 4]]) {
-        let n = self.first.len();
-        assert!(y.len() == n && self.row_start.len() == n + 1);
-        assert!(self.values.len() == self.row_start[n] && self.inv_pivot.len() == n);
-        let (yp, vp) = (y.as_mut_ptr(), self.values.as_ptr());
-        // SAFETY: as in `forward`.
-        unsafe {
-            for r in (0..n).rev() {
-                let fr = *self.first.get_unchecked(r) as usize;
-                let start = *self.row_start.get_unchecked(r);
-                let d = *self.inv_pivot.get_unchecked(r);
-                let xr = (*yp.add(r)).map(|x| x * d);
-                *yp.add(r) = xr;
-                for k in 0..r - fr {
-                    let lv = *vp.add(start + k);
-                    let yk = &mut *yp.add(fr + k);
-                    for c in 0..4 {
-                        yk[c] -= lv * xr[c];
-                    }
+        self.check(y);
+        let yp = y.as_mut_ptr();
+        let mut carry = None;
+        for r in (0..self.first.len()).rev() {
+            // SAFETY: checked above; r < len.
+            carry = unsafe { self.backward_row(yp, r, carry) };
+        }
+    }
+
+    /// [`Envelope::forward`] of two independent factors, their rows interleaved so that
+    /// one thread runs both latency chains at once (each factor's operations and order
+    /// unchanged, so the same bits as two separate calls).
+    pub fn forward_pair(f: [&Self; 2], y: [&mut [[T; 4]]; 2]) {
+        f[0].check(y[0]);
+        f[1].check(y[1]);
+        let (y0, y1) = (y[0].as_mut_ptr(), y[1].as_mut_ptr());
+        let (n0, n1) = (f[0].len(), f[1].len());
+        let (mut p0, mut p1) = ([T::splat(0.0); 4], [T::splat(0.0); 4]);
+        for r in 0..n0.max(n1) {
+            // SAFETY: checked above; each row index is below its factor's length.
+            unsafe {
+                if r < n0 {
+                    p0 = f[0].forward_row(y0, r, p0);
+                }
+                if r < n1 {
+                    p1 = f[1].forward_row(y1, r, p1);
+                }
+            }
+        }
+    }
+
+    /// [`Envelope::backward`] of two independent factors, interleaved (same bits).
+    pub fn backward_pair(f: [&Self; 2], y: [&mut [[T; 4]]; 2]) {
+        f[0].check(y[0]);
+        f[1].check(y[1]);
+        let (y0, y1) = (y[0].as_mut_ptr(), y[1].as_mut_ptr());
+        let (n0, n1) = (f[0].len(), f[1].len());
+        let (mut c0, mut c1) = (None, None);
+        for k in 0..n0.max(n1) {
+            // SAFETY: checked above; each row index is below its factor's length.
+            unsafe {
+                if k < n0 {
+                    c0 = f[0].backward_row(y0, n0 - 1 - k, c0);
+                }
+                if k < n1 {
+                    c1 = f[1].backward_row(y1, n1 - 1 - k, c1);
                 }
             }
         }

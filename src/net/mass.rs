@@ -67,12 +67,23 @@ pub struct Domain<T> {
 impl<T: Scalar> Domain<T> {
     /// Loads the domain's right-hand side, runs L_k y = b_k and accumulates w = B_k y.
     pub fn forward(&self, rhs: &[[T; 3]], y: &mut [[T; 4]], w: &mut [[T; 4]]) {
+        self.load(rhs, y);
+        self.factor.forward(y);
+        self.border_product(y, w);
+    }
+
+    /// Loads the right-hand side of the domain's slots into y.
+    fn load(&self, rhs: &[[T; 3]], y: &mut [[T; 4]]) {
         let z = T::splat(0.0);
         for (yk, &s) in y.iter_mut().zip(&self.slots) {
             let r = rhs[s as usize];
             *yk = [r[0], r[1], r[2], z];
         }
-        self.factor.forward(y);
+    }
+
+    /// w = B_k y (after the forward substitution).
+    fn border_product(&self, y: &[[T; 4]], w: &mut [[T; 4]]) {
+        let z = T::splat(0.0);
         for (j, wj) in w.iter_mut().enumerate() {
             let (c0, start) = (self.border_first[j] as usize, self.border_start[j]);
             let row = &self.border[start..start + y.len() - c0];
@@ -86,8 +97,8 @@ impl<T: Scalar> Domain<T> {
         }
     }
 
-    /// Runs L_k^T x_k = y_k - B_k^T x_S in place (x_S: the separator solution).
-    pub fn backward(&self, xs: &[[T; 4]], y: &mut [[T; 4]]) {
+    /// y -= B_k^T x_S.
+    fn subtract_border(&self, xs: &[[T; 4]], y: &mut [[T; 4]]) {
         for (j, xj) in xs.iter().enumerate() {
             let (c0, start) = (self.border_first[j] as usize, self.border_start[j]);
             let row = &self.border[start..start + y.len() - c0];
@@ -97,6 +108,36 @@ impl<T: Scalar> Domain<T> {
                 }
             }
         }
+    }
+
+    /// [`Domain::forward`] of both domains of a split on one thread, the two
+    /// substitutions interleaved (same bits as two calls).
+    pub fn forward_pair(
+        d: &[Domain<T>],
+        rhs: &[[T; 3]],
+        y: [&mut [[T; 4]]; 2],
+        w: [&mut [[T; 4]]; 2],
+    ) {
+        let [y0, y1] = y;
+        let [w0, w1] = w;
+        d[0].load(rhs, y0);
+        d[1].load(rhs, y1);
+        Envelope::forward_pair([&d[0].factor, &d[1].factor], [&mut *y0, &mut *y1]);
+        d[0].border_product(y0, w0);
+        d[1].border_product(y1, w1);
+    }
+
+    /// [`Domain::backward`] of both domains on one thread, interleaved (same bits).
+    pub fn backward_pair(d: &[Domain<T>], xs: &[[T; 4]], y: [&mut [[T; 4]]; 2]) {
+        let [y0, y1] = y;
+        d[0].subtract_border(xs, y0);
+        d[1].subtract_border(xs, y1);
+        Envelope::backward_pair([&d[0].factor, &d[1].factor], [y0, y1]);
+    }
+
+    /// Runs L_k^T x_k = y_k - B_k^T x_S in place (x_S: the separator solution).
+    pub fn backward(&self, xs: &[[T; 4]], y: &mut [[T; 4]]) {
+        self.subtract_border(xs, y);
         self.factor.backward(y);
     }
 }

@@ -15,9 +15,8 @@
 //! penalty anchors and pins are not scaled: where they set the step, the bound after
 //! scaling says so.
 
-use super::element::{StrainMeasure, gauss_point_strains};
 use super::model::NetModel;
-use super::stable_dt::unit_element_eigenvalues;
+use super::stable_dt::{element_frequency, symplectic_euler_bound, unit_element_eigenvalues};
 
 /// What was added to one group.
 #[derive(Clone, Debug, PartialEq)]
@@ -34,44 +33,19 @@ pub struct GroupScaling {
     pub dt_before: f64,
 }
 
-/// Per group: (omega^2, gamma) of its stiffest element at the slot values `q`.
+/// Per group: (omega^2, gamma) of its stiffest element at the slot values `q` (the
+/// stable step's own per-element bound, [`element_frequency`]).
 pub fn group_element_bounds(model: &NetModel, q: &[[f64; 3]], margin: f64) -> Vec<(f64, f64)> {
-    let (lam_a, lam_b) = unit_element_eigenvalues(model.mass_kind);
+    let lam = unit_element_eigenvalues(model.mass_kind);
     let mut out = vec![(0.0f64, 0.0f64); model.groups.len()];
     for e in &model.elements {
-        let g = &model.groups[e.group as usize];
-        let ex = [0, 1, 2, 3].map(|k| q[e.slots[k] as usize]);
-        let strain = gauss_point_strains(&ex, e.l0, g.strain)
-            .iter()
-            .map(|s| s.0)
-            .fold(0.0f64, f64::max)
-            + margin;
-        let ka = match g.strain {
-            StrainMeasure::Green => g.ea * (1.0 + 3.0 * strain),
-            StrainMeasure::Engineering => g.ea,
-        };
-        let w_axial = lam_a * ka / (g.rho_a * e.l0 * e.l0);
-        let w_bend = if g.bending {
-            lam_b * g.ei / (g.rho_a * e.l0.powi(4))
-        } else {
-            0.0
-        };
-        let w = w_axial + w_bend;
+        let w = element_frequency(model, e, q, margin, lam);
         let slot = &mut out[e.group as usize];
-        if w > slot.0 {
-            *slot = (w, g.beta_axial * w_axial + g.beta_bending * w_bend);
+        if w.0 > slot.0 {
+            *slot = w;
         }
     }
     out
-}
-
-/// The symplectic-Euler bound for (omega^2, gamma).
-pub fn bound(omega2: f64, gamma: f64) -> f64 {
-    if omega2 > 0.0 {
-        (-gamma + (gamma * gamma + 4.0 * omega2).sqrt()) / omega2
-    } else {
-        f64::INFINITY
-    }
 }
 
 /// Scales the groups whose element bound lies below `target` [s] and returns what was
@@ -84,7 +58,7 @@ pub fn apply(model: &mut NetModel, target: f64, margin: f64) -> Vec<GroupScaling
     }
     let mut out = Vec::new();
     for (gi, &(w2, gamma)) in bounds.iter().enumerate() {
-        let before = bound(w2, gamma);
+        let before = symplectic_euler_bound(w2, gamma);
         if before >= target {
             continue;
         }
@@ -118,7 +92,10 @@ mod tests {
         let p = crate::solver::prepare::Prepared::from_text(&text, &Default::default()).unwrap();
         let mut model = p.model.clone();
         let before = group_element_bounds(&model, &model.q0, 0.0);
-        let dts: Vec<f64> = before.iter().map(|&(w, g)| bound(w, g)).collect();
+        let dts: Vec<f64> = before
+            .iter()
+            .map(|&(w, g)| symplectic_euler_bound(w, g))
+            .collect();
         let (lo, hi) = dts
             .iter()
             .fold((f64::INFINITY, 0.0f64), |a, &d| (a.0.min(d), a.1.max(d)));
@@ -131,7 +108,7 @@ mod tests {
         assert!(!added.is_empty() && added.len() < model.groups.len());
         let after = group_element_bounds(&model, &model.q0, 0.0);
         for (gi, g) in model.groups.iter().enumerate() {
-            let dt = bound(after[gi].0, after[gi].1);
+            let dt = symplectic_euler_bound(after[gi].0, after[gi].1);
             match added.iter().find(|a| a.group == g.name) {
                 Some(a) => {
                     assert!(

@@ -68,6 +68,52 @@ pub fn unit_element_eigenvalues(kind: MassKind) -> (f64, f64) {
     )
 }
 
+/// The element eigenvalue bound of one element at the slot values `q`: (omega^2, gamma),
+/// the squared highest angular frequency and the Kelvin-Voigt damping rate at it.
+/// `lam` is [`unit_element_eigenvalues`] of the model's mass option; `strain_margin` is
+/// added to the element's largest Gauss-point strain (Green strain stiffens as
+/// EA (1 + 3 eps)). The one formula the stable step and mass scaling both use.
+pub fn element_frequency(
+    model: &NetModel,
+    e: &super::model::Element,
+    q: &[[f64; 3]],
+    strain_margin: f64,
+    lam: (f64, f64),
+) -> (f64, f64) {
+    let (lam_a, lam_b) = lam;
+    let g = &model.groups[e.group as usize];
+    let ex = [0, 1, 2, 3].map(|k| q[e.slots[k] as usize]);
+    let strain = gauss_point_strains(&ex, e.l0, g.strain)
+        .iter()
+        .map(|s| s.0)
+        .fold(0.0f64, f64::max)
+        + strain_margin;
+    let ka = match g.strain {
+        StrainMeasure::Green => g.ea * (1.0 + 3.0 * strain),
+        StrainMeasure::Engineering => g.ea,
+    };
+    let w_axial = lam_a * ka / (g.rho_a * e.l0 * e.l0);
+    let w_bend = if g.bending {
+        lam_b * g.ei / (g.rho_a * e.l0.powi(4))
+    } else {
+        0.0
+    };
+    (
+        w_axial + w_bend,
+        g.beta_axial * w_axial + g.beta_bending * w_bend,
+    )
+}
+
+/// The symplectic-Euler step bound for (omega^2, gamma): the positive root of
+/// omega^2 h^2 + 2 gamma h - 4 = 0; infinite without stiffness.
+pub fn symplectic_euler_bound(omega2: f64, gamma: f64) -> f64 {
+    if omega2 > 0.0 {
+        (-gamma + (gamma * gamma + 4.0 * omega2).sqrt()) / omega2
+    } else {
+        f64::INFINITY
+    }
+}
+
 /// The bound and what sets it.
 #[derive(Clone, Debug)]
 pub struct StableStep {
@@ -88,30 +134,13 @@ pub fn stable_step<T: super::real::Scalar>(
     mass: &MassSolver<T>,
     strain_margin: f64,
 ) -> StableStep {
-    let (lam_a, lam_b) = unit_element_eigenvalues(model.mass_kind);
+    let lam = unit_element_eigenvalues(model.mass_kind);
     let mut best = (0.0f64, 0.0f64, String::new());
     for (ei, e) in model.elements.iter().enumerate() {
-        let g = &model.groups[e.group as usize];
-        let ex = [0, 1, 2, 3].map(|k| q[e.slots[k] as usize]);
-        let strain = gauss_point_strains(&ex, e.l0, g.strain)
-            .iter()
-            .map(|s| s.0)
-            .fold(0.0f64, f64::max)
-            + strain_margin;
-        let ka = match g.strain {
-            StrainMeasure::Green => g.ea * (1.0 + 3.0 * strain),
-            StrainMeasure::Engineering => g.ea,
-        };
-        let w_axial = lam_a * ka / (g.rho_a * e.l0 * e.l0);
-        let w_bend = if g.bending {
-            lam_b * g.ei / (g.rho_a * e.l0.powi(4))
-        } else {
-            0.0
-        };
-        let omega2 = w_axial + w_bend;
-        let gamma = g.beta_axial * w_axial + g.beta_bending * w_bend;
+        let (omega2, gamma) = element_frequency(model, e, q, strain_margin, lam);
         // A NaN frequency (overflowed section) wins, so the bound becomes NaN and is refused.
         if omega2 > best.0 || (omega2.is_nan() && !best.0.is_nan()) {
+            let g = &model.groups[e.group as usize];
             best = (
                 omega2,
                 gamma,
@@ -152,12 +181,10 @@ pub fn stable_step<T: super::real::Scalar>(
         omega2 += pen.0;
         gamma += pen.1;
     }
-    let dt_max = if omega2 > 0.0 {
-        (-gamma + (gamma * gamma + 4.0 * omega2).sqrt()) / omega2
-    } else if omega2 == 0.0 {
-        f64::INFINITY // truly no stiffness
-    } else {
+    let dt_max = if omega2.is_nan() || omega2 < 0.0 {
         f64::NAN // an overflowed stiffness: refused by the run's bound check
+    } else {
+        symplectic_euler_bound(omega2, gamma) // infinite for truly no stiffness
     };
     StableStep {
         omega_max: omega2.sqrt(),

@@ -5,15 +5,16 @@
 //! are gathered per slot over a precomputed incidence list in a fixed order (the order the
 //! GPU gather follows); the consistent mass factor is split into two independent domains
 //! and a small separator (net::mass). With several threads a fixed team steps together
-//! (solver::cpu_step): each thread owns a range of work items, a range of slots and a
-//! domain, and the phases meet at barriers, so only the interface (the separator and the
-//! elements at range ends) is shared. Every decomposition is a function of the model, not
+//! (solver::cpu_step): each thread owns whole blocks of the net (solver::cpu_layout: its
+//! work items, its slots and, with two threads, exactly its mass domain), and the phases
+//! meet at barriers, so only the interface (the separator and the elements at block
+//! ends) is shared. Every decomposition is a function of the model, not
 //! of the thread count, and every sum has a fixed order, so any thread count gives
 //! identical bits.
 
 use super::backend::{Divergence, Energies, GroupStats, NetBackend};
 use super::cpu_elements::{ElemOut, ItemStats, WorkItem, element_kinetic};
-use super::team::balanced_ranges;
+use super::cpu_layout::Layout;
 use crate::net::element::ElementParams;
 use crate::net::element::StrainMeasure;
 use crate::net::mass::MassSolver;
@@ -24,11 +25,11 @@ use crate::scenario::MassKind;
 /// Elements per parallel work item (a multiple of every lane count).
 const WORK_ITEM: usize = 256;
 
-/// Below this many elements `threads = 0` (auto) runs on one thread. Kept at the value
-/// measured for the previous rayon fork-join (2 threads 0.8x at 1024 elements, 1.3x at
-/// 16 384): the team's own speed-up could not be measured on the shared 2-core machine
-/// (README, "Speed"), so the rule is not lowered without an idle measurement.
-pub const AUTO_PARALLEL_ELEMENTS: usize = 8192;
+/// Below this many elements `threads = 0` (auto) runs on one thread. Measured on the idle
+/// 2-core machine (`hoopsim bench --elements 1024,2048,4096,16384 --threads 1,2`, f64,
+/// bending, README "Speed"): the team's 2 threads beat one from 1024 elements up (1.31x
+/// there, 1.43x at 2048 before the block layout); at 64 elements they lose.
+pub const AUTO_PARALLEL_ELEMENTS: usize = 1024;
 
 /// Thread count for `threads = 0`: all cores for large nets, one for small ones.
 pub fn auto_threads(elements: usize) -> usize {
@@ -89,9 +90,11 @@ pub struct CpuBackend<T: Scalar> {
     pub(super) fixed: Vec<bool>,
     pub(super) mass: MassSolver<T>,
     pub(super) energy_limit: Vec<f64>,
-    /// Per team thread: its work items and its slots.
+    /// Per team thread: its work items and its range of `slot_list` (solver::cpu_layout).
     pub(super) item_ranges: Vec<std::ops::Range<usize>>,
     pub(super) slot_ranges: Vec<std::ops::Range<usize>>,
+    /// Every slot once, block by block.
+    pub(super) slot_list: Vec<u32>,
     pub(super) serial: Serial,
     pub(super) pool: std::sync::Arc<rayon::ThreadPool>,
     pub(super) threads: usize,
@@ -112,34 +115,25 @@ impl<T: Scalar> CpuBackend<T> {
             .build()
             .map(std::sync::Arc::new)
             .map_err(|e| format!("cannot start {threads} worker threads: {e}"))?;
-        let kind = |e: &crate::net::model::Element| {
+        // Kernel variant: bit 1 engineering strain, bit 0 no bending, bit 2 bending with
+        // its Kelvin-Voigt term (without it the kernel skips a division per Gauss point).
+        let strain_bending = |e: &crate::net::model::Element| {
             let g = &model.groups[e.group as usize];
             (g.strain == StrainMeasure::Engineering) as u8 * 2 + (!g.bending) as u8
         };
-        let mut order: Vec<u32> = (0..model.elements.len() as u32).collect();
-        order.sort_by_key(|&i| (kind(&model.elements[i as usize]), i));
-        let mut work = Vec::new();
-        let mut i = 0;
-        while i < order.len() {
-            let k = kind(&model.elements[order[i] as usize]);
-            let mut j = i;
-            while j < order.len() && kind(&model.elements[order[j] as usize]) == k {
-                j += 1;
-            }
-            let mut s = i;
-            while s < j {
-                let e = (s + WORK_ITEM).min(j);
-                work.push(WorkItem {
-                    start: s,
-                    end: e,
-                    lane_base: 0,
-                    green: k < 2,
-                    bending: k % 2 == 0,
-                });
-                s = e;
-            }
-            i = j;
-        }
+        let kind = |e: &crate::net::model::Element| {
+            let g = &model.groups[e.group as usize];
+            strain_bending(e) + 4 * (g.bending && g.beta_bending != 0.0) as u8
+        };
+        let fixed = model.fixed_mask();
+        let layout = Layout::new(&model, &fixed, kind, WORK_ITEM);
+        let (item_ranges, slot_ranges) = layout.thread_ranges(threads);
+        let Layout {
+            order,
+            mut work,
+            slots: slot_list,
+            ..
+        } = layout;
         let slots: Vec<[u32; 4]> = order
             .iter()
             .map(|&i| model.elements[i as usize].slots)
@@ -170,7 +164,15 @@ impl<T: Scalar> CpuBackend<T> {
             })
             .collect();
         let n = model.n_slots;
-        let (counts, inc) = crate::net::model::incidence(&slots, n);
+        let (counts, mut inc) = crate::net::model::incidence(&slots, n);
+        // Each slot sums its elements' forces in (strain and bending, model index) order,
+        // whatever the layout: the order the GPU gather follows.
+        for s in 0..n {
+            inc[counts[s] as usize..counts[s + 1] as usize].sort_by_key(|&x| {
+                let me = order[(x >> 2) as usize];
+                (strain_bending(&model.elements[me as usize]), me, x & 3)
+            });
+        }
         let mut lane_params = Vec::new();
         for w in &mut work {
             w.lane_base = lane_params.len();
@@ -195,7 +197,6 @@ impl<T: Scalar> CpuBackend<T> {
                 base += n;
             }
         }
-        let fixed = model.fixed_mask();
         let mass = MassSolver::new(&model, model.mass_kind, &fixed);
         let zero = [T::splat(0.0); 3];
         let z4 = [T::splat(0.0); 4];
@@ -220,10 +221,6 @@ impl<T: Scalar> CpuBackend<T> {
             ),
             None => (Vec::new(), Vec::new(), Vec::new()),
         };
-        let item_weights: Vec<usize> = work.iter().map(|w| w.end - w.start).collect();
-        let slot_weights: Vec<usize> = (0..n)
-            .map(|s| (counts[s + 1] - counts[s]) as usize + 1)
-            .collect();
         Ok(CpuBackend {
             q: model.q0.iter().map(cvt).collect(),
             v: model.v0.iter().map(cvt).collect(),
@@ -239,8 +236,9 @@ impl<T: Scalar> CpuBackend<T> {
             slots,
             lane_params,
             stats: vec![ItemStats::default(); work.len()],
-            item_ranges: balanced_ranges(&item_weights, threads),
-            slot_ranges: balanced_ranges(&slot_weights, threads),
+            item_ranges,
+            slot_ranges,
+            slot_list,
             work,
             out,
             fixed,

@@ -3,7 +3,7 @@
 //! the first unphysical element), so no serial pass over all elements remains.
 
 use crate::net::element::{
-    ElementOutput, ElementParams, consistent_mass, element_forces, lumped_mass,
+    ElementOutput, ElementParams, consistent_mass, element_forces_with, lumped_mass,
 };
 use crate::net::model::NetModel;
 use crate::net::real::{Real, Scalar};
@@ -27,6 +27,8 @@ pub struct WorkItem {
     pub lane_base: usize,
     pub green: bool,
     pub bending: bool,
+    /// Bending with its Kelvin-Voigt term (`damping_bending` > 0 in some lane's group).
+    pub bend_damping: bool,
 }
 
 /// Sums over one work item, in element order (so the totals, summed over items in item
@@ -54,11 +56,14 @@ pub fn eval_with_stats<T: Scalar>(
     energy_limit: &[f64],
     kinetic: Option<(&NetModel, &[u32])>,
 ) -> ItemStats {
-    match (w.green, w.bending) {
-        (true, true) => eval_item::<T, true, true>(w, q, v, slots, lane_params, out),
-        (true, false) => eval_item::<T, true, false>(w, q, v, slots, lane_params, out),
-        (false, true) => eval_item::<T, false, true>(w, q, v, slots, lane_params, out),
-        (false, false) => eval_item::<T, false, false>(w, q, v, slots, lane_params, out),
+    let args = (w, q, v, slots, lane_params);
+    match (w.green, w.bending, w.bend_damping) {
+        (true, true, true) => eval_item::<T, true, true, true>(args, out),
+        (true, true, false) => eval_item::<T, true, true, false>(args, out),
+        (true, false, _) => eval_item::<T, true, false, false>(args, out),
+        (false, true, true) => eval_item::<T, false, true, true>(args, out),
+        (false, true, false) => eval_item::<T, false, true, false>(args, out),
+        (false, false, _) => eval_item::<T, false, false, false>(args, out),
     }
     let mut st = ItemStats::default();
     for (k, o) in out.iter().enumerate() {
@@ -104,13 +109,18 @@ pub fn element_kinetic<T: Scalar>(model: &NetModel, me: usize, vel: &[[T; 3]]) -
     ke
 }
 
+/// What a work item reads: the item, q, v, the element slots and the lane parameters.
+type ItemInputs<'a, T> = (
+    WorkItem,
+    &'a [[T; 3]],
+    &'a [[T; 3]],
+    &'a [[u32; 4]],
+    &'a [ElementParams<<T as Scalar>::Lanes>],
+);
+
 /// Evaluates one work item in SIMD lanes (partial tail lanes repeat the first element).
-fn eval_item<T: Scalar, const GREEN: bool, const BENDING: bool>(
-    w: WorkItem,
-    q: &[[T; 3]],
-    v: &[[T; 3]],
-    slots: &[[u32; 4]],
-    lane_params: &[ElementParams<T::Lanes>],
+fn eval_item<T: Scalar, const GREEN: bool, const BENDING: bool, const BEND_DAMPING: bool>(
+    (w, q, v, slots, lane_params): ItemInputs<T>,
     out: &mut [ElemOut<T>],
 ) {
     let lanes = T::LANES;
@@ -134,8 +144,12 @@ fn eval_item<T: Scalar, const GREEN: bool, const BENDING: bool>(
                 ed[k][c] = T::pack(&bv[..lanes]);
             }
         }
-        let r: ElementOutput<T::Lanes> =
-            element_forces::<T::Lanes, GREEN, BENDING>(&e, &ed, &lane_params[batch]);
+        let r: ElementOutput<T::Lanes> = element_forces_with::<
+            T::Lanes,
+            GREEN,
+            BENDING,
+            BEND_DAMPING,
+        >(&e, &ed, &lane_params[batch]);
         for k in 0..4 {
             for c in 0..3 {
                 T::unpack(r.force[k][c], &mut unpacked[k * 3 + c][..lanes]);

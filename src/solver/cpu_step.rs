@@ -4,9 +4,10 @@
 //! 2. gather: each thread sums the element forces of its own slot range;
 //! 3. serial (first thread): divergence check, loads, pins, anchors, mass coupling,
 //!    energy bookkeeping, time and pin targets of the next step;
-//! 4. solve and update: lumped, each thread its slot range; consistent, each thread the
-//!    forward solve of its mass domain, the first thread the separator, each thread the
-//!    backward solve of its domain and the update of its slots.
+//! 4. solve and update: lumped, each thread its slots; consistent, each thread the
+//!    forward solve of its mass domain, the last thread the separator (its slots lie in
+//!    the last domain), each thread the backward solve of its domain and the update of
+//!    its slots.
 //!
 //! What a thread writes in a phase, no other thread reads or writes in that phase; the
 //! barriers order the phases. With one thread the same phases run in the same order on
@@ -52,7 +53,9 @@ struct Fixed<'a, T: Scalar> {
     mass: &'a crate::net::mass::MassSolver<T>,
     energy_limit: &'a [f64],
     item_ranges: Vec<Range<usize>>,
+    /// Ranges of `slot_list`.
     slot_ranges: Vec<Range<usize>>,
+    slot_list: &'a [u32],
 }
 
 impl<T: Scalar> CpuBackend<T> {
@@ -113,6 +116,7 @@ impl<T: Scalar> CpuBackend<T> {
                 } else {
                     self.slot_ranges.clone()
                 },
+                slot_list: &self.slot_list,
             },
             q: Shared::new(&mut self.q),
             v: Shared::new(&mut self.v),
@@ -197,11 +201,11 @@ fn elements<T: Scalar>(v: &View<T>, me: usize) {
 /// Phase 2: element forces into this thread's slots (fixed incidence order), plus gravity.
 fn gather<T: Scalar>(v: &View<T>, me: usize) {
     let b = &v.b;
-    let range = b.slot_ranges[me].clone();
-    // SAFETY: out is read-only in this phase; the slot range is this thread's.
+    // SAFETY: out is read-only in this phase; the slots of this thread's range of the
+    // slot list are this thread's (each slot is in the list once).
     let out = unsafe { v.out.read() };
-    let f = unsafe { v.f.range_mut(range.clone()) };
-    for (fs, s) in f.iter_mut().zip(range) {
+    for &s in &b.slot_list[b.slot_ranges[me].clone()] {
+        let s = s as usize;
         let mut acc = b.gravity[s];
         for &e in &b.inc[b.inc_start[s] as usize..b.inc_start[s + 1] as usize] {
             let fe = out[(e >> 2) as usize].force[(e & 3) as usize];
@@ -209,7 +213,7 @@ fn gather<T: Scalar>(v: &View<T>, me: usize) {
             acc[1] += fe[1];
             acc[2] += fe[2];
         }
-        *fs = acc;
+        unsafe { *v.f.at(s) = acc };
     }
 }
 
@@ -350,7 +354,7 @@ fn solve<T: Scalar>(v: &View<T>, me: usize, barrier: &SpinBarrier, update: bool)
     let dt = T::splat(unsafe { v.serial.read()[0].dt });
     let alpha = T::splat(b.model.mass_damping);
     // SAFETY (all writes below): each slot belongs to exactly one thread's range or
-    // domain (the separator's to the first thread); f is read-only in this phase.
+    // domain (the separator's to the last thread); f is read-only in this phase.
     let slot_write = |s: usize, acc: [T; 3]| unsafe {
         *v.a.at(s) = acc;
         if update {
@@ -360,7 +364,8 @@ fn solve<T: Scalar>(v: &View<T>, me: usize, barrier: &SpinBarrier, update: bool)
     let f = unsafe { v.f.read() };
     let Some(sp) = b.mass.split() else {
         let inv = b.mass.inverse_lumped();
-        for s in b.slot_ranges[me].clone() {
+        for &s in &b.slot_list[b.slot_ranges[me].clone()] {
+            let s = s as usize;
             if !b.fixed[s] {
                 let r = f[s];
                 slot_write(s, [r[0] * inv[s], r[1] * inv[s], r[2] * inv[s]]);
@@ -369,19 +374,34 @@ fn solve<T: Scalar>(v: &View<T>, me: usize, barrier: &SpinBarrier, update: bool)
         return;
     };
     let mine = |k: usize| k % v.team == me;
-    for (k, d) in sp.domains.iter().enumerate() {
-        if mine(k) {
-            let (y, w) = unsafe {
-                (
-                    v.ys[k].range_mut(0..d.slots.len()),
-                    v.ws[k].range_mut(0..sp.sep_slots.len()),
-                )
-            };
-            d.forward(f, y, w);
+    if v.team == 1 && sp.domains.len() == 2 {
+        // One thread: both domains' substitutions interleaved row by row, so the two
+        // independent latency chains overlap (the same operations on each domain).
+        let (y0, w0, y1, w1) = unsafe {
+            (
+                v.ys[0].range_mut(0..sp.domains[0].slots.len()),
+                v.ws[0].range_mut(0..sp.sep_slots.len()),
+                v.ys[1].range_mut(0..sp.domains[1].slots.len()),
+                v.ws[1].range_mut(0..sp.sep_slots.len()),
+            )
+        };
+        crate::net::mass::Domain::forward_pair(&sp.domains, f, [y0, y1], [w0, w1]);
+    } else {
+        for (k, d) in sp.domains.iter().enumerate() {
+            if mine(k) {
+                let (y, w) = unsafe {
+                    (
+                        v.ys[k].range_mut(0..d.slots.len()),
+                        v.ws[k].range_mut(0..sp.sep_slots.len()),
+                    )
+                };
+                d.forward(f, y, w);
+            }
         }
     }
     barrier.wait();
-    if me == 0 {
+    // The separator's slots lie in the last domain's blocks: its thread solves it.
+    if me == v.team - 1 {
         // SAFETY: the domains' w are read-only now; xs is this thread's.
         let empty: &[[T; 4]] = &[];
         let mut ws = [empty; 2];
@@ -396,6 +416,21 @@ fn solve<T: Scalar>(v: &View<T>, me: usize, barrier: &SpinBarrier, update: bool)
     }
     barrier.wait();
     let xs = unsafe { v.xs.read() };
+    if v.team == 1 && sp.domains.len() == 2 {
+        let (y0, y1) = unsafe {
+            (
+                v.ys[0].range_mut(0..sp.domains[0].slots.len()),
+                v.ys[1].range_mut(0..sp.domains[1].slots.len()),
+            )
+        };
+        crate::net::mass::Domain::backward_pair(&sp.domains, xs, [&mut *y0, &mut *y1]);
+        for (d, y) in sp.domains.iter().zip([y0, y1]) {
+            for (yk, &s) in y.iter().zip(&d.slots) {
+                slot_write(s as usize, [yk[0], yk[1], yk[2]]);
+            }
+        }
+        return;
+    }
     for (k, d) in sp.domains.iter().enumerate() {
         if mine(k) {
             let y = unsafe { v.ys[k].range_mut(0..d.slots.len()) };

@@ -4,6 +4,7 @@ pub mod backend;
 pub mod checkpoint;
 pub mod cpu;
 mod cpu_elements;
+pub mod cpu_layout;
 mod cpu_step;
 pub mod ended;
 pub mod estimate;

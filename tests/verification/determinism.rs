@@ -107,3 +107,74 @@ fn determinism_case_is_not_trivial() {
         "needs several parallel work items"
     );
 }
+
+/// The CPU team's block layout (solver::cpu_layout): every element and slot appears
+/// once; work items hold one block, cover the internal order in sequence and are at most
+/// 256 elements; the thread ranges cover everything once for 1-5 threads; and on a
+/// straight cable with two threads each thread's nodes are one contiguous half of the
+/// cable (what the layout is for: a thread updates the slots it reads in the next pass).
+#[test]
+fn cpu_layout_covers_everything_once_and_cuts_a_cable_in_halves() {
+    use hoopsim::solver::cpu_layout::Layout;
+    let text = hoopsim::bench::straight_cable_scenario(2048, true, "f64", "consistent", 1);
+    let prep = Prepared::from_text(&text, &Overrides::default()).unwrap();
+    let model = &prep.model;
+    let fixed = model.fixed_mask();
+    let l = Layout::new(model, &fixed, |_| 0, 256);
+    assert_eq!(l.blocks(), 4);
+    let mut seen = l.order.clone();
+    seen.sort_unstable();
+    assert!(seen.iter().enumerate().all(|(i, &e)| i as u32 == e));
+    let mut s = l.slots.clone();
+    s.sort_unstable();
+    assert!(s.iter().enumerate().all(|(i, &x)| i as u32 == x));
+    let mut next = 0;
+    for w in &l.work {
+        assert_eq!(w.start, next);
+        assert!(w.end > w.start && w.end - w.start <= 256);
+        next = w.end;
+    }
+    assert_eq!(next, l.order.len());
+    for t in 1..=5 {
+        let (items, slots) = l.thread_ranges(t);
+        assert_eq!(items.len(), t);
+        assert_eq!(items[0].start, 0);
+        assert_eq!(items[t - 1].end, l.work.len());
+        assert_eq!(slots[0].start, 0);
+        assert_eq!(slots[t - 1].end, model.n_slots);
+        for p in 1..t {
+            assert_eq!(items[p - 1].end, items[p].start);
+            assert_eq!(slots[p - 1].end, slots[p].start);
+        }
+    }
+    // Two threads: the nodes each thread owns (position slots 0..=2048 lie along the
+    // cable) form one contiguous run, and the two runs are about equal (within the
+    // handful of slots the weighting moves the cut by).
+    let (items, slots) = l.thread_ranges(2);
+    for r in &slots {
+        let mut nodes: Vec<u32> = l.slots[r.clone()]
+            .iter()
+            .copied()
+            .filter(|&s| (s as usize) < model.n_nodes)
+            .collect();
+        nodes.sort_unstable();
+        let span = nodes.last().unwrap() - nodes.first().unwrap() + 1;
+        assert_eq!(
+            span as usize,
+            nodes.len(),
+            "a thread's nodes are contiguous"
+        );
+        assert!((nodes.len() as f64 - 1024.5).abs() < 8.0, "{}", nodes.len());
+    }
+    // ... and the elements each thread evaluates are the ones between its nodes.
+    for (r, sr) in items.iter().zip(&slots) {
+        let mine: std::collections::HashSet<u32> = l.slots[sr.clone()].iter().copied().collect();
+        let w = &l.work[r.clone()];
+        let (a, b) = (w[0].start, w[w.len() - 1].end);
+        let inside = l.order[a..b]
+            .iter()
+            .filter(|&&e| mine.contains(&model.elements[e as usize].slots[1]))
+            .count();
+        assert!(inside + 2 >= b - a, "{inside} of {} elements", b - a);
+    }
+}
