@@ -69,8 +69,19 @@ fn report(h: &History) {
             dev.join(" ")
         );
         for t in [0.5, 1.0, 2.0, 3.0, 3.5, 4.0, 4.3] {
-            println!("spread at {t:.1} s   {:.3e} rad", History::spread(h.at(t)));
+            println!(
+                "spread at {t:.1} s   {:.3e} rad, mirror {:.3e} rad",
+                History::spread(h.at(t)),
+                History::mirror(h.at(t))
+            );
         }
+        if let Some(m) = motor {
+            println!("mirror at motor  {:.3e} rad", History::mirror(h.at(m)));
+        }
+        println!(
+            "mirror at lock   {:.3e} rad (max_k |theta_k - theta_(n+1-k)|, step before the first lock)",
+            History::mirror(before)
+        );
     }
     println!("last lock        {:.4?} s", h.last_lock());
     let order: Vec<String> = h.lock_order().iter().map(|k| (k + 1).to_string()).collect();

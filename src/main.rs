@@ -502,8 +502,12 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 threads: None,
                 sets: set,
             };
-            let (prep, _) = prepare(scenario.as_deref(), &ov)?;
+            let (prep, stem) = prepare(scenario.as_deref(), &ov)?;
             out!("{}", hoopsim::report::check_report(&prep));
+            let cache = PathBuf::from("out").join(format!("{stem}.fold.state"));
+            for (k, v) in hoopsim::antenna::stowage::check_lines(&prep, Some(&cache)) {
+                outln!("{k:<20}{v}");
+            }
             if let Some(choice) = backend {
                 outln!("{:<20}{}", "backend", prep.backend_plan(choice)?);
             }
@@ -559,6 +563,11 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 start.elapsed().as_secs_f64(),
                 out.display()
             );
+            if let Some(sw) = hoopsim::antenna::stowage::of_start_state(&prep, a, &st) {
+                for (k, v) in sw.lines() {
+                    outln!("{k:<20}{v}");
+                }
+            }
             Ok(EXIT_OK)
         }
         Command::Plot {

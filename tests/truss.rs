@@ -23,5 +23,7 @@ mod resume;
 #[allow(dead_code)] // each test binary uses a subset
 #[path = "support.rs"]
 mod support;
+#[path = "truss/stowage.rs"]
+mod stowage;
 #[path = "truss/symmetry.rs"]
 mod symmetry;

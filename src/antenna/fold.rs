@@ -105,3 +105,22 @@ pub fn fold(
 pub fn cache_version() -> String {
     format!("{}+fold-centroid", env!("CARGO_PKG_VERSION"))
 }
+
+/// The fold result cached at `path`, if it is the fold of this very scenario (same text,
+/// net step and fold procedure, slot count, at t = 0); anything else is not reused.
+pub fn cached_fold(
+    prep: &crate::solver::prepare::Prepared,
+    path: &std::path::Path,
+) -> Option<crate::state::SimState> {
+    let hash = crate::state::scenario_hash(&prep.text);
+    Some(path)
+        .filter(|p| p.exists())
+        .and_then(|p| crate::state::SimState::read(p).ok())
+        .filter(|s| {
+            s.scenario_hash == hash
+                && s.dt == prep.dt
+                && s.version == cache_version()
+                && s.q.len() == prep.model.n_slots
+                && s.time == 0.0
+        })
+}

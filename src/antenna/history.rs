@@ -57,6 +57,15 @@ impl History {
         hi - lo
     }
 
+    /// Mirror asymmetry about the cut at vertical 1 (cell k <-> cell n+1-k) of a sample:
+    /// max_k |theta_k - theta_(n+1-k)| [rad].
+    pub fn mirror(s: &Sample) -> f64 {
+        let n = s.theta.len();
+        (0..n)
+            .map(|k| (s.theta[k] - s.theta[n - 1 - k]).abs())
+            .fold(0.0, f64::max)
+    }
+
     /// Time of the first lock [s].
     pub fn first_lock(&self) -> Option<f64> {
         self.lock_times.iter().flatten().cloned().reduce(f64::min)

@@ -7,6 +7,7 @@ pub mod fold;
 pub mod history;
 pub mod schedule;
 pub mod sim;
+pub mod stowage;
 pub mod surface;
 
 pub use build::{AntennaModel, expand_scenario};

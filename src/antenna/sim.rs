@@ -33,6 +33,8 @@ pub struct AntennaSim<'a> {
     /// Wall time of the fold this run made [s]; None when it started from a state (a
     /// resume or the fold cache).
     pub fold_wall: Option<f64>,
+    /// Stowability of the start state, when it is a fold result.
+    stowage: Option<crate::outcome::stowage::Stowage>,
 }
 
 struct Topics {
@@ -86,16 +88,7 @@ impl<'a> AntennaSim<'a> {
         let substeps = model.substeps as u64;
         let h = prep.dt * substeps as f64;
         let hash = scenario_hash(&prep.text);
-        let cached = fold_cache
-            .filter(|p| p.exists())
-            .and_then(|p| SimState::read(p).ok())
-            .filter(|s| {
-                s.scenario_hash == hash
-                    && s.dt == prep.dt
-                    && s.version == super::fold::cache_version()
-                    && s.q.len() == prep.model.n_slots
-                    && s.time == 0.0
-            });
+        let cached = fold_cache.and_then(|p| super::fold::cached_fold(prep, p));
         let mut fold_wall = None;
         let start = match resume.cloned().or(cached) {
             Some(st) => st,
@@ -122,6 +115,7 @@ impl<'a> AntennaSim<'a> {
                 st
             }
         };
+        let stowage = super::stowage::of_start_state(prep, model, &start);
         let snap = start
             .truss
             .clone()
@@ -149,6 +143,7 @@ impl<'a> AntennaSim<'a> {
             tracker: DeploymentTracker::default(),
             front: front_surface(&prep.scenario, model, &prep.model),
             fold_wall,
+            stowage,
         };
         sim.e0 = if start.energy_reference.is_nan() {
             sim.totals().0
@@ -495,6 +490,9 @@ impl Sim for AntennaSim<'_> {
             &f.design.shifted(self.run.state.base),
             &points,
         ))
+    }
+    fn stowage(&self) -> Option<crate::outcome::stowage::Stowage> {
+        self.stowage.clone()
     }
     fn snapshot(&self, scenario_hash: u64) -> SimState {
         let truss = TrussSnapshot {

@@ -3,6 +3,7 @@
 //! the project add their figures as fields here rather than inventing their own JSON.
 
 pub mod deployment;
+pub mod stowage;
 pub mod surface;
 
 use crate::solver::backend::GroupStats;
@@ -123,6 +124,10 @@ pub struct Outcomes {
     pub surface: Option<SurfaceAccuracy>,
     /// Every probe's node at the end (filled by the run from its end state).
     pub probes: Vec<ProbeValue>,
+    /// Stowability: the stowed strain per group and its geometric lower bound (antenna
+    /// runs with a net; see [`stowage`]).
+    #[serde(default)]
+    pub stowage: Option<stowage::Stowage>,
 }
 
 /// The run loop's figures the outcome is built from.
@@ -155,6 +160,8 @@ pub struct EndState<'a> {
     pub deployment: Option<DeploymentFigures>,
     /// Front-net surface accuracy (antenna runs with a net).
     pub surface: Option<SurfaceAccuracy>,
+    /// Stowability figures (antenna runs with a net).
+    pub stowage: Option<stowage::Stowage>,
 }
 
 impl Outcomes {
@@ -234,6 +241,7 @@ impl Outcomes {
             energy_residual_relative: summary.energy_residual / summary.energy_scale.max(1e-300),
             surface: end.surface,
             probes: Vec::new(),
+            stowage: end.stowage,
         }
     }
 

@@ -47,6 +47,7 @@ fn assemble(outcome: &Outcome, locks: &[Option<f64>], dep: Option<DeploymentFigu
             groups: &groups,
             deployment: dep,
             surface: None,
+            stowage: None,
         },
     )
 }

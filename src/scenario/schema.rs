@@ -192,6 +192,9 @@ pub struct Material {
     /// Breaking load of the cord [N] (optional): the outcome reports the safety factor
     /// breaking_load / peak tension per group.
     pub breaking_load: Option<f64>,
+    /// Allowable (failure) strain of the cord [-] (optional, no default): the stowability
+    /// report warns when the stowed strain or its geometric bound exceeds it.
+    pub failure_strain: Option<f64>,
 }
 
 /// `[[group]]`

@@ -361,6 +361,18 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         if let Some(b) = m.breaking_load {
             c.positive(format!("{k}.breaking_load"), b);
         }
+        if let Some(f) = m.failure_strain {
+            let key = format!("{k}.failure_strain");
+            if c.finite(key.clone(), f) && !(f > 0.0 && f < 1.0) {
+                c.fail(
+                    key,
+                    format!(
+                        "value {}; must lie in (0, 1) (a strain: 0.02 is 2 %)",
+                        num(f)
+                    ),
+                );
+            }
+        }
     }
     let mut names = HashSet::new();
     for (i, g) in s.groups.iter().enumerate() {

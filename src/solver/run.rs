@@ -204,6 +204,7 @@ fn drive<S: Sim>(
             groups: &group_breaking_loads(prep),
             deployment: sim.deployment(),
             surface: sim.surface(),
+            stowage: sim.stowage(),
         },
     );
     let probes: Vec<ProbeValue> = model
@@ -260,6 +261,11 @@ fn drive<S: Sim>(
                     level,
                     &format!("deployment {}", summary.outcomes.completion_line()),
                 )?;
+                if let Some(sw) = &summary.outcomes.stowage {
+                    for w in &sw.warnings {
+                        r.log_event(sim_time, EventLevel::Warning, &format!("stowage: {w}"))?;
+                    }
+                }
             }
             Outcome::Interrupted => {
                 r.log_event(sim_time, EventLevel::Warning, "interrupted (Ctrl-C)")?

@@ -53,6 +53,10 @@ pub trait Sim {
     fn surface(&self) -> Option<crate::outcome::surface::SurfaceAccuracy> {
         None
     }
+    /// Stowability of the state the run started from (antenna runs with a net).
+    fn stowage(&self) -> Option<crate::outcome::stowage::Stowage> {
+        None
+    }
     /// Everything needed to continue exactly from here.
     fn snapshot(&self, scenario_hash: u64) -> crate::state::SimState;
 }

@@ -195,6 +195,11 @@ impl RunSummary {
                 ),
             );
         }
+        if let Some(sw) = &self.outcomes.stowage {
+            for (k, v) in sw.lines() {
+                line(&k, v);
+            }
+        }
         for p in &self.probes {
             let v3 = |v: [f64; 3]| format!("[{:.9e}, {:.9e}, {:.9e}]", v[0], v[1], v[2]);
             line(

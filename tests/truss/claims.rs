@@ -158,3 +158,50 @@ fn motor_start_does_not_depend_on_dt() {
         );
     }
 }
+
+/// The energy residual converges with the substep count K (macro step H = K dt, dt fixed)
+/// on a coarse calibrated net (subdivision 2, CI-sized; the full net's table is in the
+/// README, "Energy balance and substeps"). What is left of the residual is first order in
+/// H: the implicit lock stops' numerical dissipation (counted, `stops_numerical`) and the
+/// explicit truss forces over the step. Stated: within 1% of the work at every K (the
+/// issue's bound), the stops' numerical dissipation falls with every reduction of K (first
+/// order in H: it must shrink by at least a third from K = 10 to 5 to 2 to 1, which are
+/// H ratios of 2, 2.5 and 2), and |residual| at K = 1 is below its value at K = 10.
+#[test]
+fn energy_residual_converges_with_the_substeps() {
+    let text = scenario_text("jiang2020_calibrated.toml");
+    let mut rows = Vec::new();
+    for k in [10usize, 5, 2, 1] {
+        let ov = Overrides {
+            sets: vec![
+                "net.subdivision=2".parse().unwrap(),
+                format!("coupling.substeps={k}").parse().unwrap(),
+            ],
+            ..Overrides::default()
+        };
+        let prep = Prepared::from_text(&text, &ov).unwrap();
+        let h = deploy_history(&prep, 50, Some(0.5)).unwrap();
+        let rel = h.residual / h.work;
+        let stops = h.stops_numerical / h.work;
+        eprintln!(
+            "calibrated m = 2, K = {k}: dt {:.4e} s, H {:.4e} s, residual / work {:+.4}%, stops numerical / work {:.3}%, last lock {:?}",
+            prep.dt,
+            h.h,
+            100.0 * rel,
+            100.0 * stops,
+            h.last_lock()
+        );
+        assert!(h.last_lock().is_some(), "K = {k}: deploys");
+        rows.push((k, rel, stops));
+    }
+    for &(k, rel, _) in &rows {
+        assert!(rel.abs() <= 0.01, "K = {k}: residual {rel:e} of the work");
+    }
+    for w in rows.windows(2) {
+        assert!(
+            w[1].2 < (2.0 / 3.0) * w[0].2,
+            "stops' numerical dissipation must fall with K: {rows:?}"
+        );
+    }
+    assert!(rows[3].1.abs() < rows[0].1.abs(), "{rows:?}");
+}

@@ -1,6 +1,7 @@
 //! Outcome metrics on real scenarios: the generated front net lies on its design
 //! paraboloid (surface RMS 0), a known perturbation gives its RMS, and a motor too weak to
-//! finish is reported as a deployment that did not complete (exit 0, cells named).
+//! finish is reported as a deployment that did not complete (exit 0, cells named), with
+//! its stowability figures.
 
 use crate::support::{hoopsim, scenario_path, scenario_text};
 use hoopsim::antenna::surface::front_surface;
@@ -81,6 +82,8 @@ fn a_motor_too_weak_to_finish_is_reported_not_completed() {
         "drive.motor = { profile = \"constant\", force = 0.05 }".as_ref(),
         "--set".as_ref(),
         "simulation.duration=8.0".as_ref(),
+        "--set".as_ref(),
+        "material[0].failure_strain=0.001".as_ref(),
         "--out".as_ref(),
         out.as_os_str(),
     ])
@@ -98,6 +101,16 @@ fn a_motor_too_weak_to_finish_is_reported_not_completed() {
         "{}",
         r.describe()
     );
+    // Stowability (Build 5): the folded state's strain per group and the geometric bound,
+    // in the JSON, the summary and (warning above the 0.1 % failure strain) the log.
+    let sw = &o["stowage"];
+    assert_eq!(sw["groups"].as_array().map(Vec::len), Some(4), "{sw}");
+    let bound = sw["path_bound"]["strain"].as_f64().unwrap();
+    assert!(bound > 0.001, "{sw}");
+    assert!(!sw["warnings"].as_array().unwrap().is_empty(), "{sw}");
+    for label in ["stowed strain       group front", "stowed strain bound", "warning "] {
+        assert!(r.stderr.contains(label), "{label}: {}", r.describe());
+    }
     // The recording's log and summary metadata say it too.
     let bytes = std::fs::read(&out).unwrap();
     let _ = std::fs::remove_file(&out);
@@ -111,6 +124,10 @@ fn a_motor_too_weak_to_finish_is_reported_not_completed() {
     assert!(
         logs.iter()
             .any(|l| l.contains(&format!("deployment {completion}"))),
+        "{logs:?}"
+    );
+    assert!(
+        logs.iter().any(|l| l.contains("stowage: group")),
         "{logs:?}"
     );
     assert!(!summary.metadata_indexes.is_empty());
