@@ -42,6 +42,12 @@ fn lookup(prep: &Prepared, path: &Path, hash: u64) -> Option<SimState> {
     }
 }
 
+/// The fold of this very scenario cached at `path`, if there is one (no lock taken:
+/// `hoopsim check` reads it for the stowed strain and folds nothing).
+pub fn cached(prep: &Prepared, path: &Path) -> Option<SimState> {
+    lookup(prep, path, crate::state::scenario_hash(&prep.text))
+}
+
 /// The folded start state of `prep`: from the cache at `cache` when it holds this
 /// scenario's fold, else folded now (and written to the cache). Returns the state and
 /// the wall time of the fold when one was made [s].
