@@ -124,6 +124,25 @@ enum Command {
         #[arg(long = "set", value_name = "TABLE.KEY=VALUE")]
         set: Vec<hoopsim::scenario::SetOverride>,
     },
+    /// Solve the static equilibrium of a scenario's net (Newton with line search on the
+    /// exact tangent) and print the residual, iterations and probe positions (exit 3 when
+    /// no equilibrium is found).
+    Static {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Relative residual |F|_inf / F_ref to reach.
+        #[arg(long, default_value_t = 1e-9)]
+        tol: f64,
+        /// Newton iterations at most.
+        #[arg(long, default_value_t = 200)]
+        max_iter: u32,
+        /// Time at which loads and pin targets are taken [s].
+        #[arg(long, default_value_t = 0.0)]
+        time: f64,
+        /// Override a scenario value: --set table.key=value (repeatable).
+        #[arg(long = "set", value_name = "TABLE.KEY=VALUE")]
+        set: Vec<hoopsim::scenario::SetOverride>,
+    },
     /// Measure element-steps per second on straight cables.
     Bench(hoopsim::bench::BenchArgs),
     /// Draw the paper's figures from a recording (PNG and SVG).
@@ -144,6 +163,15 @@ enum Command {
         /// Only SVG files.
         #[arg(long)]
         svg_only: bool,
+    },
+    /// Write a self-contained HTML report of a run: summary, outcome metrics, energy and
+    /// stowability checks, warnings, every figure inline (SVG) and the scenario.
+    Report {
+        /// Recording (MCAP) to read; a killed run's file reads up to its last flush.
+        recording: PathBuf,
+        /// HTML file (default: the recording's path with .html).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Measure the cost of recording: a scenario run with recording off, with the scalar
     /// topics only, and with everything (scene included), interleaved in one process.
@@ -177,6 +205,22 @@ enum Command {
     },
     /// Run a parameter sweep or Monte Carlo study (README "Sweeps"), or merge shard results.
     Sweep(SweepArgs),
+    /// Run a sweep file's net-only variants as GPU batches, one dispatch per kernel and
+    /// substep for the whole batch (README "GPU ensembles"); the same results and table
+    /// as `sweep`.
+    Ensemble {
+        /// Sweep file (TOML), as for `sweep`.
+        file: PathBuf,
+        /// Results directory (default: out/<sweep name>-gpu/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Variants per batch (default 0: all in one batch).
+        #[arg(long, default_value_t = 0)]
+        batch: usize,
+        /// Do not draw the figures.
+        #[arg(long)]
+        no_figures: bool,
+    },
     /// List every GPU adapter (name, backend, type, key limits, f64 support) and the one
     /// `--backend auto` picks.
     Info,
@@ -328,13 +372,65 @@ fn sweep_command(a: SweepArgs) -> Result<i32, HoopError> {
     Ok(EXIT_OK)
 }
 
+#[cfg(not(feature = "gpu"))]
+fn ensemble_command(_: &Path, _: Option<PathBuf>, _: usize, _: bool) -> Result<i32, HoopError> {
+    Err(HoopError::GpuNotBuilt("ensemble"))
+}
+
+#[cfg(feature = "gpu")]
+fn ensemble_command(
+    file: &Path,
+    out: Option<PathBuf>,
+    batch: usize,
+    no_figures: bool,
+) -> Result<i32, HoopError> {
+    use hoopsim::gpu::ensemble::{EnsembleOptions, run_ensemble};
+    use hoopsim::sweep::{exec, figures, spec, write_table};
+    let sweep = spec::load_sweep(file)?;
+    let stem = file
+        .file_stem()
+        .map_or("sweep".into(), |s| s.to_string_lossy().to_string());
+    let out = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{stem}-gpu")));
+    let interrupt = hoopsim::signals::install();
+    let opts = EnsembleOptions {
+        out: out.clone(),
+        batch,
+        progress: true,
+    };
+    let r = run_ensemble(&sweep, &opts, interrupt)?;
+    let unfinished = r.variants - r.skipped - r.invalid - r.ran;
+    outln!(
+        "{} variants: {} run now in {} batches at dt {:.6e} s, {} invalid, {} already done, {unfinished} unfinished; {:.2} s wall",
+        r.variants,
+        r.ran,
+        r.batches,
+        r.dt,
+        r.invalid,
+        r.skipped,
+        r.wall
+    );
+    if unfinished > 0 {
+        eprintln!("interrupted: rerun the same command to finish the remaining variants");
+        return Ok(hoopsim::signals::exit_code());
+    }
+    let (rows, _) = write_table(&sweep, std::slice::from_ref(&out), &out)?;
+    outln!("table: {} ({rows} rows)", out.join("outcomes.csv").display());
+    if !no_figures {
+        let (results, _) = exec::collect(&sweep, std::slice::from_ref(&out))?;
+        for f in figures::draw(&sweep, &results, &out)? {
+            outln!("figure: {}", f.display());
+        }
+    }
+    Ok(EXIT_OK)
+}
+
 fn main() {
     quiet_wayland_probe();
     let cli = Cli::parse();
     let code = match run(cli) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", e.chain());
             e.exit_code()
         }
     };
@@ -352,6 +448,28 @@ fn prepare(scenario: Option<&Path>, ov: &Overrides) -> Result<(Prepared, String)
             Ok((Prepared::from_file(p, ov)?, stem))
         }
         None => Ok((Prepared::default_scenario(ov)?, "jiang2020".into())),
+    }
+}
+
+/// A CLI number that must be finite and > 0 (`positive`) or >= 0.
+fn checked_arg(key: &str, v: f64, positive: bool) -> Result<f64, HoopError> {
+    let ok = v.is_finite() && if positive { v > 0.0 } else { v >= 0.0 };
+    if ok {
+        Ok(v)
+    } else {
+        let want = if positive { "> 0" } else { ">= 0" };
+        Err(ScenarioError::new(key, format!("value {v}; must be finite and {want}")).into())
+    }
+}
+
+/// Creates the directory an output goes into (and its parents).
+fn create_parent(path: &Path) -> Result<(), HoopError> {
+    match path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        Some(dir) => std::fs::create_dir_all(dir).map_err(|source| HoopError::Io {
+            context: format!("cannot create {}", dir.display()),
+            source,
+        }),
+        None => Ok(()),
     }
 }
 
@@ -404,30 +522,23 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             } else {
                 Some(out.unwrap_or_else(|| PathBuf::from("out").join(format!("{stem}.mcap"))))
             };
-            {
-                // Before anything runs: no output may be an input, a special file or
-                // another output.
-                let mut inputs: Vec<(&str, &Path)> = scenario
-                    .as_deref()
-                    .map(|p| ("scenario", p))
-                    .into_iter()
-                    .collect();
-                inputs.extend(resume.as_deref().map(|p| ("--resume", p)));
-                let mut outputs = Vec::new();
-                outputs.extend(out.as_deref().map(|p| ("--out", p)));
-                outputs.extend(checkpoint.as_deref().map(|p| ("--checkpoint", p)));
-                hoopsim::safe_write::check_outputs(&inputs, &outputs)?;
+            // Before anything runs: no output may be an input, a special file or another
+            // output, nor one that another hoopsim process is writing (locked until the
+            // end of this command).
+            let mut inputs: Vec<(&str, &Path)> = scenario
+                .as_deref()
+                .map(|p| ("scenario", p))
+                .into_iter()
+                .collect();
+            inputs.extend(resume.as_deref().map(|p| ("--resume", p)));
+            let mut outputs = Vec::new();
+            outputs.extend(out.as_deref().map(|p| ("--out", p)));
+            outputs.extend(checkpoint.as_deref().map(|p| ("--checkpoint", p)));
+            hoopsim::safe_write::check_outputs(&inputs, &outputs)?;
+            for (_, p) in &outputs {
+                create_parent(p)?;
             }
-            if let Some(dir) = out
-                .as_ref()
-                .and_then(|p| p.parent())
-                .filter(|d| !d.as_os_str().is_empty())
-            {
-                std::fs::create_dir_all(dir).map_err(|source| HoopError::Io {
-                    context: format!("cannot create {}", dir.display()),
-                    source,
-                })?;
-            }
+            let _locks = hoopsim::lock::lock_outputs(&outputs)?;
             hoopsim::signals::install();
             let selected = prep.backend(backend)?;
             if let Some(note) = &selected.note {
@@ -502,8 +613,12 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 threads: None,
                 sets: set,
             };
-            let (prep, _) = prepare(scenario.as_deref(), &ov)?;
+            let (prep, stem) = prepare(scenario.as_deref(), &ov)?;
             out!("{}", hoopsim::report::check_report(&prep));
+            let cache = PathBuf::from("out").join(format!("{stem}.fold.state"));
+            for (k, v) in hoopsim::antenna::stowage::check_lines(&prep, Some(&cache)) {
+                outln!("{k:<20}{v}");
+            }
             if let Some(choice) = backend {
                 outln!("{:<20}{}", "backend", prep.backend_plan(choice)?);
             }
@@ -511,6 +626,37 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 outln!("wall-time estimate  {line}");
             }
             Ok(EXIT_OK)
+        }
+        Command::Static {
+            scenario,
+            tol,
+            max_iter,
+            time,
+            set,
+        } => {
+            use hoopsim::solver::static_solve::{StaticOptions, report_lines, solve_static};
+            let ov = Overrides {
+                sets: set,
+                ..Overrides::default()
+            };
+            let opts = StaticOptions {
+                tol: checked_arg("--tol", tol, true)?,
+                max_iter,
+                time: checked_arg("--time", time, false)?,
+            };
+            let (prep, _) = prepare(Some(&scenario), &ov)?;
+            match solve_static(&prep.model, &opts) {
+                Ok(sol) => {
+                    for line in report_lines(&prep.model, &sol, &opts) {
+                        outln!("{line}");
+                    }
+                    Ok(EXIT_OK)
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    Ok(EXIT_DIVERGED)
+                }
+            }
         }
         Command::Fold { scenario, out, set } => {
             let (prep, stem) = prepare(
@@ -528,12 +674,8 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 .into_iter()
                 .collect();
             hoopsim::safe_write::check_outputs(&inputs, &[("--out", out.as_path())])?;
-            if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-                std::fs::create_dir_all(dir).map_err(|source| HoopError::Io {
-                    context: format!("cannot create {}", dir.display()),
-                    source,
-                })?;
-            }
+            create_parent(&out)?;
+            let _lock = hoopsim::lock::lock_outputs(&[("--out", out.as_path())])?;
             let Some(a) = &prep.antenna else {
                 return Err(ScenarioError::new(
                     "truss",
@@ -559,6 +701,11 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 start.elapsed().as_secs_f64(),
                 out.display()
             );
+            if let Some(sw) = hoopsim::antenna::stowage::of_start_state(&prep, a, &st) {
+                for (k, v) in sw.lines() {
+                    outln!("{k:<20}{v}");
+                }
+            }
             Ok(EXIT_OK)
         }
         Command::Plot {
@@ -582,16 +729,18 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             };
             let out = out.unwrap_or_else(|| beside(&recording, "-figures"));
             let figures = hoopsim::plot::plot_recording(&recording, &out, &opts)?;
+            outln!("{} figures in {}:", figures.len(), out.display());
             for f in &figures {
-                let files: Vec<String> = f.files.iter().map(|p| p.display().to_string()).collect();
+                let kinds: Vec<String> = f
+                    .files
+                    .iter()
+                    .filter_map(|p| Some(p.extension()?.to_string_lossy().into_owned()))
+                    .collect();
                 outln!(
-                    "{:<24} x [{:.4e}, {:.4e}]  y [{:.4e}, {:.4e}]  {}",
+                    "  {:<26} {} [{}]",
                     f.name,
-                    f.x_range.0,
-                    f.x_range.1,
-                    f.y_range.0,
-                    f.y_range.1,
-                    files.join(" ")
+                    f.ranges_text(),
+                    kinds.join(", ")
                 );
             }
             Ok(EXIT_OK)
@@ -644,6 +793,25 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             }
             Ok(EXIT_OK)
         }
+        Command::Report { recording, out } => {
+            let out = out.unwrap_or_else(|| recording.with_extension("html"));
+            hoopsim::safe_write::check_outputs(
+                &[("RECORDING", recording.as_path())],
+                &[("--out", out.as_path())],
+            )?;
+            let info = hoopsim::run_report::write_report(&recording, &out)?;
+            outln!(
+                "{} ({} bytes, {} figures, {} warnings)",
+                out.display(),
+                info.bytes,
+                info.figures,
+                info.warnings.len()
+            );
+            for w in &info.warnings {
+                outln!("  warning: {w}");
+            }
+            Ok(EXIT_OK)
+        }
         Command::Layout { recording, out } => {
             let out = out.unwrap_or_else(|| recording.with_extension("layout.json"));
             let panels = hoopsim::record::layout::write_layout(&recording, &out)?;
@@ -651,6 +819,12 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             Ok(EXIT_OK)
         }
         Command::Sweep(a) => sweep_command(a),
+        Command::Ensemble {
+            file,
+            out,
+            batch,
+            no_figures,
+        } => ensemble_command(&file, out, batch, no_figures),
         Command::Info => {
             #[cfg(feature = "gpu")]
             out!("{}", hoopsim::gpu::context::info_report());

@@ -4,9 +4,11 @@
 
 pub mod build;
 pub mod fold;
+pub mod fold_cache;
 pub mod history;
 pub mod schedule;
 pub mod sim;
+pub mod stowage;
 pub mod surface;
 
 pub use build::{AntennaModel, expand_scenario};

@@ -89,6 +89,8 @@ pub struct CpuBackend<T: Scalar> {
     pub(super) gravity: Vec<[T; 3]>,
     pub(super) fixed: Vec<bool>,
     pub(super) mass: MassSolver<T>,
+    /// Held single components (partial clamps) and their constraint solve.
+    pub(super) held: crate::net::held_solve::HeldSolve<T>,
     pub(super) energy_limit: Vec<f64>,
     /// Per team thread: its work items and its range of `slot_list` (solver::cpu_layout).
     pub(super) item_ranges: Vec<std::ops::Range<usize>>,
@@ -197,7 +199,13 @@ impl<T: Scalar> CpuBackend<T> {
                 base += n;
             }
         }
-        let mass = MassSolver::new(&model, model.mass_kind, &fixed);
+        let mass = MassSolver::new(&model, model.mass_kind, &fixed).map_err(|e| {
+            format!(
+                "the mass matrix is not positive definite at slot {} (pivot {:e})",
+                e.slot, e.pivot
+            )
+        })?;
+        let held = crate::net::held_solve::HeldSolve::new(&model, &mass);
         let zero = [T::splat(0.0); 3];
         let z4 = [T::splat(0.0); 4];
         let cvt = |v: &[f64; 3]| v.map(T::splat);
@@ -243,6 +251,7 @@ impl<T: Scalar> CpuBackend<T> {
             out,
             fixed,
             mass,
+            held,
             energy_limit,
             serial: Serial {
                 dt,

@@ -21,11 +21,15 @@ pub struct ElemOut<T> {
 /// A contiguous run of internal elements of one kind.
 #[derive(Clone, Copy, Debug)]
 pub struct WorkItem {
+    /// First internal element.
     pub start: usize,
+    /// One past the last internal element.
     pub end: usize,
     /// Index of the item's first lane batch in `lane_params`.
     pub lane_base: usize,
+    /// Green strain (else engineering strain).
     pub green: bool,
+    /// With bending.
     pub bending: bool,
     /// Bending with its Kelvin-Voigt term (`damping_bending` > 0 in some lane's group).
     pub bend_damping: bool,

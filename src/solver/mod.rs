@@ -17,7 +17,10 @@ pub mod run;
 pub mod run_loop;
 pub mod select;
 pub mod sim;
+pub mod static_solve;
 pub mod summary;
 pub mod team;
 
-pub use backend::{Divergence, Energies, GroupStats, NetBackend};
+pub use backend::{
+    Divergence, Energies, GroupStats, NetBackend, SchemeSnapshot, TangentPoint,
+};
