@@ -31,12 +31,28 @@ const WORK_ITEM: usize = 256;
 /// there, 1.43x at 2048 before the block layout); at 64 elements they lose.
 pub const AUTO_PARALLEL_ELEMENTS: usize = 1024;
 
-/// Thread count for `threads = 0`: all cores for large nets, one for small ones.
+/// Thread count for `threads = 0`: one for small nets; for large ones all cores when the
+/// machine has them to spare (1-minute load average + 1 <= cores, from /proc/loadavg;
+/// all cores where it cannot be read), one otherwise. The team meets at barriers several
+/// times a substep, so it needs its threads running at once: on the shared 2-core machine
+/// at load 14, the coarse 12 m antenna (1465 elements) ran its fold in 95 s with two
+/// threads against 9.5 s with one. Every thread count gives the same bits, so the choice
+/// changes the wall time only.
 pub fn auto_threads(elements: usize) -> usize {
-    if elements < AUTO_PARALLEL_ELEMENTS {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let load = std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<f64>().ok());
+    auto_threads_for(elements, cores, load)
+}
+
+/// [`auto_threads`] for a given core count and load average (None: unknown).
+pub fn auto_threads_for(elements: usize, cores: usize, load: Option<f64>) -> usize {
+    let busy = load.is_some_and(|l| l.is_nan() || l + 1.0 > cores as f64);
+    if elements < AUTO_PARALLEL_ELEMENTS || busy {
         1
     } else {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
+        cores
     }
 }
 

@@ -178,3 +178,18 @@ fn cpu_layout_covers_everything_once_and_cuts_a_cable_in_halves() {
         assert!(inside + 2 >= b - a, "{inside} of {} elements", b - a);
     }
 }
+
+/// `threads = 0`: one thread below 1024 elements; above, all cores only where they are
+/// spare (load average + 1 <= cores), one on a busy machine, all where the load is
+/// unknown. (Bits do not depend on the choice: the tests above.)
+#[test]
+fn auto_threads_take_spare_cores_only() {
+    use hoopsim::solver::cpu::auto_threads_for as auto;
+    assert_eq!(auto(1023, 2, Some(0.0)), 1);
+    assert_eq!(auto(1024, 2, Some(0.0)), 2);
+    assert_eq!(auto(2048, 2, Some(1.0)), 2);
+    assert_eq!(auto(2048, 2, Some(1.5)), 1);
+    assert_eq!(auto(2048, 2, Some(14.0)), 1);
+    assert_eq!(auto(2048, 2, Some(f64::NAN)), 1);
+    assert_eq!(auto(2048, 16, None), 16);
+}
