@@ -82,3 +82,54 @@ fn frictionless_synchronous_start_keeps_the_symmetries() {
         "spread must fall as 1/k_c: ratio {order:.1} for 100x k_c"
     );
 }
+
+/// Stability of the mirror symmetry, truss alone: a mirror-antisymmetric seed of 1e-8 rad
+/// (cell 2 up, cell n-1 down) in a frictionless synchronous start. The antenna with its
+/// net amplifies a rounding-level seed exponentially during the spring phase (README
+/// "Frictionless symmetry"); this measures whether the truss by itself does.
+#[test]
+fn truss_alone_mirror_seed() {
+    let text = truss_alone(&[("friction_factor = 0.015", "friction_factor = 0.0")]);
+    let prep = Prepared::from_text(&text, &Overrides::default()).unwrap();
+    let a = prep.antenna.as_ref().unwrap();
+    let n = a.truss.geom.n;
+    let mut net = prep.cpu_backend().unwrap();
+    let mut run = AntennaRun::new(
+        TrussState::synchronous(n, a.theta0),
+        prep.dt * a.substeps as f64,
+    );
+    let seed = 1e-8;
+    run.state.theta[1] += seed;
+    run.state.theta[n - 2] -= seed;
+    let mirror = |th: &[f64]| {
+        (0..n)
+            .map(|k| (th[k] - th[n - 1 - k]).abs())
+            .fold(0.0, f64::max)
+    };
+    let mut samples = Vec::new();
+    let mut next = 0.5;
+    while !run.all_locked() && run.time() < 30.0 {
+        run.macro_step(a, net.as_mut(), a.substeps as u64).unwrap();
+        if run.time() >= next {
+            samples.push((next, mirror(&run.state.theta)));
+            next += 0.5;
+        }
+    }
+    let motor = run.motor_started.expect("motor phase");
+    let end = mirror(&run.state.theta);
+    let at: Vec<String> = samples
+        .iter()
+        .map(|(t, m)| format!("{m:.2e} at {t} s"))
+        .collect();
+    eprintln!(
+        "truss alone, mirror seed {:.1e} rad: {}; motor at {motor:.3} s; at the end {end:.2e} rad",
+        2.0 * seed,
+        at.join(", ")
+    );
+    let peak = samples.iter().map(|s| s.1).fold(end, f64::max);
+    // Stated: the truss alone does not amplify the seed by more than 10x.
+    assert!(
+        peak < 10.0 * 2.0 * seed,
+        "truss-alone mirror growth: {samples:?}"
+    );
+}
