@@ -230,6 +230,20 @@ struct SweepArgs {
     /// Do not draw the figures.
     #[arg(long)]
     no_figures: bool,
+    /// Write a Slurm job array (task I runs shard I/N) and a dependent merge job into
+    /// <out>/slurm/ (README "Sweeps on Slurm").
+    #[arg(long, conflicts_with = "shard")]
+    slurm: bool,
+    /// With --slurm: submit both jobs (sbatch; the merge job --dependency=afterok).
+    #[arg(long, requires = "slurm")]
+    submit: bool,
+    /// With --slurm: array tasks, i.e. shards (default: one per variant, at most 1000).
+    #[arg(long, requires = "slurm")]
+    tasks: Option<usize>,
+    /// With --slurm: one more #SBATCH option for both jobs (repeatable), e.g.
+    /// --sbatch=--time=2:00:00.
+    #[arg(long = "sbatch", requires = "slurm", allow_hyphen_values = true)]
+    sbatch: Vec<String>,
 }
 
 #[derive(Subcommand)]
@@ -244,12 +258,62 @@ enum SweepCommand {
         /// Where to write outcomes.csv (default: the first directory).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Do not draw the figures.
+        #[arg(long)]
+        no_figures: bool,
     },
+}
+
+/// `sweep --slurm`: writes the array and merge scripts, and submits them with `--submit`.
+fn slurm_command(
+    a: &SweepArgs,
+    file: &Path,
+    out: &Path,
+    variants: usize,
+) -> Result<i32, HoopError> {
+    use hoopsim::sweep::slurm::{MAX_DEFAULT_TASKS, SlurmPlan, submit};
+    let io = |what: &str, p: &Path| {
+        let context = format!("cannot resolve {what} {}", p.display());
+        move |source| HoopError::Io { context, source }
+    };
+    let stem = file
+        .file_stem()
+        .map_or("sweep".into(), |s| s.to_string_lossy());
+    let plan = SlurmPlan {
+        hoopsim: std::env::current_exe().map_err(io("the hoopsim binary", Path::new("")))?,
+        sweep_file: file.canonicalize().map_err(io("the sweep file", file))?,
+        out: std::path::absolute(out).map_err(io("--out", out))?,
+        tasks: a.tasks.unwrap_or(variants.min(MAX_DEFAULT_TASKS)),
+        workers: a.workers.unwrap_or(1),
+        job_name: format!("hoopsim-{stem}"),
+        sbatch_options: a.sbatch.clone(),
+        figures: !a.no_figures,
+    };
+    let (array, merge) = plan.write()?;
+    outln!("Slurm array ({} tasks): {}", plan.tasks, array.display());
+    outln!("merge job: {}", merge.display());
+    if a.submit {
+        let (aid, mid) = submit(&array, &merge)?;
+        outln!("submitted array job {aid}; merge job {mid} after it (afterok)");
+    } else {
+        outln!(
+            "submit: jid=$(sbatch --parsable {}) && sbatch --dependency=afterok:$jid --kill-on-invalid-dep=yes {}",
+            array.display(),
+            merge.display()
+        );
+    }
+    Ok(EXIT_OK)
 }
 
 fn sweep_command(a: SweepArgs) -> Result<i32, HoopError> {
     use hoopsim::sweep::{exec, figures, spec, write_table};
-    if let Some(SweepCommand::Merge { file, dirs, out }) = a.merge {
+    if let Some(SweepCommand::Merge {
+        file,
+        dirs,
+        out,
+        no_figures,
+    }) = a.merge
+    {
         let sweep = spec::load_sweep(&file)?;
         let out = out.unwrap_or_else(|| dirs[0].clone());
         std::fs::create_dir_all(&out).map_err(|source| HoopError::Io {
@@ -265,9 +329,19 @@ fn sweep_command(a: SweepArgs) -> Result<i32, HoopError> {
             eprintln!("missing variants (not finished in any shard): {missing:?}");
             return Ok(hoopsim::signals::exit_code());
         }
+        let (results, _) = exec::collect(&sweep, &dirs)?;
+        outln!(
+            "{}",
+            hoopsim::sweep::stats::completion_counts(&results).line()
+        );
+        if !no_figures {
+            for f in figures::draw(&sweep, &results, &out)? {
+                outln!("figure: {}", f.display());
+            }
+        }
         return Ok(EXIT_OK);
     }
-    let Some(file) = a.file else {
+    let Some(file) = a.file.clone() else {
         return Err(
             ScenarioError::new("sweep", "give a sweep file: hoopsim sweep SWEEP.toml").into(),
         );
@@ -276,7 +350,13 @@ fn sweep_command(a: SweepArgs) -> Result<i32, HoopError> {
     let stem = file
         .file_stem()
         .map_or("sweep".into(), |s| s.to_string_lossy().to_string());
-    let out = a.out.unwrap_or_else(|| PathBuf::from("out").join(stem));
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(stem));
+    if a.slurm {
+        return slurm_command(&a, &file, &out, sweep.variants.len());
+    }
     let workers = match a.workers {
         Some(0) => {
             return Err(ScenarioError::new("--workers", "value 0; must be >= 1").into());
@@ -318,8 +398,12 @@ fn sweep_command(a: SweepArgs) -> Result<i32, HoopError> {
             "table: {} ({rows} rows)",
             out.join("outcomes.csv").display()
         );
+        let (results, _) = exec::collect(&sweep, std::slice::from_ref(&out))?;
+        outln!(
+            "{}",
+            hoopsim::sweep::stats::completion_counts(&results).line()
+        );
         if !a.no_figures {
-            let (results, _) = exec::collect(&sweep, std::slice::from_ref(&out))?;
             for f in figures::draw(&sweep, &results, &out)? {
                 outln!("figure: {}", f.display());
             }

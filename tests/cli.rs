@@ -22,6 +22,8 @@ mod recording;
 mod robust_io;
 #[path = "cli/scale.rs"]
 mod scale;
+#[path = "cli/slurm.rs"]
+mod slurm;
 #[allow(dead_code)] // each test binary uses a subset
 #[path = "support.rs"]
 mod support;

@@ -1,52 +1,73 @@
 //! Figures of a sweep (PNG): each key outcome against each swept parameter (a vector value
-//! is plotted by its mean), a tornado chart of the parameters' effects on one outcome, and
-//! histograms of the outcomes with the jam probability (Monte Carlo).
+//! is plotted by its mean), a tornado chart of the parameters' effects on each outcome, and
+//! the outcomes' distributions with the jam probability ([`super::distributions`]).
+//!
+//! An outcome can have no value for a variant (no deployment time where not every cell
+//! locked, no theta spread where none locked). Those variants are not left out silently:
+//! they are drawn as crosses on the panel's floor and the panel says how many and why; a
+//! panel without a single value says so in words instead of showing empty axes.
 //!
 //! Effect in the tornado chart: the least-squares slope of the outcome on the parameter
 //! times the parameter's 10-90% spread over the variants, i.e. how much the outcome moves
-//! across the bulk of the swept range (linear sensitivity; signed).
+//! across the bulk of the swept range (linear sensitivity; signed), over the variants that
+//! have the outcome (their count is printed on the bar).
 
 use super::exec::VariantResult;
 use super::spec::Sweep;
 use super::table::{group_names, outcome_columns, scalar};
 use crate::error::HoopError;
 use crate::outcome::Completion;
+use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::{Path, PathBuf};
 
-/// The outcomes drawn: deployment time, theta spread at the first lock, peak tension of the
-/// first group, motor peak force.
-const SHOWN: [&str; 4] = [
-    "deployment_time_s",
-    "theta_spread_at_first_lock_rad",
-    "peak_tension",
-    "motor_peak_force_n",
+/// The outcomes drawn (column name prefix) and why one can be missing.
+pub(super) const SHOWN: [(&str, &str); 5] = [
+    ("deployment_time_s", "not all cells locked"),
+    ("cells_locked", ""),
+    ("theta_spread_at_first_lock_rad", "no cell locked"),
+    ("peak_tension", "no net"),
+    ("motor_peak_force_n", "motor never started"),
 ];
 
-fn err(path: &Path) -> impl Fn(String) -> HoopError + '_ {
+pub(super) fn err(path: &Path) -> impl Fn(String) -> HoopError + '_ {
     move |e| HoopError::Io {
         context: format!("cannot draw {}", path.display()),
         source: std::io::Error::other(e),
     }
 }
 
-/// (name, values per result) of the shown outcomes.
-fn outcomes(results: &[VariantResult]) -> Vec<(String, Vec<Option<f64>>)> {
+/// One drawn outcome: its column name, why a value can be missing, the value per result.
+pub(super) struct Shown {
+    pub name: String,
+    pub missing_why: &'static str,
+    pub values: Vec<Option<f64>>,
+}
+
+/// The shown outcomes of `results`.
+pub(super) fn outcomes(results: &[VariantResult]) -> Vec<Shown> {
     let cols = outcome_columns(&group_names(results));
     SHOWN
         .iter()
-        .filter_map(|want| cols.iter().find(|c| c.name.starts_with(want)))
-        .map(|c| {
-            let v = results
+        .filter_map(|(want, why)| {
+            cols.iter()
+                .find(|c| c.name.starts_with(want))
+                .zip(Some(why))
+        })
+        .map(|(c, why)| Shown {
+            name: c.name.clone(),
+            missing_why: why,
+            values: results
                 .iter()
                 .map(|r| r.outcomes.as_ref().and_then(|o| (c.get)(o)))
-                .collect();
-            (c.name.clone(), v)
+                .collect(),
         })
         .collect()
 }
 
-fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
+/// Axis range of the values, padded 5 % (a single value gets +-5 % of itself).
+pub(super) fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
         (a.min(x), b.max(x))
     });
@@ -61,6 +82,22 @@ fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// Three significant digits, plain or exponent form.
+pub(super) fn short(x: f64) -> String {
+    if x == 0.0 {
+        return "0".into();
+    }
+    if (1e-3..1e5).contains(&x.abs()) {
+        let digits = (2 - x.abs().log10().floor() as i32).clamp(0, 6) as usize;
+        format!("{x:.digits$}")
+    } else {
+        format!("{x:.2e}")
+    }
+}
+
+/// A swept parameter: its key and the scalar value per result.
+type Param = (String, Vec<Option<f64>>);
+
 /// Draws the figures into `dir`; returns the files written.
 pub fn draw(
     sweep: &Sweep,
@@ -70,98 +107,204 @@ pub fn draw(
     crate::plot::draw::ensure_font()?;
     let mut files = Vec::new();
     let outs = outcomes(results);
-    let params: Vec<(String, Vec<Option<f64>>)> = sweep
+    let params: Vec<Param> = sweep
         .keys
         .iter()
         .enumerate()
         .map(|(k, key)| {
-            (
-                key.clone(),
-                results
-                    .iter()
-                    .map(|r| r.swept.get(k).and_then(|s| scalar(&s.value)))
-                    .collect::<Vec<Option<f64>>>(),
-            )
+            let v = results
+                .iter()
+                .map(|r| r.swept.get(k).and_then(|s| scalar(&s.value)))
+                .collect::<Vec<Option<f64>>>();
+            (key.clone(), v)
         })
         .filter(|(_, v)| v.iter().any(Option::is_some))
         .collect();
     if !params.is_empty() && !outs.is_empty() {
         let path = dir.join("outcomes_vs_parameters.png");
-        let (w, h) = (360 * params.len() as u32, 260 * outs.len() as u32);
-        let root = BitMapBackend::new(&path, (w.max(400), h)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| err(&path)(e.to_string()))?;
-        let panels = root.split_evenly((outs.len(), params.len()));
-        for (i, (oname, ov)) in outs.iter().enumerate() {
-            for (j, (pname, pv)) in params.iter().enumerate() {
-                let pts: Vec<(f64, f64, bool)> = pv
-                    .iter()
-                    .zip(ov)
-                    .zip(results)
-                    .filter_map(|((p, o), r)| {
-                        let jam = r
-                            .outcomes
-                            .as_ref()
-                            .is_some_and(|o| o.completion != Completion::AllLocked);
-                        Some(((*p)?, (*o)?, jam))
-                    })
-                    .collect();
-                let xr = range(pts.iter().map(|p| p.0));
-                let yr = range(pts.iter().map(|p| p.1));
-                let mut chart = ChartBuilder::on(&panels[i * params.len() + j])
-                    .margin(8)
-                    .x_label_area_size(34)
-                    .y_label_area_size(58)
-                    .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
-                    .map_err(|e| err(&path)(e.to_string()))?;
+        scatter_grid(results, &params, &outs, &path)?;
+        files.push(path);
+        let path = dir.join("tornado.png");
+        tornado(&params, &outs, &path)?;
+        files.push(path);
+    }
+    files.push(super::distributions::draw(results, &outs, dir)?);
+    Ok(files)
+}
+
+fn scatter_grid(
+    results: &[VariantResult],
+    params: &[Param],
+    outs: &[Shown],
+    path: &Path,
+) -> Result<(), HoopError> {
+    let e = |x: String| err(path)(x);
+    let (w, h) = (400 * params.len() as u32, 40 + 270 * outs.len() as u32);
+    let root = BitMapBackend::new(path, (w.max(520), h)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+    let (head, body) = root.split_vertically(40);
+    head.draw_text(
+        "blue: every cell locked   red: not all locked   x on the floor: no value (why: in the panel)   grey lines: same other parameters",
+        &("sans-serif", 13).into_font().color(&BLACK),
+        (10, 12),
+    )
+    .map_err(|x| e(x.to_string()))?;
+    let panels = body.split_evenly((outs.len(), params.len()));
+    for (i, out) in outs.iter().enumerate() {
+        for (j, (pname, pv)) in params.iter().enumerate() {
+            panel(
+                results,
+                params,
+                j,
+                pname,
+                pv,
+                out,
+                &panels[i * params.len() + j],
+            )
+            .map_err(e)?;
+        }
+    }
+    root.present().map_err(|x| e(x.to_string()))
+}
+
+/// One panel: outcome `out` against parameter `pname` (index `j`).
+fn panel(
+    results: &[VariantResult],
+    params: &[Param],
+    j: usize,
+    pname: &str,
+    pv: &[Option<f64>],
+    out: &Shown,
+    area: &DrawingArea<BitMapBackend, Shift>,
+) -> Result<(), String> {
+    let jam = |r: &VariantResult| {
+        r.outcomes
+            .as_ref()
+            .is_some_and(|o| o.completion != Completion::AllLocked)
+    };
+    // (x, y, not all locked, other parameters' values as a group key)
+    let mut pts = Vec::new();
+    let mut missing = Vec::new();
+    for (k, r) in results.iter().enumerate() {
+        let Some(x) = pv[k] else { continue };
+        if r.outcomes.is_none() {
+            continue;
+        }
+        let group: Vec<String> = (0..params.len())
+            .filter(|&q| q != j)
+            .map(|q| params[q].1[k].map_or(String::new(), |v| format!("{v:?}")))
+            .collect();
+        match out.values[k] {
+            Some(y) => pts.push((x, y, jam(r), group)),
+            None => missing.push(x),
+        }
+    }
+    let xr = range(pts.iter().map(|p| p.0).chain(missing.iter().copied()));
+    let yr = range(pts.iter().map(|p| p.1));
+    let mut chart = ChartBuilder::on(area)
+        .margin(8)
+        .x_label_area_size(36)
+        .y_label_area_size(62)
+        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+        .map_err(|x| x.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc(pname)
+        .y_desc(out.name.as_str())
+        .label_style(("sans-serif", 12))
+        .draw()
+        .map_err(|x| x.to_string())?;
+    // Lines through the variants that share the other parameters (a grid's series).
+    let mut groups: Vec<&Vec<String>> = pts.iter().map(|p| &p.3).collect();
+    groups.sort();
+    groups.dedup();
+    if groups.len() > 1 && groups.len() <= 40 {
+        for g in &groups {
+            let mut line: Vec<(f64, f64)> = pts
+                .iter()
+                .filter(|p| &&p.3 == g)
+                .map(|p| (p.0, p.1))
+                .collect();
+            line.sort_by(|a, b| a.0.total_cmp(&b.0));
+            if line.len() > 1 {
                 chart
-                    .configure_mesh()
-                    .x_desc(pname.as_str())
-                    .y_desc(oname.as_str())
-                    .label_style(("sans-serif", 11))
-                    .draw()
-                    .map_err(|e| err(&path)(e.to_string()))?;
-                chart
-                    .draw_series(pts.iter().map(|&(x, y, jam)| {
-                        let c = if jam { RED } else { BLUE };
-                        Circle::new((x, y), 3, c.filled())
-                    }))
-                    .map_err(|e| err(&path)(e.to_string()))?;
+                    .draw_series(LineSeries::new(line, RGBColor(190, 190, 190)))
+                    .map_err(|x| x.to_string())?;
             }
         }
-        root.present().map_err(|e| err(&path)(e.to_string()))?;
-        files.push(path.clone());
     }
-    if !params.is_empty()
-        && let Some((oname, ov)) = outs.first()
-    {
-        let path = dir.join("tornado.png");
-        let mut effects: Vec<(String, f64)> = params
+    chart
+        .draw_series(
+            pts.iter().map(|(x, y, jam, _)| {
+                Circle::new((*x, *y), 3, if *jam { RED } else { BLUE }.filled())
+            }),
+        )
+        .map_err(|x| x.to_string())?;
+    chart
+        .draw_series(
+            missing
+                .iter()
+                .map(|x| Cross::new((*x, yr.0), 5, RED.stroke_width(2))),
+        )
+        .map_err(|x| x.to_string())?;
+    let note = |s: String, at: (i32, i32)| -> Result<(), String> {
+        area.draw_text(&s, &("sans-serif", 13).into_font().color(&RED), at)
+            .map_err(|x| x.to_string())
+    };
+    if pts.is_empty() {
+        let (_, h) = area.dim_in_pixel();
+        note(
+            format!(
+                "no variant has a value ({}: {})",
+                missing.len(),
+                out.missing_why
+            ),
+            (70, h as i32 / 2 - 10),
+        )?;
+    } else if !missing.is_empty() {
+        note(
+            format!("x: {} without a value ({})", missing.len(), out.missing_why),
+            (72, 12),
+        )?;
+    }
+    Ok(())
+}
+
+/// Tornado chart: one panel per outcome, the parameters sorted by the size of their effect.
+fn tornado(params: &[Param], outs: &[Shown], path: &Path) -> Result<(), HoopError> {
+    let e = |x: String| err(path)(x);
+    let ph = 70 + 46 * params.len() as u32;
+    let root = BitMapBackend::new(path, (820, 30 + ph * outs.len() as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+    let root = root
+        .titled(
+            "effect of each parameter: least-squares slope x its 10-90% spread",
+            ("sans-serif", 16),
+        )
+        .map_err(|x| e(x.to_string()))?;
+    let panels = root.split_evenly((outs.len(), 1));
+    for (out, area) in outs.iter().zip(&panels) {
+        let mut effects: Vec<(String, f64, usize)> = params
             .iter()
             .map(|(pname, pv)| {
                 let xy: Vec<(f64, f64)> = pv
                     .iter()
-                    .zip(ov)
+                    .zip(&out.values)
                     .filter_map(|(p, o)| Some(((*p)?, (*o)?)))
                     .collect();
-                (pname.clone(), effect(&xy))
+                (pname.clone(), effect(&xy), xy.len())
             })
             .collect();
         effects.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
-        let m = effects.iter().map(|e| e.1.abs()).fold(1e-12, f64::max) * 1.1;
-        let root =
-            BitMapBackend::new(&path, (720, 120 + 50 * effects.len() as u32)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| err(&path)(e.to_string()))?;
+        let m = effects.iter().map(|e| e.1.abs()).fold(1e-12, f64::max) * 1.25;
         let n = effects.len();
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                format!("effect on {oname} (slope x 10-90% spread)"),
-                ("sans-serif", 16),
-            )
-            .margin(10)
-            .x_label_area_size(36)
-            .y_label_area_size(220)
+        let mut chart = ChartBuilder::on(area)
+            .caption(format!("on {}", out.name), ("sans-serif", 14))
+            .margin(8)
+            .x_label_area_size(30)
+            .y_label_area_size(200)
             .build_cartesian_2d(-m..m, (0..n).into_segmented())
-            .map_err(|e| err(&path)(e.to_string()))?;
+            .map_err(|x| e(x.to_string()))?;
         let names: Vec<String> = effects.iter().map(|e| e.0.clone()).collect();
         chart
             .configure_mesh()
@@ -171,25 +314,38 @@ pub fn draw(
             })
             .label_style(("sans-serif", 12))
             .draw()
-            .map_err(|e| err(&path)(e.to_string()))?;
+            .map_err(|x| e(x.to_string()))?;
         chart
-            .draw_series(effects.iter().enumerate().map(|(i, (_, e))| {
-                let (a, b) = if *e < 0.0 { (*e, 0.0) } else { (0.0, *e) };
+            .draw_series(effects.iter().enumerate().map(|(i, (_, v, _))| {
+                let (a, b) = if *v < 0.0 { (*v, 0.0) } else { (0.0, *v) };
                 Rectangle::new(
                     [(a, SegmentValue::Exact(i)), (b, SegmentValue::Exact(i + 1))],
-                    if *e < 0.0 {
-                        RED.mix(0.7).filled()
-                    } else {
-                        BLUE.mix(0.7).filled()
-                    },
+                    if *v < 0.0 { RED } else { BLUE }.mix(0.7).filled(),
                 )
             }))
-            .map_err(|e| err(&path)(e.to_string()))?;
-        root.present().map_err(|e| err(&path)(e.to_string()))?;
-        files.push(path.clone());
+            .map_err(|x| e(x.to_string()))?;
+        chart
+            .draw_series(effects.iter().enumerate().map(|(i, (_, v, k))| {
+                let label = if *k < 2 {
+                    format!("too few values ({k})")
+                } else {
+                    format!("{} (n = {k})", short(*v))
+                };
+                // The label sits on the other side of the axis from its bar.
+                let (x, h) = if *v < 0.0 {
+                    (0.02 * m, HPos::Left)
+                } else {
+                    (-0.02 * m, HPos::Right)
+                };
+                let style = ("sans-serif", 12)
+                    .into_font()
+                    .color(&BLACK)
+                    .pos(Pos::new(h, VPos::Center));
+                Text::new(label, (x, SegmentValue::CenterOf(i)), style)
+            }))
+            .map_err(|x| e(x.to_string()))?;
     }
-    files.push(histograms(results, &outs, dir)?);
-    Ok(files)
+    root.present().map_err(|x| e(x.to_string()))
 }
 
 /// Linear effect: slope times the 10-90% spread of x (0 without spread).
@@ -211,80 +367,6 @@ pub fn effect(xy: &[(f64, f64)]) -> f64 {
     slope * (q(0.9) - q(0.1))
 }
 
-/// Histograms of the shown outcomes, the title giving the share of variants that did not
-/// lock every cell (jam probability) with its binomial standard error.
-fn histograms(
-    results: &[VariantResult],
-    outs: &[(String, Vec<Option<f64>>)],
-    dir: &Path,
-) -> Result<PathBuf, HoopError> {
-    let path = dir.join("distributions.png");
-    draw_histograms(results, outs, &path)?;
-    Ok(path)
-}
-
-fn draw_histograms(
-    results: &[VariantResult],
-    outs: &[(String, Vec<Option<f64>>)],
-    path: &Path,
-) -> Result<(), HoopError> {
-    let ran: Vec<&crate::outcome::Outcomes> =
-        results.iter().filter_map(|r| r.outcomes.as_ref()).collect();
-    let n = ran.len().max(1) as f64;
-    let jam = ran
-        .iter()
-        .filter(|o| o.completion != Completion::AllLocked)
-        .count() as f64
-        / n;
-    let se = (jam * (1.0 - jam) / n).sqrt();
-    let root = BitMapBackend::new(&path, (900, 300 * outs.len().max(1) as u32)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(path)(e.to_string()))?;
-    let root = root
-        .titled(
-            &format!(
-                "{} variants: P(not all locked) = {:.3} +- {:.3}",
-                ran.len(),
-                jam,
-                se
-            ),
-            ("sans-serif", 18),
-        )
-        .map_err(|e| err(path)(e.to_string()))?;
-    let panels = root.split_evenly((outs.len().max(1), 1));
-    for (i, (name, v)) in outs.iter().enumerate() {
-        let vals: Vec<f64> = v.iter().flatten().copied().collect();
-        let (lo, hi) = range(vals.iter().copied());
-        let bins = 20usize;
-        let w = (hi - lo) / bins as f64;
-        let mut counts = vec![0u32; bins];
-        for x in &vals {
-            counts[(((x - lo) / w) as usize).min(bins - 1)] += 1;
-        }
-        let top = counts.iter().copied().max().unwrap_or(1).max(1);
-        let mut chart = ChartBuilder::on(&panels[i])
-            .margin(10)
-            .x_label_area_size(34)
-            .y_label_area_size(44)
-            .build_cartesian_2d(lo..hi, 0..top + 1)
-            .map_err(|e| err(path)(e.to_string()))?;
-        chart
-            .configure_mesh()
-            .x_desc(name.as_str())
-            .y_desc("variants")
-            .label_style(("sans-serif", 12))
-            .draw()
-            .map_err(|e| err(path)(e.to_string()))?;
-        chart
-            .draw_series(counts.iter().enumerate().map(|(b, &c)| {
-                let x0 = lo + b as f64 * w;
-                Rectangle::new([(x0, 0), (x0 + w, c)], BLUE.mix(0.6).filled())
-            }))
-            .map_err(|e| err(path)(e.to_string()))?;
-    }
-    root.present().map_err(|e| err(path)(e.to_string()))?;
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     #[test]
@@ -293,5 +375,13 @@ mod tests {
         let xy: Vec<(f64, f64)> = (0..=10).map(|i| (i as f64, 3.0 * i as f64)).collect();
         assert!((super::effect(&xy) - 24.0).abs() < 1e-12);
         assert_eq!(super::effect(&[(1.0, 2.0), (1.0, 3.0)]), 0.0);
+    }
+
+    #[test]
+    fn short_numbers() {
+        assert_eq!(super::short(24.0), "24.0");
+        assert_eq!(super::short(-0.1234), "-0.123");
+        assert_eq!(super::short(1.5e-5), "1.50e-5");
+        assert_eq!(super::short(0.0), "0");
     }
 }

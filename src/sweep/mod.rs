@@ -1,11 +1,16 @@
 //! `hoopsim sweep`: parameter studies and Monte Carlo over one base scenario (README
 //! "Sweeps"). [`spec`] expands the sweep file into variants, [`exec`] runs them on worker
 //! threads with resumable per-variant results, [`table`] writes the outcomes CSV,
-//! [`figures`] draws each outcome against each swept parameter and a tornado chart.
+//! [`figures`] draws each outcome against each swept parameter and a tornado chart,
+//! [`distributions`] the histograms and ECDFs with the jam probability from [`stats`];
+//! [`slurm`] writes and submits the sweep as a Slurm job array.
 
+pub mod distributions;
 pub mod exec;
 pub mod figures;
+pub mod slurm;
 pub mod spec;
+pub mod stats;
 pub mod table;
 
 use crate::error::HoopError;
