@@ -157,3 +157,68 @@ fn bad_sweep_files_are_refused_naming_the_key() {
     assert_eq!(r.code, Some(2), "{}", r.describe());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn slurm_scripts_run_their_shard_and_the_merge_outside_slurm() {
+    // The scripts `sweep --slurm` writes, run by bash with the variables Slurm would set:
+    // each task runs its shard into the shared directory, the merge script writes the
+    // table a local sweep writes. (tests/cli/slurm.rs runs them under a real Slurm.)
+    let dir = tmp("slurm");
+    let file = sweep_file(&dir);
+    let f = file.to_str().unwrap();
+    let out = dir.join("arr");
+    let r = hoopsim([
+        "sweep",
+        f,
+        "--slurm",
+        "--tasks",
+        "3",
+        "--sbatch=--time=0:10:00",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, Some(0), "{}", r.describe());
+    let array = std::fs::read_to_string(out.join("slurm/array.sbatch")).unwrap();
+    assert!(array.contains("#SBATCH --array=0-2\n"), "{array}");
+    assert!(array.contains("#SBATCH --time=0:10:00\n"), "{array}");
+    for task in 0..3 {
+        let run = std::process::Command::new("bash")
+            .arg(out.join("slurm/array.sbatch"))
+            .env("SLURM_ARRAY_TASK_ID", task.to_string())
+            .output()
+            .unwrap();
+        assert!(run.status.success(), "task {task}: {run:?}");
+    }
+    let merge = std::process::Command::new("bash")
+        .arg(out.join("slurm/merge.sbatch"))
+        .output()
+        .unwrap();
+    assert!(merge.status.success(), "{merge:?}");
+    let local = dir.join("local");
+    hoopsim([
+        "sweep",
+        f,
+        "--no-figures",
+        "--workers",
+        "2",
+        "--out",
+        local.to_str().unwrap(),
+    ])
+    .ok();
+    assert_eq!(table(&out), table(&local));
+    assert!(out.join("tornado.png").exists(), "the merge job draws the figures");
+    // Outside Slurm the task script says how to run it; --slurm excludes --shard.
+    let bare = std::process::Command::new("bash")
+        .arg(out.join("slurm/array.sbatch"))
+        .env_remove("SLURM_ARRAY_TASK_ID")
+        .output()
+        .unwrap();
+    assert!(!bare.status.success());
+    assert!(String::from_utf8_lossy(&bare.stderr).contains("run this script with sbatch"));
+    let r = hoopsim(["sweep", f, "--slurm", "--shard", "0/2"]);
+    assert_eq!(r.code, Some(2), "{}", r.describe());
+    let r = hoopsim(["sweep", f, "--slurm", "--tasks", "0", "--out", out.to_str().unwrap()]);
+    assert_eq!(r.code, Some(2), "{}", r.describe());
+    assert!(r.stderr.contains("--tasks"), "{}", r.describe());
+    let _ = std::fs::remove_dir_all(&dir);
+}
