@@ -102,6 +102,7 @@ pub fn union_model(models: &[&NetModel]) -> Result<(NetModel, BatchLayout), GpuE
         groups: Vec::new(),
         cables: Vec::new(),
         pins: Vec::new(),
+        held: Vec::new(),
         loads: Vec::new(),
         anchors: Vec::new(),
         probes: Vec::new(),
@@ -138,6 +139,13 @@ pub fn union_model(models: &[&NetModel]) -> Result<(NetModel, BatchLayout), GpuE
             let mut p = p.clone();
             p.slot = shift(p.slot, so);
             p
+        }));
+        // Partial clamps are carried over so that the GPU backend refuses them with its own
+        // message, exactly as a single GPU run of that variant would.
+        u.held.extend(m.held.iter().map(|h| {
+            let mut h = h.clone();
+            h.slot = shift(h.slot, so);
+            h
         }));
         u.loads.extend(m.loads.iter().map(|l| {
             let mut l = l.clone();
