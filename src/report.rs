@@ -21,6 +21,13 @@ pub fn check_report(p: &Prepared) -> String {
         );
     }
     let _ = writeln!(s, "pinned slots        {}", m.pins.len());
+    if !m.held.is_empty() {
+        let _ = writeln!(
+            s,
+            "held components     {} (partial pins: cpu backend and implicit integrator only)",
+            m.held.len()
+        );
+    }
     let _ = writeln!(s, "loads               {}", m.loads.len());
     let _ = writeln!(s, "probes              {}", m.probes.len());
     match &p.antenna {

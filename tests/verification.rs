@@ -20,8 +20,12 @@ mod implicit;
 mod initial_velocity;
 #[path = "verification/numbering.rs"]
 mod numbering;
+#[path = "verification/partial_clamps.rs"]
+mod partial_clamps;
 #[path = "verification/refinement.rs"]
 mod refinement;
+#[path = "verification/static_solve.rs"]
+mod static_solve;
 #[allow(dead_code)] // each test binary uses a subset
 #[path = "support.rs"]
 mod support;

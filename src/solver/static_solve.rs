@@ -11,9 +11,12 @@
 //!   merit |F|^2 does not fall by the Armijo fraction (c = 1e-4).
 //! - mu = 0 normally. Where K is singular or indefinite (a slack tension-only cord, an
 //!   unloaded free cable) or the line search fails, mu > 0 adds a multiple of the mass
-//!   matrix: a pseudo-time step (pseudo-transient continuation) that is always solvable
-//!   and descends; mu shrinks again after each accepted full step. The fixed point is the
-//!   same, F(q) = 0, since the convergence test is on F itself.
+//!   matrix: pseudo-transient continuation, each step an implicit pseudo-time step of the
+//!   overdamped flow M q' = F / mu, taken as it is, with mu scaled by the residual's
+//!   ratio (switched evolution relaxation) back to 0, where Newton takes over. The fixed
+//!   point is the same, F(q) = 0, since the convergence test is on F itself. A slack
+//!   start (the catenary's start parabola is shorter than the cable) needs it: there F is
+//!   gravity alone and no line search along K^-1 F can reduce it.
 //! - Tension-only: the force has a kink at zero strain; when a full step fails to reduce
 //!   the merit the active set (taut / slack per element) is frozen at the current iterate,
 //!   as the implicit integrator does, and released again once a step is accepted.
@@ -64,6 +67,9 @@ pub struct StaticSolution {
     pub shifted: u32,
     /// Iterations with the tension-only active set frozen.
     pub frozen: u32,
+    /// Stopped because the Newton correction fell to round-off of the coordinates
+    /// (1e-13 of the largest) before the residual reached the tolerance.
+    pub at_roundoff: bool,
     /// Mean section force per element at the solution [N].
     pub tensions: Vec<f64>,
 }
@@ -128,11 +134,14 @@ pub fn solve_static(model: &NetModel, opts: &StaticOptions) -> Result<StaticSolu
             g.ea / (g.rho_a * e.l0 * e.l0)
         })
         .fold(0.0f64, f64::max);
-    let (mu_min, mu_max) = (1e-8 * omega2, 1e4 * omega2);
+    let (mu_min, mu_start, mu_max) = (1e-8 * omega2, 1e-2 * omega2, 1e4 * omega2);
     let mut mu = 0.0f64;
     let (mut factorizations, mut shifted, mut frozen) = (0u32, 0u32, 0u32);
     let mut res = residual(&mut sys, &q, &v, t, &anchors, &mut f, &mut rhs)?;
     let mut iterations = 0;
+    let mut at_roundoff = false;
+    let tension_only = model.groups.iter().any(|g| g.tension_only);
+    let q_scale = q.iter().flatten().fold(1.0f64, |m, x| m.max(x.abs()));
     while res.inf > opts.tol * res.scale {
         if iterations == opts.max_iter {
             return Err(StaticError::NotConverged {
@@ -146,53 +155,76 @@ pub fn solve_static(model: &NetModel, opts: &StaticOptions) -> Result<StaticSolu
         let q_base = q.clone();
         sys.assemble(&q, &v, mu, 1.0, 0.0, &mut matrix);
         factorizations += 1;
-        if mu > 0.0 {
-            shifted += 1;
-        }
-        if sys.frozen.is_some() {
-            frozen += 1;
-        }
-        if matrix.factor().is_err() {
-            mu = (mu * 100.0).clamp(mu_min, mu_max);
-            continue;
-        }
+        shifted += (mu > 0.0) as u32;
+        frozen += sys.frozen.is_some() as u32;
         let mut dq = rhs.clone();
-        matrix.solve(&mut dq);
-        if dq.iter().any(|x| !x.is_finite()) {
-            mu = (mu * 100.0).clamp(mu_min, mu_max);
+        if matrix.factor().is_err() || {
+            matrix.solve(&mut dq);
+            dq.iter().any(|x| !x.is_finite())
+        } {
+            // Singular or indefinite: a pseudo-time step instead.
+            mu = if mu == 0.0 { mu_start } else { mu * 10.0 }.min(mu_max);
             continue;
         }
-        let mut lambda = 1.0;
-        let accepted = loop {
-            for (k, &s) in sys.order.iter().enumerate() {
+        let order = sys.order.clone();
+        let step = |q: &mut [[f64; 3]], lambda: f64| {
+            for (k, &s) in order.iter().enumerate() {
                 for c in 0..3 {
                     q[s as usize][c] = q_base[s as usize][c] + lambda * dq[3 * k + c];
                 }
             }
+        };
+        if mu > 0.0 {
+            // Pseudo-transient continuation: the step is taken as it is (an implicit
+            // pseudo-time step of the overdamped flow M q' = F / mu), and mu follows the
+            // residual (switched evolution relaxation) until Newton takes over again.
+            step(&mut q, 1.0);
+            match residual(&mut sys, &q, &v, t, &anchors, &mut f, &mut rhs) {
+                Ok(r) => {
+                    mu = (mu * (r.norm2 / res.norm2).sqrt()).min(mu_max);
+                    if mu < mu_min {
+                        mu = 0.0;
+                    }
+                    res = r;
+                }
+                Err(_) => {
+                    q = q_base;
+                    mu = (mu * 10.0).min(mu_max);
+                    res = residual(&mut sys, &q, &v, t, &anchors, &mut f, &mut rhs)?;
+                }
+            }
+            continue;
+        }
+        let largest = dq.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let mut lambda = 1.0;
+        let accepted = loop {
+            step(&mut q, lambda);
             match residual(&mut sys, &q, &v, t, &anchors, &mut f, &mut rhs) {
                 Ok(r) if r.norm2 <= (1.0 - 2e-4 * lambda) * res.norm2 => break Some(r),
-                _ if lambda > 1.0 / 1024.0 => lambda *= 0.5,
+                _ if lambda > 1.0 / 1024.0 && largest > 1e-13 * q_scale => lambda *= 0.5,
                 _ => break None,
             }
         };
         match accepted {
             Some(r) => {
                 res = r;
-                if lambda == 1.0 {
-                    mu = if mu <= mu_min { 0.0 } else { mu / 10.0 };
-                }
                 sys.frozen = None;
             }
             None => {
                 q = q_base;
-                let has_slack_switch = model.groups.iter().any(|g| g.tension_only);
-                if has_slack_switch && sys.frozen.is_none() {
+                if largest <= 1e-13 * q_scale {
+                    // The correction is at round-off of the coordinates: nothing left
+                    // to gain; the residual reached is reported as it is.
+                    at_roundoff = true;
+                    break;
+                }
+                if tension_only && sys.frozen.is_none() {
                     // The kink at zero strain: solve the smooth problem of the current
                     // active set from here.
-                    residual(&mut sys, &q, &v, t, &anchors, &mut f, &mut rhs)?;
                     sys.freeze_active_set();
                 } else {
-                    mu = (mu * 100.0).clamp(mu_min, mu_max);
+                    sys.frozen = None;
+                    mu = mu_start;
                 }
                 res = residual(&mut sys, &q, &v, t, &anchors, &mut f, &mut rhs)?;
             }
@@ -208,6 +240,7 @@ pub fn solve_static(model: &NetModel, opts: &StaticOptions) -> Result<StaticSolu
         factorizations,
         shifted,
         frozen,
+        at_roundoff,
         tensions: sys.out.iter().map(|o| o.tension).collect(),
         q,
     })
@@ -268,8 +301,17 @@ fn residual(
 pub fn report_lines(model: &NetModel, sol: &StaticSolution, opts: &StaticOptions) -> Vec<String> {
     let mut lines = vec![
         format!(
-            "{:<20}{:.3e} of F_ref = {:.3e} N ({:.3e} N; tolerance {:.1e})",
-            "residual", sol.residual, sol.force_scale, sol.residual_force, opts.tol
+            "{:<20}{:.3e} of F_ref = {:.3e} N ({:.3e} N; tolerance {:.1e}{})",
+            "residual",
+            sol.residual,
+            sol.force_scale,
+            sol.residual_force,
+            opts.tol,
+            if sol.at_roundoff {
+                "; stopped at round-off: the Newton correction fell below 1e-13 of the coordinates"
+            } else {
+                ""
+            }
         ),
         format!(
             "{:<20}{} Newton ({} factorizations, {} with mass shift, {} with the slack set frozen)",

@@ -383,6 +383,80 @@ fn cases() -> Vec<Case> {
             &["gradient"],
         ),
         case(
+            "pin dofs: unknown component",
+            edit(
+                "cable = \"c\"\nat = 1.0",
+                "cable = \"c\"\nat = 1.0\ndofs = [\"x\", \"r'x\"]",
+            ),
+            "pin[1].dofs",
+            &["unknown component", "\"r'x\"", "\"y'\""],
+        ),
+        case(
+            "pin dofs: a component twice",
+            edit(
+                "cable = \"c\"\nat = 1.0",
+                "cable = \"c\"\nat = 1.0\ndofs = [\"y\", \"z'\", \"y\"]",
+            ),
+            "pin[1].dofs",
+            &["\"y\"", "twice"],
+        ),
+        case(
+            "pin dofs: unknown word",
+            edit(
+                "cable = \"c\"\nat = 1.0",
+                "cable = \"c\"\nat = 1.0\ndofs = \"gradient\"",
+            ),
+            "pin[1].dofs",
+            &["\"gradient\"", "\"position+gradient\""],
+        ),
+        case(
+            "pin dofs: not a string or a list",
+            edit(
+                "cable = \"c\"\nat = 1.0",
+                "cable = \"c\"\nat = 1.0\ndofs = 3",
+            ),
+            "pin[1].dofs",
+            &["list of component names"],
+        ),
+        case(
+            "pin dofs: a component held by two pins",
+            append("[[pin]]\ncable = \"c\"\nat = 0.0\ndofs = [\"z\", \"y'\"]"),
+            "pin[2].node",
+            &["\"z\"", "already pinned", "pin[0]"],
+        ),
+        case(
+            "pin dofs: gradient components held twice",
+            append(
+                "[[pin]]\ncable = \"c\"\nat = 0.5\ndofs = [\"y'\"]\n[[pin]]\ncable = \"c\"\nat = 0.5\ndofs = [\"x'\", \"y'\"]",
+            ),
+            "pin[3].node",
+            &["gradient", "\"y'\"", "pin[2]"],
+        ),
+        case(
+            "pin dofs: gradient components without cable",
+            edit("node = \"a\"", "node = \"a\"\ndofs = [\"x\", \"z'\"]"),
+            "pin[0].cable",
+            &["gradient"],
+        ),
+        case(
+            "pin dofs: partial list on a penalty pin",
+            edit(
+                "cable = \"c\"\nat = 1.0",
+                "cable = \"c\"\nat = 1.0\ndofs = [\"x\", \"y\"]\nkind = \"penalty\"\nstiffness = 1.0",
+            ),
+            "pin[1].dofs",
+            &["kind = \"fixed\""],
+        ),
+        case(
+            "pin dofs: motion without a position component",
+            edit(
+                "cable = \"c\"\nat = 1.0",
+                "cable = \"c\"\nat = 1.0\ndofs = [\"y'\"]\nmotion = { type = \"linear\", velocity = [0.0, 0.0, 1.0] }",
+            ),
+            "pin[1].motion",
+            &["position component"],
+        ),
+        case(
             "duplicate cable names",
             append(
                 "[[cable]]\nname = \"c\"\ngroup = \"g\"\npoints = [\"a\", [0.0, 1.0, 0.0]]\nelements = 2",

@@ -2,6 +2,7 @@
 //! by the real integrator.
 
 use super::common::*;
+use hoopsim::solver::static_solve::{StaticOptions, solve_static};
 
 /// The scenario text with `[simulation] mass = ...` set (both options must pass, model.md 3).
 fn with_mass(text: &str, mass: &str) -> String {
@@ -97,6 +98,19 @@ fn elastic_catenary_mid_sag() {
         );
         assert!(speed < 1e-4, "{mass}: not settled: {speed} m/s");
         assert!(err < 5e-3, "{mass}");
+        // The static solve of the same model (tension-only, from the start parabola)
+        // lands on the settled sag: the settling leaves ~e^-24 of the start offset
+        // (0.01 m) and the residual speed above, far below 1e-6 of the sag.
+        let sol = solve_static(&prep.model, &StaticOptions::default()).expect("static solve");
+        let static_sag = -sol.q[node as usize][2];
+        eprintln!(
+            "catenary ({mass} mass): static sag {static_sag:.9} m ({} iterations, residual {:.1e}), settled {sag:.9} m, rel. {:.1e}",
+            sol.iterations,
+            sol.residual,
+            rel(static_sag, sag)
+        );
+        assert!(rel(static_sag, sag) < 1e-6, "{mass}");
+        assert!(rel(static_sag, exact) < 5e-3, "{mass}");
     }
 }
 
@@ -146,6 +160,19 @@ fn cantilever(mass: &str) {
         "cantilever ({mass} mass): tip deflection {defl:.6e} m, exact {exact:.6e} m, rel. error {err:.2e}"
     );
     assert!(err < 1e-2);
+    // The static solve of the same model: the settled dynamic result within 1e-6 (the
+    // damping is critical for mode 1, whose remainder after 5 s is ~ (1 + w t) e^-(w t)
+    // ~ 5e-7 of the deflection; the higher modes are less excited and decay too).
+    let sol = solve_static(&prep.model, &StaticOptions::default()).expect("static solve");
+    let static_defl = -sol.q[node as usize][2];
+    eprintln!(
+        "cantilever ({mass} mass): static {static_defl:.9e} m ({} iterations, residual {:.1e}), settled {defl:.9e} m, rel. {:.1e}",
+        sol.iterations,
+        sol.residual,
+        rel(static_defl, defl)
+    );
+    assert!(rel(static_defl, defl) < 1e-6);
+    assert!(rel(static_defl, exact) < 1e-2);
 
     let undamped = text
         .replace("mass_damping = 7.0", "mass_damping = 0.0")

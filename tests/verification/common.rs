@@ -4,7 +4,7 @@
 use hoopsim::solver::run::{Overrides, Prepared};
 
 pub use crate::support::{
-    frequency_from_crossings, probe_node, rel, sample_node_on, scenario_text,
+    frequency_from_crossings, max_diff, probe_node, rel, sample_node_on, scenario_text,
 };
 
 /// Prepares scenario text, panicking with the error message on failure.
