@@ -198,7 +198,12 @@ impl<T: Scalar> CpuBackend<T> {
             }
         }
         let fixed = model.fixed_mask();
-        let mass = MassSolver::new(&model, model.mass_kind, &fixed);
+        let mass = MassSolver::new(&model, model.mass_kind, &fixed).map_err(|e| {
+            format!(
+                "the mass matrix is not positive definite at slot {} (pivot {:e})",
+                e.slot, e.pivot
+            )
+        })?;
         let held = crate::net::held_solve::HeldSolve::new(&model, &mass);
         let zero = [T::splat(0.0); 3];
         let z4 = [T::splat(0.0); 4];

@@ -20,4 +20,6 @@ pub mod static_solve;
 pub mod summary;
 pub mod team;
 
-pub use backend::{Divergence, Energies, GroupStats, NetBackend};
+pub use backend::{
+    Divergence, Energies, GroupStats, NetBackend, SchemeSnapshot, TangentPoint,
+};
