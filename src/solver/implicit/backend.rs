@@ -88,7 +88,7 @@ impl ImplicitBackend {
 
     /// Stored off-diagonal entries of the Newton factor (per triangle).
     pub fn factor_len(&self) -> usize {
-        self.newton.matrix.envelope_len()
+        self.newton.matrix.stored()
     }
 
     /// The scheme's start: a_0 from M_ff a_f = F_f(q, v, t) - M_fp a_p (the accelerations
@@ -266,24 +266,20 @@ impl NetBackend for ImplicitBackend {
                 crate::scenario::MassKind::Consistent => "consistent",
                 crate::scenario::MassKind::Lumped => "lumped",
             },
-            if self.newton.matrix.is_symmetric() {
-                "LDL^T"
-            } else {
-                "LU"
-            }
+            self.newton.matrix.kind()
         )
     }
     fn solver_report(&self) -> Option<String> {
         let s = self.newton.stats;
         Some(format!(
-            "{} steps, {} Newton iterations ({:.2} per step, at most {}), {} factorizations of {} DOFs (envelope {} entries), {} steps with a frozen tension-only set",
+            "{} steps, {} Newton iterations ({:.2} per step, at most {}), {} factorizations of {} DOFs ({} entries stored), {} steps with a frozen tension-only set",
             s.steps,
             s.iterations,
             s.iterations as f64 / s.steps.max(1) as f64,
             s.max_iterations,
             s.factorizations,
             self.newton.matrix.n(),
-            self.newton.matrix.envelope_len(),
+            self.newton.matrix.stored(),
             s.frozen_steps
         ))
     }

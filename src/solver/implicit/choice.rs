@@ -23,6 +23,10 @@ pub const IMPLICIT_ELEMENT_RESIDUAL: f64 = 300e-9;
 pub const IMPLICIT_ELEMENT_TANGENT: f64 = 4e-6;
 /// Wall time per multiply-add of the envelope factorization and solve [s].
 pub const ENVELOPE_FLOP: f64 = 1e-9;
+/// Wall time of one sparse (faer) numeric LU per DOF on a net [s] (jiang2020, 11 172 DOFs).
+pub const SPARSE_FACTOR_PER_DOF: f64 = 5e-6;
+/// Wall time of one sparse solve per DOF [s] (jiang2020).
+pub const SPARSE_SOLVE_PER_DOF: f64 = 2e-7;
 /// Newton iterations per step assumed (pendulum benchmark: 2 to 3).
 pub const ITERATIONS_PER_STEP: f64 = 3.0;
 /// Factorizations per step assumed with tangent reuse (pendulum benchmark).
@@ -51,9 +55,16 @@ pub fn implicit_cost(model: &NetModel, h: f64, duration: f64, reuse: bool) -> f6
     let n = m.n().max(1) as f64;
     let band = m.envelope_len() as f64 / n;
     let elements = model.elements.len() as f64;
-    let factor = if sys.symmetric { 0.5 } else { 1.0 } * n * band * band * ENVELOPE_FLOP
-        + elements * IMPLICIT_ELEMENT_TANGENT;
-    let iteration = elements * IMPLICIT_ELEMENT_RESIDUAL + 2.0 * n * band * ENVELOPE_FLOP;
+    let (factor, solve) = if band <= super::matrix::PROFILE_MAX_BAND as f64 {
+        (
+            if sys.symmetric { 0.5 } else { 1.0 } * n * band * band * ENVELOPE_FLOP,
+            2.0 * n * band * ENVELOPE_FLOP,
+        )
+    } else {
+        (n * SPARSE_FACTOR_PER_DOF, n * SPARSE_SOLVE_PER_DOF)
+    };
+    let factor = factor + elements * IMPLICIT_ELEMENT_TANGENT;
+    let iteration = elements * IMPLICIT_ELEMENT_RESIDUAL + solve;
     let per_step_factorizations = if reuse {
         FACTORIZATIONS_PER_STEP
     } else {

@@ -6,6 +6,7 @@
 //! - `dual`: forward-mode dual numbers, so the element kernel gives its exact Jacobian;
 //! - `system`: DOF numbering, mass, the net force and its Jacobian assembly;
 //! - `profile`: the envelope LDL^T / LU factorization (pattern analysed once);
+//! - `sparse`: faer's sparse LL^T / LU for wide nets; `matrix`: the choice between them;
 //! - `newton`: one step's Newton loop with the factor-reuse policy;
 //! - `backend`: the [`crate::solver::NetBackend`] implementation;
 //! - `choice`: `simulation.integrator = "auto"`, the cost estimates of both integrators.
@@ -13,9 +14,11 @@
 pub mod backend;
 pub mod choice;
 pub mod dual;
+pub mod matrix;
 pub mod newton;
 pub mod profile;
 pub mod scheme;
+pub mod sparse;
 pub mod system;
 
 pub use backend::{ImplicitBackend, ImplicitOptions};

@@ -12,7 +12,7 @@
 //! way the converged step satisfies the same residual tolerance; the tangent only sets
 //! how fast it gets there.
 
-use super::profile::ProfileMatrix;
+use super::matrix::NewtonMatrix;
 use super::scheme::GeneralizedAlpha;
 use super::system::{AnchorTargets, Powers, System};
 use crate::net::model::PinMode;
@@ -78,7 +78,7 @@ pub struct StepResult {
 /// Work buffers and the factor of the Newton matrix.
 pub struct Newton {
     /// The Newton matrix (pattern fixed at setup).
-    pub matrix: ProfileMatrix,
+    pub matrix: NewtonMatrix,
     /// Whether `matrix` holds a valid factor.
     pub factor_valid: bool,
     /// Where the factor in `matrix` was assembled (kept for state files: a resumed run
@@ -97,7 +97,7 @@ impl Newton {
     pub fn new(sys: &System) -> Newton {
         let n = sys.model.n_slots;
         Newton {
-            matrix: ProfileMatrix::new(sys.n_dofs(), sys.pattern(), sys.symmetric),
+            matrix: NewtonMatrix::new(sys.n_dofs(), sys.pattern(), sys.symmetric),
             factor_valid: false,
             factor_point: None,
             f: vec![[0.0; 3]; n],

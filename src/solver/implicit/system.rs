@@ -8,7 +8,7 @@
 //! explicit mass solve moves the coupling to the right-hand side.
 
 use super::dual::Dual;
-use super::profile::ProfileMatrix;
+use super::matrix::MatrixTarget;
 use crate::net::element::{ElementOutput, ElementParams, StrainMeasure, element_forces_dyn};
 use crate::net::model::{NetModel, PinMode};
 
@@ -334,7 +334,7 @@ impl System {
         m_coef: f64,
         cq: f64,
         cv: f64,
-        j: &mut ProfileMatrix,
+        j: &mut impl MatrixTarget,
     ) {
         j.zero();
         let dof = |s: u32, c: usize| -> Option<usize> {
