@@ -41,7 +41,8 @@ impl MatrixTarget for SparseMatrix {
     }
 }
 
-/// The Newton matrix: envelope or general sparse.
+/// The Newton matrix: envelope or general sparse. Its pattern comes from
+/// `System::pattern`: one entry per DOF row and 3x3 slot block.
 pub enum NewtonMatrix {
     /// Envelope L D L^T / L U after reverse Cuthill-McKee.
     Profile(ProfileMatrix),
@@ -58,7 +59,13 @@ impl NewtonMatrix {
             NewtonMatrix::Profile(profile)
         } else {
             drop(profile);
-            NewtonMatrix::Sparse(SparseMatrix::new(n, nonzeros, symmetric))
+            // The system lists one entry per row and 3x3 block (the envelope needs only
+            // the first column of each): the sparse pattern takes the whole block.
+            let blocks = nonzeros
+                .into_iter()
+                .flat_map(|(i, j)| (0..3).map(move |c| (i, 3 * (j / 3) + c)))
+                .filter(|&(_, j)| j < n);
+            NewtonMatrix::Sparse(SparseMatrix::new(n, blocks, symmetric))
         }
     }
     /// Order n.
