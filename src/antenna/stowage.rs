@@ -87,7 +87,7 @@ pub fn check_lines(prep: &Prepared, cache: Option<&Path>) -> Vec<(String, String
     let Some(a) = &prep.antenna else {
         return Vec::new();
     };
-    let folded = cache.and_then(|p| super::fold::cached_fold(prep, p).map(|s| (p, s)));
+    let folded = cache.and_then(|p| super::fold_cache::cached(prep, p).map(|s| (p, s)));
     let s = match &folded {
         Some((_, st)) => of_start_state(prep, a, st),
         None => stowage(prep, a, None),

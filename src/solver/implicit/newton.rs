@@ -12,10 +12,11 @@
 //! way the converged step satisfies the same residual tolerance; the tangent only sets
 //! how fast it gets there.
 
-use super::profile::ProfileMatrix;
+use super::matrix::NewtonMatrix;
 use super::scheme::GeneralizedAlpha;
 use super::system::{AnchorTargets, Powers, System};
 use crate::net::model::PinMode;
+use crate::solver::TangentPoint;
 
 /// A reused factor is refreshed when a Newton correction is larger than this fraction
 /// of the previous one (linear contraction slower than 4x per iteration).
@@ -77,9 +78,12 @@ pub struct StepResult {
 /// Work buffers and the factor of the Newton matrix.
 pub struct Newton {
     /// The Newton matrix (pattern fixed at setup).
-    pub matrix: ProfileMatrix,
+    pub matrix: NewtonMatrix,
     /// Whether `matrix` holds a valid factor.
     pub factor_valid: bool,
+    /// Where the factor in `matrix` was assembled (kept for state files: a resumed run
+    /// rebuilds the same factor there, see [`Newton::refactor_at`]).
+    pub factor_point: Option<TangentPoint>,
     f: Vec<[f64; 3]>,
     qa: Vec<[f64; 3]>,
     va: Vec<[f64; 3]>,
@@ -93,8 +97,9 @@ impl Newton {
     pub fn new(sys: &System) -> Newton {
         let n = sys.model.n_slots;
         Newton {
-            matrix: ProfileMatrix::new(sys.n_dofs(), sys.pattern(), sys.symmetric),
+            matrix: NewtonMatrix::new(sys.n_dofs(), sys.pattern(), sys.symmetric),
             factor_valid: false,
+            factor_point: None,
             f: vec![[0.0; 3]; n],
             qa: vec![[0.0; 3]; n],
             va: vec![[0.0; 3]; n],
@@ -144,6 +149,16 @@ impl Newton {
                 an[s] = xdd;
             }
         }
+        // Held components (partial clamps): the acceleration whose Newmark update puts q
+        // on the target at t_{n+1}; their Newton rows are the identity (system.rs), so
+        // the iterations keep it.
+        for held in &sys.model.held {
+            let (s, c) = (held.slot as usize, held.comp);
+            let base_q = st.q[s][c] + h * st.v[s][c] + h * h * (0.5 - beta) * st.a[s][c];
+            an[s][c] = (held.target(t_new).0 - base_q) / (beta * h * h);
+            qn[s][c] = base_q + beta * h * h * an[s][c];
+            vn[s][c] = st.v[s][c] + h * (1.0 - gamma) * st.a[s][c] + gamma * h * an[s][c];
+        }
         let scale = st.q.iter().flatten().fold(1.0f64, |m, x| m.max(x.abs()));
         let m_coef = 1.0 - am;
         let (cq, cv) = ((1.0 - af) * beta * h * h, (1.0 - af) * gamma * h);
@@ -187,7 +202,11 @@ impl Newton {
             for (k, &s) in sys.order.iter().enumerate() {
                 let ma = sys.mass_row(s as usize, &amix, false);
                 for c in 0..3 {
-                    let r = ma[c] - self.f[s as usize][c];
+                    let r = if sys.held_dof[3 * k + c] {
+                        0.0
+                    } else {
+                        ma[c] - self.f[s as usize][c]
+                    };
                     self.rhs[3 * k + c] = -r;
                     norm2 += r * r;
                     if !r.is_finite() && bad.is_none() {
@@ -236,19 +255,13 @@ impl Newton {
                 continue;
             }
             if refresh {
-                sys.assemble(&self.qa, &self.va, m_coef, cq, cv, &mut self.matrix);
+                let point = TangentPoint {
+                    q: self.qa.clone(),
+                    v: self.va.clone(),
+                    frozen: sys.frozen.clone(),
+                };
+                self.factor_at(sys, point, m_coef, cq, cv)?;
                 self.stats.factorizations += 1;
-                self.factor_valid = false;
-                if let Err(p) = self.matrix.factor() {
-                    return Err(StepFailure {
-                        element: element_of_slot(sys, sys.order[p.row / 3] as usize),
-                        reason: format!(
-                            "Newton matrix singular (pivot {:e} at DOF {})",
-                            p.value, p.row
-                        ),
-                    });
-                }
-                self.factor_valid = true;
                 refresh = false;
             }
             self.matrix.solve(&mut self.rhs);
@@ -296,6 +309,67 @@ impl Newton {
                 opts.max_iter, opts.tol
             ),
         })
+    }
+}
+
+impl Newton {
+    /// Assembles and factors the Newton matrix at `point` (its frozen set applied).
+    fn factor_at(
+        &mut self,
+        sys: &mut System,
+        point: TangentPoint,
+        m_coef: f64,
+        cq: f64,
+        cv: f64,
+    ) -> Result<(), StepFailure> {
+        self.factor_valid = false;
+        self.factor_point = None;
+        let step_frozen = std::mem::replace(&mut sys.frozen, point.frozen.clone());
+        sys.assemble(&point.q, &point.v, m_coef, cq, cv, &mut self.matrix);
+        sys.frozen = step_frozen;
+        if let Err(p) = self.matrix.factor() {
+            return Err(StepFailure {
+                element: element_of_slot(sys, sys.order[p.row / 3] as usize),
+                reason: format!(
+                    "Newton matrix singular (pivot {:e} at DOF {})",
+                    p.value, p.row
+                ),
+            });
+        }
+        self.factor_valid = true;
+        self.factor_point = Some(point);
+        Ok(())
+    }
+
+    /// Rebuilds the factor a state file recorded (`point`), bit for bit the one the
+    /// interrupted run held: assembly and factorization are deterministic. Not counted
+    /// as a factorization (the interrupted run counted it).
+    pub fn refactor_at(
+        &mut self,
+        sys: &mut System,
+        scheme: &GeneralizedAlpha,
+        h: f64,
+        point: TangentPoint,
+    ) -> Result<(), String> {
+        if point.q.len() != sys.model.n_slots
+            || point.v.len() != sys.model.n_slots
+            || point
+                .frozen
+                .as_ref()
+                .is_some_and(|f| f.len() != sys.model.elements.len())
+        {
+            return Err("the state's Newton factor point does not match this model".into());
+        }
+        let GeneralizedAlpha {
+            alpha_m: am,
+            alpha_f: af,
+            beta,
+            gamma,
+            ..
+        } = *scheme;
+        let (cq, cv) = ((1.0 - af) * beta * h * h, (1.0 - af) * gamma * h);
+        self.factor_at(sys, point, 1.0 - am, cq, cv)
+            .map_err(|f| format!("cannot rebuild the state's Newton factor: {}", f.reason))
     }
 }
 
