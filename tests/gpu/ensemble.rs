@@ -172,3 +172,74 @@ fn a_diverging_variant_reports_its_single_divergence_and_the_others_go_on() {
         assert_eq!(a, b, "variant {j}: everything but the energy bookkeeping");
     }
 }
+
+fn hoopsim_cli(args: &[&str]) -> (Option<i32>, String, String) {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_hoopsim"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run hoopsim");
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout).into(),
+        String::from_utf8_lossy(&o.stderr).into(),
+    )
+}
+
+#[test]
+fn ensemble_command_writes_the_sweep_table_resumes_and_refuses_antennas() {
+    if gpu_or_skip("ensemble_command").is_none() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("hoopsim-ensemble-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let base = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let sweep = dir.join("ea.toml");
+    // Three EA values, one of them refused by validation (recorded as invalid).
+    std::fs::write(
+        &sweep,
+        format!(
+            "base = \"{}\"\n[set]\nsimulation.duration = 0.004\n[[grid]]\nkey = \"material[0].EA\"\nvalues = [2.0e3, 2.6e3, -1.0]\n",
+            base.join("crossed_net.toml").display()
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let (s, o) = (sweep.to_str().unwrap(), out.to_str().unwrap());
+    let (code, stdout, stderr) = hoopsim_cli(&["ensemble", s, "--out", o, "--no-figures"]);
+    assert_eq!(code, Some(0), "{stdout}\n{stderr}");
+    assert!(stdout.contains("2 run now in 1 batches"), "{stdout}");
+    assert!(stdout.contains("1 invalid"), "{stdout}");
+    let table = std::fs::read_to_string(out.join("outcomes.csv")).unwrap();
+    let rows: Vec<&str> = table.lines().collect();
+    assert_eq!(rows.len(), 4, "{table}");
+    assert!(rows[1].starts_with("0,ok,2000.0,completed,finished"), "{}", rows[1]);
+    assert!(rows[2].starts_with("1,ok,2600.0,completed,finished"), "{}", rows[2]);
+    assert!(rows[3].starts_with("2,invalid,-1.0"), "{}", rows[3]);
+    // A rerun finds every variant done and writes the same table.
+    let (code, stdout, _) = hoopsim_cli(&["ensemble", s, "--out", o, "--no-figures"]);
+    assert_eq!(code, Some(0));
+    assert!(stdout.contains("3 already done"), "{stdout}");
+    assert_eq!(std::fs::read_to_string(out.join("outcomes.csv")).unwrap(), table);
+    // An antenna base is refused as a whole, naming why (exit 2).
+    let antenna = dir.join("antenna.toml");
+    std::fs::write(
+        &antenna,
+        format!(
+            "base = \"{}\"\n[[grid]]\nkey = \"drive.friction_factor\"\nvalues = [0.0, 0.01]\n",
+            base.join("jiang2020.toml").display()
+        ),
+    )
+    .unwrap();
+    let a = dir.join("aout");
+    let (code, _, stderr) = hoopsim_cli(&[
+        "ensemble",
+        antenna.to_str().unwrap(),
+        "--out",
+        a.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("antenna scenario"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
