@@ -12,6 +12,8 @@ mod export;
 mod names;
 #[path = "record/plot.rs"]
 mod plot;
+#[path = "record/report.rs"]
+mod report;
 #[path = "record/scene.rs"]
 mod scene;
 #[path = "record/summary.rs"]

@@ -128,3 +128,15 @@ pub fn scalar_rows(path: &Path, topic: &str) -> Option<(Vec<String>, Vec<Vec<f64
         .collect();
     Some((names, rows))
 }
+
+/// The metadata record `name` of a finished MCAP file (through its summary's index).
+pub fn metadata_record(path: &Path, name: &str) -> std::collections::BTreeMap<String, String> {
+    let bytes = std::fs::read(path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let index = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == name)
+        .unwrap_or_else(|| panic!("no {name} metadata record"));
+    mcap::read::metadata(&bytes, index).unwrap().metadata
+}

@@ -47,9 +47,26 @@ fn recorded_range(path: &std::path::Path, topic: &str, prefix: &str) -> (f64, f6
     (lo, hi)
 }
 
+/// (t, level, message) of every `/events` entry.
+fn events(path: &std::path::Path) -> Vec<(f64, String)> {
+    messages(path)
+        .iter()
+        .filter(|m| m.topic == "/events")
+        .map(|m| {
+            let j = m.json();
+            (
+                j["t"].as_f64().unwrap(),
+                j["message"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect()
+}
+
 #[test]
 fn antenna_figures_span_the_recorded_data() {
-    let (mcap, _) = record(&scenario("jiang2020.toml"), "1.5", &[]);
+    // Through jiang2020's locks (5.0 to 5.2 s), so the markers and the zoom exist.
+    let until = 5.3;
+    let (mcap, _) = record(&scenario("jiang2020.toml"), &until.to_string(), &[]);
     let dir = TempPath::new("plots");
     let opts = PlotOptions {
         times: vec![0.2, 1.2],
@@ -62,10 +79,14 @@ fn antenna_figures_span_the_recorded_data() {
         "fig06_configurations",
         "fig07_diagonal",
         "fig08_theta",
+        "fig08a_theta_asynchrony",
+        "fig08b_lock_window",
         "fig09_tie_tension",
         "fig10_net_tension",
         "fig12_probe_outer",
         "fig13_probe_inner",
+        "ring",
+        "drive",
         "energy",
     ] {
         assert!(
@@ -73,46 +94,164 @@ fn antenna_figures_span_the_recorded_data() {
             "{expected} missing from {names:?}"
         );
     }
+    // Listed in order: the paper's figures by number, then the others by name.
+    let mut ordered = names.clone();
+    ordered.sort_by_key(|n| (!n.starts_with("fig"), *n));
+    assert_eq!(names, ordered);
+    let fig = |name: &str| figures.iter().find(|f| f.name == name).unwrap();
     for f in &figures {
         check_files(f);
-        assert!(
-            f.x_range.0 < f.x_range.1 && f.y_range.0 < f.y_range.1,
-            "{f:?}"
-        );
+        for p in &f.panels {
+            assert!(
+                p.x_range.0 < p.x_range.1 && p.y_range.0 < p.y_range.1,
+                "{}: {p:?}",
+                f.name
+            );
+            // Every series is named in words with its unit, or is a cell/pulley/group.
+            assert!(!p.series.is_empty(), "{}: no series", f.name);
+        }
     }
     for (name, topic) in [
         ("fig08_theta", "/truss/theta"),
         ("fig07_diagonal", "/truss/diagonal"),
     ] {
-        let fig = figures.iter().find(|f| f.name == name).unwrap();
+        let p = &fig(name).panels[0];
         let (lo, hi) = recorded_range(&mcap.path, topic, "cell_");
         assert!(hi > lo, "{topic}: flat data {lo}..{hi}");
         assert!(
-            fig.y_range.0 <= lo && fig.y_range.1 >= hi,
+            p.y_range.0 <= lo && p.y_range.1 >= hi,
             "{name}: axis {:?} does not span the recorded {lo}..{hi}",
-            fig.y_range
+            p.y_range
         );
         // Spans it tightly: at most 10% padding each side.
         let pad = 0.1 * (hi - lo);
         assert!(
-            fig.y_range.0 >= lo - pad && fig.y_range.1 <= hi + pad,
+            p.y_range.0 >= lo - pad && p.y_range.1 <= hi + pad,
             "{name}: {:?}",
-            fig.y_range
+            p.y_range
         );
-        assert_eq!((fig.data_y.0, fig.data_y.1), (lo, hi), "{name}");
+        assert_eq!((p.data_y.0, p.data_y.1), (lo, hi), "{name}");
         assert!(
-            fig.x_range.0 <= 0.0 && fig.x_range.1 >= 1.5 - 1e-2,
+            p.x_range.0 <= 0.0 && p.x_range.1 >= until - 1e-2,
             "{name}: {:?}",
-            fig.x_range
+            p.x_range
+        );
+        assert_eq!(p.series.len(), 12, "{name}: one series per cell");
+    }
+
+    // The asynchrony: theta_k minus the ring mean, in mrad, computed here from the
+    // recorded messages.
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for m in messages(&mcap.path)
+        .iter()
+        .filter(|m| m.topic == "/truss/theta")
+    {
+        let j = m.json();
+        let cells: Vec<f64> = (1..=12)
+            .map(|k| j[format!("cell_{k}")].as_f64().unwrap())
+            .collect();
+        let mean = cells.iter().sum::<f64>() / 12.0;
+        for c in cells {
+            lo = lo.min((c - mean) * 1e3);
+            hi = hi.max((c - mean) * 1e3);
+        }
+    }
+    let asyn = &fig("fig08a_theta_asynchrony").panels[0];
+    assert!(asyn.y_label.contains("[mrad]"), "{asyn:?}");
+    // The same arithmetic in the same order; 1e-9 mrad allows a different summation.
+    assert!(
+        (asyn.data_y.0 - lo).abs() < 1e-9 && (asyn.data_y.1 - hi).abs() < 1e-9,
+        "{:?} vs {lo}..{hi}",
+        asyn.data_y
+    );
+    assert!(
+        hi - lo > 1.0,
+        "jiang2020's cells differ by mrads before locking"
+    );
+
+    // Markers: the motor start and the lock window, equal to the /events entries.
+    let ev = events(&mcap.path);
+    let motor = ev.iter().find(|e| e.1 == "motor started").unwrap().0;
+    let locks: Vec<f64> = ev
+        .iter()
+        .filter(|e| e.1.ends_with(" locked"))
+        .map(|e| e.0)
+        .collect();
+    assert_eq!(locks.len(), 12, "{ev:?}");
+    let first = locks.iter().cloned().fold(f64::INFINITY, f64::min);
+    let last = locks.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let theta = fig("fig08_theta");
+    assert_eq!(
+        theta.markers,
+        vec![
+            ("motor start".to_string(), motor),
+            ("first lock".to_string(), first),
+            ("last lock".to_string(), last)
+        ]
+    );
+    let zoom = fig("fig08b_lock_window");
+    let pad = (0.5 * (last - first)).max(0.1);
+    assert_eq!(zoom.panels.len(), 2);
+    assert_eq!(zoom.panels[0].x_range, (first - pad, last + pad));
+
+    // Energy: the residual alone on the second axis, equal to the recorded residual.
+    let energy = fig("energy");
+    assert_eq!(energy.panels.len(), 2);
+    assert_eq!(energy.panels[1].series.len(), 1);
+    assert!(energy.panels[1].series[0].contains("residual"));
+    assert_eq!(
+        energy.panels[1].data_y,
+        recorded_range(&mcap.path, "/energy", "residual")
+    );
+    for s in energy.panels.iter().flat_map(|p| &p.series) {
+        assert!(
+            s.contains(" [J]") && s.contains(' '),
+            "plain name with unit: {s}"
         );
     }
-    let config = figures
-        .iter()
-        .find(|f| f.name == "fig06_configurations")
-        .unwrap();
+
+    // Tensions: a min-max band whose extent is the recorded least and most loaded element.
+    let tie = fig("fig09_tie_tension");
+    assert_eq!(tie.panels.len(), 2);
+    assert!(
+        tie.panels[1]
+            .series
+            .iter()
+            .any(|s| s.contains("least to most loaded"))
+    );
+    assert!(
+        tie.panels[0]
+            .series
+            .iter()
+            .any(|s| s.contains("moving average"))
+    );
+    let (min_lo, _) = recorded_range(&mcap.path, "/tension/tie", "min");
+    let (_, max_hi) = recorded_range(&mcap.path, "/tension/tie", "max");
+    let band = tie.panels[1].data_y;
+    assert!(
+        band.0 <= min_lo && band.1 >= max_hi,
+        "{band:?} vs {min_lo}..{max_hi}"
+    );
+
+    // Ring diameter and drive tension / attenuation per pulley.
+    let ring = fig("ring");
+    assert_eq!(
+        ring.panels[0].data_y,
+        recorded_range(&mcap.path, "/truss/ring", "diameter")
+    );
+    let drive = fig("drive");
+    assert_eq!(drive.panels.len(), 2);
+    assert_eq!(
+        drive.panels[1].series.len(),
+        11,
+        "one attenuation per pulley"
+    );
+
+    let config = fig("fig06_configurations");
     // The top view holds a net about 3.9 m across once deployed; at 1.2 s it is smaller
     // but the range must cover the recorded nodes.
-    assert!(config.x_range.1 - config.x_range.0 > 0.5, "{config:?}");
+    let x = config.panels[0].x_range;
+    assert!(x.1 - x.0 > 0.5, "{config:?}");
 }
 
 #[test]
@@ -120,6 +259,14 @@ fn plain_cable_figures_and_the_cli() {
     let (mcap, _) = record(&scenario("taut_string.toml"), "0.01", &[]);
     let dir = TempPath::new("plots-cli");
     let r = hoopsim(["plot", mcap.str(), "--out", dir.str(), "--times", "0,0.01"]).ok();
+    // The listing reads: name, then each axis in words with its range and unit.
+    assert!(
+        r.stdout
+            .lines()
+            .any(|l| l.contains("energy") && l.contains("time 0 to 0.01 s")),
+        "{}",
+        r.stdout
+    );
     for name in [
         "energy",
         "tension_string",

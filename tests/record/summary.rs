@@ -5,14 +5,7 @@ use crate::common::{record, scenario};
 use std::collections::BTreeMap;
 
 fn summary_record(path: &std::path::Path) -> BTreeMap<String, String> {
-    let bytes = std::fs::read(path).unwrap();
-    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
-    let index = summary
-        .metadata_indexes
-        .iter()
-        .find(|m| m.name == "summary")
-        .expect("a summary metadata record");
-    mcap::read::metadata(&bytes, index).unwrap().metadata
+    crate::common::metadata_record(path, "summary")
 }
 
 #[test]
