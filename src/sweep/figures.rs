@@ -201,7 +201,13 @@ fn panel(
     }
     let xr = range(pts.iter().map(|p| p.0).chain(missing.iter().copied()));
     let yr = range(pts.iter().map(|p| p.1));
+    let caption = match (pts.is_empty(), missing.len()) {
+        (true, k) => format!("no variant has a value ({k}: {})", out.missing_why),
+        (false, 0) => String::new(),
+        (false, k) => format!("x: {k} without a value ({})", out.missing_why),
+    };
     let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 13).into_font().color(&RED))
         .margin(8)
         .x_label_area_size(36)
         .y_label_area_size(62)
@@ -247,26 +253,6 @@ fn panel(
                 .map(|x| Cross::new((*x, yr.0), 5, RED.stroke_width(2))),
         )
         .map_err(|x| x.to_string())?;
-    let note = |s: String, at: (i32, i32)| -> Result<(), String> {
-        area.draw_text(&s, &("sans-serif", 13).into_font().color(&RED), at)
-            .map_err(|x| x.to_string())
-    };
-    if pts.is_empty() {
-        let (_, h) = area.dim_in_pixel();
-        note(
-            format!(
-                "no variant has a value ({}: {})",
-                missing.len(),
-                out.missing_why
-            ),
-            (70, h as i32 / 2 - 10),
-        )?;
-    } else if !missing.is_empty() {
-        note(
-            format!("x: {} without a value ({})", missing.len(), out.missing_why),
-            (72, 12),
-        )?;
-    }
     Ok(())
 }
 
@@ -295,14 +281,25 @@ fn tornado(params: &[Param], outs: &[Shown], path: &Path) -> Result<(), HoopErro
                 (pname.clone(), effect(&xy), xy.len())
             })
             .collect();
-        effects.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
-        let m = effects.iter().map(|e| e.1.abs()).fold(1e-12, f64::max) * 1.25;
+        // Smallest first: segment 0 is the bottom row, so the largest effect is on top.
+        effects.sort_by(|a, b| a.1.abs().total_cmp(&b.1.abs()));
+        let big = effects.iter().map(|e| e.1.abs()).fold(0.0, f64::max);
+        // Below 1e-12 of the largest effect is rounding of an exact zero (a parameter the
+        // outcome does not depend on): drawn and labelled as 0.
+        for e in &mut effects {
+            if e.1.abs() <= 1e-12 * big {
+                e.1 = 0.0;
+            }
+        }
+        let m = big.max(1e-12) * 1.25;
         let n = effects.len();
         let mut chart = ChartBuilder::on(area)
             .caption(format!("on {}", out.name), ("sans-serif", 14))
             .margin(8)
             .x_label_area_size(30)
             .y_label_area_size(200)
+            // 0..n: n + 1 rows (the segmented axis adds one past the last), the top one
+            // left as a margin; 0..n-1 would be empty for one parameter.
             .build_cartesian_2d(-m..m, (0..n).into_segmented())
             .map_err(|x| e(x.to_string()))?;
         let names: Vec<String> = effects.iter().map(|e| e.0.clone()).collect();
