@@ -386,7 +386,10 @@ fn ensemble_command(
         return Ok(hoopsim::signals::exit_code());
     }
     let (rows, _) = write_table(&sweep, std::slice::from_ref(&out), &out)?;
-    outln!("table: {} ({rows} rows)", out.join("outcomes.csv").display());
+    outln!(
+        "table: {} ({rows} rows)",
+        out.join("outcomes.csv").display()
+    );
     if !no_figures {
         let (results, _) = exec::collect(&sweep, std::slice::from_ref(&out))?;
         for f in figures::draw(&sweep, &results, &out)? {

@@ -20,7 +20,11 @@ fn prepare_with(sets: &[&str], dt: Option<f64>) -> Prepared {
     let ov = Overrides {
         until: Some(UNTIL),
         dt,
-        sets: sets.iter().map(|s| s.parse().expect("override")).collect(),
+        // Ensembles run lumped mass (the default is consistent).
+        sets: std::iter::once("simulation.mass=lumped")
+            .chain(sets.iter().copied())
+            .map(|s| s.parse().expect("override"))
+            .collect(),
         ..Overrides::default()
     };
     Prepared::from_text(&scenario_text("crossed_net.toml"), &ov)
@@ -42,8 +46,14 @@ fn variants(sets: &[&[&str]]) -> Vec<Prepared> {
 const VARIANTS: &[&[&str]] = &[
     &[],
     &["material[0].EA=3.1e3", "cable[2].pretension=9.0"],
-    &["material[0].damping_axial=3e-3", "load[0].force=[0.5, 0.0, -5.0]"],
-    &["simulation.gravity=[0.0, 1.0, -3.0]", "cable[11].pretension=2.0"],
+    &[
+        "material[0].damping_axial=3e-3",
+        "load[0].force=[0.5, 0.0, -5.0]",
+    ],
+    &[
+        "simulation.gravity=[0.0, 1.0, -3.0]",
+        "cable[11].pretension=2.0",
+    ],
 ];
 
 fn single_outcome(ctx: hoopsim::gpu::GpuContext, prep: &Prepared) -> Outcomes {
@@ -66,8 +76,7 @@ fn bits(v: &[[f64; 3]]) -> Vec<[u64; 3]> {
 
 #[test]
 fn batched_states_and_energies_equal_single_runs_bit_for_bit() {
-    let Some(ctx) = gpu_or_skip("batched_states_and_energies_equal_single_runs_bit_for_bit")
-    else {
+    let Some(ctx) = gpu_or_skip("batched_states_and_energies_equal_single_runs_bit_for_bit") else {
         return;
     };
     let preps = variants(VARIANTS);
@@ -99,10 +108,18 @@ fn batched_states_and_energies_equal_single_runs_bit_for_bit() {
             ("work", be.work_loads, e.work_loads),
             ("dissipated", be.dissipated, e.dissipated),
         ] {
-            assert_eq!(x.to_bits(), y.to_bits(), "variant {j}: {name} {x:e} vs {y:e}");
+            assert_eq!(
+                x.to_bits(),
+                y.to_bits(),
+                "variant {j}: {name} {x:e} vs {y:e}"
+            );
         }
         assert_eq!(tensions[j], b.element_tensions(), "variant {j}: tensions");
-        let s: Vec<_> = b.group_stats().iter().map(|g| (g.mean, g.max, g.min)).collect();
+        let s: Vec<_> = b
+            .group_stats()
+            .iter()
+            .map(|g| (g.mean, g.max, g.min))
+            .collect();
         let bs: Vec<_> = stats[j].iter().map(|g| (g.mean, g.max, g.min)).collect();
         assert_eq!(bs, s, "variant {j}: group statistics");
     }
@@ -147,7 +164,10 @@ fn a_diverging_variant_reports_its_single_divergence_and_the_others_go_on() {
         .collect();
     let got: Vec<&Outcomes> = run.outcomes.iter().map(|o| o.as_ref().unwrap()).collect();
     assert_eq!(singles[1].run, "diverged", "the reference must diverge");
-    assert_eq!(got[1], &singles[1], "the diverged variant: its single run's report");
+    assert_eq!(
+        got[1], &singles[1],
+        "the diverged variant: its single run's report"
+    );
     for j in [0, 2] {
         assert_eq!(got[j].run, "completed");
         // The survivors' states, tensions and probes are bit-identical. Their dissipation
@@ -200,7 +220,7 @@ fn ensemble_command_writes_the_sweep_table_resumes_and_refuses_antennas() {
     std::fs::write(
         &sweep,
         format!(
-            "base = \"{}\"\n[set]\nsimulation.duration = 0.004\n[[grid]]\nkey = \"material[0].EA\"\nvalues = [2.0e3, 2.6e3, -1.0]\n",
+            "base = \"{}\"\n[set]\nsimulation.duration = 0.004\nsimulation.mass = \"lumped\"\n[[grid]]\nkey = \"material[0].EA\"\nvalues = [2.0e3, 2.6e3, -1.0]\n",
             base.join("crossed_net.toml").display()
         ),
     )
@@ -214,14 +234,25 @@ fn ensemble_command_writes_the_sweep_table_resumes_and_refuses_antennas() {
     let table = std::fs::read_to_string(out.join("outcomes.csv")).unwrap();
     let rows: Vec<&str> = table.lines().collect();
     assert_eq!(rows.len(), 4, "{table}");
-    assert!(rows[1].starts_with("0,ok,2000.0,completed,finished"), "{}", rows[1]);
-    assert!(rows[2].starts_with("1,ok,2600.0,completed,finished"), "{}", rows[2]);
+    assert!(
+        rows[1].starts_with("0,ok,2000.0,completed,finished"),
+        "{}",
+        rows[1]
+    );
+    assert!(
+        rows[2].starts_with("1,ok,2600.0,completed,finished"),
+        "{}",
+        rows[2]
+    );
     assert!(rows[3].starts_with("2,invalid,-1.0"), "{}", rows[3]);
     // A rerun finds every variant done and writes the same table.
     let (code, stdout, _) = hoopsim_cli(&["ensemble", s, "--out", o, "--no-figures"]);
     assert_eq!(code, Some(0));
     assert!(stdout.contains("3 already done"), "{stdout}");
-    assert_eq!(std::fs::read_to_string(out.join("outcomes.csv")).unwrap(), table);
+    assert_eq!(
+        std::fs::read_to_string(out.join("outcomes.csv")).unwrap(),
+        table
+    );
     // An antenna base is refused as a whole, naming why (exit 2).
     let antenna = dir.join("antenna.toml");
     std::fs::write(
