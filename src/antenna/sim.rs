@@ -33,6 +33,8 @@ pub struct AntennaSim<'a> {
     /// Wall time of the fold this run made [s]; None when it started from a state (a
     /// resume or the fold cache).
     pub fold_wall: Option<f64>,
+    /// Stowability of the start state, when it is a fold result.
+    stowage: Option<crate::outcome::stowage::Stowage>,
 }
 
 struct Topics {
@@ -86,48 +88,26 @@ impl<'a> AntennaSim<'a> {
         let substeps = model.substeps as u64;
         let h = prep.dt * substeps as f64;
         let hash = scenario_hash(&prep.text);
-        let cached = fold_cache
-            .filter(|p| p.exists())
-            .and_then(|p| SimState::read(p).ok())
-            .filter(|s| {
-                s.scenario_hash == hash
-                    && s.dt == prep.dt
-                    && s.version == super::fold::cache_version()
-                    && s.q.len() == prep.model.n_slots
-                    && s.time == 0.0
-            });
-        let mut fold_wall = None;
-        let start = match resume.cloned().or(cached) {
-            Some(st) => st,
-            None => {
-                if progress {
-                    eprintln!(
-                        "hoopsim: folding the antenna to theta0 = {:.4} rad (CPU; cached for later runs unless --no-fold-cache) ...",
-                        model.theta0
-                    );
-                }
-                let clock = std::time::Instant::now();
-                let st = fold_state(prep, model, h, substeps, hash)?;
-                let wall = clock.elapsed().as_secs_f64();
-                fold_wall = Some(wall);
-                if progress {
-                    eprintln!("hoopsim: folded in {wall:.2} s wall");
-                }
-                if let Some(p) = fold_cache {
-                    st.write(p).map_err(|source| HoopError::Io {
-                        context: format!("cannot write fold cache {}", p.display()),
-                        source,
-                    })?;
-                }
-                st
-            }
+        let (start, fold_wall) = match resume {
+            Some(st) => (st.clone(), None),
+            None => super::fold_cache::cached_or_fold(
+                prep,
+                model,
+                (h, substeps, hash),
+                fold_cache,
+                progress,
+            )?,
         };
+        let stowage = super::stowage::of_start_state(prep, model, &start);
         let snap = start
             .truss
             .clone()
             .ok_or_else(|| HoopError::Backend("state file has no truss section".into()))?;
         backend.set_state(&start.q, &start.v, start.time, start.net_steps);
         backend.set_accumulators(start.net_accumulators.0, start.net_accumulators.1);
+        backend
+            .restore_scheme(start.scheme.as_ref())
+            .map_err(|m| crate::scenario::ScenarioError::new("--resume", m))?;
         let mut run = AntennaRun::new(snap.state, h);
         run.motor_started = snap.motor_started;
         run.energy = snap.energy;
@@ -135,6 +115,13 @@ impl<'a> AntennaSim<'a> {
         run.last_net_force = snap.last_net_force;
         if let Some(p) = snap.progress {
             run.progress = p;
+        }
+        // A checkpoint's deployment figures and the drive output of the step that ended
+        // at it: the summary then covers the whole run and the first record is the one
+        // the uninterrupted run made at this time.
+        let resumed = start.totals.as_ref().and_then(|t| t.deployment.as_ref());
+        if let Some(d) = resumed {
+            run.last_drive = d.drive_output();
         }
         // Anchor targets at the current joints, so the energy below is the real one.
         run.aim_anchors(model, backend);
@@ -146,9 +133,10 @@ impl<'a> AntennaSim<'a> {
             substeps,
             e0: 0.0,
             topics: None,
-            tracker: DeploymentTracker::default(),
+            tracker: resumed.map_or_else(DeploymentTracker::default, |d| d.tracker()),
             front: front_surface(&prep.scenario, model, &prep.model),
             fold_wall,
+            stowage,
         };
         sim.e0 = if start.energy_reference.is_nan() {
             sim.totals().0
@@ -496,6 +484,9 @@ impl Sim for AntennaSim<'_> {
             &points,
         ))
     }
+    fn stowage(&self) -> Option<crate::outcome::stowage::Stowage> {
+        self.stowage.clone()
+    }
     fn snapshot(&self, scenario_hash: u64) -> SimState {
         let truss = TrussSnapshot {
             state: self.run.state.clone(),
@@ -506,6 +497,12 @@ impl Sim for AntennaSim<'_> {
             progress: Some(self.run.progress),
         };
         SimState::of_backend(&*self.backend, scenario_hash, self.e0, Some(truss))
+    }
+    fn deployment_totals(&self) -> Option<crate::state_totals::DeploymentTotals> {
+        Some(crate::state_totals::DeploymentTotals::of(
+            &self.tracker,
+            &self.run.last_drive,
+        ))
     }
 }
 
@@ -527,10 +524,10 @@ pub fn fold_state(
         let mut fb = prep.cpu_backend_for(&damped)?;
         let f = &prep.scenario.fold;
         let folded = fold(model, fb.as_mut(), h, substeps, f.rate, f.settle).map_err(|d| {
-            HoopError::Backend(format!(
-                "the fold diverged at t = {:.4e} s: {}",
-                d.time, d.reason
-            ))
+            HoopError::Diverged {
+                stage: "fold",
+                divergence: d,
+            }
         })?;
         let (q, v) = fb.state();
         return Ok(start_state(prep, hash, q, v, folded));
@@ -566,5 +563,7 @@ fn start_state(
             last_net_force: Vec::new(),
             progress: None,
         }),
+        scheme: None,
+        totals: None,
     }
 }

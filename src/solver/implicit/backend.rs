@@ -13,7 +13,7 @@ use super::scheme::GeneralizedAlpha;
 use super::system::{AnchorTargets, System};
 use crate::net::mass::MassSolver;
 use crate::net::model::{NetModel, PinMode};
-use crate::solver::backend::{Divergence, Energies, GroupStats, NetBackend};
+use crate::solver::backend::{Divergence, Energies, GroupStats, NetBackend, SchemeSnapshot};
 
 /// The scheme and Newton controls.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -43,12 +43,17 @@ pub struct ImplicitBackend {
 }
 
 impl ImplicitBackend {
-    /// Sets up the system from the model's initial state, with step `h`.
-    pub fn new(model: &NetModel, h: f64, opts: ImplicitOptions) -> ImplicitBackend {
+    /// Sets up the system from the model's initial state, with step `h`; fails (naming the
+    /// slot) when the mass matrix is not positive definite.
+    pub fn new(
+        model: &NetModel,
+        h: f64,
+        opts: ImplicitOptions,
+    ) -> Result<ImplicitBackend, crate::net::mass::MassNotPositive> {
         let sys = System::new(model);
         let newton = Newton::new(&sys);
         let n = model.n_slots;
-        let mass = MassSolver::<f64>::new(model, model.mass_kind, &sys.fixed);
+        let mass = MassSolver::<f64>::new(model, model.mass_kind, &sys.fixed)?;
         let anchors = AnchorTargets {
             targets: model
                 .anchors
@@ -60,7 +65,7 @@ impl ImplicitBackend {
         let mut b = ImplicitBackend {
             st: SchemeState {
                 q: model.q0.clone(),
-                v: vec![[0.0; 3]; n],
+                v: model.v0.clone(),
                 a: vec![[0.0; 3]; n],
             },
             anchor_sum: vec![[0.0; 3]; model.anchors.len()],
@@ -78,7 +83,7 @@ impl ImplicitBackend {
             dissipated: 0.0,
         };
         b.start_accelerations();
-        b
+        Ok(b)
     }
 
     /// Solver counters.
@@ -88,7 +93,7 @@ impl ImplicitBackend {
 
     /// Stored off-diagonal entries of the Newton factor (per triangle).
     pub fn factor_len(&self) -> usize {
-        self.newton.matrix.envelope_len()
+        self.newton.matrix.stored()
     }
 
     /// The scheme's start: a_0 from M_ff a_f = F_f(q, v, t) - M_fp a_p (the accelerations
@@ -108,6 +113,9 @@ impl ImplicitBackend {
             .is_ok()
         {
             self.mass.subtract_coupling(&a, &mut f);
+            let model = &self.sys.model;
+            crate::net::held_solve::HeldSolve::new(model, &self.mass)
+                .apply(&mut f, |k| model.held[k].target(self.t).2);
             let mut out = a.clone();
             self.mass.solve(&f, &mut out);
             for s in 0..n {
@@ -266,24 +274,20 @@ impl NetBackend for ImplicitBackend {
                 crate::scenario::MassKind::Consistent => "consistent",
                 crate::scenario::MassKind::Lumped => "lumped",
             },
-            if self.newton.matrix.is_symmetric() {
-                "LDL^T"
-            } else {
-                "LU"
-            }
+            self.newton.matrix.kind()
         )
     }
     fn solver_report(&self) -> Option<String> {
         let s = self.newton.stats;
         Some(format!(
-            "{} steps, {} Newton iterations ({:.2} per step, at most {}), {} factorizations of {} DOFs (envelope {} entries), {} steps with a frozen tension-only set",
+            "{} steps, {} Newton iterations ({:.2} per step, at most {}), {} factorizations of {} DOFs ({} entries stored), {} steps with a frozen tension-only set",
             s.steps,
             s.iterations,
             s.iterations as f64 / s.steps.max(1) as f64,
             s.max_iterations,
             s.factorizations,
             self.newton.matrix.n(),
-            self.newton.matrix.envelope_len(),
+            self.newton.matrix.stored(),
             s.frozen_steps
         ))
     }
@@ -301,14 +305,65 @@ impl NetBackend for ImplicitBackend {
         out
     }
     /// Replaces (q, v) and restarts the scheme from the equations' acceleration at that
-    /// state (the algorithmic acceleration is not part of a state file).
+    /// state, with no factor held; a checkpoint's own acceleration and factor follow
+    /// through [`NetBackend::restore_scheme`].
     fn set_state(&mut self, q: &[[f64; 3]], v: &[[f64; 3]], time: f64, steps: u64) {
         self.st.q = q.to_vec();
         self.st.v = v.to_vec();
         self.t = time;
         self.steps = steps;
         self.anchors.t0 = time;
+        self.newton.factor_valid = false;
+        self.newton.factor_point = None;
         self.start_accelerations();
+    }
+    fn scheme_snapshot(&self) -> Option<SchemeSnapshot> {
+        let s = self.newton.stats;
+        Some(SchemeSnapshot {
+            a: self.st.a.clone(),
+            tangent: if self.newton.factor_valid {
+                self.newton.factor_point.clone()
+            } else {
+                None
+            },
+            counters: [
+                s.steps,
+                s.iterations,
+                s.factorizations,
+                s.max_iterations as u64,
+                s.frozen_steps,
+            ],
+        })
+    }
+    /// Takes a checkpoint's algorithmic acceleration, counters and factor (rebuilt where
+    /// the interrupted run assembled it), so the resumed run repeats the uninterrupted
+    /// one bit for bit. None (a fold result) keeps the start of `set_state`.
+    fn restore_scheme(&mut self, snapshot: Option<&SchemeSnapshot>) -> Result<(), String> {
+        let Some(sc) = snapshot else { return Ok(()) };
+        if sc.a.len() != self.st.q.len() {
+            return Err("the state's scheme acceleration does not match this model".into());
+        }
+        self.st.a = sc.a.clone();
+        let [
+            steps,
+            iterations,
+            factorizations,
+            max_iterations,
+            frozen_steps,
+        ] = sc.counters;
+        self.newton.stats = NewtonStats {
+            steps,
+            iterations,
+            factorizations,
+            max_iterations: max_iterations.min(u32::MAX as u64) as u32,
+            frozen_steps,
+        };
+        match &sc.tangent {
+            Some(p) => self
+                .newton
+                .refactor_at(&mut self.sys, &self.scheme, self.h, p.clone()),
+            None => Ok(()),
+        }
     }
     fn accumulators(&self) -> (f64, f64) {
         (self.work_loads, self.dissipated)
