@@ -20,7 +20,11 @@ fn prepare_with(sets: &[&str], dt: Option<f64>) -> Prepared {
     let ov = Overrides {
         until: Some(UNTIL),
         dt,
-        sets: sets.iter().map(|s| s.parse().expect("override")).collect(),
+        // Ensembles run lumped mass (the default is consistent).
+        sets: std::iter::once("simulation.mass=lumped")
+            .chain(sets.iter().copied())
+            .map(|s| s.parse().expect("override"))
+            .collect(),
         ..Overrides::default()
     };
     Prepared::from_text(&scenario_text("crossed_net.toml"), &ov)
@@ -216,7 +220,7 @@ fn ensemble_command_writes_the_sweep_table_resumes_and_refuses_antennas() {
     std::fs::write(
         &sweep,
         format!(
-            "base = \"{}\"\n[set]\nsimulation.duration = 0.004\n[[grid]]\nkey = \"material[0].EA\"\nvalues = [2.0e3, 2.6e3, -1.0]\n",
+            "base = \"{}\"\n[set]\nsimulation.duration = 0.004\nsimulation.mass = \"lumped\"\n[[grid]]\nkey = \"material[0].EA\"\nvalues = [2.0e3, 2.6e3, -1.0]\n",
             base.join("crossed_net.toml").display()
         ),
     )
@@ -230,14 +234,25 @@ fn ensemble_command_writes_the_sweep_table_resumes_and_refuses_antennas() {
     let table = std::fs::read_to_string(out.join("outcomes.csv")).unwrap();
     let rows: Vec<&str> = table.lines().collect();
     assert_eq!(rows.len(), 4, "{table}");
-    assert!(rows[1].starts_with("0,ok,2000.0,completed,finished"), "{}", rows[1]);
-    assert!(rows[2].starts_with("1,ok,2600.0,completed,finished"), "{}", rows[2]);
+    assert!(
+        rows[1].starts_with("0,ok,2000.0,completed,finished"),
+        "{}",
+        rows[1]
+    );
+    assert!(
+        rows[2].starts_with("1,ok,2600.0,completed,finished"),
+        "{}",
+        rows[2]
+    );
     assert!(rows[3].starts_with("2,invalid,-1.0"), "{}", rows[3]);
     // A rerun finds every variant done and writes the same table.
     let (code, stdout, _) = hoopsim_cli(&["ensemble", s, "--out", o, "--no-figures"]);
     assert_eq!(code, Some(0));
     assert!(stdout.contains("3 already done"), "{stdout}");
-    assert_eq!(std::fs::read_to_string(out.join("outcomes.csv")).unwrap(), table);
+    assert_eq!(
+        std::fs::read_to_string(out.join("outcomes.csv")).unwrap(),
+        table
+    );
     // An antenna base is refused as a whole, naming why (exit 2).
     let antenna = dir.join("antenna.toml");
     std::fs::write(
