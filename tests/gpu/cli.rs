@@ -170,3 +170,26 @@ fn gpu_run_from_the_cli() {
     );
     assert!(size > 1000, "recording written ({size} bytes)");
 }
+
+/// A partial clamp (`dofs` holding part of a slot) is refused by `--backend gpu` with
+/// exit 2 naming the pin's `dofs` key (checked before any adapter is opened, so also
+/// where there is none), and `auto` runs it on the CPU saying why.
+#[test]
+fn partial_clamp_is_refused_by_the_gpu_backend() {
+    let text = scenario_text("cantilever.toml")
+        .replace(
+            "dofs = \"position+gradient\"",
+            "dofs = [\"x\", \"y\", \"z\", \"y'\", \"z'\"]",
+        )
+        .replace("duration = 5.0", "duration = 0.01");
+    let p = std::env::temp_dir().join(format!("hoopsim-gpu-{}-partial.toml", std::process::id()));
+    std::fs::write(&p, text).unwrap();
+    let f = p.to_str().unwrap();
+    let gpu = hoopsim(&["run", f, "--backend", "gpu", "--no-record"], true);
+    let auto = hoopsim(&["run", f, "--no-record"], false);
+    let _ = std::fs::remove_file(&p);
+    assert_eq!(gpu.code, Some(2), "{}", gpu.stderr);
+    assert!(gpu.stderr.contains("pin[0].dofs"), "{}", gpu.stderr);
+    assert_eq!(auto.code, Some(0), "{}", auto.stderr);
+    assert!(auto.stderr.contains("using the CPU"), "{}", auto.stderr);
+}
