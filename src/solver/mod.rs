@@ -19,6 +19,4 @@ pub mod sim;
 pub mod summary;
 pub mod team;
 
-pub use backend::{
-    Divergence, Energies, GroupStats, NetBackend, SchemeSnapshot, TangentPoint,
-};
+pub use backend::{Divergence, Energies, GroupStats, NetBackend, SchemeSnapshot, TangentPoint};

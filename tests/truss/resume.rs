@@ -72,6 +72,78 @@ fn checkpoint_and_resume_continue_exactly() {
     }
 }
 
+/// The implicit integrator resumes exactly too: the state file (version 4) carries the
+/// scheme's algorithmic acceleration and the point where the reused Newton factor was
+/// assembled, so the resumed run rebuilds the same factor and repeats the uninterrupted
+/// run bit for bit. Cases: the taut string (envelope factor) and a coarse jiang2020
+/// (sparse LU, tension-only switching, fold + truss); the fold cache is shared so the
+/// coarse antenna folds once.
+#[test]
+fn implicit_checkpoint_and_resume_continue_exactly() {
+    let cache = tmp("implicit-fold.state");
+    let _ = std::fs::remove_file(&cache);
+    for (scenario, t_end, coarse) in [
+        ("taut_string.toml", 0.02, false),
+        ("jiang2020.toml", 0.4, true),
+    ] {
+        let mut text = scenario_text(scenario).replacen(
+            "[simulation]",
+            "[simulation]\nintegrator = \"implicit\"",
+            1,
+        );
+        if coarse {
+            text = text.replacen("subdivision = 6", "subdivision = 2", 1);
+        }
+        let fold = coarse.then(|| cache.clone());
+        let whole = run_to(&text, t_end, None, fold.clone(), "i-whole");
+        let half = run_to(&text, t_end / 2.0, None, fold.clone(), "i-half");
+        assert!(half.time < whole.time && half.time > 0.0);
+        let scheme = half
+            .scheme
+            .as_ref()
+            .expect("an implicit checkpoint has a scheme section");
+        assert!(scheme.tangent.is_some() && scheme.counters[0] == half.net_steps);
+        let resumed = run_to(&text, t_end, Some(half.clone()), fold, "i-resumed");
+        assert_eq!(
+            resumed, whole,
+            "{scenario} (implicit): resumed run differs from the uninterrupted one"
+        );
+        // Without the scheme section (a version 3 file) the implicit run refuses to go on.
+        let mut old = half;
+        old.scheme = None;
+        let prep = Prepared::from_text(&text, &Overrides::default()).unwrap();
+        let err = hoopsim::solver::checkpoint::check_resume(&prep, &old, old.scenario_hash)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("--resume") && err.contains("scheme"), "{err}");
+    }
+    let _ = std::fs::remove_file(cache);
+}
+
+/// A version 3 state file (no scheme section) still loads, as a state without scheme
+/// state; a version from the future is refused naming the versions read.
+#[test]
+fn state_file_version_3_loads_and_unknown_versions_are_refused() {
+    let text = scenario_text("taut_string.toml");
+    let st = run_to(&text, 0.002, None, None, "v3");
+    assert!(st.scheme.is_none());
+    let mut b = st.to_bytes();
+    assert_eq!(
+        b.pop(),
+        Some(0),
+        "the explicit state ends with an empty scheme tag"
+    );
+    b.truncate(b.len() - 7);
+    b[13..17].copy_from_slice(&3u32.to_le_bytes());
+    assert_eq!(SimState::from_bytes(&b).unwrap(), st);
+    b[13..17].copy_from_slice(&99u32.to_le_bytes());
+    let err = SimState::from_bytes(&b).unwrap_err();
+    assert!(
+        err.contains("version 99") && err.contains("3 to 4"),
+        "{err}"
+    );
+}
+
 #[test]
 fn fold_cache_is_reused_and_equivalent() {
     let text = scenario_text("jiang2020.toml");
