@@ -124,6 +124,25 @@ enum Command {
         #[arg(long = "set", value_name = "TABLE.KEY=VALUE")]
         set: Vec<hoopsim::scenario::SetOverride>,
     },
+    /// Solve the static equilibrium of a scenario's net (Newton with line search on the
+    /// exact tangent) and print the residual, iterations and probe positions (exit 3 when
+    /// no equilibrium is found).
+    Static {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Relative residual |F|_inf / F_ref to reach.
+        #[arg(long, default_value_t = 1e-9)]
+        tol: f64,
+        /// Newton iterations at most.
+        #[arg(long, default_value_t = 200)]
+        max_iter: u32,
+        /// Time at which loads and pin targets are taken [s].
+        #[arg(long, default_value_t = 0.0)]
+        time: f64,
+        /// Override a scenario value: --set table.key=value (repeatable).
+        #[arg(long = "set", value_name = "TABLE.KEY=VALUE")]
+        set: Vec<hoopsim::scenario::SetOverride>,
+    },
     /// Measure element-steps per second on straight cables.
     Bench(hoopsim::bench::BenchArgs),
     /// Draw the paper's figures from a recording (PNG and SVG).
@@ -144,6 +163,15 @@ enum Command {
         /// Only SVG files.
         #[arg(long)]
         svg_only: bool,
+    },
+    /// Write a self-contained HTML report of a run: summary, outcome metrics, energy and
+    /// stowability checks, warnings, every figure inline (SVG) and the scenario.
+    Report {
+        /// Recording (MCAP) to read; a killed run's file reads up to its last flush.
+        recording: PathBuf,
+        /// HTML file (default: the recording's path with .html).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Measure the cost of recording: a scenario run with recording off, with the scalar
     /// topics only, and with everything (scene included), interleaved in one process.
@@ -177,34 +205,25 @@ enum Command {
     },
     /// Run a parameter sweep or Monte Carlo study (README "Sweeps"), or merge shard results.
     Sweep(SweepArgs),
+    /// Run a sweep file's net-only variants as GPU batches, one dispatch per kernel and
+    /// substep for the whole batch (README "GPU ensembles"); the same results and table
+    /// as `sweep`.
+    Ensemble {
+        /// Sweep file (TOML), as for `sweep`.
+        file: PathBuf,
+        /// Results directory (default: out/<sweep name>-gpu/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Variants per batch (default 0: all in one batch).
+        #[arg(long, default_value_t = 0)]
+        batch: usize,
+        /// Do not draw the figures.
+        #[arg(long)]
+        no_figures: bool,
+    },
     /// List every GPU adapter (name, backend, type, key limits, f64 support) and the one
     /// `--backend auto` picks.
     Info,
-}
-
-/// Mesa's Vulkan drivers load libwayland, which prints "error: XDG_RUNTIME_DIR is invalid
-/// or not set in the environment" (twice) on every adapter probe when the variable is
-/// unset or not a directory, as in ssh sessions, containers and batch jobs. Point it at a
-/// private directory then (a wayland connection there simply fails, quietly).
-fn quiet_wayland_probe() {
-    #[cfg(unix)]
-    {
-        let valid =
-            std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_dir());
-        if !valid {
-            // SAFETY: geteuid has no preconditions.
-            let uid = unsafe { libc::geteuid() };
-            let dir = std::env::temp_dir().join(format!("hoopsim-runtime-{uid}"));
-            let made = std::fs::create_dir_all(&dir).and_then(|_| {
-                use std::os::unix::fs::PermissionsExt;
-                std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700))
-            });
-            if made.is_ok() {
-                // SAFETY: called first thing in main, before any thread exists.
-                unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
-            }
-        }
-    }
 }
 
 /// `hoopsim sweep SWEEP.toml [options]` or `hoopsim sweep merge SWEEP.toml DIR...`.
@@ -230,6 +249,20 @@ struct SweepArgs {
     /// Do not draw the figures.
     #[arg(long)]
     no_figures: bool,
+    /// Write a Slurm job array (task I runs shard I/N) and a dependent merge job into
+    /// <out>/slurm/ (README "Sweeps on Slurm").
+    #[arg(long, conflicts_with = "shard")]
+    slurm: bool,
+    /// With --slurm: submit both jobs (sbatch; the merge job --dependency=afterok).
+    #[arg(long, requires = "slurm")]
+    submit: bool,
+    /// With --slurm: array tasks, i.e. shards (default: one per variant, at most 1000).
+    #[arg(long, requires = "slurm")]
+    tasks: Option<usize>,
+    /// With --slurm: one more #SBATCH option for both jobs (repeatable), e.g.
+    /// --sbatch=--time=2:00:00.
+    #[arg(long = "sbatch", requires = "slurm", allow_hyphen_values = true)]
+    sbatch: Vec<String>,
 }
 
 #[derive(Subcommand)]
@@ -244,12 +277,62 @@ enum SweepCommand {
         /// Where to write outcomes.csv (default: the first directory).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Do not draw the figures.
+        #[arg(long)]
+        no_figures: bool,
     },
+}
+
+/// `sweep --slurm`: writes the array and merge scripts, and submits them with `--submit`.
+fn slurm_command(
+    a: &SweepArgs,
+    file: &Path,
+    out: &Path,
+    variants: usize,
+) -> Result<i32, HoopError> {
+    use hoopsim::sweep::slurm::{MAX_DEFAULT_TASKS, SlurmPlan, submit};
+    let io = |what: &str, p: &Path| {
+        let context = format!("cannot resolve {what} {}", p.display());
+        move |source| HoopError::Io { context, source }
+    };
+    let stem = file
+        .file_stem()
+        .map_or("sweep".into(), |s| s.to_string_lossy());
+    let plan = SlurmPlan {
+        hoopsim: std::env::current_exe().map_err(io("the hoopsim binary", Path::new("")))?,
+        sweep_file: file.canonicalize().map_err(io("the sweep file", file))?,
+        out: std::path::absolute(out).map_err(io("--out", out))?,
+        tasks: a.tasks.unwrap_or(variants.min(MAX_DEFAULT_TASKS)),
+        workers: a.workers.unwrap_or(1),
+        job_name: format!("hoopsim-{stem}"),
+        sbatch_options: a.sbatch.clone(),
+        figures: !a.no_figures,
+    };
+    let (array, merge) = plan.write()?;
+    outln!("Slurm array ({} tasks): {}", plan.tasks, array.display());
+    outln!("merge job: {}", merge.display());
+    if a.submit {
+        let (aid, mid) = submit(&array, &merge)?;
+        outln!("submitted array job {aid}; merge job {mid} after it (afterok)");
+    } else {
+        outln!(
+            "submit: jid=$(sbatch --parsable {}) && sbatch --dependency=afterok:$jid --kill-on-invalid-dep=yes {}",
+            array.display(),
+            merge.display()
+        );
+    }
+    Ok(EXIT_OK)
 }
 
 fn sweep_command(a: SweepArgs) -> Result<i32, HoopError> {
     use hoopsim::sweep::{exec, figures, spec, write_table};
-    if let Some(SweepCommand::Merge { file, dirs, out }) = a.merge {
+    if let Some(SweepCommand::Merge {
+        file,
+        dirs,
+        out,
+        no_figures,
+    }) = a.merge
+    {
         let sweep = spec::load_sweep(&file)?;
         let out = out.unwrap_or_else(|| dirs[0].clone());
         std::fs::create_dir_all(&out).map_err(|source| HoopError::Io {
@@ -265,9 +348,19 @@ fn sweep_command(a: SweepArgs) -> Result<i32, HoopError> {
             eprintln!("missing variants (not finished in any shard): {missing:?}");
             return Ok(hoopsim::signals::exit_code());
         }
+        let (results, _) = exec::collect(&sweep, &dirs)?;
+        outln!(
+            "{}",
+            hoopsim::sweep::stats::completion_counts(&results).line()
+        );
+        if !no_figures {
+            for f in figures::draw(&sweep, &results, &out)? {
+                outln!("figure: {}", f.display());
+            }
+        }
         return Ok(EXIT_OK);
     }
-    let Some(file) = a.file else {
+    let Some(file) = a.file.clone() else {
         return Err(
             ScenarioError::new("sweep", "give a sweep file: hoopsim sweep SWEEP.toml").into(),
         );
@@ -276,7 +369,13 @@ fn sweep_command(a: SweepArgs) -> Result<i32, HoopError> {
     let stem = file
         .file_stem()
         .map_or("sweep".into(), |s| s.to_string_lossy().to_string());
-    let out = a.out.unwrap_or_else(|| PathBuf::from("out").join(stem));
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(stem));
+    if a.slurm {
+        return slurm_command(&a, &file, &out, sweep.variants.len());
+    }
     let workers = match a.workers {
         Some(0) => {
             return Err(ScenarioError::new("--workers", "value 0; must be >= 1").into());
@@ -318,8 +417,12 @@ fn sweep_command(a: SweepArgs) -> Result<i32, HoopError> {
             "table: {} ({rows} rows)",
             out.join("outcomes.csv").display()
         );
+        let (results, _) = exec::collect(&sweep, std::slice::from_ref(&out))?;
+        outln!(
+            "{}",
+            hoopsim::sweep::stats::completion_counts(&results).line()
+        );
         if !a.no_figures {
-            let (results, _) = exec::collect(&sweep, std::slice::from_ref(&out))?;
             for f in figures::draw(&sweep, &results, &out)? {
                 outln!("figure: {}", f.display());
             }
@@ -328,13 +431,70 @@ fn sweep_command(a: SweepArgs) -> Result<i32, HoopError> {
     Ok(EXIT_OK)
 }
 
+#[cfg(not(feature = "gpu"))]
+fn ensemble_command(_: &Path, _: Option<PathBuf>, _: usize, _: bool) -> Result<i32, HoopError> {
+    Err(HoopError::GpuNotBuilt("ensemble"))
+}
+
+#[cfg(feature = "gpu")]
+fn ensemble_command(
+    file: &Path,
+    out: Option<PathBuf>,
+    batch: usize,
+    no_figures: bool,
+) -> Result<i32, HoopError> {
+    use hoopsim::gpu::ensemble::{EnsembleOptions, run_ensemble};
+    use hoopsim::sweep::{exec, figures, spec, write_table};
+    let sweep = spec::load_sweep(file)?;
+    let stem = file
+        .file_stem()
+        .map_or("sweep".into(), |s| s.to_string_lossy().to_string());
+    let out = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{stem}-gpu")));
+    let interrupt = hoopsim::signals::install();
+    let opts = EnsembleOptions {
+        out: out.clone(),
+        batch,
+        progress: true,
+    };
+    let r = run_ensemble(&sweep, &opts, interrupt)?;
+    let unfinished = r.variants - r.skipped - r.invalid - r.ran;
+    outln!(
+        "{} variants: {} run now in {} batches at dt {:.6e} s, {} invalid, {} already done, {unfinished} unfinished; {:.2} s wall",
+        r.variants,
+        r.ran,
+        r.batches,
+        r.dt,
+        r.invalid,
+        r.skipped,
+        r.wall
+    );
+    if unfinished > 0 {
+        eprintln!("interrupted: rerun the same command to finish the remaining variants");
+        return Ok(hoopsim::signals::exit_code());
+    }
+    let (rows, _) = write_table(&sweep, std::slice::from_ref(&out), &out)?;
+    outln!(
+        "table: {} ({rows} rows)",
+        out.join("outcomes.csv").display()
+    );
+    if !no_figures {
+        let (results, _) = exec::collect(&sweep, std::slice::from_ref(&out))?;
+        for f in figures::draw(&sweep, &results, &out)? {
+            outln!("figure: {}", f.display());
+        }
+    }
+    Ok(EXIT_OK)
+}
+
 fn main() {
-    quiet_wayland_probe();
+    // Before any thread exists (see the function's docs).
+    #[cfg(feature = "gpu")]
+    hoopsim::gpu::quiet::quiet_wayland_probe();
     let cli = Cli::parse();
     let code = match run(cli) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", e.chain());
             e.exit_code()
         }
     };
@@ -352,6 +512,28 @@ fn prepare(scenario: Option<&Path>, ov: &Overrides) -> Result<(Prepared, String)
             Ok((Prepared::from_file(p, ov)?, stem))
         }
         None => Ok((Prepared::default_scenario(ov)?, "jiang2020".into())),
+    }
+}
+
+/// A CLI number that must be finite and > 0 (`positive`) or >= 0.
+fn checked_arg(key: &str, v: f64, positive: bool) -> Result<f64, HoopError> {
+    let ok = v.is_finite() && if positive { v > 0.0 } else { v >= 0.0 };
+    if ok {
+        Ok(v)
+    } else {
+        let want = if positive { "> 0" } else { ">= 0" };
+        Err(ScenarioError::new(key, format!("value {v}; must be finite and {want}")).into())
+    }
+}
+
+/// Creates the directory an output goes into (and its parents).
+fn create_parent(path: &Path) -> Result<(), HoopError> {
+    match path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        Some(dir) => std::fs::create_dir_all(dir).map_err(|source| HoopError::Io {
+            context: format!("cannot create {}", dir.display()),
+            source,
+        }),
+        None => Ok(()),
     }
 }
 
@@ -404,30 +586,23 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             } else {
                 Some(out.unwrap_or_else(|| PathBuf::from("out").join(format!("{stem}.mcap"))))
             };
-            {
-                // Before anything runs: no output may be an input, a special file or
-                // another output.
-                let mut inputs: Vec<(&str, &Path)> = scenario
-                    .as_deref()
-                    .map(|p| ("scenario", p))
-                    .into_iter()
-                    .collect();
-                inputs.extend(resume.as_deref().map(|p| ("--resume", p)));
-                let mut outputs = Vec::new();
-                outputs.extend(out.as_deref().map(|p| ("--out", p)));
-                outputs.extend(checkpoint.as_deref().map(|p| ("--checkpoint", p)));
-                hoopsim::safe_write::check_outputs(&inputs, &outputs)?;
+            // Before anything runs: no output may be an input, a special file or another
+            // output, nor one that another hoopsim process is writing (locked until the
+            // end of this command).
+            let mut inputs: Vec<(&str, &Path)> = scenario
+                .as_deref()
+                .map(|p| ("scenario", p))
+                .into_iter()
+                .collect();
+            inputs.extend(resume.as_deref().map(|p| ("--resume", p)));
+            let mut outputs = Vec::new();
+            outputs.extend(out.as_deref().map(|p| ("--out", p)));
+            outputs.extend(checkpoint.as_deref().map(|p| ("--checkpoint", p)));
+            hoopsim::safe_write::check_outputs(&inputs, &outputs)?;
+            for (_, p) in &outputs {
+                create_parent(p)?;
             }
-            if let Some(dir) = out
-                .as_ref()
-                .and_then(|p| p.parent())
-                .filter(|d| !d.as_os_str().is_empty())
-            {
-                std::fs::create_dir_all(dir).map_err(|source| HoopError::Io {
-                    context: format!("cannot create {}", dir.display()),
-                    source,
-                })?;
-            }
+            let _locks = hoopsim::lock::lock_outputs(&outputs)?;
             hoopsim::signals::install();
             let selected = prep.backend(backend)?;
             if let Some(note) = &selected.note {
@@ -502,8 +677,12 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 threads: None,
                 sets: set,
             };
-            let (prep, _) = prepare(scenario.as_deref(), &ov)?;
+            let (prep, stem) = prepare(scenario.as_deref(), &ov)?;
             out!("{}", hoopsim::report::check_report(&prep));
+            let cache = PathBuf::from("out").join(format!("{stem}.fold.state"));
+            for (k, v) in hoopsim::antenna::stowage::check_lines(&prep, Some(&cache)) {
+                outln!("{k:<20}{v}");
+            }
             if let Some(choice) = backend {
                 outln!("{:<20}{}", "backend", prep.backend_plan(choice)?);
             }
@@ -511,6 +690,37 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 outln!("wall-time estimate  {line}");
             }
             Ok(EXIT_OK)
+        }
+        Command::Static {
+            scenario,
+            tol,
+            max_iter,
+            time,
+            set,
+        } => {
+            use hoopsim::solver::static_solve::{StaticOptions, report_lines, solve_static};
+            let ov = Overrides {
+                sets: set,
+                ..Overrides::default()
+            };
+            let opts = StaticOptions {
+                tol: checked_arg("--tol", tol, true)?,
+                max_iter,
+                time: checked_arg("--time", time, false)?,
+            };
+            let (prep, _) = prepare(Some(&scenario), &ov)?;
+            match solve_static(&prep.model, &opts) {
+                Ok(sol) => {
+                    for line in report_lines(&prep.model, &sol, &opts) {
+                        outln!("{line}");
+                    }
+                    Ok(EXIT_OK)
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    Ok(EXIT_DIVERGED)
+                }
+            }
         }
         Command::Fold { scenario, out, set } => {
             let (prep, stem) = prepare(
@@ -528,12 +738,8 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 .into_iter()
                 .collect();
             hoopsim::safe_write::check_outputs(&inputs, &[("--out", out.as_path())])?;
-            if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-                std::fs::create_dir_all(dir).map_err(|source| HoopError::Io {
-                    context: format!("cannot create {}", dir.display()),
-                    source,
-                })?;
-            }
+            create_parent(&out)?;
+            let _lock = hoopsim::lock::lock_outputs(&[("--out", out.as_path())])?;
             let Some(a) = &prep.antenna else {
                 return Err(ScenarioError::new(
                     "truss",
@@ -559,6 +765,11 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 start.elapsed().as_secs_f64(),
                 out.display()
             );
+            if let Some(sw) = hoopsim::antenna::stowage::of_start_state(&prep, a, &st) {
+                for (k, v) in sw.lines() {
+                    outln!("{k:<20}{v}");
+                }
+            }
             Ok(EXIT_OK)
         }
         Command::Plot {
@@ -582,16 +793,18 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             };
             let out = out.unwrap_or_else(|| beside(&recording, "-figures"));
             let figures = hoopsim::plot::plot_recording(&recording, &out, &opts)?;
+            outln!("{} figures in {}:", figures.len(), out.display());
             for f in &figures {
-                let files: Vec<String> = f.files.iter().map(|p| p.display().to_string()).collect();
+                let kinds: Vec<String> = f
+                    .files
+                    .iter()
+                    .filter_map(|p| Some(p.extension()?.to_string_lossy().into_owned()))
+                    .collect();
                 outln!(
-                    "{:<24} x [{:.4e}, {:.4e}]  y [{:.4e}, {:.4e}]  {}",
+                    "  {:<26} {} [{}]",
                     f.name,
-                    f.x_range.0,
-                    f.x_range.1,
-                    f.y_range.0,
-                    f.y_range.1,
-                    files.join(" ")
+                    f.ranges_text(),
+                    kinds.join(", ")
                 );
             }
             Ok(EXIT_OK)
@@ -644,6 +857,25 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             }
             Ok(EXIT_OK)
         }
+        Command::Report { recording, out } => {
+            let out = out.unwrap_or_else(|| recording.with_extension("html"));
+            hoopsim::safe_write::check_outputs(
+                &[("RECORDING", recording.as_path())],
+                &[("--out", out.as_path())],
+            )?;
+            let info = hoopsim::run_report::write_report(&recording, &out)?;
+            outln!(
+                "{} ({} bytes, {} figures, {} warnings)",
+                out.display(),
+                info.bytes,
+                info.figures,
+                info.warnings.len()
+            );
+            for w in &info.warnings {
+                outln!("  warning: {w}");
+            }
+            Ok(EXIT_OK)
+        }
         Command::Layout { recording, out } => {
             let out = out.unwrap_or_else(|| recording.with_extension("layout.json"));
             let panels = hoopsim::record::layout::write_layout(&recording, &out)?;
@@ -651,6 +883,12 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             Ok(EXIT_OK)
         }
         Command::Sweep(a) => sweep_command(a),
+        Command::Ensemble {
+            file,
+            out,
+            batch,
+            no_figures,
+        } => ensemble_command(&file, out, batch, no_figures),
         Command::Info => {
             #[cfg(feature = "gpu")]
             out!("{}", hoopsim::gpu::context::info_report());

@@ -4,6 +4,7 @@ pub mod backend;
 pub mod checkpoint;
 pub mod cpu;
 mod cpu_elements;
+pub mod cpu_layout;
 mod cpu_step;
 pub mod ended;
 pub mod estimate;
@@ -16,6 +17,7 @@ pub mod run;
 pub mod run_loop;
 pub mod select;
 pub mod sim;
+pub mod static_solve;
 pub mod summary;
 pub mod team;
 

@@ -74,18 +74,23 @@ pub fn execute_with(
         interrupt,
         progress,
         checkpoint: opts.checkpoint.as_deref().map(|p| (p, hash)),
+        resumed: opts.resume.as_ref().and_then(|s| s.totals.as_ref()),
         fold_wall: None,
     };
     match &prep.antenna {
         Some(a) => {
-            let mut sim = crate::antenna::sim::AntennaSim::new_reporting(
+            let sim = crate::antenna::sim::AntennaSim::new_reporting(
                 prep,
                 a,
                 backend,
                 opts.resume.as_ref(),
                 opts.fold_cache.as_deref(),
                 progress,
-            )?;
+            );
+            let mut sim = match sim {
+                Ok(s) => s,
+                Err(e) => return Err(close_before_the_loop(rec, e)),
+            };
             let ends = RunEnds {
                 fold_wall: sim.fold_wall,
                 ..ends
@@ -141,6 +146,36 @@ fn open_recording(
     Ok(Some(r))
 }
 
+/// Finishes the recording of a run that failed before its loop (the fold diverged, the
+/// start state could not be made) and returns the error. A divergence is logged as an
+/// error event and summarised in the summary metadata (outcome "diverged", the stage,
+/// time, step and element), as a divergence in the run is.
+fn close_before_the_loop(rec: Option<Recorder>, e: HoopError) -> HoopError {
+    let Some(mut r) = rec else {
+        return e;
+    };
+    if let HoopError::Diverged { stage, divergence } = &e {
+        let d = divergence;
+        let _ = r.log_event(d.time, EventLevel::Error, &e.to_string());
+        let meta: std::collections::BTreeMap<String, String> = [
+            ("outcome", "diverged".to_string()),
+            ("completion", "diverged".to_string()),
+            ("diverged_in", stage.to_string()),
+            ("divergence_time_s", d.time.to_string()),
+            ("divergence_step", d.step.to_string()),
+            ("divergence_element", d.element.to_string()),
+            ("divergence", d.reason.clone()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        let _ = r.write_metadata(crate::record::SUMMARY_METADATA_NAME, meta);
+    }
+    // A recording that cannot be finished is secondary to what stopped the run.
+    let _ = r.finish();
+    e
+}
+
 /// The settings of one run that the loop and the summary need besides the sim.
 struct RunEnds<'a> {
     out: Option<&'a Path>,
@@ -148,6 +183,8 @@ struct RunEnds<'a> {
     interrupt: &'a AtomicBool,
     progress: bool,
     checkpoint: Option<(&'a Path, u64)>,
+    /// The run totals of the checkpoint a resumed run starts from.
+    resumed: Option<&'a crate::state_totals::RunTotals>,
     /// Wall time of the fold made before the loop [s]: part of what the user waited for,
     /// so added to the summary's wall time (and reported apart).
     fold_wall: Option<f64>,
@@ -169,6 +206,7 @@ fn drive<S: Sim>(
         ends.interrupt,
         ends.progress,
         ends.checkpoint,
+        ends.resumed,
     );
     let LoopResult {
         outcome,
@@ -204,6 +242,7 @@ fn drive<S: Sim>(
             groups: &group_breaking_loads(prep),
             deployment: sim.deployment(),
             surface: sim.surface(),
+            stowage: sim.stowage(),
         },
     );
     let probes: Vec<ProbeValue> = model
@@ -260,6 +299,11 @@ fn drive<S: Sim>(
                     level,
                     &format!("deployment {}", summary.outcomes.completion_line()),
                 )?;
+                if let Some(sw) = &summary.outcomes.stowage {
+                    for w in &sw.warnings {
+                        r.log_event(sim_time, EventLevel::Warning, &format!("stowage: {w}"))?;
+                    }
+                }
             }
             Outcome::Interrupted => {
                 r.log_event(sim_time, EventLevel::Warning, "interrupted (Ctrl-C)")?

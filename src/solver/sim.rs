@@ -53,6 +53,15 @@ pub trait Sim {
     fn surface(&self) -> Option<crate::outcome::surface::SurfaceAccuracy> {
         None
     }
+    /// Stowability of the state the run started from (antenna runs with a net).
+    fn stowage(&self) -> Option<crate::outcome::stowage::Stowage> {
+        None
+    }
     /// Everything needed to continue exactly from here.
     fn snapshot(&self, scenario_hash: u64) -> crate::state::SimState;
+    /// The running deployment figures and last drive output a checkpoint carries for a
+    /// resumed run's summary and first record (antenna only).
+    fn deployment_totals(&self) -> Option<crate::state_totals::DeploymentTotals> {
+        None
+    }
 }

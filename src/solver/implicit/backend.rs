@@ -43,12 +43,17 @@ pub struct ImplicitBackend {
 }
 
 impl ImplicitBackend {
-    /// Sets up the system from the model's initial state, with step `h`.
-    pub fn new(model: &NetModel, h: f64, opts: ImplicitOptions) -> ImplicitBackend {
+    /// Sets up the system from the model's initial state, with step `h`; fails (naming the
+    /// slot) when the mass matrix is not positive definite.
+    pub fn new(
+        model: &NetModel,
+        h: f64,
+        opts: ImplicitOptions,
+    ) -> Result<ImplicitBackend, crate::net::mass::MassNotPositive> {
         let sys = System::new(model);
         let newton = Newton::new(&sys);
         let n = model.n_slots;
-        let mass = MassSolver::<f64>::new(model, model.mass_kind, &sys.fixed);
+        let mass = MassSolver::<f64>::new(model, model.mass_kind, &sys.fixed)?;
         let anchors = AnchorTargets {
             targets: model
                 .anchors
@@ -60,7 +65,7 @@ impl ImplicitBackend {
         let mut b = ImplicitBackend {
             st: SchemeState {
                 q: model.q0.clone(),
-                v: vec![[0.0; 3]; n],
+                v: model.v0.clone(),
                 a: vec![[0.0; 3]; n],
             },
             anchor_sum: vec![[0.0; 3]; model.anchors.len()],
@@ -78,7 +83,7 @@ impl ImplicitBackend {
             dissipated: 0.0,
         };
         b.start_accelerations();
-        b
+        Ok(b)
     }
 
     /// Solver counters.
@@ -108,6 +113,9 @@ impl ImplicitBackend {
             .is_ok()
         {
             self.mass.subtract_coupling(&a, &mut f);
+            let model = &self.sys.model;
+            crate::net::held_solve::HeldSolve::new(model, &self.mass)
+                .apply(&mut f, |k| model.held[k].target(self.t).2);
             let mut out = a.clone();
             self.mass.solve(&f, &mut out);
             for s in 0..n {
