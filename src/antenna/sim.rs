@@ -33,6 +33,8 @@ pub struct AntennaSim<'a> {
     /// Wall time of the fold this run made [s]; None when it started from a state (a
     /// resume or the fold cache).
     pub fold_wall: Option<f64>,
+    /// Stowability of the start state, when it is a fold result.
+    stowage: Option<crate::outcome::stowage::Stowage>,
 }
 
 struct Topics {
@@ -96,6 +98,7 @@ impl<'a> AntennaSim<'a> {
                 progress,
             )?,
         };
+        let stowage = super::stowage::of_start_state(prep, model, &start);
         let snap = start
             .truss
             .clone()
@@ -133,6 +136,7 @@ impl<'a> AntennaSim<'a> {
             tracker: resumed.map_or_else(DeploymentTracker::default, |d| d.tracker()),
             front: front_surface(&prep.scenario, model, &prep.model),
             fold_wall,
+            stowage,
         };
         sim.e0 = if start.energy_reference.is_nan() {
             sim.totals().0
@@ -479,6 +483,9 @@ impl Sim for AntennaSim<'_> {
             &f.design.shifted(self.run.state.base),
             &points,
         ))
+    }
+    fn stowage(&self) -> Option<crate::outcome::stowage::Stowage> {
+        self.stowage.clone()
     }
     fn snapshot(&self, scenario_hash: u64) -> SimState {
         let truss = TrussSnapshot {

@@ -137,6 +137,7 @@ fn outcomes_of(prep: &Prepared, e0: f64, peaks: &[f64], end: End<'_>) -> Outcome
             groups: &breaking_loads(prep),
             deployment: None,
             surface: None,
+            stowage: None,
         },
     );
     o.probes = model
