@@ -17,7 +17,8 @@
 //! motor peak force, spread at first lock (NaN: none yet), peak lock torque (3 f64), the
 //! history (u64 count, each a time f64 and a list of angles), the best angles before the
 //! history (list), then the drive: spring torques, equivalent forces, cable tensions,
-//! attenuations (4 lists) and the motor force (f64).
+//! attenuations (4 lists) and the motor force (f64), and the stowability report of the
+//! fold the run started from as JSON text (u64 length + UTF-8; 0: none).
 
 use crate::outcome::deployment::DeploymentTracker;
 use crate::truss::drive::DriveOutput;
@@ -48,6 +49,9 @@ pub struct DeploymentTotals {
     pub best_before: Vec<f64>,
     /// The drive output of the last macro step, as recorded.
     pub drive: RecordedDrive,
+    /// The stowability report of the fold the run started from (a checkpoint's net is no
+    /// longer the stowed one, so only the state file can carry it).
+    pub stowage: Option<crate::outcome::stowage::Stowage>,
 }
 
 /// The recorded part of a [`DriveOutput`].
@@ -67,7 +71,11 @@ pub struct RecordedDrive {
 
 impl DeploymentTotals {
     /// The figures of a tracker and the drive output of the last macro step.
-    pub fn of(tracker: &DeploymentTracker, drive: &DriveOutput) -> DeploymentTotals {
+    pub fn of(
+        tracker: &DeploymentTracker,
+        drive: &DriveOutput,
+        stowage: Option<crate::outcome::stowage::Stowage>,
+    ) -> DeploymentTotals {
         DeploymentTotals {
             motor_peak_force: tracker.motor_peak_force,
             spread_at_first_lock: tracker.spread_at_first_lock,
@@ -81,6 +89,7 @@ impl DeploymentTotals {
                 attenuation: drive.attenuation.clone(),
                 motor_force: drive.motor_force,
             },
+            stowage,
         }
     }
 
@@ -153,6 +162,13 @@ pub fn write(b: &mut Vec<u8>, totals: Option<&RunTotals>) {
         list(b, v);
     }
     f(b, r.motor_force);
+    let json = d
+        .stowage
+        .as_ref()
+        .and_then(|s| serde_json::to_string(s).ok())
+        .unwrap_or_default();
+    u(b, json.len() as u64);
+    b.extend_from_slice(json.as_bytes());
 }
 
 /// A cursor over the bytes of a state file (the section reads from `at` on).
@@ -222,6 +238,19 @@ pub fn read(r: &mut Cursor<'_>) -> Result<Option<RunTotals>, String> {
                 attenuation: r.list()?,
                 motor_force: r.f()?,
             };
+            let n = r.count(1)?;
+            let text =
+                r.b.get(r.at..r.at + n)
+                    .ok_or("state file is truncated (stowage)")?;
+            r.at += n;
+            let stowage = if n == 0 {
+                None
+            } else {
+                Some(
+                    serde_json::from_slice(text)
+                        .map_err(|e| format!("state file: bad stowage report ({e})"))?,
+                )
+            };
             Some(DeploymentTotals {
                 motor_peak_force,
                 spread_at_first_lock: (!spread.is_nan()).then_some(spread),
@@ -229,6 +258,7 @@ pub fn read(r: &mut Cursor<'_>) -> Result<Option<RunTotals>, String> {
                 history,
                 best_before,
                 drive,
+                stowage,
             })
         }
         k => return Err(format!("state file: unknown deployment-totals tag {k}")),
@@ -324,6 +354,7 @@ mod tests {
                     attenuation: vec![0.9],
                     motor_force: 7.0,
                 },
+                stowage: None,
             }),
         }
     }

@@ -98,7 +98,14 @@ impl<'a> AntennaSim<'a> {
                 progress,
             )?,
         };
-        let stowage = super::stowage::of_start_state(prep, model, &start);
+        // A checkpoint carries the report of the fold its run started from.
+        let stowage = super::stowage::of_start_state(prep, model, &start).or_else(|| {
+            start
+                .totals
+                .as_ref()
+                .and_then(|t| t.deployment.as_ref())
+                .and_then(|d| d.stowage.clone())
+        });
         let snap = start
             .truss
             .clone()
@@ -502,6 +509,7 @@ impl Sim for AntennaSim<'_> {
         Some(crate::state_totals::DeploymentTotals::of(
             &self.tracker,
             &self.run.last_drive,
+            self.stowage.clone(),
         ))
     }
 }

@@ -125,21 +125,22 @@ fn implicit_checkpoint_and_resume_continue_exactly() {
 #[test]
 fn state_file_version_3_loads_and_unknown_versions_are_refused() {
     let text = scenario_text("taut_string.toml");
-    let st = run_to(&text, 0.002, None, None, "v3");
+    let mut st = run_to(&text, 0.002, None, None, "v3");
     assert!(st.scheme.is_none());
+    // Version 3 has neither the scheme section nor the run totals (version 5).
+    st.totals = None;
     let mut b = st.to_bytes();
-    assert_eq!(
-        b.pop(),
-        Some(0),
-        "the explicit state ends with an empty scheme tag"
+    assert!(
+        b.ends_with(&[0; 16]),
+        "the explicit state ends with empty scheme and totals tags"
     );
-    b.truncate(b.len() - 7);
+    b.truncate(b.len() - 16);
     b[13..17].copy_from_slice(&3u32.to_le_bytes());
     assert_eq!(SimState::from_bytes(&b).unwrap(), st);
     b[13..17].copy_from_slice(&99u32.to_le_bytes());
     let err = SimState::from_bytes(&b).unwrap_err();
     assert!(
-        err.contains("version 99") && err.contains("3 to 4"),
+        err.contains("version 99") && err.contains("3 to 5"),
         "{err}"
     );
 }
@@ -237,7 +238,16 @@ fn totals_cover_the_whole_run() {
     // the bit, since the resumed steps are the uninterrupted run's steps.
     assert_eq!(resumed.peak_tensions, whole.peak_tensions);
     assert_eq!(resumed.energy_scale, whole.energy_scale);
-    assert_eq!(resumed.outcomes, whole.outcomes);
+    if resumed.outcomes != whole.outcomes {
+        let (a, b) = (resumed.outcomes.to_json(), whole.outcomes.to_json());
+        let diff: Vec<_> = a
+            .lines()
+            .zip(b.lines())
+            .filter(|(x, y)| x != y)
+            .map(|(x, y)| format!("resumed {x} / whole {y}"))
+            .collect();
+        panic!("outcomes differ:\n{}", diff.join("\n"));
+    }
     // The first record of the resumed run is the uninterrupted run's record at t1, and
     // it shows the loaded drive (not attenuation 1, tension 0, motor force 0).
     let w = hoopsim::record::read::Recording::open(&whole_mcap).unwrap();
