@@ -47,6 +47,16 @@ pub fn format_f64(x: f64) -> String {
 
 /// Writes one CSV per flat topic of the recording `mcap` into `dir` (created if needed).
 pub fn export_csv(mcap: &Path, dir: &Path) -> Result<Vec<Exported>, HoopError> {
+    export_csv_on_grid(mcap, dir, None)
+}
+
+/// As [`export_csv`]; with `grid = Some(step)` every all-numeric topic is interpolated
+/// onto t = k step ([`crate::resample`]); `/events` keeps its own times.
+pub fn export_csv_on_grid(
+    mcap: &Path,
+    dir: &Path,
+    grid: Option<f64>,
+) -> Result<Vec<Exported>, HoopError> {
     let rec = Recording::open(mcap).map_err(ReadError::into_hoop)?;
     std::fs::create_dir_all(dir).map_err(|source| HoopError::Io {
         context: format!("cannot create {}", dir.display()),
@@ -54,8 +64,35 @@ pub fn export_csv(mcap: &Path, dir: &Path) -> Result<Vec<Exported>, HoopError> {
     })?;
     let mut written = Vec::new();
     for (topic, data, columns) in rec.flat_topics() {
-        let rows = data.messages.iter().map(|(_, p)| data.decode(p));
-        let text = topic_csv(&columns, rows.map(|v| v.unwrap_or(Value::Null)));
+        let rows: Vec<Value> = data
+            .messages
+            .iter()
+            .map(|(_, p)| data.decode(p).unwrap_or(Value::Null))
+            .collect();
+        let rows = match grid {
+            Some(step) if columns.iter().all(|c| c.numeric) => {
+                let span = rows
+                    .last()
+                    .and_then(|r| r.get("t")?.as_f64())
+                    .unwrap_or(0.0);
+                if span / step > crate::resample::MAX_GRID_ROWS {
+                    return Err(crate::scenario::ScenarioError::new(
+                        "--grid",
+                        format!(
+                            "value {step} s gives {:.3e} rows for {topic} ({span} s recorded); at most {:.0e}",
+                            span / step,
+                            crate::resample::MAX_GRID_ROWS
+                        ),
+                    )
+                    .into());
+                }
+                let names: Vec<String> = columns.iter().map(|c| c.name.clone()).collect();
+                crate::resample::onto_grid(&rows, &names, step)
+            }
+            _ => rows,
+        };
+        let n_rows = rows.len();
+        let text = topic_csv(&columns, rows.into_iter());
         let path = dir.join(csv_name(topic));
         std::fs::write(&path, text).map_err(|source| HoopError::Io {
             context: format!("cannot write {}", path.display()),
@@ -64,7 +101,7 @@ pub fn export_csv(mcap: &Path, dir: &Path) -> Result<Vec<Exported>, HoopError> {
         written.push(Exported {
             topic: topic.to_string(),
             path,
-            rows: data.messages.len(),
+            rows: n_rows,
         });
     }
     Ok(written)

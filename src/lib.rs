@@ -21,6 +21,7 @@ pub mod outcome;
 pub mod plot;
 pub mod record;
 pub mod report;
+pub mod resample;
 pub mod run_report;
 pub mod safe_write;
 pub mod scenario;

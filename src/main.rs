@@ -193,6 +193,10 @@ enum Command {
         /// .mcap>-csv next to the recording).
         #[arg(long)]
         csv: Option<PathBuf>,
+        /// Interpolate the scalar topics onto t = k GRID seconds (runs with different dt
+        /// line up; README "Viewing and exporting a run"). Default: the recorded times.
+        #[arg(long, allow_negative_numbers = true)]
+        grid: Option<f64>,
     },
     /// Write a Foxglove layout for a recording: its own cells, groups and probes, the 3D
     /// scene, the Log panel and one plot per scalar topic.
@@ -414,7 +418,10 @@ fn ensemble_command(
         return Ok(hoopsim::signals::exit_code());
     }
     let (rows, _) = write_table(&sweep, std::slice::from_ref(&out), &out)?;
-    outln!("table: {} ({rows} rows)", out.join("outcomes.csv").display());
+    outln!(
+        "table: {} ({rows} rows)",
+        out.join("outcomes.csv").display()
+    );
     if !no_figures {
         let (results, _) = exec::collect(&sweep, std::slice::from_ref(&out))?;
         for f in figures::draw(&sweep, &results, &out)? {
@@ -785,9 +792,20 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             }
             Ok(EXIT_OK)
         }
-        Command::Export { recording, csv } => {
+        Command::Export {
+            recording,
+            csv,
+            grid,
+        } => {
+            if let Some(g) = grid.filter(|g| !(g.is_finite() && *g > 0.0)) {
+                return Err(ScenarioError::new(
+                    "--grid",
+                    format!("value {g}; must be a finite step > 0 s"),
+                )
+                .into());
+            }
             let csv = csv.unwrap_or_else(|| beside(&recording, "-csv"));
-            let files = hoopsim::export::export_csv(&recording, &csv)?;
+            let files = hoopsim::export::export_csv_on_grid(&recording, &csv, grid)?;
             for f in &files {
                 outln!("{:<40} {:>7} rows  {}", f.topic, f.rows, f.path.display());
             }

@@ -175,7 +175,11 @@ fn write_scheme(w: &mut Writer, scheme: Option<&SchemeSnapshot>) {
                 None => w.u(0),
                 Some(f) => {
                     w.u(1);
-                    w.list(&f.iter().map(|&x| if x { 1.0 } else { 0.0 }).collect::<Vec<_>>());
+                    w.list(
+                        &f.iter()
+                            .map(|&x| if x { 1.0 } else { 0.0 })
+                            .collect::<Vec<_>>(),
+                    );
                 }
             }
         }
@@ -497,10 +501,7 @@ impl SimState {
             }
             for (name, list) in lists {
                 if list.len() != n {
-                    return Err(format!(
-                        "{name} has {} slots, the state {n}",
-                        list.len()
-                    ));
+                    return Err(format!("{name} has {} slots, the state {n}", list.len()));
                 }
                 for (i, x) in list.iter().enumerate() {
                     for c in 0..3 {

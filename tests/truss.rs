@@ -20,10 +20,10 @@ mod outcome;
 mod phenomena;
 #[path = "truss/resume.rs"]
 mod resume;
+#[path = "truss/stowage.rs"]
+mod stowage;
 #[allow(dead_code)] // each test binary uses a subset
 #[path = "support.rs"]
 mod support;
-#[path = "truss/stowage.rs"]
-mod stowage;
 #[path = "truss/symmetry.rs"]
 mod symmetry;

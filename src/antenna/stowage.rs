@@ -33,7 +33,11 @@ pub fn failure_strains(prep: &Prepared) -> Vec<Option<f64>> {
 }
 
 /// The anchored corners (node, anchor point in `state`, node name).
-pub fn corners(prep: &Prepared, a: &AntennaModel, state: &TrussState) -> Vec<(u32, [f64; 3], String)> {
+pub fn corners(
+    prep: &Prepared,
+    a: &AntennaModel,
+    state: &TrussState,
+) -> Vec<(u32, [f64; 3], String)> {
     let c = a.truss.geom.configure(&state.theta);
     let (points, _) = anchor_motion(a, &c, state);
     let mut names = vec![String::new(); prep.model.n_nodes];

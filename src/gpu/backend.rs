@@ -570,7 +570,10 @@ impl GpuBackend {
 
     /// The sums kept since the last call, in submission order.
     pub(crate) fn take_chunk_sums(&mut self) -> Vec<ChunkSums> {
-        self.chunk_log.as_mut().map(std::mem::take).unwrap_or_default()
+        self.chunk_log
+            .as_mut()
+            .map(std::mem::take)
+            .unwrap_or_default()
     }
 
     /// Evaluates at the current state (as `energies` does) and returns the raw sums.

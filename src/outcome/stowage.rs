@@ -169,7 +169,10 @@ pub fn path_bound(model: &NetModel, corners: &[(u32, [f64; 3], String)]) -> Opti
             if !(p.is_finite() && p > 0.0) {
                 continue;
             }
-            let d = (0..3).map(|k| (ci.1[k] - cj.1[k]).powi(2)).sum::<f64>().sqrt();
+            let d = (0..3)
+                .map(|k| (ci.1[k] - cj.1[k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
             let strain = d / p - 1.0;
             if best.is_none_or(|b| strain > b.0) {
                 best = Some((strain, i, j, p, d));

@@ -70,7 +70,10 @@ fn stowed_strain_of_straight_elements_is_chord_over_free_length() {
     // ab: 0.25 m drawn per element over 0.2 m free; ac, cb: sqrt(1.25) m over 1 m.
     assert_eq!(g[0].name, "a");
     assert!((g[0].max_strain - 0.25).abs() < 1e-12, "{g:?}");
-    assert!((g[1].max_strain - (1.25f64.sqrt() - 1.0)).abs() < 1e-12, "{g:?}");
+    assert!(
+        (g[1].max_strain - (1.25f64.sqrt() - 1.0)).abs() < 1e-12,
+        "{g:?}"
+    );
     assert_eq!(m.elements[g[0].element].group, 0);
     assert_eq!(m.elements[g[1].element].group, 1);
     // Moved rigidly, nothing changes: a translation of every position slot.
@@ -124,7 +127,10 @@ fn warnings_follow_the_failure_strain() {
     assert!(warn([Some(0.6), Some(0.2)]).is_empty());
     let w = warn([Some(0.3), None]);
     assert_eq!(w.len(), 1, "{w:?}");
-    assert!(w[0].contains("group a") && w[0].contains("at least 0.5000"), "{w:?}");
+    assert!(
+        w[0].contains("group a") && w[0].contains("at least 0.5000"),
+        "{w:?}"
+    );
     let w = warn([Some(0.2), Some(0.1)]);
     assert_eq!(w.len(), 3, "{w:?}");
     assert!(w[0].contains("group a: stowed strain 0.2500"), "{w:?}");

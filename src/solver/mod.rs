@@ -20,6 +20,4 @@ pub mod static_solve;
 pub mod summary;
 pub mod team;
 
-pub use backend::{
-    Divergence, Energies, GroupStats, NetBackend, SchemeSnapshot, TangentPoint,
-};
+pub use backend::{Divergence, Energies, GroupStats, NetBackend, SchemeSnapshot, TangentPoint};

@@ -42,8 +42,14 @@ fn variants(sets: &[&[&str]]) -> Vec<Prepared> {
 const VARIANTS: &[&[&str]] = &[
     &[],
     &["material[0].EA=3.1e3", "cable[2].pretension=9.0"],
-    &["material[0].damping_axial=3e-3", "load[0].force=[0.5, 0.0, -5.0]"],
-    &["simulation.gravity=[0.0, 1.0, -3.0]", "cable[11].pretension=2.0"],
+    &[
+        "material[0].damping_axial=3e-3",
+        "load[0].force=[0.5, 0.0, -5.0]",
+    ],
+    &[
+        "simulation.gravity=[0.0, 1.0, -3.0]",
+        "cable[11].pretension=2.0",
+    ],
 ];
 
 fn single_outcome(ctx: hoopsim::gpu::GpuContext, prep: &Prepared) -> Outcomes {
@@ -66,8 +72,7 @@ fn bits(v: &[[f64; 3]]) -> Vec<[u64; 3]> {
 
 #[test]
 fn batched_states_and_energies_equal_single_runs_bit_for_bit() {
-    let Some(ctx) = gpu_or_skip("batched_states_and_energies_equal_single_runs_bit_for_bit")
-    else {
+    let Some(ctx) = gpu_or_skip("batched_states_and_energies_equal_single_runs_bit_for_bit") else {
         return;
     };
     let preps = variants(VARIANTS);
@@ -99,10 +104,18 @@ fn batched_states_and_energies_equal_single_runs_bit_for_bit() {
             ("work", be.work_loads, e.work_loads),
             ("dissipated", be.dissipated, e.dissipated),
         ] {
-            assert_eq!(x.to_bits(), y.to_bits(), "variant {j}: {name} {x:e} vs {y:e}");
+            assert_eq!(
+                x.to_bits(),
+                y.to_bits(),
+                "variant {j}: {name} {x:e} vs {y:e}"
+            );
         }
         assert_eq!(tensions[j], b.element_tensions(), "variant {j}: tensions");
-        let s: Vec<_> = b.group_stats().iter().map(|g| (g.mean, g.max, g.min)).collect();
+        let s: Vec<_> = b
+            .group_stats()
+            .iter()
+            .map(|g| (g.mean, g.max, g.min))
+            .collect();
         let bs: Vec<_> = stats[j].iter().map(|g| (g.mean, g.max, g.min)).collect();
         assert_eq!(bs, s, "variant {j}: group statistics");
     }
@@ -147,7 +160,10 @@ fn a_diverging_variant_reports_its_single_divergence_and_the_others_go_on() {
         .collect();
     let got: Vec<&Outcomes> = run.outcomes.iter().map(|o| o.as_ref().unwrap()).collect();
     assert_eq!(singles[1].run, "diverged", "the reference must diverge");
-    assert_eq!(got[1], &singles[1], "the diverged variant: its single run's report");
+    assert_eq!(
+        got[1], &singles[1],
+        "the diverged variant: its single run's report"
+    );
     for j in [0, 2] {
         assert_eq!(got[j].run, "completed");
         // The survivors' states, tensions and probes are bit-identical. Their dissipation

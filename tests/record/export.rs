@@ -123,3 +123,45 @@ fn export_of_a_missing_file_fails_cleanly() {
     );
     assert!(!r.stderr.contains("panicked"), "{}", r.describe());
 }
+
+/// `export --grid`: rows at exactly t = k step, each value between the two records around
+/// it (linear interpolation), the events at their own times; bad steps refused (exit 2).
+#[test]
+fn export_onto_a_requested_grid() {
+    // taut_string records every 1e-4 s on its own step; a 3e-4 s grid skips records.
+    let (mcap, _) = record(&scenario("taut_string.toml"), "0.01", &[]);
+    let dir = TempPath::new("csv-grid");
+    hoopsim(["export", mcap.str(), "--csv", dir.str(), "--grid", "3e-4"]).ok();
+    let (fields, recorded) = scalar_rows(&mcap.path, "/energy").unwrap();
+    let text = std::fs::read_to_string(dir.path.join("energy.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|c| c.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    let t_end = recorded.last().unwrap()[0];
+    assert_eq!(rows.len(), (t_end / 3e-4 + 1e-9).floor() as usize + 1);
+    let k = fields.iter().position(|f| f == "kinetic").unwrap();
+    for (i, row) in rows.iter().enumerate() {
+        assert_eq!(row[0], i as f64 * 3e-4, "row {i}");
+        let j = recorded.partition_point(|r| r[0] <= row[0] + 1e-15).max(1) - 1;
+        let a = &recorded[j];
+        let b = recorded.get(j + 1).unwrap_or(a);
+        let (lo, hi) = (a[k].min(b[k]), a[k].max(b[k]));
+        assert!(
+            row[k] >= lo - 1e-12 * hi.abs() && row[k] <= hi + 1e-12 * hi.abs(),
+            "t {}: {} outside [{lo}, {hi}]",
+            row[0],
+            row[k]
+        );
+    }
+    for bad in ["0", "-1", "nan", "inf", "1e-30"] {
+        let r = hoopsim(["export", mcap.str(), "--csv", dir.str(), "--grid", bad]);
+        assert_eq!(r.code, Some(2), "--grid {bad}: {}", r.describe());
+        assert!(r.stderr.contains("--grid"), "{}", r.describe());
+    }
+}

@@ -108,7 +108,11 @@ fn a_motor_too_weak_to_finish_is_reported_not_completed() {
     let bound = sw["path_bound"]["strain"].as_f64().unwrap();
     assert!(bound > 0.001, "{sw}");
     assert!(!sw["warnings"].as_array().unwrap().is_empty(), "{sw}");
-    for label in ["stowed strain       group front", "stowed strain bound", "warning "] {
+    for label in [
+        "stowed strain       group front",
+        "stowed strain bound",
+        "warning ",
+    ] {
         assert!(r.stderr.contains(label), "{label}: {}", r.describe());
     }
     // The recording's log and summary metadata say it too.

@@ -82,8 +82,11 @@ fn check(preps: &[&Prepared]) -> Result<(), HoopError> {
 /// (residual E - E0 - W + D, scale), as `NetSim::balance` forms them.
 fn balance(e: &Energies, e0: f64) -> (f64, f64) {
     let residual = e.mechanical() - e0 - e.work_loads + e.dissipated;
-    let scale =
-        e.kinetic.abs() + e.strain.abs() + e.work_loads.abs() + e.dissipated.abs() + e.penalty.abs();
+    let scale = e.kinetic.abs()
+        + e.strain.abs()
+        + e.work_loads.abs()
+        + e.dissipated.abs()
+        + e.penalty.abs();
     (residual, scale)
 }
 

@@ -67,7 +67,9 @@ fn shift(s: u32, by: usize) -> u32 {
 /// Refuses a batch the union cannot run as each variant's single run.
 fn check(models: &[&NetModel]) -> Result<(), GpuError> {
     let Some(first) = models.first() else {
-        return Err(GpuError::Unsupported("an ensemble needs at least one variant".into()));
+        return Err(GpuError::Unsupported(
+            "an ensemble needs at least one variant".into(),
+        ));
     };
     for (i, m) in models.iter().enumerate() {
         if m.mass_kind != MassKind::Lumped {
@@ -158,8 +160,16 @@ pub fn union_model(models: &[&NetModel]) -> Result<(NetModel, BatchLayout), GpuE
             a
         }));
         let pad = padded - m.n_slots;
-        u.q0.extend(m.q0.iter().copied().chain(std::iter::repeat_n([0.0; 3], pad)));
-        u.v0.extend(m.v0.iter().copied().chain(std::iter::repeat_n([0.0; 3], pad)));
+        u.q0.extend(
+            m.q0.iter()
+                .copied()
+                .chain(std::iter::repeat_n([0.0; 3], pad)),
+        );
+        u.v0.extend(
+            m.v0.iter()
+                .copied()
+                .chain(std::iter::repeat_n([0.0; 3], pad)),
+        );
         u.gravity_load.extend(
             m.gravity_load
                 .iter()

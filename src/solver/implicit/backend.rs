@@ -348,7 +348,13 @@ impl NetBackend for ImplicitBackend {
             return Err("the state's scheme acceleration does not match this model".into());
         }
         self.st.a = sc.a.clone();
-        let [steps, iterations, factorizations, max_iterations, frozen_steps] = sc.counters;
+        let [
+            steps,
+            iterations,
+            factorizations,
+            max_iterations,
+            frozen_steps,
+        ] = sc.counters;
         self.newton.stats = NewtonStats {
             steps,
             iterations,
