@@ -79,10 +79,14 @@ pub(crate) fn padded(lo: f64, hi: f64) -> (f64, f64) {
         return (0.0, 1.0);
     }
     let span = hi - lo;
+    // A flat series gets 5% of its value either side; a flat zero (a drive that never
+    // pulled) gets -1..1 rather than a +-1e-12 axis of rounding-noise labels.
     let pad = if span > 0.0 {
         0.05 * span
+    } else if lo == 0.0 {
+        1.0
     } else {
-        (0.05 * lo.abs()).max(1e-12)
+        0.05 * lo.abs()
     };
     (lo - pad, hi + pad)
 }
