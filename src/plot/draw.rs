@@ -220,7 +220,10 @@ fn size(chart: &Chart) -> ((u32, u32), u32) {
 
 /// The axis ranges of every panel: the chart's time window (or the data's span) and each
 /// panel's padded y extent within it.
-fn ranges(chart: &Chart) -> ((f64, f64), Vec<((f64, f64), (f64, f64))>) {
+/// An axis range (from, to).
+type Range = (f64, f64);
+
+fn ranges(chart: &Chart) -> (Range, Vec<(Range, Range)>) {
     let (x0, x1) = chart.x_window.unwrap_or_else(|| time_extent(chart));
     let x = if x1 > x0 { (x0, x1) } else { padded(x0, x1) };
     let panels = chart

@@ -280,7 +280,7 @@ mod tests {
     fn short_numbers_read_plainly() {
         assert_eq!(short(0.0), "0");
         assert_eq!(short(7.003014), "7.003");
-        assert_eq!(short(1.5707963), "1.571");
+        assert_eq!(short(1.2345678), "1.235");
         assert_eq!(short(-0.0272), "-0.0272");
         assert_eq!(short(160.0), "160");
         assert_eq!(short(12345.6), "12346");
@@ -291,8 +291,8 @@ mod tests {
     #[test]
     fn range_words_put_the_unit_last() {
         assert_eq!(
-            range_words("theta [rad]", (0.0, 1.5708)),
-            "theta 0 to 1.571 rad"
+            range_words("theta [rad]", (0.0, 1.2346)),
+            "theta 0 to 1.235 rad"
         );
         assert_eq!(
             range_words("attenuation [-]", (0.9, 1.0)),

@@ -93,7 +93,7 @@ fn warnings(rec: &Recording, outcomes: Option<&Value>) -> Vec<String> {
         w.push(format!("cells not locked: {}", list.join(", ")));
     }
     if let Some(r) = o.get("energy_residual_relative").and_then(Value::as_f64)
-        && !(r.abs() <= ENERGY_BOUND)
+        && (r.is_nan() || r.abs() > ENERGY_BOUND)
     {
         w.push(format!(
             "energy balance residual {:.3} % of the energy scale (bound {} %)",
