@@ -178,11 +178,13 @@ mod tests {
 
     #[test]
     fn moving_average_of_a_line_is_the_line_inside_and_averages_noise() {
-        // A straight line is its own centred average away from the ends (symmetric window).
+        // A straight line is its own centred average away from the ends (symmetric window:
+        // the width 0.105 s puts its edges between samples 0.01 s apart, so rounding of
+        // t +- width/2 cannot drop one end's sample and keep the other's).
         let line: Vec<(f64, f64)> = (0..101)
             .map(|i| (i as f64 * 0.01, 2.0 * i as f64))
             .collect();
-        let avg = moving_average(&line, 0.1);
+        let avg = moving_average(&line, 0.105);
         for i in 5..96 {
             assert!((avg[i].1 - line[i].1).abs() < 1e-9, "{i}: {:?}", avg[i]);
         }
