@@ -2,7 +2,7 @@
 //! by side in one process on one adapter (README "GPU ensembles").
 //!
 //! `cargo run --release --example ensemble_bench -- [SCENARIO] [--variants 1,8,32]
-//! [--steps N]`: the scenario's net (default scenarios/crossed_net.toml; an antenna
+//! [--steps N]`: the scenario's net with lumped mass (default scenarios/crossed_net.toml; an antenna
 //! scenario's net runs with its anchors held at their initial targets: a throughput
 //! workload only), V variants with EA scaled by 1 - 0.001 j (so they differ and stay below
 //! the stable bound), each advanced N substeps (default 400) as V single GPU backends in
@@ -16,6 +16,9 @@ use hoopsim::net::model::NetModel;
 use hoopsim::solver::NetBackend;
 use hoopsim::solver::run::{Overrides, Prepared};
 use std::time::Instant;
+
+/// Substeps run before the clock starts, on every backend and the batch alike.
+const WARM_UP: u64 = 20;
 
 fn arg_after(args: &[String], flag: &str) -> Option<String> {
     args.iter()
@@ -36,7 +39,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map(|s| s.trim().parse())
         .collect::<Result<_, _>>()?;
     let steps: u64 = arg_after(&args, "--steps").map_or(Ok(400), |s| s.parse())?;
-    let prep = Prepared::from_file(std::path::Path::new(&scenario), &Overrides::default())?;
+    // Ensembles run lumped mass.
+    let ov = Overrides {
+        sets: vec!["simulation.mass=lumped".parse()?],
+        ..Overrides::default()
+    };
+    let prep = Prepared::from_file(std::path::Path::new(&scenario), &ov)?;
     let dt = prep.dt;
     let ne = prep.model.elements.len();
     let kinds = {
@@ -73,6 +81,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut sequential = 0.0;
         for m in &models {
             let mut b = GpuBackend::with_context(GpuContext::new()?, m, dt)?;
+            // Warm-up (lavapipe compiles a pipeline at its first dispatch), not timed.
+            b.advance(WARM_UP).map_err(|d| d.reason)?;
             let t = Instant::now();
             b.advance(steps).map_err(|d| d.reason)?;
             sequential += t.elapsed().as_secs_f64();
@@ -80,6 +90,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let refs: Vec<&NetModel> = models.iter().collect();
         let t = Instant::now();
         let mut ens = GpuEnsemble::with_context(GpuContext::new()?, &refs, dt)?;
+        ens.advance(WARM_UP)?;
         let build = t.elapsed().as_secs_f64();
         let t = Instant::now();
         let diverged = ens.advance(steps)?;
