@@ -22,6 +22,9 @@ use crate::gpu::context::{GpuContext, GpuError};
 use crate::net::model::NetModel;
 use crate::solver::backend::{Divergence, Energies, GroupStats, NetBackend};
 
+/// Slot values and rates of one variant.
+pub type SlotState = (Vec<[f64; 3]>, Vec<[f64; 3]>);
+
 /// The end of one variant that diverged, taken at the failing step.
 #[derive(Clone, Debug)]
 pub struct DivergedEnd {
@@ -34,7 +37,7 @@ pub struct DivergedEnd {
     /// Element tensions at the failing state (model order).
     pub tensions: Vec<f64>,
     /// Slot values and rates at the failing state.
-    pub state: (Vec<[f64; 3]>, Vec<[f64; 3]>),
+    pub state: SlotState,
 }
 
 /// Many variants of a net on one GPU, stepped together.
@@ -219,14 +222,14 @@ impl GpuEnsemble {
     }
 
     /// Slot values and rates of variant `j`.
-    pub fn state(&self, j: usize) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+    pub fn state(&self, j: usize) -> SlotState {
         let (q, v) = self.backend.state();
         let r = &self.layout.variants[j].slots;
         (q[r.clone()].to_vec(), v[r.clone()].to_vec())
     }
 
     /// Slot values and rates of every variant (one download).
-    pub fn states(&self) -> Vec<(Vec<[f64; 3]>, Vec<[f64; 3]>)> {
+    pub fn states(&self) -> Vec<SlotState> {
         let (q, v) = self.backend.state();
         self.layout
             .variants

@@ -115,7 +115,7 @@ struct End<'a> {
     energies: &'a Energies,
     stats: &'a [crate::solver::backend::GroupStats],
     tensions: &'a [f64],
-    state: &'a (Vec<[f64; 3]>, Vec<[f64; 3]>),
+    state: &'a super::batch::SlotState,
 }
 
 fn outcomes_of(prep: &Prepared, e0: f64, peaks: &[f64], end: End<'_>) -> Outcomes {

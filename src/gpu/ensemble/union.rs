@@ -124,7 +124,7 @@ pub fn union_model(models: &[&NetModel]) -> Result<(NetModel, BatchLayout), GpuE
         let go = u.groups.len();
         let padded = m.n_slots.div_ceil(RWG as usize) * RWG as usize;
         u.elements.extend(m.elements.iter().map(|e| {
-            let mut e = e.clone();
+            let mut e = *e;
             e.slots = e.slots.map(|s| shift(s, so));
             e.group += go as u32;
             e
@@ -138,24 +138,24 @@ pub fn union_model(models: &[&NetModel]) -> Result<(NetModel, BatchLayout), GpuE
             c
         }));
         u.pins.extend(m.pins.iter().map(|p| {
-            let mut p = p.clone();
+            let mut p = *p;
             p.slot = shift(p.slot, so);
             p
         }));
         // Partial clamps are carried over so that the GPU backend refuses them with its own
         // message, exactly as a single GPU run of that variant would.
         u.held.extend(m.held.iter().map(|h| {
-            let mut h = h.clone();
+            let mut h = *h;
             h.slot = shift(h.slot, so);
             h
         }));
         u.loads.extend(m.loads.iter().map(|l| {
-            let mut l = l.clone();
+            let mut l = *l;
             l.slot = shift(l.slot, so);
             l
         }));
         u.anchors.extend(m.anchors.iter().map(|a| {
-            let mut a = a.clone();
+            let mut a = *a;
             a.slot = shift(a.slot, so);
             a
         }));

@@ -144,10 +144,18 @@ mod tests {
         let entry = |i: usize, j: usize, case: usize| -> f64 {
             let d = i.abs_diff(j);
             if i == j {
-                if case == 1 && i == 4 { -6.0 } else { 6.0 + i as f64 * 0.1 }
+                if case == 1 && i == 4 {
+                    -6.0
+                } else {
+                    6.0 + i as f64 * 0.1
+                }
             } else if d <= 3 && !(i + j).is_multiple_of(3) {
                 let base = 1.0 / (1.0 + d as f64);
-                if case < 2 || i > j { base } else { 0.5 * base + 0.1 }
+                if case < 2 || i > j {
+                    base
+                } else {
+                    0.5 * base + 0.1
+                }
             } else {
                 0.0
             }
