@@ -226,31 +226,6 @@ enum Command {
     Info,
 }
 
-/// Mesa's Vulkan drivers load libwayland, which prints "error: XDG_RUNTIME_DIR is invalid
-/// or not set in the environment" (twice) on every adapter probe when the variable is
-/// unset or not a directory, as in ssh sessions, containers and batch jobs. Point it at a
-/// private directory then (a wayland connection there simply fails, quietly).
-fn quiet_wayland_probe() {
-    #[cfg(unix)]
-    {
-        let valid =
-            std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_dir());
-        if !valid {
-            // SAFETY: geteuid has no preconditions.
-            let uid = unsafe { libc::geteuid() };
-            let dir = std::env::temp_dir().join(format!("hoopsim-runtime-{uid}"));
-            let made = std::fs::create_dir_all(&dir).and_then(|_| {
-                use std::os::unix::fs::PermissionsExt;
-                std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700))
-            });
-            if made.is_ok() {
-                // SAFETY: called first thing in main, before any thread exists.
-                unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
-            }
-        }
-    }
-}
-
 /// `hoopsim sweep SWEEP.toml [options]` or `hoopsim sweep merge SWEEP.toml DIR...`.
 #[derive(clap::Args)]
 #[command(args_conflicts_with_subcommands = true)]
@@ -498,7 +473,10 @@ fn ensemble_command(
         return Ok(hoopsim::signals::exit_code());
     }
     let (rows, _) = write_table(&sweep, std::slice::from_ref(&out), &out)?;
-    outln!("table: {} ({rows} rows)", out.join("outcomes.csv").display());
+    outln!(
+        "table: {} ({rows} rows)",
+        out.join("outcomes.csv").display()
+    );
     if !no_figures {
         let (results, _) = exec::collect(&sweep, std::slice::from_ref(&out))?;
         for f in figures::draw(&sweep, &results, &out)? {
@@ -509,7 +487,9 @@ fn ensemble_command(
 }
 
 fn main() {
-    quiet_wayland_probe();
+    // Before any thread exists (see the function's docs).
+    #[cfg(feature = "gpu")]
+    hoopsim::gpu::quiet::quiet_wayland_probe();
     let cli = Cli::parse();
     let code = match run(cli) {
         Ok(code) => code,
@@ -697,8 +677,12 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 threads: None,
                 sets: set,
             };
-            let (prep, _) = prepare(scenario.as_deref(), &ov)?;
+            let (prep, stem) = prepare(scenario.as_deref(), &ov)?;
             out!("{}", hoopsim::report::check_report(&prep));
+            let cache = PathBuf::from("out").join(format!("{stem}.fold.state"));
+            for (k, v) in hoopsim::antenna::stowage::check_lines(&prep, Some(&cache)) {
+                outln!("{k:<20}{v}");
+            }
             if let Some(choice) = backend {
                 outln!("{:<20}{}", "backend", prep.backend_plan(choice)?);
             }
@@ -781,6 +765,11 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 start.elapsed().as_secs_f64(),
                 out.display()
             );
+            if let Some(sw) = hoopsim::antenna::stowage::of_start_state(&prep, a, &st) {
+                for (k, v) in sw.lines() {
+                    outln!("{k:<20}{v}");
+                }
+            }
             Ok(EXIT_OK)
         }
         Command::Plot {

@@ -24,6 +24,8 @@ mod robust_io;
 mod scale;
 #[path = "cli/slurm.rs"]
 mod slurm;
+#[path = "cli/stowage.rs"]
+mod stowage;
 #[allow(dead_code)] // each test binary uses a subset
 #[path = "support.rs"]
 mod support;

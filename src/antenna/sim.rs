@@ -33,6 +33,8 @@ pub struct AntennaSim<'a> {
     /// Wall time of the fold this run made [s]; None when it started from a state (a
     /// resume or the fold cache).
     pub fold_wall: Option<f64>,
+    /// Stowability of the start state, when it is a fold result.
+    stowage: Option<crate::outcome::stowage::Stowage>,
 }
 
 struct Topics {
@@ -96,6 +98,7 @@ impl<'a> AntennaSim<'a> {
                 progress,
             )?,
         };
+        let stowage = super::stowage::of_start_state(prep, model, &start);
         let snap = start
             .truss
             .clone()
@@ -113,6 +116,13 @@ impl<'a> AntennaSim<'a> {
         if let Some(p) = snap.progress {
             run.progress = p;
         }
+        // A checkpoint's deployment figures and the drive output of the step that ended
+        // at it: the summary then covers the whole run and the first record is the one
+        // the uninterrupted run made at this time.
+        let resumed = start.totals.as_ref().and_then(|t| t.deployment.as_ref());
+        if let Some(d) = resumed {
+            run.last_drive = d.drive_output();
+        }
         // Anchor targets at the current joints, so the energy below is the real one.
         run.aim_anchors(model, backend);
         let mut sim = AntennaSim {
@@ -123,9 +133,10 @@ impl<'a> AntennaSim<'a> {
             substeps,
             e0: 0.0,
             topics: None,
-            tracker: DeploymentTracker::default(),
+            tracker: resumed.map_or_else(DeploymentTracker::default, |d| d.tracker()),
             front: front_surface(&prep.scenario, model, &prep.model),
             fold_wall,
+            stowage,
         };
         sim.e0 = if start.energy_reference.is_nan() {
             sim.totals().0
@@ -473,6 +484,9 @@ impl Sim for AntennaSim<'_> {
             &points,
         ))
     }
+    fn stowage(&self) -> Option<crate::outcome::stowage::Stowage> {
+        self.stowage.clone()
+    }
     fn snapshot(&self, scenario_hash: u64) -> SimState {
         let truss = TrussSnapshot {
             state: self.run.state.clone(),
@@ -483,6 +497,12 @@ impl Sim for AntennaSim<'_> {
             progress: Some(self.run.progress),
         };
         SimState::of_backend(&*self.backend, scenario_hash, self.e0, Some(truss))
+    }
+    fn deployment_totals(&self) -> Option<crate::state_totals::DeploymentTotals> {
+        Some(crate::state_totals::DeploymentTotals::of(
+            &self.tracker,
+            &self.run.last_drive,
+        ))
     }
 }
 
@@ -544,5 +564,6 @@ fn start_state(
             progress: None,
         }),
         scheme: None,
+        totals: None,
     }
 }

@@ -4,6 +4,7 @@ pub mod backend;
 pub mod checkpoint;
 pub mod cpu;
 mod cpu_elements;
+pub mod cpu_layout;
 mod cpu_step;
 pub mod ended;
 pub mod estimate;
@@ -20,6 +21,4 @@ pub mod static_solve;
 pub mod summary;
 pub mod team;
 
-pub use backend::{
-    Divergence, Energies, GroupStats, NetBackend, SchemeSnapshot, TangentPoint,
-};
+pub use backend::{Divergence, Energies, GroupStats, NetBackend, SchemeSnapshot, TangentPoint};
