@@ -140,7 +140,8 @@ fn scatter_grid(
 ) -> Result<(), HoopError> {
     let e = |x: String| err(path)(x);
     let (w, h) = (400 * params.len() as u32, 40 + 270 * outs.len() as u32);
-    let root = BitMapBackend::new(path, (w.max(520), h)).into_drawing_area();
+    // At least 780 px wide: the legend line fits with one parameter.
+    let root = BitMapBackend::new(path, (w.max(780), h)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
     let (head, body) = root.split_vertically(40);
     head.draw_text(
