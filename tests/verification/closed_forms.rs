@@ -162,7 +162,8 @@ fn cantilever(mass: &str) {
     assert!(err < 1e-2);
     // The static solve of the same model: the settled dynamic result within 1e-6 (the
     // damping is critical for mode 1, whose remainder after 5 s is ~ (1 + w t) e^-(w t)
-    // ~ 5e-7 of the deflection; the higher modes are less excited and decay too).
+    // ~ 4e-7 of the deflection with w = 3.52 rad/s; the higher modes are less excited and
+    // decay too; measured 2.6e-7 consistent, 6.9e-7 lumped).
     let sol = solve_static(&prep.model, &StaticOptions::default()).expect("static solve");
     let static_defl = -sol.q[node as usize][2];
     eprintln!(
