@@ -20,6 +20,8 @@ mod outcome;
 mod phenomena;
 #[path = "truss/resume.rs"]
 mod resume;
+#[path = "truss/stowage.rs"]
+mod stowage;
 #[allow(dead_code)] // each test binary uses a subset
 #[path = "support.rs"]
 mod support;

@@ -8,6 +8,7 @@ pub mod fold_cache;
 pub mod history;
 pub mod schedule;
 pub mod sim;
+pub mod stowage;
 pub mod surface;
 
 pub use build::{AntennaModel, expand_scenario};
