@@ -230,14 +230,25 @@ fn ensemble_command_writes_the_sweep_table_resumes_and_refuses_antennas() {
     let table = std::fs::read_to_string(out.join("outcomes.csv")).unwrap();
     let rows: Vec<&str> = table.lines().collect();
     assert_eq!(rows.len(), 4, "{table}");
-    assert!(rows[1].starts_with("0,ok,2000.0,completed,finished"), "{}", rows[1]);
-    assert!(rows[2].starts_with("1,ok,2600.0,completed,finished"), "{}", rows[2]);
+    assert!(
+        rows[1].starts_with("0,ok,2000.0,completed,finished"),
+        "{}",
+        rows[1]
+    );
+    assert!(
+        rows[2].starts_with("1,ok,2600.0,completed,finished"),
+        "{}",
+        rows[2]
+    );
     assert!(rows[3].starts_with("2,invalid,-1.0"), "{}", rows[3]);
     // A rerun finds every variant done and writes the same table.
     let (code, stdout, _) = hoopsim_cli(&["ensemble", s, "--out", o, "--no-figures"]);
     assert_eq!(code, Some(0));
     assert!(stdout.contains("3 already done"), "{stdout}");
-    assert_eq!(std::fs::read_to_string(out.join("outcomes.csv")).unwrap(), table);
+    assert_eq!(
+        std::fs::read_to_string(out.join("outcomes.csv")).unwrap(),
+        table
+    );
     // An antenna base is refused as a whole, naming why (exit 2).
     let antenna = dir.join("antenna.toml");
     std::fs::write(

@@ -72,7 +72,7 @@ fn checkpoint_and_resume_continue_exactly() {
     }
 }
 
-/// The implicit integrator resumes exactly too: the state file (version 4) carries the
+/// The implicit integrator resumes exactly too: the state file (version 4 on) carries the
 /// scheme's algorithmic acceleration and the point where the reused Newton factor was
 /// assembled, so the resumed run rebuilds the same factor and repeats the uninterrupted
 /// run bit for bit. Cases: the taut string (envelope factor) and a coarse jiang2020
@@ -120,26 +120,24 @@ fn implicit_checkpoint_and_resume_continue_exactly() {
     let _ = std::fs::remove_file(cache);
 }
 
-/// A version 3 state file (no scheme section) still loads, as a state without scheme
-/// state; a version from the future is refused naming the versions read.
+/// A version 3 state file (no scheme section, no run totals) still loads, as a state
+/// without either; a version from the future is refused naming the versions read.
 #[test]
 fn state_file_version_3_loads_and_unknown_versions_are_refused() {
     let text = scenario_text("taut_string.toml");
-    let st = run_to(&text, 0.002, None, None, "v3");
+    let mut st = run_to(&text, 0.002, None, None, "v3");
     assert!(st.scheme.is_none());
+    st.totals = None;
     let mut b = st.to_bytes();
-    assert_eq!(
-        b.pop(),
-        Some(0),
-        "the explicit state ends with an empty scheme tag"
-    );
-    b.truncate(b.len() - 7);
+    // The tail of a state without scheme state or totals: two empty section tags (u64 0).
+    let tail = b.split_off(b.len() - 16);
+    assert!(tail.iter().all(|&x| x == 0), "two empty tags at the end");
     b[13..17].copy_from_slice(&3u32.to_le_bytes());
     assert_eq!(SimState::from_bytes(&b).unwrap(), st);
     b[13..17].copy_from_slice(&99u32.to_le_bytes());
     let err = SimState::from_bytes(&b).unwrap_err();
     assert!(
-        err.contains("version 99") && err.contains("3 to 4"),
+        err.contains("version 99") && err.contains("versions 3 to"),
         "{err}"
     );
 }
