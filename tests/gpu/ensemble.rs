@@ -20,7 +20,11 @@ fn prepare_with(sets: &[&str], dt: Option<f64>) -> Prepared {
     let ov = Overrides {
         until: Some(UNTIL),
         dt,
-        sets: sets.iter().map(|s| s.parse().expect("override")).collect(),
+        // Ensembles run lumped mass (the default is consistent).
+        sets: std::iter::once("simulation.mass=lumped")
+            .chain(sets.iter().copied())
+            .map(|s| s.parse().expect("override"))
+            .collect(),
         ..Overrides::default()
     };
     Prepared::from_text(&scenario_text("crossed_net.toml"), &ov)
@@ -216,7 +220,7 @@ fn ensemble_command_writes_the_sweep_table_resumes_and_refuses_antennas() {
     std::fs::write(
         &sweep,
         format!(
-            "base = \"{}\"\n[set]\nsimulation.duration = 0.004\n[[grid]]\nkey = \"material[0].EA\"\nvalues = [2.0e3, 2.6e3, -1.0]\n",
+            "base = \"{}\"\n[set]\nsimulation.duration = 0.004\nsimulation.mass = \"lumped\"\n[[grid]]\nkey = \"material[0].EA\"\nvalues = [2.0e3, 2.6e3, -1.0]\n",
             base.join("crossed_net.toml").display()
         ),
     )
