@@ -206,7 +206,10 @@ fn slurm_scripts_run_their_shard_and_the_merge_outside_slurm() {
     ])
     .ok();
     assert_eq!(table(&out), table(&local));
-    assert!(out.join("tornado.png").exists(), "the merge job draws the figures");
+    assert!(
+        out.join("tornado.png").exists(),
+        "the merge job draws the figures"
+    );
     // Outside Slurm the task script says how to run it; --slurm excludes --shard.
     let bare = std::process::Command::new("bash")
         .arg(out.join("slurm/array.sbatch"))
@@ -217,7 +220,15 @@ fn slurm_scripts_run_their_shard_and_the_merge_outside_slurm() {
     assert!(String::from_utf8_lossy(&bare.stderr).contains("run this script with sbatch"));
     let r = hoopsim(["sweep", f, "--slurm", "--shard", "0/2"]);
     assert_eq!(r.code, Some(2), "{}", r.describe());
-    let r = hoopsim(["sweep", f, "--slurm", "--tasks", "0", "--out", out.to_str().unwrap()]);
+    let r = hoopsim([
+        "sweep",
+        f,
+        "--slurm",
+        "--tasks",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(r.code, Some(2), "{}", r.describe());
     assert!(r.stderr.contains("--tasks"), "{}", r.describe());
     let _ = std::fs::remove_dir_all(&dir);
