@@ -193,6 +193,10 @@ enum Command {
         /// .mcap>-csv next to the recording).
         #[arg(long)]
         csv: Option<PathBuf>,
+        /// Interpolate the scalar topics onto t = k GRID seconds (runs with different dt
+        /// line up; README "Viewing and exporting a run"). Default: the recorded times.
+        #[arg(long, allow_negative_numbers = true)]
+        grid: Option<f64>,
     },
     /// Write a Foxglove layout for a recording: its own cells, groups and probes, the 3D
     /// scene, the Log panel and one plot per scalar topic.
@@ -620,6 +624,14 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 Some(p) => Some(SimState::read(&p).map_err(|e| ScenarioError::new("--resume", e))?),
                 None => None,
             };
+            if let Some(st) = &resume
+                && st.totals.is_none()
+                && st.net_steps > 0
+            {
+                eprintln!(
+                    "warning: the --resume state carries no run totals (an older state file version): the summary's peaks and energy scale cover the resumed part only, and the first drive record is empty"
+                );
+            }
             let fold_cache = (prep.antenna.is_some() && !no_fold_cache).then(|| {
                 let _ = std::fs::create_dir_all("out");
                 PathBuf::from("out").join(format!("{stem}.fold.state"))
@@ -849,9 +861,20 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             }
             Ok(EXIT_OK)
         }
-        Command::Export { recording, csv } => {
+        Command::Export {
+            recording,
+            csv,
+            grid,
+        } => {
+            if let Some(g) = grid.filter(|g| !(g.is_finite() && *g > 0.0)) {
+                return Err(ScenarioError::new(
+                    "--grid",
+                    format!("value {g}; must be a finite step > 0 s"),
+                )
+                .into());
+            }
             let csv = csv.unwrap_or_else(|| beside(&recording, "-csv"));
-            let files = hoopsim::export::export_csv(&recording, &csv)?;
+            let files = hoopsim::export::export_csv_on_grid(&recording, &csv, grid)?;
             for f in &files {
                 outln!("{:<40} {:>7} rows  {}", f.topic, f.rows, f.path.display());
             }
