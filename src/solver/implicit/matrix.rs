@@ -47,7 +47,7 @@ pub enum NewtonMatrix {
     /// Envelope L D L^T / L U after reverse Cuthill-McKee.
     Profile(ProfileMatrix),
     /// faer sparse L L^T / L U.
-    Sparse(SparseMatrix),
+    Sparse(Box<SparseMatrix>),
 }
 
 impl NewtonMatrix {
@@ -65,7 +65,7 @@ impl NewtonMatrix {
                 .into_iter()
                 .flat_map(|(i, j)| (0..3).map(move |c| (i, 3 * (j / 3) + c)))
                 .filter(|&(_, j)| j < n);
-            NewtonMatrix::Sparse(SparseMatrix::new(n, blocks, symmetric))
+            NewtonMatrix::Sparse(Box::new(SparseMatrix::new(n, blocks, symmetric)))
         }
     }
     /// Order n.

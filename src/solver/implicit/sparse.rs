@@ -21,7 +21,7 @@ use faer::{MatMut, Side};
 enum Factor {
     None,
     Llt(Llt<usize, f64>),
-    Lu(Lu<usize, f64>),
+    Lu(Box<Lu<usize, f64>>),
 }
 
 /// A square sparse matrix with a fixed pattern (both triangles stored) and its factor.
@@ -115,7 +115,7 @@ impl SparseMatrix {
         }
         let s = self.sym_lu.clone().ok_or_else(fail)?;
         let f = Lu::try_new_with_symbolic(s, self.mat.as_ref()).map_err(|_| fail())?;
-        self.factor = Factor::Lu(f);
+        self.factor = Factor::Lu(Box::new(f));
         Ok(())
     }
 
