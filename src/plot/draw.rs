@@ -79,10 +79,14 @@ pub(crate) fn padded(lo: f64, hi: f64) -> (f64, f64) {
         return (0.0, 1.0);
     }
     let span = hi - lo;
+    // A flat series gets 5% of its value either side; a flat zero (a drive that never
+    // pulled) gets -1..1 rather than a +-1e-12 axis of rounding-noise labels.
     let pad = if span > 0.0 {
         0.05 * span
+    } else if lo == 0.0 {
+        1.0
     } else {
-        (0.05 * lo.abs()).max(1e-12)
+        0.05 * lo.abs()
     };
     (lo - pad, hi + pad)
 }
@@ -216,7 +220,10 @@ fn size(chart: &Chart) -> ((u32, u32), u32) {
 
 /// The axis ranges of every panel: the chart's time window (or the data's span) and each
 /// panel's padded y extent within it.
-fn ranges(chart: &Chart) -> ((f64, f64), Vec<((f64, f64), (f64, f64))>) {
+/// An axis range (from, to).
+type Range = (f64, f64);
+
+fn ranges(chart: &Chart) -> (Range, Vec<(Range, Range)>) {
     let (x0, x1) = chart.x_window.unwrap_or_else(|| time_extent(chart));
     let x = if x1 > x0 { (x0, x1) } else { padded(x0, x1) };
     let panels = chart
