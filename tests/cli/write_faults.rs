@@ -56,10 +56,11 @@ fn check_cut_recording(out: &std::process::Output, path: &Path, os_reason: &str,
     assert!(bytes.len() as u64 <= limit, "{} bytes", bytes.len());
     assert!(bytes.ends_with(mcap::MAGIC), "no end magic");
     // Every record reads, with the end magic required.
-    let n = mcap::read::LinearReader::new(&bytes)
-        .unwrap()
-        .map(|r| r.expect("every record reads"))
-        .count();
+    let mut n = 0;
+    for r in mcap::read::LinearReader::new(&bytes).unwrap() {
+        r.expect("every record reads");
+        n += 1;
+    }
     assert!(n > 10, "{n} records");
     let rec = hoopsim::record::read::Recording::open(path).unwrap();
     let t = rec.series("/energy", "residual").expect("the energy topic");
