@@ -156,6 +156,9 @@ pub fn run_loop<S: Sim + ?Sized>(
     };
     track_peaks(&mut peaks, sim);
     let mut flush_due = false;
+    // The next whole simulated second: a flush is due once a chunk ends past it (chunk
+    // ends need not fall on it: the output cadence need not divide a second).
+    let mut next_flush = (sim.units_done() / flush_every + 1) * flush_every;
     while sim.units_done() < total {
         if interrupt.load(Ordering::Relaxed) {
             outcome = Outcome::Interrupted;
@@ -202,8 +205,11 @@ pub fn run_loop<S: Sim + ?Sized>(
             {
                 sc.write(r, sim)?;
             }
-            flush_due |=
-                s.is_multiple_of(flush_every) || last_flush.elapsed() > Duration::from_secs(2);
+            if s >= next_flush {
+                flush_due = true;
+                next_flush = (s / flush_every + 1) * flush_every;
+            }
+            flush_due |= last_flush.elapsed() > Duration::from_secs(2);
             if flush_due && at_output {
                 r.flush()?;
                 last_flush = Instant::now();
