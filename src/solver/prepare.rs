@@ -66,6 +66,25 @@ pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/jiang2020.toml"
 pub const DEFAULT_SCENARIO_NAME: &str = "built-in scenarios/jiang2020.toml";
 
 impl Prepared {
+    /// Name and material breaking load of every group of the model, in model order (the
+    /// breaking margin of a run's outcomes, single or batched).
+    pub fn group_breaking_loads(&self) -> Vec<(String, Option<f64>)> {
+        let s = &self.scenario;
+        self.model
+            .groups
+            .iter()
+            .map(|g| {
+                let load = s
+                    .groups
+                    .iter()
+                    .find(|sg| sg.name == g.name)
+                    .and_then(|sg| s.materials.iter().find(|m| m.name == sg.material))
+                    .and_then(|m| m.breaking_load);
+                (g.name.clone(), load)
+            })
+            .collect()
+    }
+
     /// Loads a scenario file and prepares it.
     pub fn from_file(path: &Path, ov: &Overrides) -> Result<Prepared, HoopError> {
         if ov.sets.is_empty() {

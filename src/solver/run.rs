@@ -239,7 +239,7 @@ fn drive<S: Sim>(
             group_stats: &sim.group_stats(),
             element_tensions: &sim.element_tensions(),
             element_groups: &model.elements.iter().map(|e| e.group).collect::<Vec<_>>(),
-            groups: &group_breaking_loads(prep),
+            groups: &prep.group_breaking_loads(),
             deployment: sim.deployment(),
             surface: sim.surface(),
             stowage: sim.stowage(),
@@ -326,24 +326,6 @@ fn drive<S: Sim>(
         }
     }
     Ok(summary)
-}
-
-/// Name and material breaking load of every group of the model, in model order.
-fn group_breaking_loads(prep: &Prepared) -> Vec<(String, Option<f64>)> {
-    let s = &prep.scenario;
-    prep.model
-        .groups
-        .iter()
-        .map(|g| {
-            let load = s
-                .groups
-                .iter()
-                .find(|sg| sg.name == g.name)
-                .and_then(|sg| s.materials.iter().find(|m| m.name == sg.material))
-                .and_then(|m| m.breaking_load);
-            (g.name.clone(), load)
-        })
-        .collect()
 }
 
 /// Wall times of one recording configuration in [`recording_overhead`].

@@ -90,24 +90,6 @@ fn balance(e: &Energies, e0: f64) -> (f64, f64) {
     (residual, scale)
 }
 
-/// Group names and their material's breaking load, as the run reports them.
-fn breaking_loads(prep: &Prepared) -> Vec<(String, Option<f64>)> {
-    let s = &prep.scenario;
-    prep.model
-        .groups
-        .iter()
-        .map(|g| {
-            let load = s
-                .groups
-                .iter()
-                .find(|sg| sg.name == g.name)
-                .and_then(|sg| s.materials.iter().find(|m| m.name == sg.material))
-                .and_then(|m| m.breaking_load);
-            (g.name.clone(), load)
-        })
-        .collect()
-}
-
 /// The end of one variant.
 struct End<'a> {
     outcome: Outcome,
@@ -134,7 +116,7 @@ fn outcomes_of(prep: &Prepared, e0: f64, peaks: &[f64], end: End<'_>) -> Outcome
             group_stats: end.stats,
             element_tensions: end.tensions,
             element_groups: &model.elements.iter().map(|e| e.group).collect::<Vec<_>>(),
-            groups: &breaking_loads(prep),
+            groups: &prep.group_breaking_loads(),
             deployment: None,
             surface: None,
             stowage: None,
