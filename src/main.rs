@@ -346,7 +346,7 @@ fn sweep_command(a: SweepArgs) -> Result<i32, HoopError> {
         let (rows, missing) = write_table(&sweep, &dirs, &out)?;
         outln!(
             "{rows} variants merged into {}",
-            out.join("outcomes.csv").display()
+            hoopsim::sweep::table_files(&out)
         );
         if !missing.is_empty() {
             eprintln!("missing variants (not finished in any shard): {missing:?}");
@@ -417,10 +417,7 @@ fn sweep_command(a: SweepArgs) -> Result<i32, HoopError> {
     }
     if opts.shard.1 == 1 {
         let (rows, _) = write_table(&sweep, std::slice::from_ref(&out), &out)?;
-        outln!(
-            "table: {} ({rows} rows)",
-            out.join("outcomes.csv").display()
-        );
+        outln!("table: {} ({rows} rows)", hoopsim::sweep::table_files(&out));
         let (results, _) = exec::collect(&sweep, std::slice::from_ref(&out))?;
         outln!(
             "{}",

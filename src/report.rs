@@ -90,6 +90,24 @@ pub fn check_report(p: &Prepared) -> String {
             "net surfaces        F_front {} m, F_rear {} m, offset {} m (largest front standoff {:.6} m), form-finding {}",
             net.focal_length_front, net.focal_length_rear, net.offset, drop, net.form_finding
         );
+        if let Some(acc) = crate::antenna::surface::design_state_accuracy(&p.scenario, a, &p.model)
+        {
+            let _ = writeln!(
+                s,
+                "front surface       {} deployed net, {} nodes: RMS {:.4e} m to the design paraboloid, {:.4e} m to the best fit (F = {:.4} m); half-path {:.4e} / {:.4e} m",
+                if net.form_finding {
+                    "form-found"
+                } else {
+                    "generated"
+                },
+                acc.nodes,
+                acc.rms_design_m,
+                acc.rms_best_fit_m,
+                acc.best_fit_focal_length_m,
+                acc.rms_design_half_path_m,
+                acc.rms_best_fit_half_path_m
+            );
+        }
     }
     // Prepared factored this mass already, so the error arm is not expected here.
     let factor = crate::net::mass::MassSolver::<f64>::new(m, m.mass_kind, &m.fixed_mask())

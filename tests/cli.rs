@@ -33,5 +33,8 @@ mod stowage;
 mod support;
 #[path = "cli/sweep.rs"]
 mod sweep;
+#[cfg(feature = "parquet")]
+#[path = "cli/sweep_parquet.rs"]
+mod sweep_parquet;
 #[path = "cli/write_faults.rs"]
 mod write_faults;

@@ -3,7 +3,7 @@
 
 use super::build::AntennaModel;
 use crate::net::model::NetModel;
-use crate::outcome::surface::Paraboloid;
+use crate::outcome::surface::{Paraboloid, SurfaceAccuracy, surface_accuracy};
 use crate::scenario::Scenario;
 
 /// The design surface of the front net and the nodes measured against it.
@@ -48,4 +48,18 @@ pub fn front_surface(s: &Scenario, a: &AntennaModel, model: &NetModel) -> Option
         },
         nodes,
     })
+}
+
+/// Surface accuracy of the model's initial net state q0: the deployed net as generated and
+/// (with `net.form_finding`) form-found, before any fold. A cheap figure for nets whose
+/// deployment is out of reach: the form-found net is the static equilibrium of the design
+/// tensions with its anchors on the deployed truss. None without a net.
+pub fn design_state_accuracy(
+    s: &Scenario,
+    a: &AntennaModel,
+    model: &NetModel,
+) -> Option<SurfaceAccuracy> {
+    let f = front_surface(s, a, model)?;
+    let points: Vec<[f64; 3]> = f.nodes.iter().map(|&n| model.q0[n as usize]).collect();
+    Some(surface_accuracy(&f.design, &points))
 }

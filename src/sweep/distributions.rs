@@ -46,14 +46,17 @@ fn draw_into(results: &[VariantResult], outs: &[Shown], path: &Path) -> Result<(
         vals.sort_by(f64::total_cmp);
         let with = format!(
             "{} ({} of {} with a value)",
-            out.name,
+            out.label,
             vals.len(),
             counts.ran
         );
         if vals.is_empty() {
             for a in [&rows[2 * i], &rows[2 * i + 1]] {
                 a.draw_text(
-                    &format!("{}: no variant has a value ({})", out.name, out.missing_why),
+                    &format!(
+                        "{}: no variant has a value ({})",
+                        out.label, out.missing_why
+                    ),
                     &("sans-serif", 14).into_font().color(&RED),
                     (40, 120),
                 )

@@ -38,9 +38,11 @@ pub(super) fn err(path: &Path) -> impl Fn(String) -> HoopError + '_ {
     }
 }
 
-/// One drawn outcome: its column name, why a value can be missing, the value per result.
+/// One drawn outcome: its column name, its axis label, why a value can be missing, the
+/// value per result.
 pub(super) struct Shown {
     pub name: String,
+    pub label: String,
     pub missing_why: &'static str,
     pub values: Vec<Option<f64>>,
 }
@@ -57,6 +59,7 @@ pub(super) fn outcomes(results: &[VariantResult]) -> Vec<Shown> {
         })
         .map(|(c, why)| Shown {
             name: c.name.clone(),
+            label: label(&c.name),
             missing_why: why,
             values: results
                 .iter()
@@ -64,6 +67,36 @@ pub(super) fn outcomes(results: &[VariantResult]) -> Vec<Shown> {
                 .collect(),
         })
         .collect()
+}
+
+/// The axis label of an outcome column: words and its unit in brackets (the column name
+/// stays in the table; the figures are read by people).
+pub(super) fn label(column: &str) -> String {
+    match column {
+        "deployment_time_s" => "deployment time (last lock) [s]".into(),
+        "cells_locked" => "cells locked".into(),
+        "theta_spread_at_first_lock_rad" => "theta spread at the first lock [rad]".into(),
+        "motor_peak_force_n" => "motor peak force [N]".into(),
+        c => match c
+            .strip_prefix("peak_tension_")
+            .and_then(|g| g.strip_suffix("_n"))
+        {
+            Some(g) => format!("peak tension, group {g} [N]"),
+            None => c.into(),
+        },
+    }
+}
+
+/// Point colour of a variant by its completion: blue every cell locked (or a net-only run
+/// finished), orange still moving at the end (incomplete), red jammed, black diverged or
+/// interrupted.
+pub(super) fn completion_colour(c: &Completion) -> RGBColor {
+    match c {
+        Completion::AllLocked | Completion::Finished => BLUE,
+        Completion::Incomplete => RGBColor(240, 140, 0),
+        Completion::Jammed => RED,
+        _ => BLACK,
+    }
 }
 
 /// Axis range of the values, padded 5 % (a single value gets +-5 % of itself).
@@ -144,12 +177,20 @@ fn scatter_grid(
     let root = BitMapBackend::new(path, (w.max(780), h)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
     let (head, body) = root.split_vertically(40);
-    head.draw_text(
-        "blue: every cell locked   red: not all locked   x on the floor: no value (why: in the panel)   grey lines: same other parameters",
-        &("sans-serif", 13).into_font().color(&BLACK),
-        (10, 12),
-    )
-    .map_err(|x| e(x.to_string()))?;
+    for (k, line) in [
+        "blue: every cell locked   orange: still moving at the end   red: jammed   black: diverged",
+        "x on the floor: no value (why: in the panel)   grey lines: same other parameters",
+    ]
+    .iter()
+    .enumerate()
+    {
+        head.draw_text(
+            line,
+            &("sans-serif", 13).into_font().color(&BLACK),
+            (10, 4 + 17 * k as i32),
+        )
+        .map_err(|x| e(x.to_string()))?;
+    }
     let panels = body.split_evenly((outs.len(), params.len()));
     for (i, out) in outs.iter().enumerate() {
         for (j, (pname, pv)) in params.iter().enumerate() {
@@ -178,12 +219,12 @@ fn panel(
     out: &Shown,
     area: &DrawingArea<BitMapBackend, Shift>,
 ) -> Result<(), String> {
-    let jam = |r: &VariantResult| {
+    let colour = |r: &VariantResult| {
         r.outcomes
             .as_ref()
-            .is_some_and(|o| o.completion != Completion::AllLocked)
+            .map_or(BLACK, |o| completion_colour(&o.completion))
     };
-    // (x, y, not all locked, other parameters' values as a group key)
+    // (x, y, colour by completion, other parameters' values as a group key)
     let mut pts = Vec::new();
     let mut missing = Vec::new();
     for (k, r) in results.iter().enumerate() {
@@ -196,7 +237,7 @@ fn panel(
             .map(|q| params[q].1[k].map_or(String::new(), |v| format!("{v:?}")))
             .collect();
         match out.values[k] {
-            Some(y) => pts.push((x, y, jam(r), group)),
+            Some(y) => pts.push((x, y, colour(r), group)),
             None => missing.push(x),
         }
     }
@@ -217,7 +258,7 @@ fn panel(
     chart
         .configure_mesh()
         .x_desc(pname)
-        .y_desc(out.name.as_str())
+        .y_desc(out.label.as_str())
         .label_style(("sans-serif", 12))
         .draw()
         .map_err(|x| x.to_string())?;
@@ -242,9 +283,8 @@ fn panel(
     }
     chart
         .draw_series(
-            pts.iter().map(|(x, y, jam, _)| {
-                Circle::new((*x, *y), 3, if *jam { RED } else { BLUE }.filled())
-            }),
+            pts.iter()
+                .map(|(x, y, c, _)| Circle::new((*x, *y), 3, c.filled())),
         )
         .map_err(|x| x.to_string())?;
     chart
@@ -295,7 +335,7 @@ fn tornado(params: &[Param], outs: &[Shown], path: &Path) -> Result<(), HoopErro
         let m = big.max(1e-12) * 1.25;
         let n = effects.len();
         let mut chart = ChartBuilder::on(area)
-            .caption(format!("on {}", out.name), ("sans-serif", 14))
+            .caption(format!("on {}", out.label), ("sans-serif", 14))
             .margin(8)
             .x_label_area_size(30)
             .y_label_area_size(200)

@@ -3,11 +3,14 @@
 //! threads with resumable per-variant results, [`table`] writes the outcomes CSV,
 //! [`figures`] draws each outcome against each swept parameter and a tornado chart,
 //! [`distributions`] the histograms and ECDFs with the jam probability from [`stats`];
+//! `parquet` (feature `parquet`, on by default) writes the same table as Parquet;
 //! [`slurm`] writes and submits the sweep as a Slurm job array.
 
 pub mod distributions;
 pub mod exec;
 pub mod figures;
+#[cfg(feature = "parquet")]
+pub mod parquet;
 pub mod slurm;
 pub mod spec;
 pub mod stats;
@@ -35,8 +38,8 @@ pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     Ok((i, n))
 }
 
-/// Writes `outcomes.csv` in `out` from the results found in `dirs`; returns (rows,
-/// missing variant ids).
+/// Writes `outcomes.csv` (and, with the `parquet` feature, `outcomes.parquet`: the same
+/// values) in `out` from the results found in `dirs`; returns (rows, missing variant ids).
 pub fn write_table(
     sweep: &spec::Sweep,
     dirs: &[PathBuf],
@@ -48,5 +51,20 @@ pub fn write_table(
         context: format!("cannot write {}", path.display()),
         source,
     })?;
+    #[cfg(feature = "parquet")]
+    parquet::write(
+        &table::columns(sweep, &results),
+        &out.join("outcomes.parquet"),
+    )?;
     Ok((results.len(), missing))
+}
+
+/// The table files [`write_table`] writes in `out`, for messages.
+pub fn table_files(out: &Path) -> String {
+    let csv = out.join("outcomes.csv").display().to_string();
+    if cfg!(feature = "parquet") {
+        format!("{csv} and {}", out.join("outcomes.parquet").display())
+    } else {
+        csv
+    }
 }

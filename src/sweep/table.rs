@@ -1,10 +1,8 @@
-//! The outcomes table of a sweep: one CSV row per variant, in variant order; the swept
-//! values as given, then the outcome metrics. Columns and formatting depend only on the
-//! results, so the same results give the same bytes.
-//!
-//! CSV only: the Arrow/Parquet crates (arrow-rs, parquet) pull in well over a hundred
-//! crates and minutes of build on the 2-core CI machine for a table of a few thousand rows
-//! that pandas and polars read from CSV directly (`pd.read_csv`, `pl.read_csv`).
+//! The outcomes table of a sweep: one row per variant, in variant order; the swept values
+//! as given, then the outcome metrics. Columns and formatting depend only on the results,
+//! so the same results give the same bytes. [`columns`] builds the typed table once;
+//! [`csv`] renders it as CSV and `sweep::parquet` (feature `parquet`) as Parquet, so the
+//! two files hold the same values.
 
 use super::exec::VariantResult;
 use super::spec::Sweep;
@@ -95,44 +93,143 @@ fn field(s: &str) -> String {
     }
 }
 
-/// The outcomes table as CSV text.
-pub fn csv(sweep: &Sweep, results: &[VariantResult]) -> String {
-    let cols = outcome_columns(&group_names(results));
-    let mut head = vec!["variant".to_string(), "status".into()];
-    head.extend(sweep.keys.iter().cloned());
-    head.extend(["run".into(), "completion".into(), "unlocked_cells".into()]);
-    head.extend(cols.iter().map(|c| c.name.clone()));
-    head.push("error".into());
-    let mut out = head.iter().map(|h| field(h)).collect::<Vec<_>>().join(",");
-    out.push('\n');
-    for r in results {
-        let mut row = vec![r.id.to_string(), r.status.clone()];
-        row.extend(r.swept.iter().map(|s| s.value.clone()));
-        match &r.outcomes {
-            Some(o) => {
-                row.push(o.run.clone());
-                row.push(o.completion.name().to_string());
+/// A column's values, one per variant (in variant order).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Values {
+    /// Whole numbers (the variant number).
+    Int(Vec<i64>),
+    /// Numbers; None is an empty cell (an outcome a variant does not have).
+    Float(Vec<Option<f64>>),
+    /// Text; "" is an empty cell.
+    Text(Vec<String>),
+    /// Swept values as given in the sweep file (TOML: a number, a list, a quoted string).
+    Given(Vec<String>),
+}
+
+/// One column of the outcomes table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TableColumn {
+    /// Header.
+    pub name: String,
+    /// Values, one per variant.
+    pub values: Values,
+}
+
+/// The outcomes table: `variant`, `status`, the swept keys, `run`, `completion`,
+/// `unlocked_cells`, the numeric outcomes ([`outcome_columns`]), `error`.
+pub fn columns(sweep: &Sweep, results: &[VariantResult]) -> Vec<TableColumn> {
+    let text =
+        |f: &dyn Fn(&VariantResult) -> String| -> Vec<String> { results.iter().map(f).collect() };
+    let named = |name: &str, values: Values| TableColumn {
+        name: name.to_string(),
+        values,
+    };
+    let mut t = vec![
+        named(
+            "variant",
+            Values::Int(results.iter().map(|r| r.id as i64).collect()),
+        ),
+        named("status", Values::Text(text(&|r| r.status.clone()))),
+    ];
+    for (k, key) in sweep.keys.iter().enumerate() {
+        let given = text(&|r| r.swept.get(k).map_or(String::new(), |s| s.value.clone()));
+        t.push(named(key, Values::Given(given)));
+    }
+    t.push(named(
+        "run",
+        Values::Text(text(&|r| {
+            r.outcomes.as_ref().map_or(String::new(), |o| o.run.clone())
+        })),
+    ));
+    t.push(named(
+        "completion",
+        Values::Text(text(&|r| {
+            r.outcomes
+                .as_ref()
+                .map_or("invalid".into(), |o| o.completion.name().to_string())
+        })),
+    ));
+    t.push(named(
+        "unlocked_cells",
+        Values::Text(text(&|r| {
+            r.outcomes.as_ref().map_or(String::new(), |o| {
                 let cells: Vec<String> = o
                     .unlocked_cells
                     .iter()
                     .map(|c| c.cell.to_string())
                     .collect();
-                row.push(cells.join(" "));
-                row.extend(
-                    cols.iter()
-                        .map(|c| (c.get)(o).map_or(String::new(), |x| format!("{x:?}"))),
-                );
-            }
-            None => {
-                row.extend(["".into(), "invalid".into(), "".into()]);
-                row.extend(cols.iter().map(|_| String::new()));
-            }
+                cells.join(" ")
+            })
+        })),
+    ));
+    for c in outcome_columns(&group_names(results)) {
+        let v = results
+            .iter()
+            .map(|r| r.outcomes.as_ref().and_then(|o| (c.get)(o)))
+            .collect();
+        t.push(TableColumn {
+            name: c.name,
+            values: Values::Float(v),
+        });
+    }
+    t.push(named(
+        "error",
+        Values::Text(text(&|r| r.error.clone().unwrap_or_default())),
+    ));
+    t
+}
+
+impl Values {
+    /// Row `i` as a CSV cell (before quoting): numbers in Rust's shortest round-trip form.
+    fn cell(&self, i: usize) -> String {
+        match self {
+            Values::Int(v) => v[i].to_string(),
+            Values::Float(v) => v[i].map_or(String::new(), |x| format!("{x:?}")),
+            Values::Text(v) | Values::Given(v) => v[i].clone(),
         }
-        row.push(r.error.clone().unwrap_or_default());
-        out.push_str(&row.iter().map(|f| field(f)).collect::<Vec<_>>().join(","));
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        match self {
+            Values::Int(v) => v.len(),
+            Values::Float(v) => v.len(),
+            Values::Text(v) | Values::Given(v) => v.len(),
+        }
+    }
+
+    /// True without rows.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// The outcomes table as CSV text.
+pub fn csv(sweep: &Sweep, results: &[VariantResult]) -> String {
+    let table = columns(sweep, results);
+    let mut out = table
+        .iter()
+        .map(|c| field(&c.name))
+        .collect::<Vec<_>>()
+        .join(",");
+    out.push('\n');
+    for i in 0..results.len() {
+        let row: Vec<String> = table.iter().map(|c| field(&c.values.cell(i))).collect();
+        out.push_str(&row.join(","));
         out.push('\n');
     }
     out
+}
+
+/// A swept value as given, as a number when it is one (TOML integer or float); None for a
+/// list, a string or an empty cell.
+pub fn given_number(value: &str) -> Option<f64> {
+    let t: toml::Table = toml::from_str(&format!("x = {value}")).ok()?;
+    match &t["x"] {
+        toml::Value::Float(x) => Some(*x),
+        toml::Value::Integer(i) => Some(*i as f64),
+        _ => None,
+    }
 }
 
 /// The scalar value of a swept value for the figures: a number, or the mean of a list.
@@ -160,5 +257,10 @@ mod tests {
         assert_eq!(scalar("2"), Some(2.0));
         assert_eq!(scalar("[1.0, 2.0, 6.0]"), Some(3.0));
         assert_eq!(scalar("\"f32\""), None);
+        assert_eq!(given_number("2"), Some(2.0));
+        assert_eq!(given_number("0.0075"), Some(0.0075));
+        assert_eq!(given_number("[1.0, 2.0]"), None);
+        assert_eq!(given_number("\"f32\""), None);
+        assert_eq!(given_number(""), None);
     }
 }

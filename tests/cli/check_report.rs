@@ -218,3 +218,67 @@ fn check_reports_the_generated_net() {
         );
     }
 }
+
+/// `check` on an antenna prints the front-net surface RMS of the deployed net before any
+/// fold (README "Real antennas"): 0 to roundoff for the generated net (form finding off:
+/// the generator puts every front node on the design paraboloid; 1e-12 m as in
+/// tests/truss/outcome.rs), and for the form-found net the library's figure
+/// (`antenna::surface::design_state_accuracy`) to the 5 digits printed.
+#[test]
+fn check_reports_the_front_surface_rms_of_the_deployed_net() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/jiang2020.toml");
+    let rms = |stdout: &str| -> (String, f64, f64) {
+        let line = stdout
+            .lines()
+            .find(|l| l.starts_with("front surface"))
+            .unwrap_or_else(|| panic!("no front-surface line:\n{stdout}"))
+            .to_string();
+        let num = |after: &str| -> f64 {
+            line.split(after)
+                .nth(1)
+                .and_then(|x| x.split(' ').next())
+                .and_then(|x| x.parse().ok())
+                .unwrap_or_else(|| panic!("{line}"))
+        };
+        let (d, b) = (num("RMS "), num("m to the design paraboloid, "));
+        (line, d, b)
+    };
+    let r = hoopsim([
+        "check",
+        path.to_str().unwrap(),
+        "--set",
+        "net.form_finding=false",
+    ]);
+    assert_eq!(r.code, Some(0), "{}", r.describe());
+    let (line, d, b) = rms(&r.stdout);
+    // 1 + n m (m + 1) / 2 = 253 front nodes for n = 12, m = 6.
+    assert!(line.contains("generated deployed net, 253 nodes"), "{line}");
+    assert!(d < 1e-12 && b < 1e-9, "{line}");
+    let r = hoopsim(["check", path.to_str().unwrap()]);
+    assert_eq!(r.code, Some(0), "{}", r.describe());
+    let (line, d, b) = rms(&r.stdout);
+    assert!(line.contains("form-found deployed net"), "{line}");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let prep = hoopsim::solver::run::Prepared::from_text(
+        &text,
+        &hoopsim::solver::run::Overrides::default(),
+    )
+    .unwrap();
+    let acc = hoopsim::antenna::surface::design_state_accuracy(
+        &prep.scenario,
+        prep.antenna.as_ref().unwrap(),
+        &prep.model,
+    )
+    .unwrap();
+    assert!(
+        (d / acc.rms_design_m - 1.0).abs() < 1e-4,
+        "{line} vs {acc:?}"
+    );
+    assert!(
+        (b / acc.rms_best_fit_m - 1.0).abs() < 1e-4,
+        "{line} vs {acc:?}"
+    );
+    // The form finding moves the net off the design (README "Outcome metrics"): a figure
+    // far above roundoff, which the print must not round away.
+    assert!(acc.rms_design_m > 1e-3, "{acc:?}");
+}
