@@ -20,6 +20,8 @@ mod ensemble;
 mod kernels;
 #[path = "gpu/long_horizon.rs"]
 mod long_horizon;
+#[path = "gpu/persistent.rs"]
+mod persistent;
 #[allow(dead_code)] // each test binary uses a subset
 #[path = "support.rs"]
 mod support;

@@ -30,6 +30,7 @@ use super::kernel::Records;
 use super::layout::*;
 use super::mass_matvec::{MatvecBuffers, MatvecKernel};
 use super::net_data::{NetData, split};
+use super::persistent::{GpuPath, PersistentBuffers, PersistentKernel};
 use super::reduce_elements::{ReduceElementBuffers, ReduceElementsKernel};
 use super::reduce_slots::{ReduceSlotBuffers, ReduceSlotsKernel, blocks};
 use crate::net::model::{NetModel, PinMode};
@@ -93,6 +94,9 @@ struct Kernels {
     reduce_s: ReduceSlotsKernel,
     /// The consistent-mass solve (None for lumped mass).
     solve: Option<(MatvecKernel, ChebyshevKernel)>,
+    /// The persistent small-net kernel, its bind group and workgroup size, when the
+    /// backend takes that path (see [`super::persistent`]).
+    persistent: Option<(PersistentKernel, wgpu::BindGroup, u32)>,
 }
 
 /// Bind groups of the consistent-mass solve.
@@ -218,11 +222,22 @@ impl GpuBackend {
         NetData::new(model).map(|_| ())
     }
 
-    /// Uploads the model to an opened device.
+    /// Uploads the model to an opened device (the path chosen by [`GpuPath::Auto`]).
     pub fn with_context(
         ctx: GpuContext,
         model: &NetModel,
         dt: f64,
+    ) -> Result<GpuBackend, GpuError> {
+        GpuBackend::with_path(ctx, model, dt, GpuPath::Auto)
+    }
+
+    /// Uploads the model to an opened device, integrating lumped-mass substeps on `path`
+    /// (forcing [`GpuPath::Persistent`] where it cannot run is refused with the reason).
+    pub fn with_path(
+        ctx: GpuContext,
+        model: &NetModel,
+        dt: f64,
+        path: GpuPath,
     ) -> Result<GpuBackend, GpuError> {
         let net = NetData::new(model)?;
         let n = model.n_slots;
@@ -273,6 +288,22 @@ impl GpuBackend {
         } else {
             None
         };
+        let persistent_wg = match path {
+            GpuPath::Dispatch => None,
+            GpuPath::Auto => super::persistent::applies(&ctx, consistent, ne)
+                .then(|| super::persistent::workgroup_size(&ctx, ne, n)),
+            GpuPath::Persistent => match super::persistent::unsupported(&ctx, consistent) {
+                Some(why) => {
+                    return Err(GpuError::Unsupported(format!(
+                        "the persistent small-net path: {why}"
+                    )));
+                }
+                None => Some(super::persistent::workgroup_size(&ctx, ne, n)),
+            },
+        };
+        let persistent_kernel = persistent_wg
+            .map(|wg| PersistentKernel::new(&ctx, wg).map(|k| (k, wg)))
+            .transpose()?;
         let kernels = Kernels {
             element: ElementKernel::new(&ctx, &step, present)?,
             gather: GatherKernel::new(&ctx, &step)?,
@@ -280,6 +311,7 @@ impl GpuBackend {
             reduce_e: ReduceElementsKernel::new(&ctx, &step)?,
             reduce_s: ReduceSlotsKernel::new(&ctx, &step)?,
             solve,
+            persistent: None,
         };
         let params = Params {
             n_elements: ne as u32,
@@ -293,7 +325,7 @@ impl GpuBackend {
             one: 1.0,
             consistent: consistent as u32,
             inv_theta: plan.as_ref().map_or(0.0, |p| (1.0 / p.theta) as f32),
-            _pad0: 0.0,
+            substeps: 0,
             kind_begin: Vec4U(net.kinds.map(|k| k.0)),
             kind_end: Vec4U(net.kinds.map(|k| k.1)),
         };
@@ -372,6 +404,45 @@ impl GpuBackend {
             mx: GpuArray::new(c, "mass product", &z3, false),
             mv: GpuArray::new(c, "mass times v", &z3, false),
             snap_a: GpuArray::new(c, "snapshot accelerations", &z3, false),
+        };
+        let persistent = match persistent_kernel {
+            None => None,
+            Some((k, wg)) => {
+                let g = ctx.checked("persistent bind group", || {
+                    k.bind(
+                        c,
+                        &PersistentBuffers {
+                            params: &b.params,
+                            elems: &b.elems,
+                            q_hi: &b.q_hi,
+                            q_lo: &b.q_lo,
+                            v: &b.v,
+                            out: &b.out,
+                            ediss: &b.ediss,
+                            bad: &b.bad,
+                            slots: &b.slots,
+                            inc: &b.inc,
+                            grav: &b.grav,
+                            loads: &b.loads,
+                            f: &b.f,
+                            work: &b.work,
+                            pins: &b.pins,
+                            pin_table: &b.pin_table,
+                            anchors: &b.anchors,
+                            anchor_tg: &b.anchor_tg,
+                            accel: &b.accel,
+                            sdiss: &b.sdiss,
+                            anchor_acc: &b.anchor_acc,
+                            mv: &b.mv,
+                        },
+                    )
+                })?;
+                Some((k, g, wg))
+            }
+        };
+        let kernels = Kernels {
+            persistent,
+            ..kernels
         };
         let groups = ctx.checked("bind groups", || Groups {
             element: kernels.element.bind(
@@ -530,6 +601,36 @@ impl GpuBackend {
         })
     }
 
+    /// Whether lumped substeps run on the persistent small-net kernel.
+    pub fn persistent(&self) -> bool {
+        self.kernels.persistent.is_some()
+    }
+
+    /// The integration path as the run summary states it, with its dispatches.
+    pub fn path_description(&self) -> String {
+        match &self.kernels.persistent {
+            Some((_, _, wg)) => format!(
+                "persistent single-workgroup path ({wg} invocations; 1 dispatch per submission of up to {} substeps + 2 reductions)",
+                self.cap
+            ),
+            None => format!(
+                "multi-dispatch path ({} dispatches per substep)",
+                self.dispatches_per_substep()
+            ),
+        }
+    }
+
+    /// Dispatches recorded per substep on the multi-dispatch path.
+    pub fn dispatches_per_substep(&self) -> usize {
+        let kinds = self.net.kinds.iter().filter(|k| k.1 > k.0).count();
+        match &self.plan {
+            None => kinds + 2,
+            Some(p) => {
+                kinds + 5 + 2 * p.iterations as usize + usize::from(self.params.alpha != 0.0)
+            }
+        }
+    }
+
     /// Time spent in `advance` so far, split into encoding and execution.
     pub fn timing(&self) -> GpuTiming {
         self.timing
@@ -621,6 +722,7 @@ impl GpuBackend {
     /// origin, the point-load windows and the moving pins' targets.
     fn upload_clock(&mut self, k: u32) {
         self.params.anchor_dt0 = (self.t - self.anchor_t0) as f32;
+        self.params.substeps = k;
         self.b.params.write(&self.ctx, 0, &[self.params]);
         if !self.net.loads.is_empty() {
             let ks: Vec<u64> = (0..k as u64).collect();
@@ -771,8 +873,13 @@ impl GpuBackend {
                 label: Some("substeps"),
                 timestamp_writes: None,
             });
-            for j in 0..k {
-                self.substep(&mut pass, j);
+            match &self.kernels.persistent {
+                Some((pk, pg, wg)) => pk.dispatch(&mut pass, *wg, pg, None, 1),
+                None => {
+                    for j in 0..k {
+                        self.substep(&mut pass, j);
+                    }
+                }
             }
             self.reductions(&mut pass, self.cap + 1);
         }
@@ -1003,7 +1110,11 @@ impl NetBackend for GpuBackend {
                 p.lambda_max / p.lambda_min
             ),
         };
-        format!("gpu f32 (two-float positions), {mass}, {}", self.adapter())
+        format!(
+            "gpu f32 (two-float positions), {mass}, {}, {}",
+            self.path_description(),
+            self.adapter()
+        )
     }
     fn set_anchor_motion(&mut self, positions: &[[f64; 3]], velocities: &[[f64; 3]]) {
         let mut tg = Vec::with_capacity(positions.len());

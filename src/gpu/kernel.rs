@@ -277,7 +277,7 @@ mod tests {
     use super::*;
     use crate::gpu::shaders::validate;
     use crate::gpu::{chebyshev, element, gather, integrate, mass_matvec};
-    use crate::gpu::{reduce_elements, reduce_slots};
+    use crate::gpu::{persistent, reduce_elements, reduce_slots};
 
     /// Group 0 of `name`.wgsl as naga reflects it: (binding, access, element size) in
     /// binding order.
@@ -339,6 +339,7 @@ mod tests {
                 "reduce_slots",
                 declared::<reduce_slots::ReduceSlotBuffers>(),
             ),
+            ("persistent", declared::<persistent::PersistentBuffers>()),
         ];
         assert_eq!(cases.len(), crate::gpu::shaders::KERNELS.len());
         for (name, d) in cases {

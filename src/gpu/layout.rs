@@ -127,8 +127,8 @@ gpu_struct!(
         consistent: u32,
         /// 1 / theta of the Chebyshev iteration (theta: centre of the spectrum bounds).
         inv_theta: f32,
-        /// Padding.
-        _pad0: f32,
+        /// Substeps the persistent kernel runs in its one dispatch (this submission's K).
+        substeps: u32,
         /// First internal element of each kind (green+bending, green, engineering+bending,
         /// engineering).
         kind_begin: Vec4U,

@@ -22,6 +22,7 @@ pub mod kernel;
 pub mod layout;
 pub mod mass_matvec;
 pub mod net_data;
+pub mod persistent;
 pub mod quiet;
 pub mod reduce_elements;
 pub mod reduce_slots;
@@ -29,3 +30,4 @@ pub mod shaders;
 
 pub use backend::GpuBackend;
 pub use context::{GpuContext, GpuError};
+pub use persistent::GpuPath;

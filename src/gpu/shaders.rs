@@ -1,8 +1,10 @@
-//! Shader sources: the generated prelude followed by one kernel file of shaders/, and
+//! Shader sources: the generated prelude followed by one kernel file of shaders/ and the
+//! shared bodies it calls (shaders/*_body.wgsl: the element, gather and integration
+//! arithmetic, used by both their own kernels and the persistent small-net kernel), and
 //! their validation by naga (no GPU needed, so it runs in every test build).
 
 /// Every kernel, by file stem under shaders/.
-pub const KERNELS: [&str; 7] = [
+pub const KERNELS: [&str; 8] = [
     "element",
     "gather",
     "integrate",
@@ -10,7 +12,28 @@ pub const KERNELS: [&str; 7] = [
     "chebyshev",
     "reduce_elements",
     "reduce_slots",
+    "persistent",
 ];
+
+/// The shared bodies (shaders/<name>_body.wgsl) each kernel calls.
+fn bodies(name: &str) -> &'static [&'static str] {
+    match name {
+        "element" => &["element"],
+        "gather" => &["gather"],
+        "integrate" => &["integrate"],
+        "persistent" => &["element", "gather", "integrate"],
+        _ => &[],
+    }
+}
+
+fn shared(name: &str) -> &'static str {
+    match name {
+        "element" => include_str!("../../shaders/element_body.wgsl"),
+        "gather" => include_str!("../../shaders/gather_body.wgsl"),
+        "integrate" => include_str!("../../shaders/integrate_body.wgsl"),
+        other => panic!("no shared shader body named {other}"),
+    }
+}
 
 fn body(name: &str) -> &'static str {
     match name {
@@ -21,14 +44,19 @@ fn body(name: &str) -> &'static str {
         "chebyshev" => include_str!("../../shaders/chebyshev.wgsl"),
         "reduce_elements" => include_str!("../../shaders/reduce_elements.wgsl"),
         "reduce_slots" => include_str!("../../shaders/reduce_slots.wgsl"),
+        "persistent" => include_str!("../../shaders/persistent.wgsl"),
         other => panic!("no shader named {other}"),
     }
 }
 
-/// Full WGSL source of a kernel: prelude + shaders/<name>.wgsl.
+/// Full WGSL source of a kernel: prelude + shaders/<name>.wgsl + the shared bodies it
+/// calls (WGSL declarations may come in any order).
 pub fn source(name: &str) -> String {
     let mut s = super::layout::prelude();
     s.push_str(body(name));
+    for b in bodies(name) {
+        s.push_str(shared(b));
+    }
     s
 }
 
