@@ -317,30 +317,158 @@ pub fn run_bench(args: &BenchArgs) -> Result<Vec<BenchResult>, HoopError> {
         args.elements = vec![64, 1024, 16384];
     }
     let args = &args;
+    let load_before = load_average();
     println!(
-        "{:>8} {:>8} {:>5} {:>8} {:>14} {:>12}",
-        "elements", "bending", "prec", "threads", "elem-steps/s", "us/step"
+        "{:>8} {:>8} {:>5} {:>8} {:>14} {:>12} {:>10}",
+        "elements", "bending", "prec", "threads", "elem-steps/s", "us/step", "vs 1 thr"
     );
-    let mut all = Vec::new();
+    let mut all: Vec<BenchResult> = Vec::new();
     for &n in &args.elements {
         for b in &args.bending {
             let bending = b == "on";
             for p in &args.precision {
                 for &t in &args.threads {
                     let r = bench_case(n, bending, p, t, args)?;
+                    let speedup = speedup_over_one_thread(&all, &r)
+                        .map_or_else(|| "-".to_string(), |x| format!("{x:.2}x"));
                     println!(
-                        "{:>8} {:>8} {:>5} {:>8} {:>14.4e} {:>12.3}",
+                        "{:>8} {:>8} {:>5} {:>8} {:>14.4e} {:>12.3} {:>10}",
                         n,
                         b,
                         p,
                         t,
                         r.rate(),
-                        r.wall / r.steps as f64 * 1e6
+                        r.wall / r.steps as f64 * 1e6,
+                        speedup
                     );
                     all.push(r);
                 }
             }
         }
     }
+    for line in target_lines(&all) {
+        println!("{line}");
+    }
+    let fmt = |l: Option<f64>| l.map_or_else(|| "unknown".to_string(), |l| format!("{l:.2}"));
+    println!(
+        "load average {} before, {} after (cores: {}); ratios mean little on a loaded machine",
+        fmt(load_before),
+        fmt(load_average()),
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    );
     Ok(all)
+}
+
+/// The 1-minute load average from /proc/loadavg (None where it cannot be read): printed
+/// beside the table because the thread ratios are only meaningful on an idle machine.
+fn load_average() -> Option<f64> {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+}
+
+/// `r`'s rate over the 1-thread rate of the same case already measured, if any.
+fn speedup_over_one_thread(done: &[BenchResult], r: &BenchResult) -> Option<f64> {
+    if r.threads == 1 {
+        return None;
+    }
+    done.iter()
+        .find(|o| {
+            o.threads == 1
+                && o.elements == r.elements
+                && o.bending == r.bending
+                && o.precision == r.precision
+        })
+        .map(|o| r.rate() / o.rate())
+}
+
+/// The CPU targets of issue 10 item 3 (f64, bending on): 2 threads >= 1.8x one thread at
+/// 16 384 elements and >= 1.5x at 2048, and >= 2e7 element-steps/s at 1024 elements.
+/// One line per target the measured cases cover, saying met or not and by what figure.
+pub fn target_lines(all: &[BenchResult]) -> Vec<String> {
+    let case = |n: usize, t: usize| {
+        all.iter()
+            .find(|r| r.elements == n && r.threads == t && r.bending && r.precision == "f64")
+    };
+    let verdict = |ok: bool| if ok { "met" } else { "NOT met" };
+    let mut lines = Vec::new();
+    for (n, want) in [(2048usize, 1.5f64), (16384, 1.8)] {
+        if let (Some(one), Some(two)) = (case(n, 1), case(n, 2)) {
+            let got = two.rate() / one.rate();
+            lines.push(format!(
+                "target: f64 bending, 2 threads >= {want}x one thread at {n} elements: {got:.2}x, {}",
+                verdict(got >= want)
+            ));
+        }
+    }
+    let best_1024 = all
+        .iter()
+        .filter(|r| r.elements == 1024 && r.bending && r.precision == "f64")
+        .max_by(|a, b| a.rate().total_cmp(&b.rate()));
+    if let Some(r) = best_1024 {
+        lines.push(format!(
+            "target: f64 bending, >= 2e7 element-steps/s at 1024 elements: {:.3e} ({} thread{}), {}",
+            r.rate(),
+            r.threads,
+            if r.threads == 1 { "" } else { "s" },
+            verdict(r.rate() >= 2e7)
+        ));
+    }
+    lines
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn result(elements: usize, threads: usize, per_second: f64) -> BenchResult {
+        // wall = elements * steps / rate, so rate() returns `per_second` exactly enough.
+        BenchResult {
+            elements,
+            threads,
+            precision: "f64".into(),
+            bending: true,
+            steps: 1000,
+            wall: elements as f64 * 1000.0 / per_second,
+        }
+    }
+
+    #[test]
+    fn targets_report_met_and_not_met_from_the_measured_ratios() {
+        let all = vec![
+            result(1024, 1, 1.4e7),
+            result(1024, 2, 2.4e7),
+            result(2048, 1, 1.3e7),
+            result(2048, 2, 1.8e7),
+            result(16384, 1, 1.2e7),
+            result(16384, 2, 2.4e7),
+        ];
+        let lines = target_lines(&all);
+        assert_eq!(lines.len(), 3, "{lines:?}");
+        assert!(
+            lines[0].contains("2048") && lines[0].contains("1.38x, NOT met"),
+            "{}",
+            lines[0]
+        );
+        assert!(
+            lines[1].contains("16384") && lines[1].contains("2.00x, met"),
+            "{}",
+            lines[1]
+        );
+        assert!(
+            lines[2].contains("2.400e7 (2 threads), met"),
+            "{}",
+            lines[2]
+        );
+        assert_eq!(
+            speedup_over_one_thread(&all[..1], &all[1]).map(|x| (x * 1e6).round()),
+            Some((2.4 / 1.4 * 1e6f64).round())
+        );
+        assert!(speedup_over_one_thread(&all, &all[0]).is_none());
+    }
+
+    #[test]
+    fn targets_absent_when_their_cases_were_not_measured() {
+        assert!(target_lines(&[result(64, 1, 1e7), result(64, 2, 1.5e7)]).is_empty());
+    }
 }
