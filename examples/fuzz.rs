@@ -2,7 +2,7 @@
 //! validation, build and the `check` report, with a watchdog that aborts on a hang.
 //!
 //! `cargo run --release --example fuzz -- --cases 1000000 [--seed N] [--first I]
-//! [--max-elements N] [--time-limit S] [--hang-limit S]`; run it under `ulimit -v` to bound
+//! [--max-elements N] [--time-limit S] [--hang-limit S] [--scenarios DIR]`; run it under `ulimit -v` to bound
 //! memory as well. Prints progress every 10 000 cases and a summary; a failure is printed
 //! (with its case index, which `--first I --cases 1` reruns alone) and written to
 //! fuzz-failures/ when it happens; exits 1 if there was any. The time limit is on CPU
@@ -23,7 +23,16 @@ fn arg(args: &[String], name: &str, default: u64) -> u64 {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    // `--scenarios DIR` pins the corpus (a long run in the background must not see the
+    // scenarios/ of a later checkout); default: this checkout's scenarios/.
+    let dir = args
+        .iter()
+        .position(|a| a == "--scenarios")
+        .and_then(|i| args.get(i + 1))
+        .map_or_else(
+            || std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios"),
+            std::path::PathBuf::from,
+        );
     let (corpus, weights) = shipped_corpus(&dir).expect("scenarios/");
     let cfg = FuzzConfig {
         seed: arg(&args, "--seed", 1),

@@ -18,6 +18,8 @@ mod end_to_end;
 mod ensemble;
 #[path = "gpu/kernels.rs"]
 mod kernels;
+#[path = "gpu/limits.rs"]
+mod limits;
 #[path = "gpu/long_horizon.rs"]
 mod long_horizon;
 #[allow(dead_code)] // each test binary uses a subset

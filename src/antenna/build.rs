@@ -112,6 +112,7 @@ pub fn expand_scenario(
         )
     })?;
     let truss = truss_model(&t);
+    super::truss_admit::check_truss_scale(&truss, &t)?;
     let drive = drive_model(&d);
     let deployed = truss.geom.configure(&vec![t.lock_angle; t.cells]);
     let mut anchors = Vec::new();

@@ -10,5 +10,6 @@ pub mod schedule;
 pub mod sim;
 pub mod stowage;
 pub mod surface;
+pub mod truss_admit;
 
 pub use build::{AntennaModel, expand_scenario};

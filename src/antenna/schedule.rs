@@ -194,7 +194,15 @@ impl AntennaRun {
             .collect();
         let mass = m.truss.mass_matrix(&c);
         let hv = m.truss.velocity_term(&c, &self.state.theta_dot);
-        let acc = m.truss.step(&c, &mut self.state, &q, self.h, t_new);
+        let acc = m
+            .truss
+            .step(&c, &mut self.state, &q, self.h, t_new)
+            .map_err(|reason| Divergence {
+                time: t_new,
+                step: self.macro_steps,
+                element: 0,
+                reason,
+            })?;
         self.account(
             m,
             &c,
@@ -333,8 +341,13 @@ impl AntennaRun {
             })
             .collect();
         let mut predicted = self.state.clone();
-        m.truss.step(&c, &mut predicted, &q, self.h, t + self.h);
-        if m.anchor_joints.is_empty() {
+        // A predictor step that cannot be solved leaves the anchors where they were aimed:
+        // the macro step that follows solves the same matrix and reports the failure.
+        if m.truss
+            .step(&c, &mut predicted, &q, self.h, t + self.h)
+            .is_err()
+            || m.anchor_joints.is_empty()
+        {
             return;
         }
         let (p, _) = anchor_motion(m, &c, &self.state);

@@ -16,7 +16,7 @@
 //! the start of the submission and replays up to the failing substep, so it stops in the
 //! same state, at the same step, naming the same element as the CPU backend.
 
-use super::buffers::{DynamicUniform, GpuArray, Staging, StepUniform, take};
+use super::buffers::{Access, DynamicUniform, GpuArray, Staging, StepUniform, check_size, take};
 use super::chebyshev::{
     ChebyshevBuffers, ChebyshevKernel, ChebyshevPlan, IterUniform, STAGE_INIT, STAGE_ITERATE,
     STAGE_SYNC,
@@ -227,13 +227,15 @@ impl GpuBackend {
         let net = NetData::new(model)?;
         let n = model.n_slots;
         let ne = net.elems.len();
-        let largest = (ne * std::mem::size_of::<ElemOut>()).max(n * 12) as u64;
-        if largest > ctx.limits.max_storage_buffer_binding_size {
-            return Err(GpuError::Unsupported(format!(
-                "the net needs a {largest}-byte storage buffer; the adapter allows {}",
-                ctx.limits.max_storage_buffer_binding_size
-            )));
-        }
+        // The largest per-element and per-slot arrays, checked before the kernels compile
+        // (seconds on a software adapter); every buffer is checked again as it is made.
+        check_size(
+            &ctx.limits,
+            "element outputs",
+            (ne * std::mem::size_of::<ElemOut>()) as u64,
+            Some(Access::ReadWrite),
+        )?;
+        check_size(&ctx.limits, "state download", (3 * 12 * n) as u64, None)?;
         let cap = MAX_SUBSTEPS_PER_SUBMISSION;
         let mut records: Vec<StepRec> = (0..cap)
             .map(|k| StepRec {
@@ -324,54 +326,54 @@ impl GpuBackend {
         let loads: Vec<LoadInfo> = net.loads.iter().map(|l| l.1).collect();
         let c = &ctx;
         let b = Buffers {
-            params: GpuArray::new(c, "params", &[params], true),
-            elems: GpuArray::new(c, "element params", &net.elems, false),
-            q_hi: GpuArray::new(c, "q hi", &q_hi, false),
-            q_lo: GpuArray::new(c, "q lo", &q_lo, false),
-            v: GpuArray::new(c, "v", &flat(&model.v0), false),
-            f: GpuArray::new(c, "slot forces", &z3, false),
-            accel: GpuArray::new(c, "accelerations", &z3, false),
-            out: GpuArray::new(c, "element outputs", &vec![ElemOut::default(); ne], false),
-            ediss: GpuArray::new(c, "element dissipation", &vec![[0.0f32; 2]; ne], false),
-            bad: GpuArray::new(c, "element failure", &vec![NONE; ne], false),
-            slots: GpuArray::new(c, "slot info", &net.slots, false),
-            inc: GpuArray::new(c, "incidence", &net.inc, false),
-            grav: GpuArray::new(c, "gravity load", &net.gravity, false),
-            loads: GpuArray::new(c, "point loads", &loads, false),
-            work: GpuArray::new(c, "load work", &vec![[0.0f32; 2]; n], false),
-            sdiss: GpuArray::new(c, "slot dissipation", &vec![[0.0f32; 2]; n], false),
-            pins: GpuArray::new(c, "pins", &net.pins, false),
-            pin_table: GpuArray::new(c, "pin targets", &table, false),
-            anchors: GpuArray::new(c, "anchors", &net.anchors, false),
-            anchor_tg: GpuArray::new(c, "anchor targets", &anchors0, false),
+            params: GpuArray::new(c, "params", &[params], true)?,
+            elems: GpuArray::new(c, "element params", &net.elems, false)?,
+            q_hi: GpuArray::new(c, "q hi", &q_hi, false)?,
+            q_lo: GpuArray::new(c, "q lo", &q_lo, false)?,
+            v: GpuArray::new(c, "v", &flat(&model.v0), false)?,
+            f: GpuArray::new(c, "slot forces", &z3, false)?,
+            accel: GpuArray::new(c, "accelerations", &z3, false)?,
+            out: GpuArray::new(c, "element outputs", &vec![ElemOut::default(); ne], false)?,
+            ediss: GpuArray::new(c, "element dissipation", &vec![[0.0f32; 2]; ne], false)?,
+            bad: GpuArray::new(c, "element failure", &vec![NONE; ne], false)?,
+            slots: GpuArray::new(c, "slot info", &net.slots, false)?,
+            inc: GpuArray::new(c, "incidence", &net.inc, false)?,
+            grav: GpuArray::new(c, "gravity load", &net.gravity, false)?,
+            loads: GpuArray::new(c, "point loads", &loads, false)?,
+            work: GpuArray::new(c, "load work", &vec![[0.0f32; 2]; n], false)?,
+            sdiss: GpuArray::new(c, "slot dissipation", &vec![[0.0f32; 2]; n], false)?,
+            pins: GpuArray::new(c, "pins", &net.pins, false)?,
+            pin_table: GpuArray::new(c, "pin targets", &table, false)?,
+            anchors: GpuArray::new(c, "anchors", &net.anchors, false)?,
+            anchor_tg: GpuArray::new(c, "anchor targets", &anchors0, false)?,
             anchor_acc: GpuArray::new(
                 c,
                 "anchor force sums",
                 &vec![0.0f32; 6 * model.anchors.len()],
                 false,
-            ),
-            segs: GpuArray::new(c, "element segments", &net.segs, false),
-            glist: GpuArray::new(c, "group element list", &net.glist, false),
+            )?,
+            segs: GpuArray::new(c, "element segments", &net.segs, false)?,
+            glist: GpuArray::new(c, "group element list", &net.glist, false)?,
             eseg_out: GpuArray::new(
                 c,
                 "element segment sums",
                 &vec![ElemSegOut::default(); net.segs.len()],
                 false,
-            ),
+            )?,
             sseg_out: GpuArray::new(
                 c,
                 "slot block sums",
                 &vec![SlotSegOut::default(); blocks(n)],
                 false,
-            ),
-            snap_hi: GpuArray::new(c, "snapshot q hi", &z3, false),
-            snap_lo: GpuArray::new(c, "snapshot q lo", &z3, false),
-            snap_v: GpuArray::new(c, "snapshot v", &z3, false),
-            res: GpuArray::new(c, "chebyshev residual", &z3, false),
-            dir: GpuArray::new(c, "chebyshev direction", &z3, false),
-            mx: GpuArray::new(c, "mass product", &z3, false),
-            mv: GpuArray::new(c, "mass times v", &z3, false),
-            snap_a: GpuArray::new(c, "snapshot accelerations", &z3, false),
+            )?,
+            snap_hi: GpuArray::new(c, "snapshot q hi", &z3, false)?,
+            snap_lo: GpuArray::new(c, "snapshot q lo", &z3, false)?,
+            snap_v: GpuArray::new(c, "snapshot v", &z3, false)?,
+            res: GpuArray::new(c, "chebyshev residual", &z3, false)?,
+            dir: GpuArray::new(c, "chebyshev direction", &z3, false)?,
+            mx: GpuArray::new(c, "mass product", &z3, false)?,
+            mv: GpuArray::new(c, "mass times v", &z3, false)?,
+            snap_a: GpuArray::new(c, "snapshot accelerations", &z3, false)?,
         };
         let groups = ctx.checked("bind groups", || Groups {
             element: kernels.element.bind(
@@ -486,8 +488,8 @@ impl GpuBackend {
             }),
         })?;
         let rb = b.eseg_out.bytes() + b.sseg_out.bytes() + b.anchor_acc.bytes();
-        let readback = Staging::new(c, "reduction read-back", rb);
-        let download = Staging::new(c, "state download", (3 * 12 * n).max(64 * ne) as u64);
+        let readback = Staging::new(c, "reduction read-back", rb)?;
+        let download = Staging::new(c, "state download", (3 * 12 * n).max(64 * ne) as u64)?;
         let mut group_counts = vec![0usize; model.groups.len()];
         for e in &model.elements {
             group_counts[e.group as usize] += 1;

@@ -28,9 +28,46 @@ pub struct GpuArray<T: Pod> {
     _t: PhantomData<T>,
 }
 
+/// Refuses a buffer of `bytes` that the adapter cannot create or bind (`binding`: how a
+/// kernel binds it, None for a read-back buffer), naming the buffer, its size and the
+/// adapter's limit: wgpu would otherwise fail validation, which panics outside an error
+/// scope. A net too large for the GPU is thus refused (exit 2) instead of crashing.
+pub fn check_size(
+    limits: &wgpu::Limits,
+    label: &str,
+    bytes: u64,
+    binding: Option<Access>,
+) -> Result<(), GpuError> {
+    let mut caps = vec![("max_buffer_size", limits.max_buffer_size)];
+    match binding {
+        Some(Access::Uniform) => caps.push((
+            "max_uniform_buffer_binding_size",
+            limits.max_uniform_buffer_binding_size,
+        )),
+        Some(Access::Read | Access::ReadWrite) => caps.push((
+            "max_storage_buffer_binding_size",
+            limits.max_storage_buffer_binding_size,
+        )),
+        None => {}
+    }
+    match caps.into_iter().find(|&(_, cap)| bytes > cap) {
+        None => Ok(()),
+        Some((name, cap)) => Err(GpuError::Unsupported(format!(
+            "the net needs a {bytes}-byte \"{label}\" buffer ({:.3e} bytes); the adapter allows {cap} ({name}): run it on the CPU backend (--backend cpu) or a GPU with larger limits",
+            bytes as f64
+        ))),
+    }
+}
+
 impl<T: Pod> GpuArray<T> {
-    /// Creates the array filled with `data`.
-    pub fn new(ctx: &GpuContext, label: &str, data: &[T], uniform: bool) -> GpuArray<T> {
+    /// Creates the array filled with `data`; refused when the adapter's limits cannot
+    /// hold it ([`check_size`]).
+    pub fn new(
+        ctx: &GpuContext,
+        label: &str,
+        data: &[T],
+        uniform: bool,
+    ) -> Result<GpuArray<T>, GpuError> {
         let padded: Vec<T>;
         let bytes: &[u8] = if data.is_empty() {
             padded = vec![T::zeroed()];
@@ -38,6 +75,12 @@ impl<T: Pod> GpuArray<T> {
         } else {
             bytemuck::cast_slice(data)
         };
+        let access = if uniform {
+            Access::Uniform
+        } else {
+            Access::Read
+        };
+        check_size(&ctx.limits, label, bytes.len() as u64, Some(access))?;
         let usage = wgpu::BufferUsages::COPY_DST
             | wgpu::BufferUsages::COPY_SRC
             | if uniform {
@@ -58,11 +101,11 @@ impl<T: Pod> GpuArray<T> {
             .slice(..)
             .copy_from_slice(bytes);
         buffer.unmap();
-        GpuArray {
+        Ok(GpuArray {
             buffer,
             len: data.len(),
             _t: PhantomData,
-        }
+        })
     }
 
     /// Number of elements (0 for a padded empty array).
@@ -135,16 +178,18 @@ pub struct Staging {
 }
 
 impl Staging {
-    /// A read-back buffer of `size` bytes (rounded up to 4).
-    pub fn new(ctx: &GpuContext, label: &str, size: u64) -> Staging {
+    /// A read-back buffer of `size` bytes (rounded up to 4); refused beyond the adapter's
+    /// largest buffer ([`check_size`]).
+    pub fn new(ctx: &GpuContext, label: &str, size: u64) -> Result<Staging, GpuError> {
         let size = size.max(4).div_ceil(4) * 4;
+        check_size(&ctx.limits, label, size, None)?;
         let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(label),
             size,
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        Staging { buffer, size }
+        Ok(Staging { buffer, size })
     }
 
     /// Size in bytes.

@@ -169,8 +169,11 @@ impl Outcomes {
     pub fn assemble(summary: &RunFacts<'_>, end: EndState<'_>) -> Outcomes {
         let locks = summary.lock_times;
         let mut order: Vec<usize> = (0..locks.len()).filter(|&k| locks[k].is_some()).collect();
-        // Stable sort: cells locking in the same macro step keep their index order.
-        order.sort_by(|&a, &b| locks[a].partial_cmp(&locks[b]).expect("finite lock times"));
+        // Stable sort: cells locking in the same macro step keep their index order. Lock
+        // times are finite (step times, or checked on a state's load), and total_cmp
+        // orders even a NaN without a panic.
+        let at = |k: usize| locks[k].unwrap_or(f64::INFINITY);
+        order.sort_by(|&a, &b| at(a).total_cmp(&at(b)));
         let dep = end.deployment.as_ref();
         let unlocked_cells: Vec<UnlockedCell> = dep
             .map(|d| {

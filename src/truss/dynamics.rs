@@ -247,7 +247,9 @@ impl TrussModel {
 
     /// Advances theta by one symplectic-Euler step of size h under the generalized force
     /// `q_total` (everything: internal, drive, net reactions), latching cells that reach
-    /// the lock angle at time `t_new`. Returns the accelerations used.
+    /// the lock angle at time `t_new`. Returns the accelerations used, or why the step's
+    /// matrices could not be solved (the state is then left partly updated: a failed step
+    /// ends the run).
     ///
     /// The closure penalty and the engaged lock stops are the stiff internal springs; they
     /// are taken linearly implicitly so that their stiffness does not bound the step: with
@@ -267,7 +269,7 @@ impl TrussModel {
         q_total: &[f64],
         h: f64,
         t_new: f64,
-    ) -> Vec<f64> {
+    ) -> Result<Vec<f64>, String> {
         let dofs = self.dofs();
         let n = self.geom.n;
         let hv = self.velocity_term(c, &s.theta_dot);
@@ -291,18 +293,28 @@ impl TrussModel {
         }
         let gdot = &j * &v;
         rhs -= j.transpose() * gdot * (h * h * self.closure_stiffness);
-        let a = a
-            .cholesky()
-            .expect("M + h C_l + h^2 K_l is SPD: M is for theta in (0, pi)");
+        // M is positive definite for any finite theta (the joint velocities are partial
+        // sums of a_k theta-dot_k with |a_k| = L2), and the lock terms add to its diagonal;
+        // the factorization fails only when the entries overflow or round to a singular
+        // matrix (the scale checks of `antenna::build` refuse such trusses before a run, so
+        // this is the run's guard, reported as a divergence, never a panic).
+        let Some(a) = a.cholesky() else {
+            return Err(format!(
+                "the truss step matrix M + h C_l + h^2 K_l is not positive definite at theta = [{}] rad",
+                brief(&s.theta)
+            ));
+        };
         let y = a.solve(&rhs);
         let w = h * h * self.closure_stiffness + h * self.closure_damping;
         let dv = if w > 0.0 {
             let yj = a.solve(&j.transpose());
             let schur = DMatrix::<f64>::identity(3, 3) / w + &j * &yj;
-            let mu = schur
-                .lu()
-                .solve(&(&j * &y))
-                .expect("I/w + J A^-1 J^T is SPD for a finite compliance");
+            let Some(mu) = schur.lu().solve(&(&j * &y)) else {
+                return Err(format!(
+                    "the closure's 3 x 3 system I/w + J A^-1 J^T is singular (w = {})",
+                    crate::net::admit::num(w)
+                ));
+            };
             &y - yj * mu
         } else {
             y
@@ -322,6 +334,19 @@ impl TrussModel {
                 s.base[i] += h * s.base_vel[i];
             }
         }
-        acc.iter().copied().collect()
+        Ok(acc.iter().copied().collect())
     }
+}
+
+/// The first values of a list in scientific notation, for messages.
+fn brief(xs: &[f64]) -> String {
+    let mut s: Vec<String> = xs
+        .iter()
+        .take(4)
+        .map(|&x| crate::net::admit::num(x))
+        .collect();
+    if xs.len() > 4 {
+        s.push(format!("... ({} cells)", xs.len()));
+    }
+    s.join(", ")
 }

@@ -227,3 +227,82 @@ fn a_fold_cache_that_cannot_be_used_is_a_warning_and_the_run_goes_on() {
     assert!(cache.is_dir(), "the directory is left alone");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The fold cache's directory cannot be written: a warning naming the OS's cause, and
+/// the run goes on (the cache is an optimisation). Two ways, so that the test means the
+/// same for root (which ignores permission bits) and for any other user: the cache's
+/// directory is a regular file (refused to everyone), and a read-only (0555) directory,
+/// run as the current user when that is not root, else as `nobody` through `setpriv`
+/// (visibly skipped where neither is possible).
+#[test]
+fn a_fold_cache_in_an_unwritable_directory_is_a_warning_for_any_user() {
+    use std::os::unix::fs::PermissionsExt;
+    let expect_warning = |out: &std::process::Output, cause: &str| {
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{stderr}");
+        assert!(
+            stderr.contains("warning: cannot write the fold cache") && stderr.contains(cause),
+            "{stderr}"
+        );
+        assert!(stderr.contains("folding the antenna"), "{stderr}");
+    };
+    let dir = workdir("foldro");
+    // 1. The directory `out` is a regular file: ENOTDIR for any user.
+    std::fs::remove_dir(dir.join("out")).unwrap();
+    std::fs::write(
+        dir.join("out"),
+        b"a file where the cache directory should be",
+    )
+    .unwrap();
+    expect_warning(&coarse(&dir).output().unwrap(), "Not a directory");
+    assert_eq!(
+        std::fs::read(dir.join("out")).unwrap(),
+        b"a file where the cache directory should be",
+        "the file is left alone"
+    );
+    // 2. A read-only directory.
+    std::fs::remove_file(dir.join("out")).unwrap();
+    std::fs::create_dir(dir.join("out")).unwrap();
+    std::fs::set_permissions(dir.join("out"), std::fs::Permissions::from_mode(0o555)).unwrap();
+    // SAFETY: geteuid has no preconditions.
+    let root = unsafe { libc::geteuid() } == 0;
+    let cmd = if !root {
+        Some(coarse(&dir))
+    } else if Command::new("setpriv")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success())
+    {
+        // The same command as `nobody`: setpriv runs the program with the given ids.
+        let c = coarse(&dir);
+        let mut s = Command::new("setpriv");
+        s.current_dir(&dir)
+            .args(["--reuid=65534", "--regid=65534", "--clear-groups", "--"])
+            .arg(c.get_program())
+            .args(c.get_args());
+        Some(s)
+    } else {
+        None
+    };
+    match cmd.map(|mut c| c.output().unwrap()) {
+        Some(out) if String::from_utf8_lossy(&out.stderr).starts_with("setpriv:") => {
+            crate::support::skip(
+                "a_fold_cache_in_an_unwritable_directory_is_a_warning_for_any_user (read-only part)",
+                &format!(
+                    "setpriv cannot run hoopsim as nobody here: {}",
+                    String::from_utf8_lossy(&out.stderr).trim()
+                ),
+            )
+        }
+        Some(out) => {
+            expect_warning(&out, "Permission denied");
+            assert_eq!(std::fs::read_dir(dir.join("out")).unwrap().count(), 0);
+        }
+        None => crate::support::skip(
+            "a_fold_cache_in_an_unwritable_directory_is_a_warning_for_any_user (read-only part)",
+            "running as root without setpriv: a read-only directory does not stop root",
+        ),
+    }
+    let _ = std::fs::set_permissions(dir.join("out"), std::fs::Permissions::from_mode(0o755));
+    let _ = std::fs::remove_dir_all(&dir);
+}

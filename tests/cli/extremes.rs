@@ -216,3 +216,57 @@ fn check_refuses_with_exit_2_and_short_numbers() {
     assert_eq!(r.code, Some(2), "{}", r.describe());
     assert!(r.stderr.len() < 1500, "{} bytes on stderr", r.stderr.len());
 }
+
+/// jiang2020's truss without its net, with `from` replaced by `to` and a given dt (the
+/// net's bound is then absent, so only the truss's values decide).
+fn truss_alone(from: &str, to: &str) -> String {
+    let text = std::fs::read_to_string(shipped_scenario("jiang2020.toml")).unwrap();
+    let (cut, end) = (
+        text.find("[net]").unwrap(),
+        text.find("[coupling]").unwrap(),
+    );
+    let t = format!("{}{}", &text[..cut], &text[end..]);
+    assert!(t.contains(from), "{from:?} not in jiang2020.toml");
+    t.replacen(from, to, 1).replacen(
+        "[simulation]",
+        "[simulation]\ndt = 1e-4\nforce_dt = true",
+        1,
+    )
+}
+
+/// A truss whose values are each finite but whose mass matrix overflows (rods of 1e120 m:
+/// entries L2^2 m ~ 1e360) or whose masses do: `check` passed them and the run panicked in
+/// the truss step's Cholesky factorization (dynamics.rs, "M + h C_l + h^2 K_l is SPD").
+/// Now refused with the most extreme of the values that set the matrix.
+#[test]
+fn a_truss_whose_mass_matrix_overflows_is_refused_with_its_key() {
+    for (from, to, key) in [
+        (
+            "horizontal_length = 1.0",
+            "horizontal_length = 1e160",
+            "truss.horizontal_length",
+        ),
+        (
+            "horizontal_length = 1.0",
+            "horizontal_length = 1e120",
+            "truss.horizontal_length",
+        ),
+        (
+            "vertical_length = 1.2",
+            "vertical_length = 1e160",
+            "truss.vertical_length",
+        ),
+        ("joint_mass = 0.2", "joint_mass = 1e308", "truss.joint_mass"),
+    ] {
+        let text = truss_alone(from, to);
+        assert_eq!(refused_key(&text, &Overrides::default()), key, "{to}");
+        // And through the CLI: exit 2 from both check and run, never 101.
+        let f = TempFile::with_text("truss_scale", &text);
+        let path = f.path.to_str().unwrap();
+        for args in [vec!["check", path], vec!["run", path, "--no-record"]] {
+            let r = hoopsim(&args);
+            assert_eq!(r.code, Some(2), "{args:?} {to}: {}", r.stderr);
+            assert!(r.stderr.contains(key), "{}", r.stderr);
+        }
+    }
+}

@@ -109,7 +109,7 @@ pub fn run_and_read(
     arrays: &[&dyn Readable],
 ) -> Vec<Vec<u8>> {
     let total: u64 = arrays.iter().map(|a| a.size()).sum();
-    let staging = Staging::new(ctx, "test read-back", total);
+    let staging = Staging::new(ctx, "test read-back", total).unwrap();
     let mut enc = ctx
         .device
         .create_command_encoder(&wgpu::CommandEncoderDescriptor {

@@ -109,13 +109,13 @@ fn element_kernel_matches_cpu_twin() {
     let kernel = ElementKernel::new(&ctx, &step, [true; 4]).unwrap();
     let diss0: Vec<[f32; 2]> = (0..n).map(|i| [i as f32 * 1e-3, 0.0]).collect();
     let b = (
-        GpuArray::new(&ctx, "params", &[params], true),
-        GpuArray::new(&ctx, "elems", &elems, false),
-        GpuArray::new(&ctx, "q", &q, false),
-        GpuArray::new(&ctx, "v", &v, false),
-        GpuArray::new(&ctx, "out", &vec![ElemOut::default(); n], false),
-        GpuArray::new(&ctx, "diss", &diss0, false),
-        GpuArray::new(&ctx, "bad", &vec![NONE; n], false),
+        GpuArray::new(&ctx, "params", &[params], true).unwrap(),
+        GpuArray::new(&ctx, "elems", &elems, false).unwrap(),
+        GpuArray::new(&ctx, "q", &q, false).unwrap(),
+        GpuArray::new(&ctx, "v", &v, false).unwrap(),
+        GpuArray::new(&ctx, "out", &vec![ElemOut::default(); n], false).unwrap(),
+        GpuArray::new(&ctx, "diss", &diss0, false).unwrap(),
+        GpuArray::new(&ctx, "bad", &vec![NONE; n], false).unwrap(),
     );
     let group = kernel.bind(
         &ctx,
@@ -229,15 +229,15 @@ fn gather_kernel_matches_cpu_twin() {
     let (step, rec) = step_uniform(&ctx, 4, MODE_STEP);
     let kernel = GatherKernel::new(&ctx, &step).unwrap();
     let b = (
-        GpuArray::new(&ctx, "params", &[params], true),
-        GpuArray::new(&ctx, "slots", &slots, false),
-        GpuArray::new(&ctx, "inc", &inc, false),
-        GpuArray::new(&ctx, "out", &out, false),
-        GpuArray::new(&ctx, "grav", &grav, false),
-        GpuArray::new(&ctx, "loads", &loads, false),
-        GpuArray::new(&ctx, "v", &v, false),
-        GpuArray::new(&ctx, "f", &vec![0.0f32; 3 * n_slots], false),
-        GpuArray::new(&ctx, "work", &vec![[0.0f32; 2]; n_slots], false),
+        GpuArray::new(&ctx, "params", &[params], true).unwrap(),
+        GpuArray::new(&ctx, "slots", &slots, false).unwrap(),
+        GpuArray::new(&ctx, "inc", &inc, false).unwrap(),
+        GpuArray::new(&ctx, "out", &out, false).unwrap(),
+        GpuArray::new(&ctx, "grav", &grav, false).unwrap(),
+        GpuArray::new(&ctx, "loads", &loads, false).unwrap(),
+        GpuArray::new(&ctx, "v", &v, false).unwrap(),
+        GpuArray::new(&ctx, "f", &vec![0.0f32; 3 * n_slots], false).unwrap(),
+        GpuArray::new(&ctx, "work", &vec![[0.0f32; 2]; n_slots], false).unwrap(),
     );
     let group = kernel.bind(
         &ctx,
@@ -409,16 +409,16 @@ struct CaseArrays {
 impl IntegrateCase {
     fn upload(&self, ctx: &GpuContext, accel: &[f32]) -> CaseArrays {
         CaseArrays {
-            params: GpuArray::new(ctx, "params", &[self.params], true),
-            slots: GpuArray::new(ctx, "slots", &self.slots, false),
-            pins: GpuArray::new(ctx, "pins", &self.pins, false),
-            table: GpuArray::new(ctx, "table", &self.table, false),
-            anchors: GpuArray::new(ctx, "anchors", &self.anchors, false),
-            anchor_tg: GpuArray::new(ctx, "anchor targets", &self.anchor_tg, false),
-            q_hi: GpuArray::new(ctx, "q hi", &self.q_hi, false),
-            q_lo: GpuArray::new(ctx, "q lo", &self.q_lo, false),
-            v: GpuArray::new(ctx, "v", &self.v, false),
-            accel: GpuArray::new(ctx, "accel", accel, false),
+            params: GpuArray::new(ctx, "params", &[self.params], true).unwrap(),
+            slots: GpuArray::new(ctx, "slots", &self.slots, false).unwrap(),
+            pins: GpuArray::new(ctx, "pins", &self.pins, false).unwrap(),
+            table: GpuArray::new(ctx, "table", &self.table, false).unwrap(),
+            anchors: GpuArray::new(ctx, "anchors", &self.anchors, false).unwrap(),
+            anchor_tg: GpuArray::new(ctx, "anchor targets", &self.anchor_tg, false).unwrap(),
+            q_hi: GpuArray::new(ctx, "q hi", &self.q_hi, false).unwrap(),
+            q_lo: GpuArray::new(ctx, "q lo", &self.q_lo, false).unwrap(),
+            v: GpuArray::new(ctx, "v", &self.v, false).unwrap(),
+            accel: GpuArray::new(ctx, "accel", accel, false).unwrap(),
         }
     }
 
@@ -458,10 +458,10 @@ fn integrate_kernel_matches_cpu_twin() {
             .collect();
         let a = c.upload(&ctx, &accel0);
         let b = (
-            GpuArray::new(&ctx, "f", &c.f, false),
-            GpuArray::new(&ctx, "diss", &vec![[0.0f32; 2]; n], false),
-            GpuArray::new(&ctx, "anchor acc", &acc0, false),
-            GpuArray::new(&ctx, "mv", &mv, false),
+            GpuArray::new(&ctx, "f", &c.f, false).unwrap(),
+            GpuArray::new(&ctx, "diss", &vec![[0.0f32; 2]; n], false).unwrap(),
+            GpuArray::new(&ctx, "anchor acc", &acc0, false).unwrap(),
+            GpuArray::new(&ctx, "mv", &mv, false).unwrap(),
         );
         let group = kernel.bind(
             &ctx,
@@ -603,12 +603,12 @@ fn mass_matvec_and_chebyshev_match_cpu_twins() {
     // Matvec.
     let mk = MatvecKernel::new(&ctx).unwrap();
     let bm = (
-        GpuArray::new(&ctx, "params", &[params], true),
-        GpuArray::new(&ctx, "slots", &slots, false),
-        GpuArray::new(&ctx, "inc", &inc, false),
-        GpuArray::new(&ctx, "elems", &elems, false),
-        GpuArray::new(&ctx, "x", &x0, false),
-        GpuArray::new(&ctx, "y", &vec![0.0f32; 3 * n], false),
+        GpuArray::new(&ctx, "params", &[params], true).unwrap(),
+        GpuArray::new(&ctx, "slots", &slots, false).unwrap(),
+        GpuArray::new(&ctx, "inc", &inc, false).unwrap(),
+        GpuArray::new(&ctx, "elems", &elems, false).unwrap(),
+        GpuArray::new(&ctx, "x", &x0, false).unwrap(),
+        GpuArray::new(&ctx, "y", &vec![0.0f32; 3 * n], false).unwrap(),
     );
     let gm = mk.bind(
         &ctx,
@@ -645,14 +645,14 @@ fn mass_matvec_and_chebyshev_match_cpu_twins() {
         chebyshev::STAGE_SYNC,
     ] {
         let bc = (
-            GpuArray::new(&ctx, "params", &[params], true),
-            GpuArray::new(&ctx, "slots", &slots, false),
-            GpuArray::new(&ctx, "b", &b0, false),
-            GpuArray::new(&ctx, "mx", &mx0, false),
-            GpuArray::new(&ctx, "v", &v0, false),
-            GpuArray::new(&ctx, "x", &x0, false),
-            GpuArray::new(&ctx, "r", &r0, false),
-            GpuArray::new(&ctx, "d", &d0, false),
+            GpuArray::new(&ctx, "params", &[params], true).unwrap(),
+            GpuArray::new(&ctx, "slots", &slots, false).unwrap(),
+            GpuArray::new(&ctx, "b", &b0, false).unwrap(),
+            GpuArray::new(&ctx, "mx", &mx0, false).unwrap(),
+            GpuArray::new(&ctx, "v", &v0, false).unwrap(),
+            GpuArray::new(&ctx, "x", &x0, false).unwrap(),
+            GpuArray::new(&ctx, "r", &r0, false).unwrap(),
+            GpuArray::new(&ctx, "d", &d0, false).unwrap(),
         );
         let gc = ck.bind(
             &ctx,
@@ -740,17 +740,18 @@ fn reduction_kernels_match_cpu_twins() {
     let (step, rec) = step_uniform(&ctx, 0, MODE_CONSUME);
     let kernel = ReduceElementsKernel::new(&ctx, &step).unwrap();
     let b = (
-        GpuArray::new(&ctx, "segs", &segs, false),
-        GpuArray::new(&ctx, "glist", &glist, false),
-        GpuArray::new(&ctx, "out", &out, false),
-        GpuArray::new(&ctx, "diss", &diss, false),
-        GpuArray::new(&ctx, "bad", &bad, false),
+        GpuArray::new(&ctx, "segs", &segs, false).unwrap(),
+        GpuArray::new(&ctx, "glist", &glist, false).unwrap(),
+        GpuArray::new(&ctx, "out", &out, false).unwrap(),
+        GpuArray::new(&ctx, "diss", &diss, false).unwrap(),
+        GpuArray::new(&ctx, "bad", &bad, false).unwrap(),
         GpuArray::new(
             &ctx,
             "seg out",
             &vec![ElemSegOut::default(); segs.len()],
             false,
-        ),
+        )
+        .unwrap(),
     );
     let group = kernel.bind(
         &ctx,
@@ -811,16 +812,17 @@ fn reduction_kernels_match_cpu_twins() {
         let kernel = ReduceSlotsKernel::new(&ctx, &step).unwrap();
         let a = c.upload(&ctx, &accel);
         let b = (
-            GpuArray::new(&ctx, "grav", &grav, false),
-            GpuArray::new(&ctx, "diss", &sd, false),
-            GpuArray::new(&ctx, "work", &wk, false),
+            GpuArray::new(&ctx, "grav", &grav, false).unwrap(),
+            GpuArray::new(&ctx, "diss", &sd, false).unwrap(),
+            GpuArray::new(&ctx, "work", &wk, false).unwrap(),
             GpuArray::new(
                 &ctx,
                 "seg out",
                 &vec![SlotSegOut::default(); blocks(n)],
                 false,
-            ),
-            GpuArray::new(&ctx, "mvs", &mvs, false),
+            )
+            .unwrap(),
+            GpuArray::new(&ctx, "mvs", &mvs, false).unwrap(),
         );
         let group = kernel.bind(
             &ctx,

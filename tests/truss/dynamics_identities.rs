@@ -163,3 +163,25 @@ fn attenuation_follows_eq31() {
         "jiang2020 aims at F_12/F_1 ~ 0.8, got {total}"
     );
 }
+
+/// A truss step whose matrix cannot be factored is an error the run reports as a
+/// divergence (exit 3), not a panic (it was `expect("M + h C_l + h^2 K_l is SPD")`): a
+/// non-finite angle stands for any state the factorization fails on.
+#[test]
+fn an_unfactorable_truss_step_is_an_error_not_a_panic() {
+    let (truss, _) = models(&truss_alone(&[]));
+    let n = truss.geom.n;
+    let mut s = TrussState::synchronous(n, 0.5);
+    s.theta[0] = f64::NAN;
+    let c = truss.geom.configure(&s.theta);
+    let q = vec![0.0; truss.dofs()];
+    let e = truss.step(&c, &mut s, &q, 1e-4, 1e-4).unwrap_err();
+    assert!(
+        e.contains("not positive definite") && e.contains("NaN"),
+        "{e}"
+    );
+    // A finite state steps as before.
+    let mut s = TrussState::synchronous(n, 0.5);
+    let c = truss.geom.configure(&s.theta);
+    assert!(truss.step(&c, &mut s, &q, 1e-4, 1e-4).is_ok());
+}
