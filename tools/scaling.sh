@@ -20,7 +20,14 @@ subs=("$@")
 printf '%-8s %-9s %-36s %10s %10s\n' m elements stage wall_s peak_MiB
 for m in "${subs[@]}"; do
   f="$dir/j$m.toml"
-  sed "s/^subdivision = 6/subdivision = $m/" scenarios/jiang2020.toml > "$f"
+  # duration 0.4 s, fold rate 10 rad/s, no settling: at m = 69 the rim ties set dt =
+  # 4.1e-11 s, and the shipped 7 s run and 1 rad/s fold with 0.3 s settling would need
+  # 1.7e11 and 4.4e10 substeps, beyond the 1e10 that check admits (simulation.duration,
+  # fold.rate refused). The static stages do not depend on them; the fold and deployment
+  # below set their own rate and run < 0.4 s.
+  sed -e "s/^subdivision = 6/subdivision = $m/" -e "s/^duration = 7.0/duration = 0.4/" \
+    -e "s/^rate = 1.0/rate = 10.0/" -e "s/^settle = 0.3/settle = 0.0/" \
+    scenarios/jiang2020.toml > "$f"
   "$stages" "$f" | python3 -c '
 import json, sys
 m = sys.argv[1]
@@ -34,7 +41,7 @@ for r in rows:
   # A fold of 50 macro steps: rate = span / (50 H) with no settling.
   span=$(python3 -c "import math; print(math.pi/2 - 0.04908738521234052)")
   rate=$(python3 -c "print($span / (50 * $h))")
-  sed -i "s/^rate = 1.0/rate = $rate/; s/^settle = 0.3/settle = 0.0/" "$f"
+  sed -i "s/^rate = .*/rate = $rate/" "$f"
   /usr/bin/time -f "%e %M" -o "$dir/fold.time" "$bin" fold "$f" --out "$dir/fold.state" > "$dir/fold.out" 2>/dev/null
   read -r fw fm < "$dir/fold.time"
   fold_wall=$(sed -n 's/.* in \([0-9.]*\) s wall.*/\1/p' "$dir/fold.out")
