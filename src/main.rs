@@ -88,6 +88,12 @@ enum Command {
         /// goes to stderr).
         #[arg(long)]
         json: bool,
+        /// Serve the run live over the Foxglove WebSocket protocol at ADDR (HOST:PORT,
+        /// default 127.0.0.1:8765; port 0 picks a free one): in Foxglove, Open connection ->
+        /// Foxglove WebSocket -> ws://ADDR. The recording's topics and schemas; a slow client
+        /// drops messages, the run never waits for it.
+        #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = hoopsim::record::live::DEFAULT_LIVE_ADDR)]
+        live: Option<String>,
     },
     /// Fold an antenna scenario from its deployed design state and save the initial state.
     Fold {
@@ -566,7 +572,22 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             scene_interval,
             set,
             json,
+            live,
         } => {
+            let live_addr = match live.as_deref() {
+                Some(a) => Some(
+                    hoopsim::record::live::parse_addr(a)
+                        .map_err(|e| ScenarioError::new("--live", e.to_string()))?,
+                ),
+                None => None,
+            };
+            if live_addr.is_some() && no_record {
+                return Err(ScenarioError::new(
+                    "--live",
+                    "publishes the recording's messages as they are written, so it needs the recording: drop --no-record (--out picks the file)",
+                )
+                .into());
+            }
             let ov = Overrides {
                 until,
                 dt,
@@ -636,10 +657,26 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 let _ = std::fs::create_dir_all("out");
                 PathBuf::from("out").join(format!("{stem}.fold.state"))
             });
+            // Last before the run, so a refused option above leaves no server behind; it
+            // stops (clients closed, port freed) when the run ends, however it ends.
+            let server = match live_addr {
+                Some(a) => Some(
+                    hoopsim::record::live::LiveServer::start(a)
+                        .map_err(|e| ScenarioError::new("--live", e.to_string()))?,
+                ),
+                None => None,
+            };
+            if let Some(s) = &server {
+                eprintln!(
+                    "hoopsim: live view on {} (Foxglove: Open connection -> Foxglove WebSocket)",
+                    s.url()
+                );
+            }
             let opts = RunOptions {
                 resume,
                 checkpoint,
                 fold_cache,
+                live: server.as_ref().map(hoopsim::record::live::LiveServer::sink),
             };
             let s = execute_with(
                 &prep,
@@ -648,7 +685,12 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 hoopsim::signals::stop_flag(),
                 true,
                 &opts,
-            )?;
+            );
+            drop(opts);
+            if let Some(server) = server {
+                server.stop();
+            }
+            let s = s?;
             if json {
                 eprint!("{}", s.report());
                 outln!("{}", s.outcomes.to_json());

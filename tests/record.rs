@@ -8,6 +8,9 @@ mod common;
 mod crash;
 #[path = "record/export.rs"]
 mod export;
+#[cfg(feature = "live")]
+#[path = "record/live.rs"]
+mod live;
 #[path = "record/names.rs"]
 mod names;
 #[path = "record/plot.rs"]

@@ -47,9 +47,10 @@ use mcap::McapError;
 use mcap::records::{MessageHeader, Metadata};
 use serde_json::{Value, json};
 
+use super::live::{LiveChannel, LiveSink};
 use super::{
     CHUNK_SIZE, EVENTS_TOPIC, EventLevel, LOG_TOPIC, METADATA_NAME, POSITIONS_TOPIC,
-    RESERVED_METADATA_KEYS, RecordError, RunMetadata, proto, scene, sim_time_ns,
+    RESERVED_METADATA_KEYS, RecordError, RunMetadata, live, proto, scene, sim_time_ns,
 };
 
 /// Batches the channel to the writer thread holds before `send` blocks the simulation.
@@ -190,7 +191,8 @@ enum Command {
     Finish,
 }
 
-/// What a channel is registered with: topic, schema and channel metadata.
+/// What a channel is registered with: topic, schema and channel metadata (and its twin on
+/// the live server, when there is one).
 struct RawChannel {
     topic: String,
     schema_name: String,
@@ -198,6 +200,26 @@ struct RawChannel {
     message_encoding: &'static str,
     schema: Vec<u8>,
     metadata: BTreeMap<String, String>,
+    live: Option<LiveChannel>,
+}
+
+impl RawChannel {
+    /// Gives the channel its live twin (same topic, encodings, schema and metadata) when
+    /// the recorder publishes live, and keeps a handle in `twins` for
+    /// [`Recorder::live_subscribed`].
+    fn with_live(mut self, sink: Option<&LiveSink>, twins: &mut Vec<LiveChannel>) -> Self {
+        if let Some(sink) = sink {
+            let schema = (
+                self.schema_name.as_str(),
+                self.schema_encoding,
+                self.schema.as_slice(),
+            );
+            let twin = sink.channel(&self.topic, self.message_encoding, schema, &self.metadata);
+            twins.push(twin.clone());
+            self.live = Some(twin);
+        }
+        self
+    }
 }
 
 /// Commands and the arenas they index, sent to the writer as one unit.
@@ -251,6 +273,10 @@ pub struct Recorder {
     shared: Arc<Shared>,
     /// Set by `finish`, so `Drop` does not finish a second time.
     finished: bool,
+    /// The live server's context, when the run is published live (see `live`).
+    live: Option<LiveSink>,
+    /// The live twins of every channel, for [`Self::live_subscribed`].
+    twins: Vec<LiveChannel>,
 }
 
 impl Recorder {
@@ -260,6 +286,16 @@ impl Recorder {
     /// The metadata is checked before the file is touched, so a bad `extra` key leaves no file;
     /// everything up to here runs on the calling thread, so its errors come back from `create`.
     pub fn create(path: &Path, meta: &RunMetadata) -> Result<Self, RecordError> {
+        Self::create_with_live(path, meta, None)
+    }
+
+    /// [`Self::create`], also publishing every channel and message on the live server of
+    /// `live` (see `live`): the file's bytes are the same with or without it.
+    pub fn create_with_live(
+        path: &Path,
+        meta: &RunMetadata,
+        live: Option<LiveSink>,
+    ) -> Result<Self, RecordError> {
         let metadata = metadata_map(meta)?;
         let file = File::create(path).map_err(|source| RecordError::Io {
             path: path.to_path_buf(),
@@ -298,18 +334,25 @@ impl Recorder {
                 .map_err(|e| mcap_error(path, "writing the scenario attachment".into(), e))?;
         }
         let mut out = Output::new(writer, path);
-        let positions = out.add_channel(foxglove_channel::<foxglove::messages::PointCloud>(
-            POSITIONS_TOPIC,
-        ))?;
-        let events = out.add_channel(RawChannel {
+        let mut twins = Vec::new();
+        let sink = live.as_ref();
+        let positions = out.add_channel(
+            foxglove_channel::<foxglove::messages::PointCloud>(POSITIONS_TOPIC)
+                .with_live(sink, &mut twins),
+        )?;
+        let events = RawChannel {
             topic: EVENTS_TOPIC.into(),
             schema_name: "events".into(),
             schema_encoding: "jsonschema",
             message_encoding: "json",
             schema: serde_json::to_vec(&events_schema()).map_err(RecordError::Json)?,
             metadata: BTreeMap::new(),
-        })?;
-        let log = out.add_channel(foxglove_channel::<foxglove::messages::Log>(LOG_TOPIC))?;
+            live: None,
+        };
+        let events = out.add_channel(events.with_live(sink, &mut twins))?;
+        let log = out.add_channel(
+            foxglove_channel::<foxglove::messages::Log>(LOG_TOPIC).with_live(sink, &mut twins),
+        )?;
         let state = Writer {
             out,
             scalars: Vec::new(),
@@ -354,7 +397,14 @@ impl Recorder {
             worker: Some(worker),
             shared,
             finished: false,
+            live,
+            twins,
         })
+    }
+
+    /// Whether a live client is subscribed to any topic of this recorder now.
+    pub fn live_subscribed(&self) -> bool {
+        self.twins.iter().any(live::subscribed)
     }
 
     /// Registers a scalar topic: a protobuf message `hoopsim.<TypeName>` of doubles, `t`
@@ -396,14 +446,17 @@ impl Recorder {
         let type_name = self.unique_type_name(topic);
         let names: Vec<&str> = fields.iter().map(|f| f.0).collect();
         let schema = proto::scalar_descriptor(&type_name, &names);
-        self.push(Command::AddScalar(RawChannel {
+        let channel = RawChannel {
             topic: topic.to_string(),
             schema_name: format!("{}.{type_name}", proto::PACKAGE),
             schema_encoding: "protobuf",
             message_encoding: "protobuf",
             schema,
             metadata,
-        }))?;
+            live: None,
+        };
+        let channel = channel.with_live(self.live.as_ref(), &mut self.twins);
+        self.push(Command::AddScalar(channel))?;
         self.scalars.push((topic.to_string(), fields.len()));
         self.type_names.push(type_name);
         Ok(TopicId {
@@ -462,6 +515,7 @@ impl Recorder {
             message_encoding: "json",
             schema: schema.as_bytes().to_vec(),
             metadata: BTreeMap::new(),
+            live: None,
         })
     }
 
@@ -479,6 +533,7 @@ impl Recorder {
         let topic = channel.topic.clone();
         check_topic_name(&topic)?;
         self.check_free(&topic)?;
+        let channel = channel.with_live(self.live.as_ref(), &mut self.twins);
         let index = u32::try_from(self.json.len()).map_err(|_| RecordError::InvalidTopic {
             topic: topic.clone(),
             reason: "too many topics",
@@ -762,11 +817,12 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
-/// One registered MCAP channel and its next sequence number.
+/// One registered MCAP channel, its next sequence number and its live twin.
 struct Channel {
     id: u16,
     topic: String,
     sequence: u32,
+    live: Option<LiveChannel>,
 }
 
 /// The writer thread's state: the MCAP output and the topic tables.
@@ -1014,6 +1070,7 @@ impl Output {
             id,
             topic,
             sequence: 0,
+            live: raw.live,
         })
     }
 
@@ -1047,6 +1104,11 @@ impl Output {
         let written = self.writer.write_to_known_channel(&header, &self.buf);
         written.map_err(|e| mcap_error(&self.path, what(), e))?;
         channel.sequence = sequence.wrapping_add(1);
+        // The same bytes and log time to the live view's subscribers, if any (never
+        // blocking: see `live`).
+        if let Some(twin) = &channel.live {
+            live::publish(twin, &self.buf, time);
+        }
         Ok(())
     }
 }
@@ -1108,6 +1170,7 @@ fn foxglove_channel<T: foxglove::Encode>(topic: &str) -> RawChannel {
         message_encoding: "protobuf",
         schema: schema.data.into_owned(),
         metadata: BTreeMap::new(),
+        live: None,
     }
 }
 

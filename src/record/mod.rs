@@ -48,6 +48,7 @@
 //! (`mcap recover` from the CLI rebuilds the index of such a file.)
 
 pub mod layout;
+pub mod live;
 mod mcap_writer;
 pub mod proto;
 pub mod read;

@@ -30,6 +30,8 @@ pub struct RunOptions {
     pub checkpoint: Option<PathBuf>,
     /// Cache file for the fold of antenna scenarios (reused when the scenario matches).
     pub fold_cache: Option<PathBuf>,
+    /// Publish the recording's channels and messages on this live server too.
+    pub live: Option<crate::record::live::LiveSink>,
 }
 
 /// Runs a prepared scenario on a backend, recording to `out` when given.
@@ -67,7 +69,7 @@ pub fn execute_with(
         check_resume(prep, st, hash)?;
     }
     let describe = backend.describe();
-    let rec = open_recording(prep, out, &describe)?;
+    let rec = open_recording(prep, out, &describe, opts.live.clone())?;
     let ends = RunEnds {
         out,
         describe,
@@ -110,6 +112,7 @@ fn open_recording(
     prep: &Prepared,
     out: Option<&Path>,
     describe: &str,
+    live: Option<crate::record::live::LiveSink>,
 ) -> Result<Option<Recorder>, HoopError> {
     let model = &prep.model;
     let Some(p) = out else {
@@ -141,7 +144,7 @@ fn open_recording(
         dt: prep.dt,
         extra,
     };
-    let mut r = Recorder::create(p, &meta)?;
+    let mut r = Recorder::create_with_live(p, &meta, live)?;
     r.write_metadata(crate::record::NET_METADATA_NAME, net_topology(model))?;
     Ok(Some(r))
 }

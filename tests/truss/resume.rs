@@ -34,6 +34,7 @@ fn run_to(
         resume,
         checkpoint: Some(path.clone()),
         fold_cache,
+        live: None,
     };
     execute_with(
         &prep,
@@ -200,6 +201,7 @@ fn coarse_run(
         resume,
         checkpoint,
         fold_cache: None,
+        live: None,
     };
     execute_with(
         &prep,
