@@ -270,8 +270,10 @@ impl LiveServer {
     }
 }
 
-/// How long [`LiveServer::stop`] waits for the server's tasks.
-pub const STOP_WAIT: std::time::Duration = std::time::Duration::from_secs(2);
+/// How long [`LiveServer::stop`] waits for the server's tasks: a reading client's close
+/// takes milliseconds; a client that stopped reading never takes its close frame, and
+/// the run then ends after this wait (the OS closes the socket at exit).
+pub const STOP_WAIT: std::time::Duration = std::time::Duration::from_secs(1);
 
 impl Drop for LiveServer {
     fn drop(&mut self) {
@@ -293,39 +295,4 @@ fn error_chain(e: &dyn std::error::Error) -> String {
         source = cause.source();
     }
     s
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn addresses_parse_or_are_refused_with_the_reason() {
-        assert_eq!(
-            parse_addr("127.0.0.1:8765").unwrap(),
-            "127.0.0.1:8765".parse().unwrap()
-        );
-        assert_eq!(parse_addr("[::1]:0").unwrap(), "[::1]:0".parse().unwrap());
-        assert!(parse_addr("localhost:8765").unwrap().ip().is_loopback());
-        for (bad, says) in [
-            ("8765", "HOST:PORT"),
-            ("scenarios/jiang2020.toml", "HOST:PORT"),
-            ("127.0.0.1:99999", "not a number"),
-            ("127.0.0.1:", "not a number"),
-            (":8765", "host is empty"),
-            ("no-such-host.invalid:8765", "does not resolve"),
-        ] {
-            let e = parse_addr(bad).unwrap_err().to_string();
-            assert!(e.contains(says) && e.contains(bad), "{bad}: {e}");
-        }
-    }
-
-    #[cfg(feature = "live")]
-    #[test]
-    fn a_taken_port_is_an_error_naming_the_address() {
-        let first = LiveServer::start("127.0.0.1:0".parse().unwrap()).unwrap();
-        let e = LiveServer::start(first.addr()).err().unwrap().to_string();
-        assert!(e.contains(&first.addr().to_string()), "{e}");
-        first.stop();
-    }
 }

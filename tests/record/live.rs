@@ -349,14 +349,14 @@ fn a_client_that_never_reads_does_not_hold_up_the_run_and_the_end_closes_it() {
     // that subscribes to all of them and then reads nothing (a small receive buffer, so
     // the TCP window closes early and the server's per-client queue fills): the crate drops
     // the oldest queued messages, so the run ends as it would unwatched. Records every
-    // 0.5 ms: 40 000 messages per scalar topic, far more than the queue (1024) and the
-    // socket buffers hold.
+    // 0.5 ms: 16 000 messages per scalar topic (about 6 MB), far more than the queue
+    // (1024) and the socket buffers hold.
     let out = TempPath::new("stalled.mcap");
     let run = [
         "run",
         &scenario("swinging_cable.toml"),
         "--until",
-        "20",
+        "8",
         "--set",
         "output.interval=0.0005",
         "--out",
@@ -437,4 +437,43 @@ fn bad_live_addresses_are_exit_2_naming_the_option() {
             "{args:?}: {stderr}"
         );
     }
+}
+
+#[test]
+fn addresses_parse_or_are_refused_with_the_reason() {
+    use hoopsim::record::live::parse_addr;
+    assert_eq!(
+        parse_addr("127.0.0.1:8765").unwrap(),
+        "127.0.0.1:8765".parse().unwrap()
+    );
+    assert_eq!(parse_addr("[::1]:0").unwrap(), "[::1]:0".parse().unwrap());
+    assert!(parse_addr("localhost:8765").unwrap().ip().is_loopback());
+    for (bad, says) in [
+        ("8765", "HOST:PORT"),
+        ("scenarios/jiang2020.toml", "HOST:PORT"),
+        ("127.0.0.1:99999", "not a number"),
+        ("127.0.0.1:", "not a number"),
+        (":8765", "host is empty"),
+        ("no-such-host.invalid:8765", "does not resolve"),
+    ] {
+        let e = parse_addr(bad).unwrap_err().to_string();
+        assert!(e.contains(says) && e.contains(bad), "{bad}: {e}");
+    }
+}
+
+#[test]
+fn a_taken_port_is_exit_2_naming_the_option_and_the_address() {
+    let first = hoopsim::record::live::LiveServer::start("127.0.0.1:0".parse().unwrap()).unwrap();
+    let taken = first.addr().to_string();
+    let output = binary()
+        .args(["run", &scenario("taut_string.toml"), "--live", &taken])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("--live") && stderr.contains(&taken) && stderr.contains("cannot serve"),
+        "{stderr}"
+    );
+    first.stop();
 }
