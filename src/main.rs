@@ -613,6 +613,10 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 eprintln!("{note}");
             }
             let mut backend = selected.backend;
+            let cloud = prep.scenario.output.positions_interval;
+            if let Some(note) = hoopsim::record::cadence::raised_note(cloud, prep.model.n_nodes) {
+                eprintln!("{note}");
+            }
             eprintln!(
                 "hoopsim: {} elements, dt = {:.4e} s ({} steps), backend {}",
                 prep.model.elements.len(),

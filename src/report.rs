@@ -123,6 +123,21 @@ pub fn check_report(p: &Prepared) -> String {
     }
     let _ = writeln!(s, "chosen dt           {:.6e} s", p.dt);
     let _ = writeln!(s, "duration            {} s", p.duration);
+    let o = &p.scenario.output;
+    let raised = crate::record::cadence::raised_note(o.positions_interval, p.model.n_nodes).map_or(
+        String::new(),
+        |_| {
+            format!(
+                " (default raised for {} nodes: README \"Recording budget\")",
+                p.model.n_nodes
+            )
+        },
+    );
+    let _ = writeln!(
+        s,
+        "recording cadence   scalars every {} s, /net/positions every {} s{raised}, /scene every {} s",
+        o.interval, o.positions_interval, o.scene_interval
+    );
     let _ = writeln!(s, "steps               {}", p.steps);
     if let Some(a) = &p.antenna {
         let _ = writeln!(

@@ -8,6 +8,8 @@ mod common;
 mod crash;
 #[path = "record/export.rs"]
 mod export;
+#[path = "record/grid.rs"]
+mod grid;
 #[path = "record/names.rs"]
 mod names;
 #[path = "record/plot.rs"]

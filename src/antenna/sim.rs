@@ -424,6 +424,10 @@ impl Sim for AntennaSim<'_> {
     fn lock_times(&self) -> Vec<Option<f64>> {
         self.run.state.lock_time.clone()
     }
+    fn held_fields(&self) -> Vec<(TopicId, usize)> {
+        // `cells_locked`, the fifth value of the /truss/ring record: a count.
+        self.topics.iter().map(|tp| (tp.ring, 4)).collect()
+    }
     fn element_tensions(&self) -> Vec<f64> {
         self.backend.element_tensions()
     }

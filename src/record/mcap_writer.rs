@@ -71,7 +71,7 @@ static NEXT_RECORDER: AtomicU32 = AtomicU32::new(0);
 ///
 /// A plain index is cheap to copy into the stepping loop; it remembers its recorder so misuse
 /// is an error rather than a mislabelled series.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TopicId {
     recorder: u32,
     index: u32,
@@ -251,6 +251,8 @@ pub struct Recorder {
     shared: Arc<Shared>,
     /// Set by `finish`, so `Drop` does not finish a second time.
     finished: bool,
+    /// While capturing ([`Recorder::begin_capture`]): the scalar records held back.
+    capture: Option<Vec<(TopicId, Vec<f64>)>>,
 }
 
 impl Recorder {
@@ -354,6 +356,7 @@ impl Recorder {
             worker: Some(worker),
             shared,
             finished: false,
+            capture: None,
         })
     }
 
@@ -580,6 +583,10 @@ impl Recorder {
                 got,
             });
         }
+        if let Some(held) = self.capture.as_mut() {
+            held.push((topic, values.to_vec()));
+            return Ok(());
+        }
         let start = self.batch.nums.len();
         self.batch.nums.extend_from_slice(values);
         self.push(Command::Scalars {
@@ -588,6 +595,20 @@ impl Recorder {
             start,
             len: got,
         })
+    }
+
+    /// From now until [`Recorder::end_capture`], [`Recorder::write_scalars`] checks its
+    /// arguments and holds the values back instead of writing them: the run loop samples
+    /// the state at the steps around a grid time and writes the interpolated record
+    /// (`solver::grid`).
+    pub fn begin_capture(&mut self) {
+        self.capture = Some(Vec::new());
+    }
+
+    /// The scalar records held back since [`Recorder::begin_capture`] (topic and values, in
+    /// call order); writing goes on as usual.
+    pub fn end_capture(&mut self) -> Vec<(TopicId, Vec<f64>)> {
+        self.capture.take().unwrap_or_default()
     }
 
     /// Node positions snapshot on "/net/positions" \[m\]: a foxglove.PointCloud (x, y, z as

@@ -47,6 +47,7 @@
 //!
 //! (`mcap recover` from the CLI rebuilds the index of such a file.)
 
+pub mod cadence;
 pub mod layout;
 mod mcap_writer;
 pub mod proto;

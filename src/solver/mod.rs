@@ -8,6 +8,8 @@ pub mod cpu_layout;
 mod cpu_step;
 pub mod ended;
 pub mod estimate;
+pub mod grid;
+pub mod grid_records;
 pub mod implicit;
 pub mod limits;
 pub mod net_sim;

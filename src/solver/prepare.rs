@@ -157,6 +157,11 @@ impl Prepared {
         let budget = crate::scenario::budget::refuse_beyond_machine(&scenario)?;
         let expanded = crate::antenna::expand_scenario(&mut scenario)?;
         let mut model = NetModel::build(&scenario)?;
+        // A big net's point cloud at a slower default cadence (README "Recording budget").
+        if !crate::record::cadence::positions_interval_given(&text) {
+            scenario.output.positions_interval =
+                crate::record::cadence::default_positions_interval(model.n_nodes);
+        }
         let antenna = match expanded {
             Some((a, anchors)) => {
                 if let Some(net) = &scenario.net {

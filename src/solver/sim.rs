@@ -23,6 +23,12 @@ pub trait Sim {
     fn register(&mut self, rec: &mut Recorder) -> Result<(), HoopError>;
     /// Writes one record of every scalar topic; returns (energy residual, energy scale).
     fn record(&mut self, rec: &mut Recorder) -> Result<(f64, f64), HoopError>;
+    /// The (topic, field index) of the scalar fields that count rather than vary (locked
+    /// cells): a record between two steps holds the earlier step's value instead of
+    /// interpolating (see `super::grid`).
+    fn held_fields(&self) -> Vec<(crate::record::TopicId, usize)> {
+        Vec::new()
+    }
     /// Energy residual and scale without recording.
     fn energy_check(&mut self) -> (f64, f64);
     /// Node positions.

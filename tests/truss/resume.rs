@@ -245,8 +245,13 @@ fn totals_cover_the_whole_run() {
             .collect();
         panic!("outcomes differ:\n{}", diff.join("\n"));
     }
-    // The first record of the resumed run is the uninterrupted run's record at t1, and
-    // it shows the loaded drive (not attenuation 1, tension 0, motor force 0).
+    // The first record of the resumed run is its start state at t1 (the end of the run
+    // that wrote the checkpoint, between two grid times), and it shows the loaded drive
+    // (not attenuation 1, tension 0, motor force 0). Every later record falls on the grid
+    // (src/solver/grid.rs) and equals the uninterrupted run's at the same time to the bit:
+    // the first of them is interpolated from the resumed run's start sample (the coarse
+    // macro step exceeds the 0.01 s interval, so every step is sampled), which must then
+    // be the uninterrupted run's sample of the same step.
     let w = hoopsim::record::read::Recording::open(&whole_mcap).unwrap();
     let r = hoopsim::record::read::Recording::open(&resumed_mcap).unwrap();
     let first = r.series("/truss/ring", "motor_force").unwrap()[0].0;
@@ -259,14 +264,20 @@ fn totals_cover_the_whole_run() {
         ("/drive/spring_torque", "cell_3"),
         ("/drive/equivalent_force", "cell_7"),
         ("/truss/ring", "motor_force"),
+        ("/truss/theta", "cell_5"),
         ("/energy", "residual"),
         ("/energy", "work_motor"),
     ] {
-        assert_eq!(
-            at(&r, topic, field, t1),
-            at(&w, topic, field, t1),
-            "{topic}.{field}"
+        let resumed = r.series(topic, field).unwrap();
+        let grid_records = &resumed[1..resumed.len() - 1];
+        assert!(
+            grid_records.len() > 10,
+            "{topic}: {} grid records",
+            grid_records.len()
         );
+        for &(t, v) in grid_records {
+            assert_eq!(v, at(&w, topic, field, t), "{topic}.{field} at t = {t}");
+        }
     }
     assert!(at(&r, "/truss/ring", "motor_force", t1) > 1.0);
     assert!(at(&r, "/drive/cable_tension", "cell_12", t1) > 0.5);
