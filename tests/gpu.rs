@@ -18,8 +18,12 @@ mod end_to_end;
 mod ensemble;
 #[path = "gpu/kernels.rs"]
 mod kernels;
+#[path = "gpu/limits.rs"]
+mod limits;
 #[path = "gpu/long_horizon.rs"]
 mod long_horizon;
+#[path = "gpu/persistent.rs"]
+mod persistent;
 #[allow(dead_code)] // each test binary uses a subset
 #[path = "support.rs"]
 mod support;

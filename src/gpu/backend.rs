@@ -16,7 +16,7 @@
 //! the start of the submission and replays up to the failing substep, so it stops in the
 //! same state, at the same step, naming the same element as the CPU backend.
 
-use super::buffers::{DynamicUniform, GpuArray, Staging, StepUniform, take};
+use super::buffers::{Access, DynamicUniform, GpuArray, Staging, StepUniform, check_size, take};
 use super::chebyshev::{
     ChebyshevBuffers, ChebyshevKernel, ChebyshevPlan, IterUniform, STAGE_INIT, STAGE_ITERATE,
     STAGE_SYNC,
@@ -30,6 +30,7 @@ use super::kernel::Records;
 use super::layout::*;
 use super::mass_matvec::{MatvecBuffers, MatvecKernel};
 use super::net_data::{NetData, split};
+use super::persistent::{GpuPath, PersistentBuffers, PersistentKernel};
 use super::reduce_elements::{ReduceElementBuffers, ReduceElementsKernel};
 use super::reduce_slots::{ReduceSlotBuffers, ReduceSlotsKernel, blocks};
 use crate::net::model::{NetModel, PinMode};
@@ -93,6 +94,9 @@ struct Kernels {
     reduce_s: ReduceSlotsKernel,
     /// The consistent-mass solve (None for lumped mass).
     solve: Option<(MatvecKernel, ChebyshevKernel)>,
+    /// The persistent small-net kernel, its bind group and workgroup size, when the
+    /// backend takes that path (see [`super::persistent`]).
+    persistent: Option<(PersistentKernel, wgpu::BindGroup, u32)>,
 }
 
 /// Bind groups of the consistent-mass solve.
@@ -218,22 +222,35 @@ impl GpuBackend {
         NetData::new(model).map(|_| ())
     }
 
-    /// Uploads the model to an opened device.
+    /// Uploads the model to an opened device (the path chosen by [`GpuPath::Auto`]).
     pub fn with_context(
         ctx: GpuContext,
         model: &NetModel,
         dt: f64,
     ) -> Result<GpuBackend, GpuError> {
+        GpuBackend::with_path(ctx, model, dt, GpuPath::Auto)
+    }
+
+    /// Uploads the model to an opened device, integrating lumped-mass substeps on `path`
+    /// (forcing [`GpuPath::Persistent`] where it cannot run is refused with the reason).
+    pub fn with_path(
+        ctx: GpuContext,
+        model: &NetModel,
+        dt: f64,
+        path: GpuPath,
+    ) -> Result<GpuBackend, GpuError> {
         let net = NetData::new(model)?;
         let n = model.n_slots;
         let ne = net.elems.len();
-        let largest = (ne * std::mem::size_of::<ElemOut>()).max(n * 12) as u64;
-        if largest > ctx.limits.max_storage_buffer_binding_size {
-            return Err(GpuError::Unsupported(format!(
-                "the net needs a {largest}-byte storage buffer; the adapter allows {}",
-                ctx.limits.max_storage_buffer_binding_size
-            )));
-        }
+        // The largest per-element and per-slot arrays, checked before the kernels compile
+        // (seconds on a software adapter); every buffer is checked again as it is made.
+        check_size(
+            &ctx.limits,
+            "element outputs",
+            (ne * std::mem::size_of::<ElemOut>()) as u64,
+            Some(Access::ReadWrite),
+        )?;
+        check_size(&ctx.limits, "state download", (3 * 12 * n) as u64, None)?;
         let cap = MAX_SUBSTEPS_PER_SUBMISSION;
         let mut records: Vec<StepRec> = (0..cap)
             .map(|k| StepRec {
@@ -273,6 +290,22 @@ impl GpuBackend {
         } else {
             None
         };
+        let persistent_wg = match path {
+            GpuPath::Dispatch => None,
+            GpuPath::Auto => super::persistent::applies(&ctx, consistent, ne)
+                .then(|| super::persistent::workgroup_size(&ctx, ne, n)),
+            GpuPath::Persistent => match super::persistent::unsupported(&ctx, consistent) {
+                Some(why) => {
+                    return Err(GpuError::Unsupported(format!(
+                        "the persistent small-net path: {why}"
+                    )));
+                }
+                None => Some(super::persistent::workgroup_size(&ctx, ne, n)),
+            },
+        };
+        let persistent_kernel = persistent_wg
+            .map(|wg| PersistentKernel::new(&ctx, wg).map(|k| (k, wg)))
+            .transpose()?;
         let kernels = Kernels {
             element: ElementKernel::new(&ctx, &step, present)?,
             gather: GatherKernel::new(&ctx, &step)?,
@@ -280,6 +313,7 @@ impl GpuBackend {
             reduce_e: ReduceElementsKernel::new(&ctx, &step)?,
             reduce_s: ReduceSlotsKernel::new(&ctx, &step)?,
             solve,
+            persistent: None,
         };
         let params = Params {
             n_elements: ne as u32,
@@ -293,7 +327,7 @@ impl GpuBackend {
             one: 1.0,
             consistent: consistent as u32,
             inv_theta: plan.as_ref().map_or(0.0, |p| (1.0 / p.theta) as f32),
-            _pad0: 0.0,
+            substeps: 0,
             kind_begin: Vec4U(net.kinds.map(|k| k.0)),
             kind_end: Vec4U(net.kinds.map(|k| k.1)),
         };
@@ -324,54 +358,93 @@ impl GpuBackend {
         let loads: Vec<LoadInfo> = net.loads.iter().map(|l| l.1).collect();
         let c = &ctx;
         let b = Buffers {
-            params: GpuArray::new(c, "params", &[params], true),
-            elems: GpuArray::new(c, "element params", &net.elems, false),
-            q_hi: GpuArray::new(c, "q hi", &q_hi, false),
-            q_lo: GpuArray::new(c, "q lo", &q_lo, false),
-            v: GpuArray::new(c, "v", &flat(&model.v0), false),
-            f: GpuArray::new(c, "slot forces", &z3, false),
-            accel: GpuArray::new(c, "accelerations", &z3, false),
-            out: GpuArray::new(c, "element outputs", &vec![ElemOut::default(); ne], false),
-            ediss: GpuArray::new(c, "element dissipation", &vec![[0.0f32; 2]; ne], false),
-            bad: GpuArray::new(c, "element failure", &vec![NONE; ne], false),
-            slots: GpuArray::new(c, "slot info", &net.slots, false),
-            inc: GpuArray::new(c, "incidence", &net.inc, false),
-            grav: GpuArray::new(c, "gravity load", &net.gravity, false),
-            loads: GpuArray::new(c, "point loads", &loads, false),
-            work: GpuArray::new(c, "load work", &vec![[0.0f32; 2]; n], false),
-            sdiss: GpuArray::new(c, "slot dissipation", &vec![[0.0f32; 2]; n], false),
-            pins: GpuArray::new(c, "pins", &net.pins, false),
-            pin_table: GpuArray::new(c, "pin targets", &table, false),
-            anchors: GpuArray::new(c, "anchors", &net.anchors, false),
-            anchor_tg: GpuArray::new(c, "anchor targets", &anchors0, false),
+            params: GpuArray::new(c, "params", &[params], true)?,
+            elems: GpuArray::new(c, "element params", &net.elems, false)?,
+            q_hi: GpuArray::new(c, "q hi", &q_hi, false)?,
+            q_lo: GpuArray::new(c, "q lo", &q_lo, false)?,
+            v: GpuArray::new(c, "v", &flat(&model.v0), false)?,
+            f: GpuArray::new(c, "slot forces", &z3, false)?,
+            accel: GpuArray::new(c, "accelerations", &z3, false)?,
+            out: GpuArray::new(c, "element outputs", &vec![ElemOut::default(); ne], false)?,
+            ediss: GpuArray::new(c, "element dissipation", &vec![[0.0f32; 2]; ne], false)?,
+            bad: GpuArray::new(c, "element failure", &vec![NONE; ne], false)?,
+            slots: GpuArray::new(c, "slot info", &net.slots, false)?,
+            inc: GpuArray::new(c, "incidence", &net.inc, false)?,
+            grav: GpuArray::new(c, "gravity load", &net.gravity, false)?,
+            loads: GpuArray::new(c, "point loads", &loads, false)?,
+            work: GpuArray::new(c, "load work", &vec![[0.0f32; 2]; n], false)?,
+            sdiss: GpuArray::new(c, "slot dissipation", &vec![[0.0f32; 2]; n], false)?,
+            pins: GpuArray::new(c, "pins", &net.pins, false)?,
+            pin_table: GpuArray::new(c, "pin targets", &table, false)?,
+            anchors: GpuArray::new(c, "anchors", &net.anchors, false)?,
+            anchor_tg: GpuArray::new(c, "anchor targets", &anchors0, false)?,
             anchor_acc: GpuArray::new(
                 c,
                 "anchor force sums",
                 &vec![0.0f32; 6 * model.anchors.len()],
                 false,
-            ),
-            segs: GpuArray::new(c, "element segments", &net.segs, false),
-            glist: GpuArray::new(c, "group element list", &net.glist, false),
+            )?,
+            segs: GpuArray::new(c, "element segments", &net.segs, false)?,
+            glist: GpuArray::new(c, "group element list", &net.glist, false)?,
             eseg_out: GpuArray::new(
                 c,
                 "element segment sums",
                 &vec![ElemSegOut::default(); net.segs.len()],
                 false,
-            ),
+            )?,
             sseg_out: GpuArray::new(
                 c,
                 "slot block sums",
                 &vec![SlotSegOut::default(); blocks(n)],
                 false,
-            ),
-            snap_hi: GpuArray::new(c, "snapshot q hi", &z3, false),
-            snap_lo: GpuArray::new(c, "snapshot q lo", &z3, false),
-            snap_v: GpuArray::new(c, "snapshot v", &z3, false),
-            res: GpuArray::new(c, "chebyshev residual", &z3, false),
-            dir: GpuArray::new(c, "chebyshev direction", &z3, false),
-            mx: GpuArray::new(c, "mass product", &z3, false),
-            mv: GpuArray::new(c, "mass times v", &z3, false),
-            snap_a: GpuArray::new(c, "snapshot accelerations", &z3, false),
+            )?,
+            snap_hi: GpuArray::new(c, "snapshot q hi", &z3, false)?,
+            snap_lo: GpuArray::new(c, "snapshot q lo", &z3, false)?,
+            snap_v: GpuArray::new(c, "snapshot v", &z3, false)?,
+            res: GpuArray::new(c, "chebyshev residual", &z3, false)?,
+            dir: GpuArray::new(c, "chebyshev direction", &z3, false)?,
+            mx: GpuArray::new(c, "mass product", &z3, false)?,
+            mv: GpuArray::new(c, "mass times v", &z3, false)?,
+            snap_a: GpuArray::new(c, "snapshot accelerations", &z3, false)?,
+        };
+        let persistent = match persistent_kernel {
+            None => None,
+            Some((k, wg)) => {
+                let g = ctx.checked("persistent bind group", || {
+                    k.bind(
+                        c,
+                        &PersistentBuffers {
+                            params: &b.params,
+                            elems: &b.elems,
+                            q_hi: &b.q_hi,
+                            q_lo: &b.q_lo,
+                            v: &b.v,
+                            out: &b.out,
+                            ediss: &b.ediss,
+                            bad: &b.bad,
+                            slots: &b.slots,
+                            inc: &b.inc,
+                            grav: &b.grav,
+                            loads: &b.loads,
+                            f: &b.f,
+                            work: &b.work,
+                            pins: &b.pins,
+                            pin_table: &b.pin_table,
+                            anchors: &b.anchors,
+                            anchor_tg: &b.anchor_tg,
+                            accel: &b.accel,
+                            sdiss: &b.sdiss,
+                            anchor_acc: &b.anchor_acc,
+                            mv: &b.mv,
+                        },
+                    )
+                })?;
+                Some((k, g, wg))
+            }
+        };
+        let kernels = Kernels {
+            persistent,
+            ..kernels
         };
         let groups = ctx.checked("bind groups", || Groups {
             element: kernels.element.bind(
@@ -486,8 +559,8 @@ impl GpuBackend {
             }),
         })?;
         let rb = b.eseg_out.bytes() + b.sseg_out.bytes() + b.anchor_acc.bytes();
-        let readback = Staging::new(c, "reduction read-back", rb);
-        let download = Staging::new(c, "state download", (3 * 12 * n).max(64 * ne) as u64);
+        let readback = Staging::new(c, "reduction read-back", rb)?;
+        let download = Staging::new(c, "state download", (3 * 12 * n).max(64 * ne) as u64)?;
         let mut group_counts = vec![0usize; model.groups.len()];
         for e in &model.elements {
             group_counts[e.group as usize] += 1;
@@ -528,6 +601,36 @@ impl GpuBackend {
             last_finish: std::cell::Cell::new(0.0),
             chunk_log: None,
         })
+    }
+
+    /// Whether lumped substeps run on the persistent small-net kernel.
+    pub fn persistent(&self) -> bool {
+        self.kernels.persistent.is_some()
+    }
+
+    /// The integration path as the run summary states it, with its dispatches.
+    pub fn path_description(&self) -> String {
+        match &self.kernels.persistent {
+            Some((_, _, wg)) => format!(
+                "persistent single-workgroup path ({wg} invocations; 1 dispatch per submission of up to {} substeps + 2 reductions)",
+                self.cap
+            ),
+            None => format!(
+                "multi-dispatch path ({} dispatches per substep)",
+                self.dispatches_per_substep()
+            ),
+        }
+    }
+
+    /// Dispatches recorded per substep on the multi-dispatch path.
+    pub fn dispatches_per_substep(&self) -> usize {
+        let kinds = self.net.kinds.iter().filter(|k| k.1 > k.0).count();
+        match &self.plan {
+            None => kinds + 2,
+            Some(p) => {
+                kinds + 5 + 2 * p.iterations as usize + usize::from(self.params.alpha != 0.0)
+            }
+        }
     }
 
     /// Time spent in `advance` so far, split into encoding and execution.
@@ -621,6 +724,7 @@ impl GpuBackend {
     /// origin, the point-load windows and the moving pins' targets.
     fn upload_clock(&mut self, k: u32) {
         self.params.anchor_dt0 = (self.t - self.anchor_t0) as f32;
+        self.params.substeps = k;
         self.b.params.write(&self.ctx, 0, &[self.params]);
         if !self.net.loads.is_empty() {
             let ks: Vec<u64> = (0..k as u64).collect();
@@ -771,8 +875,13 @@ impl GpuBackend {
                 label: Some("substeps"),
                 timestamp_writes: None,
             });
-            for j in 0..k {
-                self.substep(&mut pass, j);
+            match &self.kernels.persistent {
+                Some((pk, pg, wg)) => pk.dispatch(&mut pass, *wg, pg, None, 1),
+                None => {
+                    for j in 0..k {
+                        self.substep(&mut pass, j);
+                    }
+                }
             }
             self.reductions(&mut pass, self.cap + 1);
         }
@@ -1003,7 +1112,11 @@ impl NetBackend for GpuBackend {
                 p.lambda_max / p.lambda_min
             ),
         };
-        format!("gpu f32 (two-float positions), {mass}, {}", self.adapter())
+        format!(
+            "gpu f32 (two-float positions), {mass}, {}, {}",
+            self.path_description(),
+            self.adapter()
+        )
     }
     fn set_anchor_motion(&mut self, positions: &[[f64; 3]], velocities: &[[f64; 3]]) {
         let mut tg = Vec::with_capacity(positions.len());
