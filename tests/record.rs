@@ -11,6 +11,8 @@ mod export;
 #[cfg(feature = "live")]
 #[path = "record/live.rs"]
 mod live;
+#[path = "record/grid.rs"]
+mod grid;
 #[path = "record/names.rs"]
 mod names;
 #[path = "record/plot.rs"]

@@ -47,6 +47,7 @@
 //!
 //! (`mcap recover` from the CLI rebuilds the index of such a file.)
 
+pub mod cadence;
 pub mod layout;
 pub mod live;
 mod mcap_writer;
