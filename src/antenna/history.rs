@@ -16,6 +16,8 @@ pub struct Sample {
     pub theta: Vec<f64>,
     /// Mean tension of each cable group (model order) [N].
     pub group_mean: Vec<f64>,
+    /// Largest element tension of each cable group (model order) [N].
+    pub group_max: Vec<f64>,
     /// Velocity of each probe (model order) [m/s].
     pub probe_velocity: Vec<[f64; 3]>,
 }
@@ -111,12 +113,24 @@ pub fn deploy_history(
     energy_every: u64,
     stop_after_last_lock: Option<f64>,
 ) -> Result<History, HoopError> {
+    deploy_history_from(prep, None, energy_every, stop_after_last_lock)
+}
+
+/// [`deploy_history`] from `start` (a fold result or a checkpoint) instead of the
+/// scenario's own fold: two runs of one antenna on different integrators can then start
+/// from the very same folded state.
+pub fn deploy_history_from(
+    prep: &Prepared,
+    start: Option<&crate::state::SimState>,
+    energy_every: u64,
+    stop_after_last_lock: Option<f64>,
+) -> Result<History, HoopError> {
     let model = prep
         .antenna
         .as_ref()
         .ok_or_else(|| HoopError::Backend("not an antenna scenario".into()))?;
     let mut backend = prep.cpu_backend()?;
-    let mut sim = AntennaSim::new(prep, model, backend.as_mut(), None, None)?;
+    let mut sim = AntennaSim::new(prep, model, backend.as_mut(), start, None)?;
     let groups: Vec<String> = prep.model.groups.iter().map(|g| g.name.clone()).collect();
     let probes: Vec<String> = prep.model.probes.iter().map(|p| p.name.clone()).collect();
     let units = (prep.duration / sim.unit()).round() as u64;
@@ -133,10 +147,12 @@ pub fn deploy_history(
             max_abs_residual = max_abs_residual.max(r.abs());
         }
         let net = sim.net();
+        let stats = net.group_stats();
         samples.push(Sample {
             t: sim.time(),
             theta: sim.truss_run().state.theta.clone(),
-            group_mean: net.group_stats().iter().map(|g| g.mean).collect(),
+            group_mean: stats.iter().map(|g| g.mean).collect(),
+            group_max: stats.iter().map(|g| g.max).collect(),
             probe_velocity: prep
                 .model
                 .probes

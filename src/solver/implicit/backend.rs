@@ -40,6 +40,10 @@ pub struct ImplicitBackend {
     anchor_count: u64,
     work_loads: f64,
     dissipated: f64,
+    /// Set when the scheme was (re)started at the current state (`new`, `set_state`) and
+    /// no step, no checkpoint's acceleration has followed: the start acceleration a_0 is
+    /// then recomputed whenever the host moves the anchors (see `set_anchor_motion`).
+    fresh_start: bool,
 }
 
 impl ImplicitBackend {
@@ -81,6 +85,7 @@ impl ImplicitBackend {
             anchors,
             work_loads: 0.0,
             dissipated: 0.0,
+            fresh_start: true,
         };
         b.start_accelerations();
         Ok(b)
@@ -170,6 +175,7 @@ impl ImplicitBackend {
         self.anchor_count += 1;
         self.steps += 1;
         self.t = self.steps as f64 * h;
+        self.fresh_start = false;
         Ok(())
     }
 }
@@ -291,11 +297,24 @@ impl NetBackend for ImplicitBackend {
             s.frozen_steps
         ))
     }
+    /// New anchor targets. Right after a (re)start the scheme's a_0 is recomputed with
+    /// them: generalized-alpha carries a as state (Newmark's update uses a_n), and an
+    /// antenna run calls `set_state` with the folded net before the host aims the
+    /// anchors at the folded joints, so a_0 had been taken with the anchors where the
+    /// new backend had them (the deployed design). Those anchor springs (1e4 N/m x
+    /// metres) gave a_0 of 1e4-1e5 m/s^2 at the anchored slots, and the first step
+    /// turned it into 2.35 J of net kinetic energy and 2.8 J of damping in 10 ms from
+    /// nowhere: all of the +5.1 J (+4.3 %) residual of the coarse jiang2020 (README
+    /// "Implicit integrator"). Mid-run (targets reset every macro step) a_n stays the
+    /// scheme's own, as the uninterrupted and the resumed run both keep it.
     fn set_anchor_motion(&mut self, positions: &[[f64; 3]], velocities: &[[f64; 3]]) {
         for (i, t) in self.anchors.targets.iter_mut().enumerate() {
             *t = (positions[i], velocities[i]);
         }
         self.anchors.t0 = self.t;
+        if self.fresh_start {
+            self.start_accelerations();
+        }
     }
     fn take_anchor_reactions(&mut self) -> Vec<[f64; 3]> {
         let k = self.anchor_count.max(1) as f64;
@@ -315,6 +334,7 @@ impl NetBackend for ImplicitBackend {
         self.anchors.t0 = time;
         self.newton.factor_valid = false;
         self.newton.factor_point = None;
+        self.fresh_start = true;
         self.start_accelerations();
     }
     fn scheme_snapshot(&self) -> Option<SchemeSnapshot> {
@@ -344,6 +364,7 @@ impl NetBackend for ImplicitBackend {
             return Err("the state's scheme acceleration does not match this model".into());
         }
         self.st.a = sc.a.clone();
+        self.fresh_start = false;
         let [
             steps,
             iterations,
