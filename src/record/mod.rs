@@ -47,7 +47,9 @@
 //!
 //! (`mcap recover` from the CLI rebuilds the index of such a file.)
 
+pub mod cadence;
 pub mod layout;
+pub mod live;
 mod mcap_writer;
 pub mod proto;
 pub mod read;
