@@ -38,10 +38,9 @@ pub(super) fn err(path: &Path) -> impl Fn(String) -> HoopError + '_ {
     }
 }
 
-/// One drawn outcome: its column name, its axis label, why a value can be missing, the
+/// One drawn outcome: its axis label, why a value can be missing, the
 /// value per result.
 pub(super) struct Shown {
-    pub name: String,
     pub label: String,
     pub missing_why: &'static str,
     pub values: Vec<Option<f64>>,
@@ -58,7 +57,6 @@ pub(super) fn outcomes(results: &[VariantResult]) -> Vec<Shown> {
                 .zip(Some(why))
         })
         .map(|(c, why)| Shown {
-            name: c.name.clone(),
             label: label(&c.name),
             missing_why: why,
             values: results
