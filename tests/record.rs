@@ -8,6 +8,11 @@ mod common;
 mod crash;
 #[path = "record/export.rs"]
 mod export;
+#[path = "record/grid.rs"]
+mod grid;
+#[cfg(feature = "live")]
+#[path = "record/live.rs"]
+mod live;
 #[path = "record/names.rs"]
 mod names;
 #[path = "record/plot.rs"]
