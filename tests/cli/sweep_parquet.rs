@@ -185,8 +185,10 @@ fn sweep_writes_parquet_equal_to_its_csv_whatever_the_workers_and_shards() {
         "the Parquet file depends on the worker count"
     );
     let (numbers, nulls) = parquet_equals_csv(&one);
+    // 4 rows ran (each at least sim time, energy residual, the group's peak and final mean
+    // tension: 16 numbers) and 4 are invalid (each >= 20 empty outcome cells: 80 nulls).
     assert!(
-        numbers > 50 && nulls > 20,
+        numbers >= 16 && nulls >= 80,
         "{numbers} numbers, {nulls} nulls"
     );
     let (_, rows) = read_parquet(&one.join("outcomes.parquet"));
