@@ -62,7 +62,9 @@ pub enum LiveError {
         reason: String,
     },
     /// This binary was built without the `live` cargo feature.
-    #[error("this hoopsim was built without the `live` cargo feature (cargo build --features live)")]
+    #[error(
+        "this hoopsim was built without the `live` cargo feature (cargo build --features live)"
+    )]
     NotBuilt,
 }
 
@@ -227,20 +229,26 @@ impl LiveServer {
     }
 
     /// Clients connected now.
+    #[cfg(feature = "live")]
     pub fn clients(&self) -> usize {
-        #[cfg(feature = "live")]
-        return self.handle.as_ref().map_or(0, |h| h.client_count());
-        #[cfg(not(feature = "live"))]
-        0
+        self.handle.as_ref().map_or(0, |h| h.client_count())
+    }
+    /// Clients connected now (none can be: no server exists without the feature).
+    #[cfg(not(feature = "live"))]
+    pub fn clients(&self) -> usize {
+        match self.never {}
     }
 
     /// Where a recorder publishes.
+    #[cfg(feature = "live")]
     pub fn sink(&self) -> LiveSink {
-        #[cfg(feature = "live")]
-        return LiveSink {
+        LiveSink {
             context: std::sync::Arc::clone(&self.context),
-        };
-        #[cfg(not(feature = "live"))]
+        }
+    }
+    /// Where a recorder publishes (no server exists without the feature).
+    #[cfg(not(feature = "live"))]
+    pub fn sink(&self) -> LiveSink {
         match self.never {}
     }
 
@@ -250,8 +258,11 @@ impl LiveServer {
         self.shutdown();
     }
 
+    #[cfg(not(feature = "live"))]
+    fn shutdown(&mut self) {}
+
+    #[cfg(feature = "live")]
     fn shutdown(&mut self) {
-        #[cfg(feature = "live")]
         if let Some(handle) = self.handle.take() {
             let done = handle.stop();
             // `wait_blocking` must not run on a runtime thread; a helper thread keeps a
