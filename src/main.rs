@@ -352,7 +352,7 @@ fn sweep_command(a: SweepArgs) -> Result<i32, HoopError> {
         let (rows, missing) = write_table(&sweep, &dirs, &out)?;
         outln!(
             "{rows} variants merged into {}",
-            out.join("outcomes.csv").display()
+            hoopsim::sweep::table_files(&out)
         );
         if !missing.is_empty() {
             eprintln!("missing variants (not finished in any shard): {missing:?}");
@@ -423,10 +423,7 @@ fn sweep_command(a: SweepArgs) -> Result<i32, HoopError> {
     }
     if opts.shard.1 == 1 {
         let (rows, _) = write_table(&sweep, std::slice::from_ref(&out), &out)?;
-        outln!(
-            "table: {} ({rows} rows)",
-            out.join("outcomes.csv").display()
-        );
+        outln!("table: {} ({rows} rows)", hoopsim::sweep::table_files(&out));
         let (results, _) = exec::collect(&sweep, std::slice::from_ref(&out))?;
         outln!(
             "{}",
@@ -634,6 +631,10 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 eprintln!("{note}");
             }
             let mut backend = selected.backend;
+            let cloud = prep.scenario.output.positions_interval;
+            if let Some(note) = hoopsim::record::cadence::raised_note(cloud, prep.model.n_nodes) {
+                eprintln!("{note}");
+            }
             eprintln!(
                 "hoopsim: {} elements, dt = {:.4e} s ({} steps), backend {}",
                 prep.model.elements.len(),
