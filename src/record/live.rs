@@ -103,7 +103,6 @@ pub fn parse_addr(addr: &str) -> Result<SocketAddr, LiveError> {
 #[cfg(feature = "live")]
 pub(crate) type LiveChannel = std::sync::Arc<foxglove::RawChannel>;
 #[cfg(not(feature = "live"))]
-#[derive(Clone)]
 pub(crate) enum LiveChannel {}
 
 /// Hands one encoded message to the server's subscribers of `channel` (none: a check of
@@ -146,33 +145,39 @@ impl std::fmt::Debug for LiveSink {
 }
 
 impl LiveSink {
-    /// Creates the live twin of a recorded channel (advertised to connected clients at once).
+    /// Creates the live twin of a recorded channel (advertised to connected clients at
+    /// once) and stores it in `to.0` and `to.1` (the channel's slot and the recorder's list).
     #[cfg(feature = "live")]
-    pub(crate) fn channel(
+    pub(crate) fn twin(
         &self,
         topic: &str,
         message_encoding: &str,
         schema: (&str, &str, &[u8]),
         metadata: &BTreeMap<String, String>,
-    ) -> LiveChannel {
+        to: (&mut Option<LiveChannel>, &mut Vec<LiveChannel>),
+    ) {
         let (name, encoding, data) = schema;
-        self.context
+        let twin = self
+            .context
             .channel_builder(topic)
             .message_encoding(message_encoding)
             .schema(foxglove::Schema::new(name, encoding, data.to_vec()))
             .metadata(metadata.clone())
             .build_raw()
             // The only error is a missing message encoding, and one is always given.
-            .expect("a channel with a message encoding builds")
+            .expect("a channel with a message encoding builds");
+        to.1.push(std::sync::Arc::clone(&twin));
+        *to.0 = Some(twin);
     }
     #[cfg(not(feature = "live"))]
-    pub(crate) fn channel(
+    pub(crate) fn twin(
         &self,
         _: &str,
         _: &str,
         _: (&str, &str, &[u8]),
         _: &BTreeMap<String, String>,
-    ) -> LiveChannel {
+        _: (&mut Option<LiveChannel>, &mut Vec<LiveChannel>),
+    ) {
         match self.never {}
     }
 }

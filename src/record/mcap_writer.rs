@@ -214,9 +214,14 @@ impl RawChannel {
                 self.schema_encoding,
                 self.schema.as_slice(),
             );
-            let twin = sink.channel(&self.topic, self.message_encoding, schema, &self.metadata);
-            twins.push(twin.clone());
-            self.live = Some(twin);
+            let twin = (&mut self.live, twins);
+            sink.twin(
+                &self.topic,
+                self.message_encoding,
+                schema,
+                &self.metadata,
+                twin,
+            );
         }
         self
     }
