@@ -1,7 +1,9 @@
 //! Long-horizon accuracy benchmark (issue 10 item 5; not a CI test): f32 positions with
 //! compensated (two-float) sums against the CPU backend in f64, over up to 10^8 substeps.
 //!
-//! `cargo run --release --example long_horizon -- [--steps N] [--backend gpu|cpu32]`
+//! `cargo run --release --example long_horizon -- [--steps N] [--backend gpu|cpu32]
+//! [--gpu-path auto|persistent|dispatch]` (the GPU's integration path, src/gpu/persistent.rs;
+//! auto takes the persistent single-workgroup kernel on this 16-element string)
 //!
 //! The case is the GPU test suite's translating taut string (tests/gpu/long_horizon.rs):
 //! a pretensioned string whose pinned ends move along its axis at 2 cm/s while it
@@ -46,12 +48,25 @@ fn scenario(precision: &str) -> String {
     )
 }
 
-fn candidate(kind: &str, prep: &Prepared) -> Box<dyn NetBackend> {
+fn candidate(kind: &str, path: &str, prep: &Prepared) -> Box<dyn NetBackend> {
+    #[cfg(not(feature = "gpu"))]
+    let _ = path;
     match kind {
         "cpu32" => prep.cpu_backend().expect("CPU backend"),
         #[cfg(feature = "gpu")]
         "gpu" => {
-            Box::new(hoopsim::gpu::GpuBackend::new(&prep.model, prep.dt).expect("GPU backend"))
+            use hoopsim::gpu::{GpuBackend, GpuContext, GpuPath};
+            let path = match path {
+                "auto" => GpuPath::Auto,
+                "persistent" => GpuPath::Persistent,
+                "dispatch" => GpuPath::Dispatch,
+                other => {
+                    eprintln!("--gpu-path {other}: expected auto, persistent or dispatch");
+                    std::process::exit(2);
+                }
+            };
+            let ctx = GpuContext::new().expect("GPU adapter");
+            Box::new(GpuBackend::with_path(ctx, &prep.model, prep.dt, path).expect("GPU backend"))
         }
         other => {
             eprintln!("--backend {other}: expected gpu (feature gpu) or cpu32");
@@ -82,6 +97,7 @@ fn main() {
         .map(|s| s.parse::<f64>().expect("--steps: a number") as u64)
         .unwrap_or(1_000_000);
     let kind = arg("--backend").unwrap_or_else(|| "gpu".to_string());
+    let path = arg("--gpu-path").unwrap_or_else(|| "auto".to_string());
     let ov = Overrides {
         threads: Some(1),
         ..Overrides::default()
@@ -89,7 +105,7 @@ fn main() {
     let p64 = Prepared::from_text(&scenario("f64"), &ov).expect("f64 scenario");
     let p32 = Prepared::from_text(&scenario("f32"), &ov).expect("f32 scenario");
     let mut r = p64.cpu_backend().expect("CPU backend");
-    let mut c = candidate(&kind, &p32);
+    let mut c = candidate(&kind, &path, &p32);
     let mut v0 = vec![[0.0; 3]; p64.model.n_slots];
     for v in v0.iter_mut().take(p64.model.n_nodes) {
         v[0] = 0.02;
@@ -102,6 +118,7 @@ fn main() {
         "long horizon: {kind} vs CPU f64, taut string ({} elements, dt {dt:.3e} s), {steps} substeps",
         p64.model.elements.len()
     );
+    println!("candidate: {}", c.describe());
     println!(
         "{:>12} {:>10} {:>11} {:>11} {:>11} {:>11} {:>13} {:>9}",
         "substeps", "sim t [s]", "max |dq| m", "dx", "dy", "dz", "drift m/s", "wall s"

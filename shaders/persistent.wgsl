@@ -1,9 +1,10 @@
-// Persistent small-net kernel: ONE workgroup runs `params.substeps` whole lumped-mass
-// substeps of a net in one dispatch. Each substep is the three kernels of the
-// multi-dispatch path, one after the other, as loops of the workgroup's invocations over
-// the elements and the slots, separated by storage barriers (the invocations of one
-// workgroup see each other's storage writes after `storageBarrier`, which the
-// dispatch boundaries give the multi-dispatch path):
+// Persistent small-net kernel: ONE workgroup runs up to PCHUNK whole lumped-mass substeps
+// of a net in one dispatch (local substeps step.local .. min(step.local + PCHUNK,
+// params.substeps); a submission of K substeps records ceil(K / PCHUNK) of them). Each
+// substep is the three kernels of the multi-dispatch path, one after the other, as loops
+// of the workgroup's invocations over the elements and the slots, separated by storage
+// barriers (the invocations of one workgroup see each other's storage writes after
+// `storageBarrier`, which the dispatch boundaries give the multi-dispatch path):
 //   element_at (every kind's range) | gather_at (every slot) | integrate_at (phase 0)
 // The arithmetic is the shared bodies' (shaders/element_body.wgsl, gather_body.wgsl,
 // integrate_body.wgsl, appended by src/gpu/shaders.rs), called with the same substep
@@ -36,10 +37,12 @@ override PWG: u32 = 256u;
 @group(0) @binding(19) var<storage, read_write> slot_diss: array<vec2<f32>>;
 @group(0) @binding(20) var<storage, read_write> anchor_acc: array<f32>;
 @group(0) @binding(21) var<storage, read> mv: array<f32>;
+@group(1) @binding(0) var<uniform> step: StepRec;
 
 @compute @workgroup_size(PWG)
 fn main(@builtin(local_invocation_index) lid: u32) {
-    for (var j = 0u; j < params.substeps; j++) {
+    let end = min(params.substeps, step.local + PCHUNK);
+    for (var j = step.local; j < end; j++) {
         // The kind passed to element_at is a literal, as KIND is a constant in the
         // element kernel's pipelines.
         for (var i = params.kind_begin[0] + lid; i < params.kind_end[0]; i += PWG) {

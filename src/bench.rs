@@ -198,33 +198,59 @@ fn timed_repetition(
 }
 
 #[cfg(feature = "gpu")]
-/// Measures the GPU backend on one case: the best of `args.repeat` repetitions, with the
-/// timing split of that repetition.
+/// One measured GPU case.
+pub struct GpuCase {
+    /// Substeps and wall time of the best repetition.
+    pub result: BenchResult,
+    /// Where that repetition's wall time went.
+    pub timing: crate::gpu::backend::GpuTiming,
+    /// The adapter and the integration path.
+    pub adapter: String,
+    /// Dispatches recorded per substep.
+    pub dispatches: f64,
+    /// Process CPU time of that repetition [s], every thread (on a software adapter the
+    /// kernels' own work; less disturbed by other load than the wall time).
+    pub cpu: f64,
+}
+
+#[cfg(feature = "gpu")]
+/// Measures the GPU backend on one case, integrating on `path`: the best of
+/// `args.repeat` repetitions, with the timing split of that repetition, the adapter and
+/// path, and the dispatches recorded per substep in it.
 pub fn bench_gpu_case(
     n: usize,
     bending: bool,
     args: &BenchArgs,
-) -> Result<(BenchResult, crate::gpu::backend::GpuTiming, String), HoopError> {
+    path: crate::gpu::GpuPath,
+) -> Result<GpuCase, HoopError> {
     use crate::solver::NetBackend;
     let mass = args.mass.as_deref().unwrap_or("lumped");
     let text = straight_cable_scenario(n, bending, "f32", mass, 0);
     let prep = Prepared::from_text(&text, &Overrides::default())?;
-    let mut backend = crate::gpu::GpuBackend::new(&prep.model, prep.dt)?;
+    let ctx = crate::gpu::GpuContext::new()?;
+    let mut backend = crate::gpu::GpuBackend::with_path(ctx, &prep.model, prep.dt, path)?;
     let diverged = |d: crate::solver::Divergence| HoopError::Backend(d.reason);
     let warm = (200_000 / n.max(1)).max(10) as u64;
     backend.advance(warm).map_err(diverged)?;
     let batch = (2_000_000 / n.max(1)).clamp(10, 4096) as u64;
-    let mut best: Option<(u64, f64, crate::gpu::backend::GpuTiming)> = None;
+    let mut best: Option<(u64, f64, crate::gpu::backend::GpuTiming, f64)> = None;
     for _ in 0..args.repeat.max(1) {
         backend.reset_timing();
+        let cpu0 = crate::fuzz::process_cpu_seconds();
         let (steps, wall) = timed_repetition(&mut backend, args, batch)?;
-        if best.is_none_or(|(s, w, _)| steps as f64 / wall > s as f64 / w) {
-            best = Some((steps, wall, backend.timing()));
+        let cpu = crate::fuzz::process_cpu_seconds() - cpu0;
+        if best.is_none_or(|(s, w, _, _)| steps as f64 / wall > s as f64 / w) {
+            best = Some((steps, wall, backend.timing(), cpu));
         }
     }
-    let (steps, wall, timing) = best.expect("at least one repetition");
-    Ok((
-        BenchResult {
+    let (steps, wall, timing, cpu) = best.expect("at least one repetition");
+    let dispatches = dispatches_per_substep(
+        &timing,
+        backend.persistent(),
+        backend.dispatches_per_substep(),
+    );
+    Ok(GpuCase {
+        result: BenchResult {
             elements: n,
             threads: 0,
             precision: "f32".into(),
@@ -233,8 +259,31 @@ pub fn bench_gpu_case(
             wall,
         },
         timing,
-        backend.adapter(),
-    ))
+        adapter: format!("{}; {}", backend.adapter(), backend.path_description()),
+        dispatches,
+        cpu,
+    })
+}
+
+#[cfg(feature = "gpu")]
+/// Dispatches per substep measured by a timing: each submission records its substeps'
+/// dispatches (`per_substep` each; on the persistent path one per
+/// `PERSISTENT_SUBSTEPS` substeps) and the two reductions.
+fn dispatches_per_substep(
+    t: &crate::gpu::backend::GpuTiming,
+    persistent: bool,
+    per_substep: usize,
+) -> f64 {
+    let substeps = t.substeps.max(1);
+    let reductions = 2.0 * t.submissions as f64 / substeps as f64;
+    if persistent {
+        // The bench's submissions all have the same length.
+        let per = substeps.div_ceil(t.submissions.max(1));
+        let loops = per.div_ceil(crate::gpu::layout::PERSISTENT_SUBSTEPS as u64);
+        reductions + (loops * t.submissions) as f64 / substeps as f64
+    } else {
+        per_substep as f64 + reductions
+    }
 }
 
 #[cfg(feature = "gpu")]
@@ -252,19 +301,42 @@ fn run_gpu_bench(args: &BenchArgs) -> Result<Vec<BenchResult>, HoopError> {
         "mass: {} (GPU and CPU alike)",
         cpu_args.mass.as_deref().unwrap_or("lumped")
     );
-    let (floor, floor_t, adapter) = bench_gpu_case(16, true, args)?;
-    let floor_us = floor.wall / floor.steps as f64 * 1e6;
-    println!("GPU adapter: {adapter}");
+    use crate::gpu::GpuPath;
+    use crate::gpu::persistent::MAX_ELEMENTS;
+    // Both paths side by side: the fixed cost of a substep on each (16 elements: the work
+    // is negligible), then every size on the multi-dispatch path and, up to 4x the
+    // automatic limit, on the persistent one.
+    let paths = [
+        ("dispatch", GpuPath::Dispatch),
+        ("persist", GpuPath::Persistent),
+    ];
+    let mut floors = [0.0f64; 2];
+    for (i, (name, path)) in paths.iter().enumerate() {
+        let f = bench_gpu_case(16, true, args, *path)?;
+        let (floor_t, steps) = (&f.timing, f.result.steps as f64);
+        floors[i] = f.result.wall / steps * 1e6;
+        if i == 0 {
+            println!(
+                "GPU adapter: {}",
+                f.adapter.split("; ").next().unwrap_or("")
+            );
+        }
+        println!(
+            "fixed cost of one substep, {name} path (16 elements, no real work): {:.1} us (encode {:.1} us, finish {:.1} us, execute {:.1} us; process CPU {:.1} us; {:.3} dispatches per substep)",
+            floors[i],
+            floor_t.encode / floor_t.substeps as f64 * 1e6,
+            floor_t.finish / floor_t.substeps as f64 * 1e6,
+            floor_t.execute / floor_t.substeps as f64 * 1e6,
+            f.cpu / steps * 1e6,
+            f.dispatches
+        );
+    }
     println!(
-        "fixed cost of one substep (16 elements, no real work): {floor_us:.1} us (encode {:.1} us, finish {:.1} us, execute {:.1} us)",
-        floor_t.encode / floor_t.substeps as f64 * 1e6,
-        floor_t.finish / floor_t.substeps as f64 * 1e6,
-        floor_t.execute / floor_t.substeps as f64 * 1e6
-    );
-    println!(
-        "{:>8} {:>7} {:>14} {:>14} {:>9} {:>10} {:>10} {:>10} {:>10} {:>12}",
+        "{:>8} {:>7} {:>8} {:>9} {:>14} {:>14} {:>9} {:>10} {:>10} {:>10} {:>10} {:>10} {:>12}",
         "elements",
         "bending",
+        "path",
+        "disp/st",
         "GPU el-st/s",
         "CPU el-st/s",
         "GPU/CPU",
@@ -272,34 +344,48 @@ fn run_gpu_bench(args: &BenchArgs) -> Result<Vec<BenchResult>, HoopError> {
         "encode us",
         "finish us",
         "exec us",
+        "cpu us/st",
         "kernel us*"
     );
     let mut all = Vec::new();
     for &n in &sizes {
         for b in &args.bending {
             let bending = b == "on";
-            let (g, t, _) = bench_gpu_case(n, bending, args)?;
             let c = bench_case(n, bending, "f32", 0, &cpu_args)?;
-            let us = g.wall / g.steps as f64 * 1e6;
-            println!(
-                "{:>8} {:>7} {:>14.4e} {:>14.4e} {:>9.3} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>12.1}",
-                n,
-                b,
-                g.rate(),
-                c.rate(),
-                g.rate() / c.rate(),
-                us,
-                t.encode / t.substeps as f64 * 1e6,
-                t.finish / t.substeps as f64 * 1e6,
-                t.execute / t.substeps as f64 * 1e6,
-                (us - floor_us).max(0.0)
-            );
-            all.push(g);
+            for (i, (name, path)) in paths.iter().enumerate() {
+                if *path == GpuPath::Persistent && n > 4 * MAX_ELEMENTS {
+                    continue;
+                }
+                let case = bench_gpu_case(n, bending, args, *path)?;
+                let (g, t) = (case.result, case.timing);
+                let us = g.wall / g.steps as f64 * 1e6;
+                println!(
+                    "{:>8} {:>7} {:>8} {:>9.3} {:>14.4e} {:>14.4e} {:>9.3} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>12.1}",
+                    n,
+                    b,
+                    name,
+                    case.dispatches,
+                    g.rate(),
+                    c.rate(),
+                    g.rate() / c.rate(),
+                    us,
+                    t.encode / t.substeps as f64 * 1e6,
+                    t.finish / t.substeps as f64 * 1e6,
+                    t.execute / t.substeps as f64 * 1e6,
+                    case.cpu / g.steps as f64 * 1e6,
+                    (us - floors[i]).max(0.0)
+                );
+                all.push(g);
+            }
             all.push(c);
         }
     }
     println!(
-        "* kernel us = GPU us/step minus the fixed cost of a substep: the part that scales with the net"
+        "* kernel us = GPU us/step minus the fixed cost of a substep on the same path: the part that scales with the net; cpu us/st: process CPU time (host and, on a software adapter, the kernels) per substep"
+    );
+    println!(
+        "persist: one workgroup runs a submission's substeps in one dispatch (chosen automatically up to {MAX_ELEMENTS} elements with lumped mass; {} on a software adapter)",
+        crate::gpu::persistent::MAX_ELEMENTS_SOFTWARE
     );
     Ok(all)
 }

@@ -115,7 +115,7 @@ pub struct FuzzConfig {
 }
 
 /// CPU time used by this process so far [s] (0 where it cannot be read).
-fn process_cpu_seconds() -> f64 {
+pub(crate) fn process_cpu_seconds() -> f64 {
     #[cfg(unix)]
     {
         let mut ts = libc::timespec {

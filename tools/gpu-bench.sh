@@ -5,7 +5,9 @@
 # 1. builds the release binary and the two benchmark examples;
 # 2. runs the GPU test binary with REQUIRE_GPU=1 (a missing adapter fails, never skips);
 # 3. `hoopsim bench --backend gpu` at 1650 / 26 400 / 422 400 elements (each beside the
-#    CPU in f32 on all cores), and the CPU's 1- against 2-thread f64 figures;
+#    CPU in f32 on all cores; both GPU integration paths side by side where the
+#    persistent single-workgroup path applies, and the fixed cost of a substep on each),
+#    and the CPU's 1- against 2-thread f64 figures;
 # 4. the large antenna: scenarios/astromesh12m.toml (the real-antenna scenario) with
 #    net.subdivision 50 (about 212 000 elements) and precision f32. Its rim ties are
 #    short (the nets meet at the rim), so the stable step is ~1.5e-9 s there: the fold
@@ -116,8 +118,14 @@ printf '%-34s %s\n' "GPU tests (REQUIRE_GPU=1)" "$TEST_RESULT"
 while read -r line; do
     case "$line" in
         [0-9]*) printf '%-34s %s\n' "bench gpu" "$line" ;;
+        "fixed cost"*) printf '%-34s %s\n' "bench gpu" "$line" ;;
     esac
 done < "$OUT/bench-gpu.txt"
+# Persistent against multi-dispatch path, same size and bending, measured in the same run.
+awk '$3 == "dispatch" { d[$1 " " $2] = $5 } $3 == "persist" { p[$1 " " $2] = $5 }
+     END { for (k in p) if (k in d) printf "%-34s %s elements (bending %s): %.2fx the multi-dispatch rate\n",
+           "persistent vs dispatch path", substr(k, 1, index(k, " ") - 1), substr(k, index(k, " ") + 1), p[k] / d[k] }' \
+    "$OUT/bench-gpu.txt"
 while read -r line; do
     case "$line" in
         [0-9]*) printf '%-34s %s\n' "bench cpu" "$line" ;;

@@ -302,7 +302,7 @@ impl GpuBackend {
             },
         };
         let persistent_kernel = persistent_wg
-            .map(|wg| PersistentKernel::new(&ctx, wg).map(|k| (k, wg)))
+            .map(|wg| PersistentKernel::new(&ctx, &step, wg).map(|k| (k, wg)))
             .transpose()?;
         let kernels = Kernels {
             element: ElementKernel::new(&ctx, &step, present)?,
@@ -610,8 +610,7 @@ impl GpuBackend {
     pub fn path_description(&self) -> String {
         match &self.kernels.persistent {
             Some((_, _, wg)) => format!(
-                "persistent single-workgroup path ({wg} invocations; 1 dispatch per submission of up to {} substeps + 2 reductions)",
-                self.cap
+                "persistent single-workgroup path ({wg} invocations; 1 dispatch per {PERSISTENT_SUBSTEPS} substeps + 2 reductions per submission)"
             ),
             None => format!(
                 "multi-dispatch path ({} dispatches per substep)",
@@ -874,7 +873,11 @@ impl GpuBackend {
                 timestamp_writes: None,
             });
             match &self.kernels.persistent {
-                Some((pk, pg, wg)) => pk.dispatch(&mut pass, *wg, pg, None, 1),
+                Some((pk, pg, wg)) => {
+                    for first in (0..k).step_by(PERSISTENT_SUBSTEPS as usize) {
+                        pk.dispatch(&mut pass, *wg, pg, Some((&self.step, first)), 1);
+                    }
+                }
                 None => {
                     for j in 0..k {
                         self.substep(&mut pass, j);

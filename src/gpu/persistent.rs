@@ -26,6 +26,7 @@
 //! shared bodies yet. So do nets above [`MAX_ELEMENTS`], and adapters whose limits are
 //! below what the kernel binds ([`STORAGE_BUFFERS`] storage buffers per stage).
 
+use super::buffers::StepUniform;
 use super::context::{GpuContext, GpuError};
 use super::kernel::{Kernel, Spec, bindings};
 use super::layout::*;
@@ -155,13 +156,18 @@ pub fn workgroup_size(ctx: &GpuContext, elements: usize, slots: usize) -> u32 {
 pub type PersistentKernel = Kernel<PersistentBuffers<'static>>;
 
 impl PersistentKernel {
-    /// Compiles the kernel with `invocations` per workgroup.
-    pub fn new(ctx: &GpuContext, invocations: u32) -> Result<PersistentKernel, GpuError> {
+    /// Compiles the kernel with `invocations` per workgroup; a dispatch runs the
+    /// substeps from its step record's `local` on (at most [`PERSISTENT_SUBSTEPS`]).
+    pub fn new(
+        ctx: &GpuContext,
+        step: &StepUniform,
+        invocations: u32,
+    ) -> Result<PersistentKernel, GpuError> {
         Kernel::compile(
             ctx,
             Spec {
                 name: "persistent",
-                groups: &[],
+                groups: &[Some(&step.layout)],
                 variants: Some(("PWG", &[invocations])),
                 per_workgroup: 1,
             },

@@ -90,7 +90,9 @@ fn assert_paths_identical(
 }
 
 /// The taut string with both ends moving along its axis (fixed pins with a prescribed
-/// motion: the per-substep pin table) while it vibrates.
+/// motion: the per-substep pin table) while it vibrates, over full 4096-substep
+/// submissions (a single 4096-substep dispatch was measured to go wrong on lavapipe from
+/// ~3600 substeps on: the kernel runs at most PERSISTENT_SUBSTEPS per dispatch).
 #[test]
 fn persistent_matches_dispatch_on_a_moving_taut_string() {
     if gpu_or_skip("persistent_matches_dispatch_on_a_moving_taut_string").is_none() {
@@ -114,7 +116,8 @@ fn persistent_matches_dispatch_on_a_moving_taut_string() {
         "moving taut string",
         &prep.model,
         prep.dt,
-        &[1, 99, 200],
+        // 4096: a whole submission (8 persistent dispatches); 5000: one and a part.
+        &[1, 99, 200, 4096, 5000],
         |_| {},
     );
 }
