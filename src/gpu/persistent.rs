@@ -15,6 +15,14 @@
 //! shaders/*_body.wgsl) with the same substep index and mode, so the results are
 //! bit-identical (tests/gpu/persistent.rs checks it).
 //!
+//! A dispatch runs at most [`PERSISTENT_SUBSTEPS`] (512) substeps; a submission of K
+//! records ceil(K / 512) of them. Measured on lavapipe: with all 4096 substeps of a
+//! submission in one dispatch, the taut string left the multi-dispatch path's state from
+//! ~3600 substeps on (reproducibly; up to 3500 it was bit-identical), as if the loop had
+//! stopped ~460 substeps short; in dispatches of 512 it is bit-identical over full
+//! 4096-substep submissions. The cause inside lavapipe was not found. Bounded
+//! dispatches also stay far below any driver's watchdog.
+//!
 //! What it covers and what falls back to the multi-dispatch path: lumped mass with every
 //! element kind, pins (fixed and penalty, moving targets through the per-substep pin
 //! table), anchors and their moving targets, point loads with their windows, mass
@@ -95,10 +103,12 @@ bindings! {
 pub const MAX_ELEMENTS: usize = 2048;
 
 /// The same limit on a software adapter (lavapipe): there a workgroup is one CPU thread
-/// while the multi-dispatch kernels use every core, so the crossover is where one thread's
-/// element time equals the dispatch path's fixed cost plus its parallel time (measured
-/// on this 2-core machine with `hoopsim bench --backend gpu`, README "GPU traffic").
-pub const MAX_ELEMENTS_SOFTWARE: usize = 2048;
+/// while the multi-dispatch kernels use every core, and lavapipe runs a kernel with
+/// barriers as coroutines, so the persistent path costs ~7 us per element-step against
+/// ~2 us plus ~190 us per substep of fixed cost (measured side by side, `hoopsim bench
+/// --backend gpu`, 16 / 256 / 1650 elements, load ~18): the crossover is near 35
+/// elements.
+pub const MAX_ELEMENTS_SOFTWARE: usize = 32;
 
 /// Storage buffers per shader stage the kernel binds.
 pub const STORAGE_BUFFERS: u32 = 21;
