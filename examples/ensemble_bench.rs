@@ -9,12 +9,21 @@
 //! sequence and as one batch. Build times (buffers, pipelines) are reported apart and not
 //! in the rates. Prints element-steps/s of both, their ratio and the batch's time per
 //! substep.
+//!
+//! `... -- --antenna [SCENARIO] [--variants 1,4,8] [--until T] [--set KEY=VALUE]...`:
+//! antenna deployments (default scenarios/jiang2020.toml), variant j with
+//! `drive.friction_factor` = 0.015 (1 + 0.02 j), each run to T (default the scenario's
+//! duration) as V single `execute_with` GPU runs in sequence and as one antenna batch
+//! (`run_batch`: each variant's truss on the host on its own thread). Prints the
+//! deployment walls (folds apart), the batch's collective rounds, its time in GPU
+//! operations and the variants' host CPU time per variant and macro step.
 
-use hoopsim::gpu::ensemble::GpuEnsemble;
+use hoopsim::gpu::ensemble::{GpuEnsemble, run_batch};
 use hoopsim::gpu::{GpuBackend, GpuContext};
 use hoopsim::net::model::NetModel;
 use hoopsim::solver::NetBackend;
-use hoopsim::solver::run::{Overrides, Prepared};
+use hoopsim::solver::run::{Overrides, Prepared, RunOptions, execute_with};
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 /// Substeps run before the clock starts, on every backend and the batch alike.
@@ -26,8 +35,84 @@ fn arg_after(args: &[String], flag: &str) -> Option<String> {
         .and_then(|i| args.get(i + 1).cloned())
 }
 
+/// Antenna deployments: V single GPU runs in sequence against one antenna batch.
+fn antenna(args: &[String]) -> Result<(), Box<dyn std::error::Error>> {
+    let scenario = args
+        .iter()
+        .find(|a| !a.starts_with("--") && !a.contains('='))
+        .filter(|a| a.ends_with(".toml"))
+        .cloned()
+        .unwrap_or_else(|| "scenarios/jiang2020.toml".into());
+    let counts: Vec<usize> = arg_after(args, "--variants")
+        .unwrap_or_else(|| "1,4,8".into())
+        .split(',')
+        .map(|s| s.trim().parse())
+        .collect::<Result<_, _>>()?;
+    let until: Option<f64> = arg_after(args, "--until").map(|s| s.parse()).transpose()?;
+    let sets: Vec<String> = args
+        .windows(2)
+        .filter(|w| w[0] == "--set")
+        .map(|w| w[1].clone())
+        .collect();
+    let prep = |j: usize| -> Result<Prepared, Box<dyn std::error::Error>> {
+        let mut all = sets.clone();
+        all.push(format!("drive.friction_factor={}", 0.015 * (1.0 + 0.02 * j as f64)));
+        let ov = Overrides {
+            until,
+            threads: Some(1),
+            sets: all.iter().map(|s| s.parse()).collect::<Result<_, _>>()?,
+            ..Overrides::default()
+        };
+        Ok(Prepared::from_file(std::path::Path::new(&scenario), &ov)?)
+    };
+    let p0 = prep(0)?;
+    let ne = p0.model.elements.len();
+    let k = p0.antenna.as_ref().ok_or("not an antenna scenario")?.substeps;
+    println!(
+        "{scenario} {sets:?}: {ne} elements, dt {:.3e} s, {k} substeps per macro step, {} substeps to {} s; adapter {}",
+        p0.dt,
+        p0.steps,
+        p0.duration,
+        GpuContext::new()?.adapter_name()
+    );
+    println!(
+        "| variants | sequential deploy (s) | batch deploy (s) | batch / sequential speed | sequential folds (s) | batch folds (s, parallel) | rounds | batch GPU ops (s) | host CPU per variant-step (us) | batch el-steps/s |"
+    );
+    println!("| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
+    let stop = AtomicBool::new(false);
+    for &v in &counts {
+        let preps = (0..v).map(prep).collect::<Result<Vec<_>, _>>()?;
+        let (mut seq, mut seq_fold) = (0.0, 0.0);
+        for p in &preps {
+            let mut b = GpuBackend::with_context(GpuContext::new()?, &p.model, p.dt)?;
+            let s = execute_with(p, &mut b, None, &stop, false, &RunOptions::default())?;
+            let fold = s.fold_wall.unwrap_or(0.0);
+            seq += s.wall - fold;
+            seq_fold += fold;
+        }
+        let refs: Vec<&Prepared> = preps.iter().collect();
+        let run = run_batch(GpuContext::new()?, &refs, &stop)?;
+        let h = run.host.ok_or("no host share")?;
+        let deploy = run.wall - h.startup;
+        let macro_steps = (run.steps / k as u64).max(1) as f64;
+        println!(
+            "| {v} | {seq:.2} | {deploy:.2} | {:.2} | {seq_fold:.2} | {:.2} | {} | {:.2} | {:.1} | {:.3e} |",
+            seq / deploy,
+            h.startup,
+            h.rounds,
+            h.gpu,
+            1e6 * h.variant_cpu / (v as f64 * macro_steps),
+            (v * ne) as f64 * run.steps as f64 / deploy
+        );
+    }
+    Ok(())
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.iter().any(|a| a == "--antenna") {
+        return antenna(&args);
+    }
     let scenario = args
         .first()
         .filter(|a| !a.starts_with("--"))

@@ -603,6 +603,16 @@ impl GpuBackend {
         self.b.v.write(&self.ctx, 3 * slots.start, &zero);
     }
 
+    /// The anchor force sums since the last take and the substeps they cover, reset
+    /// (ensembles: each variant divides its own slice exactly as
+    /// `take_anchor_reactions` does).
+    pub(crate) fn take_anchor_sums(&mut self) -> (Vec<[f64; 3]>, u64) {
+        let zero = vec![[0.0; 3]; self.anchor_sum.len()];
+        let sums = std::mem::replace(&mut self.anchor_sum, zero);
+        let count = std::mem::take(&mut self.anchor_count);
+        (sums, count)
+    }
+
     /// The adapter in use.
     pub fn adapter(&self) -> String {
         self.ctx.adapter_name()

@@ -207,7 +207,7 @@ fn hoopsim_cli(args: &[&str]) -> (Option<i32>, String, String) {
 }
 
 #[test]
-fn ensemble_command_writes_the_sweep_table_resumes_and_refuses_antennas() {
+fn ensemble_command_writes_the_sweep_table_resumes_and_runs_antennas() {
     if gpu_or_skip("ensemble_command").is_none() {
         return;
     }
@@ -253,24 +253,120 @@ fn ensemble_command_writes_the_sweep_table_resumes_and_refuses_antennas() {
         std::fs::read_to_string(out.join("outcomes.csv")).unwrap(),
         table
     );
-    // An antenna base is refused as a whole, naming why (exit 2).
+    // An antenna sweep runs as antenna batches: each variant deploys (the coarse net, a
+    // short span) and is written as `hoopsim sweep` writes it.
     let antenna = dir.join("antenna.toml");
     std::fs::write(
         &antenna,
         format!(
-            "base = \"{}\"\n[[grid]]\nkey = \"drive.friction_factor\"\nvalues = [0.0, 0.01]\n",
+            "base = \"{}\"\n[set]\nnet.subdivision = 2\nsimulation.duration = 0.05\n[[grid]]\nkey = \"drive.friction_factor\"\nvalues = [0.0, 0.01]\n",
             base.join("jiang2020.toml").display()
         ),
     )
     .unwrap();
     let a = dir.join("aout");
-    let (code, _, stderr) = hoopsim_cli(&[
+    let (code, stdout, stderr) = hoopsim_cli(&[
         "ensemble",
         antenna.to_str().unwrap(),
         "--out",
         a.to_str().unwrap(),
+        "--no-figures",
+    ]);
+    assert_eq!(code, Some(0), "{stdout}\n{stderr}");
+    assert!(stdout.contains("2 run now in 1 batches"), "{stdout}");
+    assert!(stderr.contains("collective rounds"), "{stderr}");
+    let table = std::fs::read_to_string(a.join("outcomes.csv")).unwrap();
+    let rows: Vec<&str> = table.lines().collect();
+    assert_eq!(rows.len(), 3, "{table}");
+    assert!(rows[1].starts_with("0,ok,0.0,completed,incomplete"), "{}", rows[1]);
+    assert!(rows[2].starts_with("1,ok,0.01,completed,incomplete"), "{}", rows[2]);
+    // What one batch cannot share is refused as a whole, naming the key (exit 2).
+    let substeps = dir.join("substeps.toml");
+    std::fs::write(
+        &substeps,
+        format!(
+            "base = \"{}\"\n[set]\nnet.subdivision = 2\nsimulation.duration = 0.05\n[[grid]]\nkey = \"coupling.substeps\"\nvalues = [10, 5]\n",
+            base.join("jiang2020.toml").display()
+        ),
+    )
+    .unwrap();
+    let b = dir.join("bout");
+    let (code, _, stderr) = hoopsim_cli(&[
+        "ensemble",
+        substeps.to_str().unwrap(),
+        "--out",
+        b.to_str().unwrap(),
     ]);
     assert_eq!(code, Some(2), "{stderr}");
-    assert!(stderr.contains("antenna scenario"), "{stderr}");
+    assert!(stderr.contains("coupling.substeps"), "{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Coarse jiang2020 for the antenna parity: net.subdivision = 2 (a fold of seconds on the
+/// CPU), a span through the spring phase with several output chunks, lumped mass as the
+/// scenario has it, at the batch's one dt.
+fn antenna_variants(sets: &[&[&str]]) -> Vec<Prepared> {
+    let prep = |s: &[&str], dt: Option<f64>| {
+        let ov = Overrides {
+            until: Some(0.25),
+            dt,
+            sets: ["net.subdivision=2"]
+                .iter()
+                .chain(s)
+                .map(|s| s.parse().expect("override"))
+                .collect(),
+            ..Overrides::default()
+        };
+        Prepared::from_text(&scenario_text("jiang2020.toml"), &ov)
+            .unwrap_or_else(|e| panic!("{s:?}: {e}"))
+    };
+    let dt = sets
+        .iter()
+        .map(|s| prep(s, None).dt)
+        .fold(f64::INFINITY, f64::min);
+    sets.iter().map(|s| prep(s, Some(dt))).collect()
+}
+
+#[test]
+fn batched_antenna_deployments_equal_their_single_gpu_runs_bit_for_bit() {
+    let Some(ctx) = gpu_or_skip("batched_antenna_deployments_equal_their_single_gpu_runs") else {
+        return;
+    };
+    // Truss-side (spring and hinge damping), net-side (pretension, net damping) and
+    // drive-side (spring stiffness) parameters: each moves the truss, hence the anchors,
+    // hence the net, and the net's reactions move the truss back. (Pulley friction acts
+    // only once the motor pulls, after this span.)
+    let sets: &[&[&str]] = &[
+        &[],
+        &["drive.spring_damping=1.5", "truss.joint_damping=10.0"],
+        &["net.tension_front=1.5", "material[0].damping_axial=3e-4"],
+        &["drive.spring_stiffness=1.4"],
+    ];
+    let preps = antenna_variants(sets);
+    let refs: Vec<&Prepared> = preps.iter().collect();
+    let run = run_batch(ctx, &refs, &AtomicBool::new(false)).expect("batch");
+    let host = run.host.expect("an antenna batch reports its host share");
+    assert!(host.rounds > 0 && host.variant_busy > 0.0, "{host:?}");
+    let singles: Vec<Outcomes> = preps
+        .iter()
+        .map(|p| single_outcome(gpu_or_skip("single").expect("adapter"), p))
+        .collect();
+    for (j, single) in singles.iter().enumerate() {
+        assert_eq!(run.failures[j], None, "variant {j}");
+        let batch = run.outcomes[j].as_ref().expect("finished");
+        // Everything a run reports: completion, theta and lock figures, motor figures,
+        // peak and final tensions per group, the energy balance, the front surface RMS
+        // (from the net's node positions), stowability, probes; compared exactly.
+        assert_eq!(batch, single, "variant {j}");
+        // Bit for bit: the JSON's shortest round-trip decimals tell every f64 apart.
+        let json = |o: &Outcomes| serde_json::to_string(o).expect("outcomes serialise");
+        assert_eq!(json(batch), json(single), "variant {j}");
+        assert_eq!(batch.unlocked_cells.len(), 12, "variant {j}: no cell locks by 0.25 s");
+    }
+    // The variants really differ, in the truss (every cell's theta) and in the net.
+    for j in 1..singles.len() {
+        assert_ne!(singles[0].unlocked_cells, singles[j].unlocked_cells, "variant {j}");
+    }
+    assert_ne!(singles[0].energy_residual_j, singles[2].energy_residual_j);
+    assert_ne!(singles[0].energy_residual_j, singles[3].energy_residual_j);
 }

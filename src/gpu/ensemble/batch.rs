@@ -228,6 +228,50 @@ impl GpuEnsemble {
         (q[r.clone()].to_vec(), v[r.clone()].to_vec())
     }
 
+    /// Replaces the whole batch's state and clock (one upload): `q` and `v` hold every
+    /// variant's slots in its range of the union, padding included.
+    pub fn set_union_state(&mut self, q: &[[f64; 3]], v: &[[f64; 3]], time: f64, steps: u64) {
+        self.backend.set_state(q, v, time, steps);
+    }
+
+    /// Sets variant `j`'s energy accumulators (load work, dissipated) [J].
+    pub fn set_accumulators(&mut self, j: usize, work_loads: f64, dissipated: f64) {
+        self.work_loads[j] = work_loads;
+        self.dissipated[j] = dissipated;
+    }
+
+    /// Variant `j`'s energy accumulators (load work, dissipated) [J].
+    pub fn accumulators(&self, j: usize) -> (f64, f64) {
+        (self.work_loads[j], self.dissipated[j])
+    }
+
+    /// Sets the anchor motion of every anchor of the union (one upload), in union order.
+    pub fn set_anchor_motion(&mut self, positions: &[[f64; 3]], velocities: &[[f64; 3]]) {
+        self.backend.set_anchor_motion(positions, velocities);
+    }
+
+    /// Each variant's anchor force sums since the last take, and the substeps they cover
+    /// (the same for every variant), reset.
+    pub fn take_anchor_sums(&mut self) -> (Vec<Vec<[f64; 3]>>, u64) {
+        let (sums, count) = self.backend.take_anchor_sums();
+        let per = self
+            .layout
+            .variants
+            .iter()
+            .map(|r| sums[r.anchors.clone()].to_vec())
+            .collect();
+        (per, count)
+    }
+
+    /// Takes variant `j` out of the batch for good (its run ended): its elements are made
+    /// inert and its slots stopped, so it cannot diverge while the others go on.
+    pub fn retire(&mut self, j: usize) {
+        if self.diverged[j].is_none() {
+            let r = self.layout.variants[j].clone();
+            self.backend.make_inert(r.elements, r.padded);
+        }
+    }
+
     /// Slot values and rates of every variant (one download).
     pub fn states(&self) -> Vec<SlotState> {
         let (q, v) = self.backend.state();

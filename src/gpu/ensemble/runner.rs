@@ -6,8 +6,8 @@
 //! track each group's peak tension at those chunk ends, and take the energy balance at
 //! the end; the energy reference E0 is evaluated before the first step (as `NetSim::new`
 //! does). A variant that diverges stops tracking at that chunk, as its run loop would
-//! break there. Antenna scenarios are refused: their truss is per-variant host work
-//! between the net's submissions, which this loop does not do.
+//! break there. Antenna scenarios go to [`super::antenna`], where each variant runs its
+//! own single-run code (the truss on the host) against a view of the batch.
 
 use super::batch::GpuEnsemble;
 use crate::error::HoopError;
@@ -20,8 +20,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 /// What one batch run produced.
 pub struct BatchRun {
-    /// Each variant's outcome, in order (None: interrupted before the end).
+    /// Each variant's outcome, in order (None: interrupted before the end, or failed).
     pub outcomes: Vec<Option<Outcomes>>,
+    /// Each variant's error when its run failed before its loop (antenna batches: a fold
+    /// that diverged, a start state that could not be made), in order.
+    pub failures: Vec<Option<String>>,
     /// Substeps the batch took.
     pub steps: u64,
     /// Wall time of the loop (the upload and the pipelines not included) [s].
@@ -30,6 +33,8 @@ pub struct BatchRun {
     pub build_wall: f64,
     /// The batch's backend description.
     pub describe: String,
+    /// Antenna batches: where the wall time went (folds, GPU, the variants' host work).
+    pub host: Option<super::antenna::HostShare>,
 }
 
 fn unsupported(msg: String) -> HoopError {
@@ -53,10 +58,16 @@ fn schedule(p: &Prepared) -> (u64, u64, Option<u64>, Option<u64>) {
 fn check(preps: &[&Prepared]) -> Result<(), HoopError> {
     let first = preps[0];
     for (i, p) in preps.iter().enumerate() {
-        if p.antenna.is_some() {
+        if p.antenna.is_some() != first.antenna.is_some() {
             return Err(unsupported(format!(
-                "variant {i} ({}): an antenna scenario; GPU ensembles run net-only scenarios (the truss is per-variant host work): use hoopsim sweep",
+                "variant {i} ({}): antenna and net-only scenarios in one batch; a batch runs one kind",
                 p.path
+            )));
+        }
+        let substeps = |p: &Prepared| p.antenna.as_ref().map(|a| a.substeps);
+        if substeps(p) != substeps(first) {
+            return Err(unsupported(format!(
+                "variant {i}: coupling.substeps differs from variant 0's; a batch runs one macro step"
             )));
         }
         if p.plan.chosen == crate::scenario::Integrator::Implicit {
@@ -135,7 +146,9 @@ fn outcomes_of(prep: &Prepared, e0: f64, peaks: &[f64], end: End<'_>) -> Outcome
     o
 }
 
-/// Runs `preps` (net-only, one dt, one schedule) as one batch on `ctx`.
+/// Runs `preps` (one dt, one schedule) as one batch on `ctx`: net-only scenarios on the
+/// loop below, antenna scenarios each on its own single-run code against a view of the
+/// batch ([`super::antenna`]).
 pub fn run_batch(
     ctx: GpuContext,
     preps: &[&Prepared],
@@ -145,6 +158,9 @@ pub fn run_batch(
         return Err(unsupported("an ensemble needs at least one variant".into()));
     }
     check(preps)?;
+    if preps[0].antenna.is_some() {
+        return super::antenna::run_antenna_batch(ctx, preps, interrupt);
+    }
     let built = std::time::Instant::now();
     let models: Vec<_> = preps.iter().map(|p| &p.model).collect();
     let mut ens = GpuEnsemble::with_context(ctx, &models, preps[0].dt)?;
@@ -221,9 +237,11 @@ pub fn run_batch(
     }
     Ok(BatchRun {
         outcomes,
+        failures: vec![None; n],
         steps: ens.steps_taken(),
         wall: start.elapsed().as_secs_f64(),
         build_wall,
         describe: ens.backend().describe(),
+        host: None,
     })
 }

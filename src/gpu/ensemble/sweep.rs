@@ -7,8 +7,11 @@
 //! `hoopsim run VARIANT --dt <batch dt> --backend gpu` would run it; the table's
 //! `dt` column is absent, the summary line says which dt. Variants the scenario
 //! validation refuses are recorded as invalid (as the sweep does); a sweep the batch
-//! cannot run as single runs (antenna scenarios, consistent mass, swept mass damping,
-//! swept duration or output cadence) is refused as a whole, naming the key.
+//! cannot run as single runs (consistent mass, swept mass damping, swept duration,
+//! output cadence or coupling substeps) is refused as a whole, naming the key. Antenna
+//! variants run as antenna batches (each its own truss on the host, see
+//! [`super::antenna`]); one whose run fails before its loop (a fold that diverged) is
+//! recorded as `invalid` with its error, as the sweep records it.
 
 use super::runner::run_batch;
 use crate::error::HoopError;
@@ -130,7 +133,23 @@ pub fn run_ensemble(
         let run = run_batch(GpuContext::new()?, &preps, interrupt)?;
         report.batches += 1;
         let each = (run.build_wall + run.wall) / chunk.len() as f64;
-        for ((v, _), o) in chunk.iter().zip(run.outcomes) {
+        for (((v, _), o), failure) in chunk.iter().zip(run.outcomes).zip(run.failures) {
+            if let Some(e) = failure {
+                // As `hoopsim sweep` records a run that failed before its loop.
+                write_result(
+                    &opts.out,
+                    &VariantResult {
+                        id: v.id,
+                        swept: v.swept.clone(),
+                        status: "invalid".into(),
+                        error: Some(e),
+                        outcomes: None,
+                        wall_s: each,
+                    },
+                )?;
+                report.invalid += 1;
+                continue;
+            }
             let Some(o) = o else { continue };
             write_result(
                 &opts.out,
@@ -158,6 +177,17 @@ pub fn run_ensemble(
                     / run.wall.max(1e-9),
                 run.describe
             );
+            if let Some(h) = &run.host {
+                eprintln!(
+                    "ensemble: folds and start {:.2} s; {} collective rounds, {:.2} s in GPU operations; variants' host work {:.2} s wall, {:.2} s CPU summed ({:.1} us CPU per variant and round)",
+                    h.startup,
+                    h.rounds,
+                    h.gpu,
+                    h.variant_busy,
+                    h.variant_cpu,
+                    1e6 * h.variant_cpu / (h.rounds.max(1) as f64 * chunk.len() as f64)
+                );
+            }
         }
         if interrupt.load(std::sync::atomic::Ordering::Relaxed) {
             break;

@@ -41,6 +41,9 @@ pub struct VariantRanges {
     pub segments: Range<usize>,
     /// Its slot reduction blocks.
     pub blocks: Range<usize>,
+    /// Its anchors (antenna nets: the union's anchor i of this variant is
+    /// `anchors.start + i`, in the variant's order).
+    pub anchors: Range<usize>,
 }
 
 /// The layout of a batch in its union model.
@@ -122,6 +125,7 @@ pub fn union_model(models: &[&NetModel]) -> Result<(NetModel, BatchLayout), GpuE
         let so = u.q0.len();
         let eo = u.elements.len();
         let go = u.groups.len();
+        let ao = u.anchors.len();
         let padded = m.n_slots.div_ceil(RWG as usize) * RWG as usize;
         u.elements.extend(m.elements.iter().map(|e| {
             let mut e = *e;
@@ -185,6 +189,7 @@ pub fn union_model(models: &[&NetModel]) -> Result<(NetModel, BatchLayout), GpuE
             groups: go..go + m.groups.len(),
             segments: segs..segs + ns,
             blocks: blocks..blocks + nb,
+            anchors: ao..ao + m.anchors.len(),
         });
         segs += ns;
         blocks += nb;
