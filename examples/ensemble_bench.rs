@@ -56,7 +56,10 @@ fn antenna(args: &[String]) -> Result<(), Box<dyn std::error::Error>> {
         .collect();
     let prep = |j: usize| -> Result<Prepared, Box<dyn std::error::Error>> {
         let mut all = sets.clone();
-        all.push(format!("drive.friction_factor={}", 0.015 * (1.0 + 0.02 * j as f64)));
+        all.push(format!(
+            "drive.friction_factor={}",
+            0.015 * (1.0 + 0.02 * j as f64)
+        ));
         let ov = Overrides {
             until,
             threads: Some(1),
@@ -67,7 +70,11 @@ fn antenna(args: &[String]) -> Result<(), Box<dyn std::error::Error>> {
     };
     let p0 = prep(0)?;
     let ne = p0.model.elements.len();
-    let k = p0.antenna.as_ref().ok_or("not an antenna scenario")?.substeps;
+    let k = p0
+        .antenna
+        .as_ref()
+        .ok_or("not an antenna scenario")?
+        .substeps;
     println!(
         "{scenario} {sets:?}: {ne} elements, dt {:.3e} s, {k} substeps per macro step, {} substeps to {} s; adapter {}",
         p0.dt,

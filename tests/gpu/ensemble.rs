@@ -278,8 +278,16 @@ fn ensemble_command_writes_the_sweep_table_resumes_and_runs_antennas() {
     let table = std::fs::read_to_string(a.join("outcomes.csv")).unwrap();
     let rows: Vec<&str> = table.lines().collect();
     assert_eq!(rows.len(), 3, "{table}");
-    assert!(rows[1].starts_with("0,ok,0.0,completed,incomplete"), "{}", rows[1]);
-    assert!(rows[2].starts_with("1,ok,0.01,completed,incomplete"), "{}", rows[2]);
+    assert!(
+        rows[1].starts_with("0,ok,0.0,completed,incomplete"),
+        "{}",
+        rows[1]
+    );
+    assert!(
+        rows[2].starts_with("1,ok,0.01,completed,incomplete"),
+        "{}",
+        rows[2]
+    );
     // What one batch cannot share is refused as a whole, naming the key (exit 2).
     let substeps = dir.join("substeps.toml");
     std::fs::write(
@@ -361,11 +369,18 @@ fn batched_antenna_deployments_equal_their_single_gpu_runs_bit_for_bit() {
         // Bit for bit: the JSON's shortest round-trip decimals tell every f64 apart.
         let json = |o: &Outcomes| serde_json::to_string(o).expect("outcomes serialise");
         assert_eq!(json(batch), json(single), "variant {j}");
-        assert_eq!(batch.unlocked_cells.len(), 12, "variant {j}: no cell locks by 0.25 s");
+        assert_eq!(
+            batch.unlocked_cells.len(),
+            12,
+            "variant {j}: no cell locks by 0.25 s"
+        );
     }
     // The variants really differ, in the truss (every cell's theta) and in the net.
     for j in 1..singles.len() {
-        assert_ne!(singles[0].unlocked_cells, singles[j].unlocked_cells, "variant {j}");
+        assert_ne!(
+            singles[0].unlocked_cells, singles[j].unlocked_cells,
+            "variant {j}"
+        );
     }
     assert_ne!(singles[0].energy_residual_j, singles[2].energy_residual_j);
     assert_ne!(singles[0].energy_residual_j, singles[3].energy_residual_j);

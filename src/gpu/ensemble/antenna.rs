@@ -231,12 +231,18 @@ impl Coordinator<'_> {
     /// Uploads the anchor motions carried by `group`'s requests. Every other variant
     /// still stepping must bring its own motion with its next operation (the upload
     /// restarts every anchor's motion at the current time).
-    fn upload_anchors(&mut self, group: &[usize], motions: Vec<AnchorMotion>) -> Result<(), HoopError> {
+    fn upload_anchors(
+        &mut self,
+        group: &[usize],
+        motions: Vec<AnchorMotion>,
+    ) -> Result<(), HoopError> {
         if motions.is_empty() {
             return Ok(());
         }
         if motions.len() != group.len() {
-            return Err(out_of_step("some variants set new anchor motions, others not".into()));
+            return Err(out_of_step(
+                "some variants set new anchor motions, others not".into(),
+            ));
         }
         let layout = self.ens.layout().clone();
         for r in &layout.variants {
@@ -380,7 +386,13 @@ pub(super) fn run_antenna_batch(
         replies.push(rtx);
         let m = &p.model;
         let counts = (m.n_nodes, m.groups.len(), m.anchors.len());
-        views.push(VariantNet::new(j, (tx.clone(), rrx), describe.clone(), p.dt, counts));
+        views.push(VariantNet::new(
+            j,
+            (tx.clone(), rrx),
+            describe.clone(),
+            p.dt,
+            counts,
+        ));
     }
     drop(tx);
     let anchors = ens.layout().variants.last().map_or(0, |r| r.anchors.end);
@@ -425,7 +437,9 @@ pub(super) fn run_antenna_batch(
         let results: Vec<_> = handles
             .into_iter()
             .map(|h| match h {
-                Ok(h) => h.join().map_err(|_| "the variant's thread panicked".to_string()),
+                Ok(h) => h
+                    .join()
+                    .map_err(|_| "the variant's thread panicked".to_string()),
                 Err(e) => Err(format!("cannot start the variant's thread: {e}")),
             })
             .collect();
