@@ -1,13 +1,12 @@
 //! Records on a requested time grid (`hoopsim export --grid STEP`).
 //!
-//! The run loop records at whole steps of its time unit (the net step, or an antenna's
-//! macro step H), the multiple of it nearest the requested `output.interval`: jiang2020's
-//! 0.01 s becomes 2 H = 0.0102085 s, so two runs with different dt do not line up. The
-//! solver is not made to stop on the grid (that would change dt and so every number of a
-//! run); instead the export interpolates each numeric column linearly onto t_k = k STEP,
+//! The run loop records on t = k `output.interval` already (`solver::grid`); this resamples
+//! a recording onto another grid (a coarser one, or one shared with a recording made at a
+//! different interval, or a recording made before records were on the grid, when they fell
+//! on whole macro steps). The export interpolates each numeric column linearly onto t_k = k STEP,
 //! for every t_k within the recorded span. A grid time that coincides with a record
 //! (within 1e-9 STEP) takes that record's values bit for bit. Interpolation error:
-//! |f''| h^2 / 8 for records h apart (h = 0.0102 s on jiang2020: 1.3e-5 |f''|); a grid
+//! |f''| h^2 / 8 for records h apart (h = 0.01 s on jiang2020: 1.25e-5 |f''|); a grid
 //! finer than the records adds no information. A value next to a non-finite one is left
 //! empty.
 

@@ -1,8 +1,9 @@
 //! The run loop's records on the grid ([`super::grid`]): the three cadences (scalar topics,
 //! `/net/positions`, `/scene`), the sample each keeps from the step before its next grid
-//! time, and the writes. Without a recorder only the energy balance is sampled, at the same
-//! steps, and the chunks end at the same steps, so a run reports the same numbers whether
-//! it records or not.
+//! time, and the writes. The chunks end at the same steps whether the run records or not,
+//! and the energy balance (scale, residual) is taken at the same steps (those a grid time
+//! falls due at, and the first and last), so a run reports the same numbers either way;
+//! without a recorder nothing else is sampled.
 
 use super::grid::{
     Grid, Sample, Scalars, interpolate_scalars, lerp_nodes, lerp_rods, sample_scalars, weight,
@@ -99,9 +100,9 @@ pub struct GridRecords {
     /// End nodes of every element, for the node tension bins.
     edges: Vec<(u32, u32)>,
     scene: Option<Scene>,
-    /// Energy balance residual of the last sample [J].
+    /// Energy balance residual at the last step a grid time fell due at [J].
     pub residual: f64,
-    /// Largest energy scale of the samples [J].
+    /// Largest energy scale at the steps grid times fell due at and the edges [J].
     pub scale: f64,
 }
 
@@ -172,10 +173,17 @@ impl GridRecords {
     ) -> Result<bool, HoopError> {
         let s = sim.units_done();
         let mut wrote = false;
-        if self.scalars.needs(s) || edge {
+        // The energy balance counts at the steps a grid time falls due at (and the edges):
+        // a run without a recording checks it there only, one energy evaluation per grid
+        // time as before records were on the grid; the samples of the steps before them
+        // (recording only) feed the interpolation alone.
+        let due_here = self.scalars.bracket().1 == s || edge;
+        if (self.scalars.needs(s) && rec.is_some()) || due_here {
             let cur = sample_scalars(sim, rec.as_deref_mut())?;
-            self.residual = cur.data.residual;
-            self.scale = self.scale.max(cur.data.scale);
+            if due_here {
+                self.residual = cur.data.residual;
+                self.scale = self.scale.max(cur.data.scale);
+            }
             let times = due(&mut self.scalars, s);
             wrote = !times.is_empty();
             if let Some(r) = rec.as_deref_mut() {

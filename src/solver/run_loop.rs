@@ -33,9 +33,9 @@ pub struct LoopResult {
 /// Drives `sim` from its current state to `prep.duration`, recording into `rec` when given
 /// and writing `checkpoint` (path, scenario hash) at every flush and at the end.
 ///
-/// The energy scale is the largest at the sampled steps (the two steps around each grid
-/// time of the scalar topics, the first and the last; recorded or not, so a run with and
-/// without a recording reports the same), the group peaks the largest at the chunk ends
+/// The energy scale is the largest at the steps a grid time of the scalar topics falls due
+/// at (the step end after it, or on it) and the first and last (recorded or not, so a run
+/// with and without a recording reports the same), the group peaks the largest at the chunk ends
 /// (the same steps recorded or not). A resumed run starts from the `resumed` totals of its
 /// checkpoint. Flushes (and the checkpoints written with them) happen only at a step where
 /// a scalar record fell due: every sample kept for a later grid time is then of that very
