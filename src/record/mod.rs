@@ -49,6 +49,7 @@
 
 pub mod cadence;
 pub mod layout;
+pub mod live;
 mod mcap_writer;
 pub mod proto;
 pub mod read;
