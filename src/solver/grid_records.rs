@@ -238,8 +238,7 @@ impl GridRecords {
         if let Some(g) = self.scene_grid.as_mut() {
             let needed = g.needs(s) || edge;
             let times = due(g, s);
-            if let (Some(r), Some(scene), true) = (rec.as_deref_mut(), self.scene.as_ref(), needed)
-            {
+            if let (Some(r), Some(scene), true) = (rec, self.scene.as_ref(), needed) {
                 let cur = Sample {
                     step: s,
                     t: sim.time(),
