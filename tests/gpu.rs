@@ -22,6 +22,8 @@ mod kernels;
 mod limits;
 #[path = "gpu/long_horizon.rs"]
 mod long_horizon;
+#[path = "gpu/persistent.rs"]
+mod persistent;
 #[allow(dead_code)] // each test binary uses a subset
 #[path = "support.rs"]
 mod support;
