@@ -273,13 +273,24 @@ fn a_fold_cache_in_an_unwritable_directory_is_a_warning_for_any_user() {
         .output()
         .is_ok_and(|o| o.status.success())
     {
-        // The same command as `nobody`: setpriv runs the program with the given ids.
+        // The same command as `nobody`: setpriv runs the program with the given ids. The
+        // scenario is copied next to the run, which nobody can read whatever the
+        // checkout's permissions (a binary nobody cannot execute is skipped below).
         let c = coarse(&dir);
+        let shipped = shipped_scenario("jiang2020.toml");
+        let copy = dir.join("jiang2020.toml");
+        std::fs::copy(&shipped, &copy).unwrap();
         let mut s = Command::new("setpriv");
         s.current_dir(&dir)
             .args(["--reuid=65534", "--regid=65534", "--clear-groups", "--"])
             .arg(c.get_program())
-            .args(c.get_args());
+            .args(c.get_args().map(|a| {
+                if a == shipped.as_os_str() {
+                    copy.as_os_str()
+                } else {
+                    a
+                }
+            }));
         Some(s)
     } else {
         None
