@@ -10,6 +10,8 @@ mod common;
 mod dynamics_identities;
 #[path = "truss/energy.rs"]
 mod energy;
+#[path = "truss/implicit_antenna.rs"]
+mod implicit_antenna;
 #[path = "truss/kinematics.rs"]
 mod kinematics;
 #[path = "truss/net.rs"]

@@ -3,34 +3,60 @@
 //!
 //! Explicit cost: element-steps at its stable step times the measured cost of one
 //! element-step. Implicit cost per step: Newton iterations x (a residual: one element
-//! evaluation per element, a solve on the envelope) + factorizations x (the tangent on
-//! dual numbers per element, an envelope factorization, n b^2). The constants were
-//! measured on this project's 2-core machine with the pendulum benchmark
-//! (tools/implicit-bench.sh, README "Implicit integrator"); the iteration and
-//! refactorization rates are the ones that benchmark reports. They are constants, not a
-//! timing taken at run time, so the same scenario always picks the same integrator.
+//! evaluation per element, a solve) + factorizations x (the tangent on dual numbers per
+//! element, a factorization). They are constants, not a timing taken at run time, so the
+//! same scenario always picks the same integrator.
+//!
+//! How they were measured: `cargo run --release --example implicit_costs -- SCENARIO`
+//! (examples/implicit_costs.rs) times each part by itself in process CPU time, on this
+//! project's 2-core machine (load 17 from seven other engineers' builds: CPU time, not
+//! wall, is the figure), on the pendulum of tools/implicit-bench.sh at 64 and 1024
+//! elements (bending, envelope matrix) and on jiang2020 at subdivision 2 and 6 and
+//! jiang2020_kevlar (axial cords, sparse matrix of 1380 and 11 172 DOFs). Measured per
+//! element: explicit step 77 / 82 ns (pendulum 64 / 1024), 54 / 61 / 51 ns (nets);
+//! residual 225 / 218 ns (pendulum), 108 / 106 / 104 ns (nets); tangent 4.2 / 5.0 us
+//! (pendulum), 3.4 / 4.5 us (nets). Envelope: factor 1.0e-9 s per n b^2 (pendulum 1024,
+//! b = 8.5), solve 1.6-1.7e-9 s per n b. Sparse (faer LU): factor 3.5 / 3.3 us per DOF at
+//! 1380 / 11 172 DOFs; solve 0.090 / 0.179 us per DOF, which grows as n^(1/3) (fill of a
+//! two-dimensional net), hence the n^(4/3) law below. The iteration rate is the mean
+//! of the coarse jiang2020 deployments (2.06 per step at h = 1e-4 s, 2.65 at 2e-4 s; the
+//! pendulum benchmark: 2 to 3); the factorization rate is the pendulum's (0.05 per
+//! step; the antenna's is 3e-4: the swinging pendulum refreshes its tangent most).
 
 use super::profile::ProfileMatrix;
 use super::system::System;
 use crate::net::model::NetModel;
 use crate::scenario::{Integrator, Scenario, ScenarioError};
 
-/// Wall time of one explicit element-step, f64, one thread [s].
-pub const EXPLICIT_ELEMENT_STEP: f64 = 85e-9;
-/// Wall time of one scalar element force evaluation in the Newton residual [s].
-pub const IMPLICIT_ELEMENT_RESIDUAL: f64 = 300e-9;
-/// Wall time of one element Jacobian on 12-direction dual numbers [s].
-pub const IMPLICIT_ELEMENT_TANGENT: f64 = 4e-6;
-/// Wall time per multiply-add of the envelope factorization and solve [s].
-pub const ENVELOPE_FLOP: f64 = 1e-9;
-/// Wall time of one sparse (faer) numeric LU per DOF on a net [s] (jiang2020, 11 172 DOFs).
-pub const SPARSE_FACTOR_PER_DOF: f64 = 5e-6;
-/// Wall time of one sparse solve per DOF [s] (jiang2020).
-pub const SPARSE_SOLVE_PER_DOF: f64 = 2e-7;
-/// Newton iterations per step assumed (pendulum benchmark: 2 to 3).
-pub const ITERATIONS_PER_STEP: f64 = 3.0;
+/// CPU time of one explicit element-step, f64, one thread, without / with bending [s].
+pub const EXPLICIT_ELEMENT_STEP: [f64; 2] = [55e-9, 80e-9];
+/// CPU time of one element force evaluation in the Newton residual, without / with
+/// bending [s].
+pub const IMPLICIT_ELEMENT_RESIDUAL: [f64; 2] = [105e-9, 220e-9];
+/// CPU time of one element Jacobian on 12-direction dual numbers [s].
+pub const IMPLICIT_ELEMENT_TANGENT: f64 = 4.5e-6;
+/// CPU time per multiply-add of the envelope factorization [s].
+pub const ENVELOPE_FLOP: f64 = 1.0e-9;
+/// CPU time per multiply-add of the envelope solve [s].
+pub const ENVELOPE_SOLVE_FLOP: f64 = 0.8e-9;
+/// CPU time of one sparse (faer) numeric LU per DOF on a net [s].
+pub const SPARSE_FACTOR_PER_DOF: f64 = 3.4e-6;
+/// CPU time of one sparse solve: this times n^(4/3) [s] (0.090 us per DOF at 1380 DOFs,
+/// 0.179 at 11 172).
+pub const SPARSE_SOLVE_COEFF: f64 = 8.1e-9;
+/// Newton iterations per step assumed (coarse jiang2020: 2.06 and 2.65).
+pub const ITERATIONS_PER_STEP: f64 = 2.5;
 /// Factorizations per step assumed with tangent reuse (pendulum benchmark).
 pub const FACTORIZATIONS_PER_STEP: f64 = 0.05;
+
+/// The elements' mean of a per-kind cost `[without, with]` bending.
+fn per_element(model: &NetModel, cost: [f64; 2]) -> f64 {
+    model
+        .elements
+        .iter()
+        .map(|e| cost[model.groups[e.group as usize].bending as usize])
+        .sum()
+}
 
 /// What `integrator` resolved to, with the estimates behind it.
 #[derive(Clone, Debug, PartialEq)]
@@ -39,15 +65,15 @@ pub struct Plan {
     pub chosen: Integrator,
     /// The implicit step [s].
     pub implicit_dt: f64,
-    /// Estimated wall time of the explicit run [s] (None when its step is refused).
+    /// Estimated CPU time of the explicit run [s] (None when its step is refused).
     pub explicit_cost: Option<f64>,
-    /// Estimated wall time of the implicit run [s].
+    /// Estimated CPU time of the implicit run [s].
     pub implicit_cost: f64,
     /// The explicit step the estimate assumed [s].
     pub explicit_dt: f64,
 }
 
-/// Estimated wall time of `duration` simulated seconds on the implicit integrator at
+/// Estimated CPU time of `duration` simulated seconds on the implicit integrator at
 /// step `h` for `model`.
 pub fn implicit_cost(model: &NetModel, h: f64, duration: f64, reuse: bool) -> f64 {
     let sys = System::new(model);
@@ -58,13 +84,16 @@ pub fn implicit_cost(model: &NetModel, h: f64, duration: f64, reuse: bool) -> f6
     let (factor, solve) = if band <= super::matrix::PROFILE_MAX_BAND as f64 {
         (
             if sys.symmetric { 0.5 } else { 1.0 } * n * band * band * ENVELOPE_FLOP,
-            2.0 * n * band * ENVELOPE_FLOP,
+            2.0 * n * band * ENVELOPE_SOLVE_FLOP,
         )
     } else {
-        (n * SPARSE_FACTOR_PER_DOF, n * SPARSE_SOLVE_PER_DOF)
+        (
+            n * SPARSE_FACTOR_PER_DOF,
+            n.powf(4.0 / 3.0) * SPARSE_SOLVE_COEFF,
+        )
     };
     let factor = factor + elements * IMPLICIT_ELEMENT_TANGENT;
-    let iteration = elements * IMPLICIT_ELEMENT_RESIDUAL + solve;
+    let iteration = per_element(model, IMPLICIT_ELEMENT_RESIDUAL) + solve;
     let per_step_factorizations = if reuse {
         FACTORIZATIONS_PER_STEP
     } else {
@@ -74,9 +103,9 @@ pub fn implicit_cost(model: &NetModel, h: f64, duration: f64, reuse: bool) -> f6
     steps * (ITERATIONS_PER_STEP * iteration + per_step_factorizations * factor)
 }
 
-/// Estimated wall time of the explicit run at step `dt` [s].
+/// Estimated CPU time of the explicit run at step `dt` [s].
 pub fn explicit_cost(model: &NetModel, dt: f64, duration: f64) -> f64 {
-    model.elements.len() as f64 * (duration / dt).ceil() * EXPLICIT_ELEMENT_STEP
+    per_element(model, EXPLICIT_ELEMENT_STEP) * (duration / dt).ceil()
 }
 
 /// Resolves `simulation.integrator` for a scenario whose explicit step would be
@@ -155,12 +184,12 @@ impl Plan {
         );
         if requested != Integrator::Explicit {
             let exp = match self.explicit_cost {
-                Some(c) => format!("dt {:.3e} s, est. {c:.3e} s wall", self.explicit_dt),
+                Some(c) => format!("dt {:.3e} s, est. {c:.3e} s CPU", self.explicit_dt),
                 None => "step refused (above the stable bound)".into(),
             };
             s.push_str(&format!("  explicit estimate {exp}\n"));
             s.push_str(&format!(
-                "  implicit estimate h {:.3e} s, est. {:.3e} s wall ({ITERATIONS_PER_STEP} Newton iterations and {FACTORIZATIONS_PER_STEP} factorizations per step assumed)\n",
+                "  implicit estimate h {:.3e} s, est. {:.3e} s CPU ({ITERATIONS_PER_STEP} Newton iterations and {FACTORIZATIONS_PER_STEP} factorizations per step assumed)\n",
                 self.implicit_dt, self.implicit_cost
             ));
         }

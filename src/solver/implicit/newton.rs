@@ -187,9 +187,30 @@ impl Newton {
                     self.va[s][c] = (1.0 - af) * vn[s][c] + af * st.v[s][c];
                 }
             }
-            let powers = sys
-                .forces(&self.qa, &self.va, t_a, anchors, &mut self.f)
-                .map_err(|(element, reason)| StepFailure { element, reason })?;
+            let powers = match sys.forces(&self.qa, &self.va, t_a, anchors, &mut self.f) {
+                Ok(p) => p,
+                // An iterate past the element energy limit after a correction: with a
+                // reused tangent taken where stiff cords were slack, one correction can
+                // stretch a cord that has gone taut by orders of magnitude (the Kevlar
+                // net's implicit fold failed so at t = 8 ms). Not a divergence of the
+                // motion: halve the correction back towards the last accepted iterate,
+                // with a fresh tangent, down to 1/1024; only then is the step failed.
+                Err((element, reason)) => match &base {
+                    Some((a_base, _, d_base)) if lambda > 1.0 / 1024.0 => {
+                        lambda *= 0.5;
+                        refresh = true;
+                        for (k, &s) in sys.order.iter().enumerate() {
+                            let s = s as usize;
+                            for c in 0..3 {
+                                an[s][c] = a_base[s][c] + lambda * d_base[3 * k + c];
+                            }
+                        }
+                        set_qv(&an, &mut qn, &mut vn);
+                        continue;
+                    }
+                    _ => return Err(StepFailure { element, reason }),
+                },
+            };
             // R = M a_{1-am} - F on the free rows (a includes the prescribed slots).
             let mut amix = an.clone();
             for s in 0..n {
