@@ -78,6 +78,7 @@ SCEN="$OUT/antenna-large.toml"
 sed -e "s/^subdivision = .*/subdivision = $SUBDIV/" \
     -e "s/^theta0 = .*/theta0 = 1.570794/" \
     -e "s/^settle = .*/settle = 0.0/" \
+    -e "s/^duration = .*/duration = 1.0/" \
     -e "s/^\[simulation\]/[simulation]\nprecision = \"f32\"/" \
     scenarios/astromesh12m.toml > "$SCEN"
 "$BIN" check "$SCEN" > "$OUT/antenna-check.txt"
