@@ -8,11 +8,11 @@ mod common;
 mod crash;
 #[path = "record/export.rs"]
 mod export;
+#[path = "record/grid.rs"]
+mod grid;
 #[cfg(feature = "live")]
 #[path = "record/live.rs"]
 mod live;
-#[path = "record/grid.rs"]
-mod grid;
 #[path = "record/names.rs"]
 mod names;
 #[path = "record/plot.rs"]

@@ -127,6 +127,42 @@ pub struct StableStep {
     pub limited_by: String,
 }
 
+/// Upper bounds on the penalty springs' share of the stable-step bound for the mass matrix
+/// `mass`: (max k (M^-1)_ii, max d (M^-1)_ii, what sets the first) over the penalty pins
+/// and anchors. [`stable_step`] adds k c and d c of the stiffest spring; the damping maximum
+/// is taken on its own here, so it bounds that spring's damping term too (mass scaling
+/// needs bounds that hold whichever spring ends up stiffest once masses change).
+pub fn penalty_bounds<T: super::real::Scalar>(
+    model: &NetModel,
+    mass: &MassSolver<T>,
+) -> (f64, f64, String) {
+    let mut out = (0.0f64, 0.0f64, String::new());
+    let springs = model
+        .pins
+        .iter()
+        .filter_map(|p| match p.mode {
+            PinMode::Penalty { stiffness, damping } => {
+                Some((p.slot, stiffness, damping, "penalty pin"))
+            }
+            _ => None,
+        })
+        .chain(
+            model
+                .anchors
+                .iter()
+                .map(|a| (a.slot, a.stiffness, a.damping, "anchor")),
+        );
+    for (slot, k, d, kind) in springs {
+        let c = mass.inverse_diagonal(slot, model.n_slots);
+        if k * c > out.0 {
+            out.0 = k * c;
+            out.2 = format!("{kind} on slot {slot}");
+        }
+        out.1 = out.1.max(d * c);
+    }
+    out
+}
+
 /// Computes the bound at the slot values `q` (usually the initial state).
 pub fn stable_step<T: super::real::Scalar>(
     model: &NetModel,

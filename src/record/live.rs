@@ -62,7 +62,9 @@ pub enum LiveError {
         reason: String,
     },
     /// This binary was built without the `live` cargo feature.
-    #[error("this hoopsim was built without the `live` cargo feature (cargo build --features live)")]
+    #[error(
+        "this hoopsim was built without the `live` cargo feature (cargo build --features live)"
+    )]
     NotBuilt,
 }
 

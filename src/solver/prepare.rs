@@ -177,9 +177,23 @@ impl Prepared {
             None => None,
         };
         crate::net::admit::admit(&model, &scenario)?;
-        let mass_scaling = scenario.simulation.mass_scaling_dt.map_or(Vec::new(), |t| {
-            crate::net::mass_scaling::apply(&mut model, t, scenario.simulation.dt_strain_margin)
-        });
+        let mass_scaling = match scenario.simulation.mass_scaling_dt {
+            Some(t) => {
+                let unscaled = MassSolver::<f64>::new(&model, model.mass_kind, &model.fixed_mask())
+                    .map_err(|e| e.describe(&model, &scenario))?;
+                let (penalty, penalty_damping, limited_by) =
+                    crate::net::stable_dt::penalty_bounds(&model, &unscaled);
+                let ft = crate::net::mass_scaling::FixedTerms {
+                    penalty,
+                    penalty_damping,
+                    mass_damping: model.mass_damping,
+                    limited_by,
+                };
+                let margin = scenario.simulation.dt_strain_margin;
+                crate::net::mass_scaling::apply(&mut model, t, margin, &ft)?
+            }
+            None => Vec::new(),
+        };
         let mass = MassSolver::<f64>::new(&model, model.mass_kind, &model.fixed_mask())
             .map_err(|e| e.describe(&model, &scenario))?;
         let mut stable = stable_step(

@@ -171,7 +171,10 @@ fn decode_doubles(schema: &Advertised, payload: &[u8]) -> BTreeMap<String, f64> 
         .field
         .iter()
         .map(|f| {
-            assert_eq!(f.r#type(), prost_types::field_descriptor_proto::Type::Double);
+            assert_eq!(
+                f.r#type(),
+                prost_types::field_descriptor_proto::Type::Double
+            );
             (f.number(), f.name())
         })
         .collect();
@@ -298,7 +301,11 @@ fn a_foxglove_client_subscribes_and_decodes_then_sigterm_closes_both_ends() {
     let mut got: [Vec<(u64, Vec<u8>)>; 2] = [Vec::new(), Vec::new()];
     let deadline = Instant::now() + Duration::from_secs(60);
     while got.iter().any(|g| g.len() < 2) {
-        assert!(Instant::now() < deadline, "messages so far: {:?}", got.map(|g| g.len()));
+        assert!(
+            Instant::now() < deadline,
+            "messages so far: {:?}",
+            got.map(|g| g.len())
+        );
         if let Message::Binary(bytes) = ws.read().unwrap() {
             let (sub, time, payload) = message_data(&bytes);
             got[sub as usize].push((time, payload));
@@ -324,7 +331,10 @@ fn a_foxglove_client_subscribes_and_decodes_then_sigterm_closes_both_ends() {
     for (time, payload) in &got[0] {
         let pc = foxglove::messages::PointCloud::decode(payload.as_slice()).unwrap();
         let stamp = pc.timestamp.unwrap();
-        assert_eq!(stamp.sec() as u64 * 1_000_000_000 + stamp.nsec() as u64, *time);
+        assert_eq!(
+            stamp.sec() as u64 * 1_000_000_000 + stamp.nsec() as u64,
+            *time
+        );
         let points = hoopsim::record::scene::cloud_positions(&pc).unwrap();
         assert_eq!(points.len(), nodes);
         assert!(points.iter().flatten().all(|x| x.is_finite()));
@@ -332,7 +342,10 @@ fn a_foxglove_client_subscribes_and_decodes_then_sigterm_closes_both_ends() {
 
     // Same schemas and the same bytes as the recording, which SIGTERM left finished.
     let bytes = std::fs::read(&out.path).unwrap();
-    assert!(matches!(mcap::Summary::read(&bytes), Ok(Some(_))), "summary written");
+    assert!(
+        matches!(mcap::Summary::read(&bytes), Ok(Some(_))),
+        "summary written"
+    );
     let recorded = mcap_topics(&bytes);
     for (topic, messages) in [(POSITIONS, &got[0]), (ENERGY, &got[1])] {
         let (schema, by_time) = &recorded[topic];
