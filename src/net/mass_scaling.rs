@@ -22,7 +22,6 @@
 //! added mass is real mass, as in LS-DYNA), so their waves are slower by sqrt(f). The
 //! penalty anchors and pins are not softened: their stiffness stays as given.
 
-use super::mass::MassSolver;
 use super::model::NetModel;
 use super::stable_dt::{element_frequency, symplectic_euler_bound, unit_element_eigenvalues};
 use crate::scenario::ScenarioError;
@@ -132,6 +131,7 @@ pub fn apply(
 
 #[cfg(test)]
 mod tests {
+    use super::super::mass::MassSolver;
     use super::*;
     use crate::solver::prepare::Prepared;
 
