@@ -268,9 +268,9 @@ mod tests {
     /// started on a grid time begins there.
     #[test]
     fn a_resumed_grid_starts_at_the_next_grid_time() {
-        let g = Grid::new(0.01, 0.003, 7); // t0 = 0.021
+        let g = Grid::new(0.01, 0.004, 6); // t0 = 0.024; 0.03 = 7.5 steps
         assert_eq!(g.next_time(), 0.03);
-        assert_eq!(g.bracket(), (9, 10));
+        assert_eq!(g.bracket(), (7, 8));
         let on = Grid::new(0.01, 0.005, 4); // t0 = 0.02
         assert_eq!(on.next_time(), 0.02);
         assert_eq!(on.bracket(), (4, 4));
