@@ -105,7 +105,12 @@ impl Coordinator<'_> {
                     q[r.slots.clone()].copy_from_slice(sq);
                     v[r.slots.clone()].copy_from_slice(sv);
                 }
-                None => q[r.slots.clone()].copy_from_slice(&m.q0),
+                // No fold (a net-only scenario): the model's own start, as a single
+                // GpuBackend uploads it (initial velocities included).
+                None => {
+                    q[r.slots.clone()].copy_from_slice(&m.q0);
+                    v[r.slots.clone()].copy_from_slice(&m.v0);
+                }
             }
         }
         let t0 = Instant::now();
