@@ -190,6 +190,11 @@ enum Command {
         /// Repetitions of each case; the best wall time is compared.
         #[arg(long, default_value_t = 3)]
         repeat: usize,
+        /// Solver threads for every case (default: the scenario's `simulation.threads`,
+        /// and where that is 0 (auto) the count auto picks once, before the first case, so
+        /// that the load the cases themselves raise cannot give them different teams).
+        #[arg(long)]
+        threads: Option<usize>,
     },
     /// Export the scalar topics of a recording as CSV files (one per topic, units in the header).
     Export {
@@ -868,12 +873,18 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             scenario,
             until,
             repeat,
+            threads,
         } => {
             let ov = Overrides {
                 until,
+                threads,
                 ..Default::default()
             };
             let (mut prep, _) = prepare(scenario.as_deref(), &ov)?;
+            if prep.scenario.simulation.threads == 0 {
+                prep.scenario.simulation.threads =
+                    hoopsim::solver::cpu::auto_threads(prep.model.elements.len());
+            }
             let dir = std::env::temp_dir().join(format!("hoopsim-bench-{}", std::process::id()));
             std::fs::create_dir_all(&dir).map_err(|source| HoopError::Io {
                 context: format!("cannot create {}", dir.display()),
@@ -885,9 +896,10 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             let base = cases[0].best();
             let base_total = cases[0].best_total();
             outln!(
-                "{} for {:.3} s simulated, best of {repeat}:",
+                "{} for {:.3} s simulated, {} solver thread(s), best of {repeat}:",
                 prep.path,
-                prep.duration
+                prep.duration,
+                prep.scenario.simulation.threads
             );
             for c in &cases {
                 let walls: Vec<String> = c.walls.iter().map(|w| format!("{w:.3}")).collect();

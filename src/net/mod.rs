@@ -14,4 +14,5 @@ pub mod mass_scaling;
 pub mod model;
 pub mod pins;
 pub mod real;
+pub mod renumber;
 pub mod stable_dt;

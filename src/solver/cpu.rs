@@ -31,6 +31,10 @@ const WORK_ITEM: usize = 256;
 /// there, 1.43x at 2048 before the block layout); at 64 elements they lose.
 pub const AUTO_PARALLEL_ELEMENTS: usize = 1024;
 
+/// Shared cache lines (`Layout::shared_lines`) above which the backend stores the slots
+/// in its layout's order rather than the model's.
+pub const RENUMBER_ABOVE_SHARED: f64 = 0.05;
+
 /// Thread count for `threads = 0`: one for small nets; for large ones all cores when the
 /// machine has them to spare (1-minute load average + 1 <= cores, from /proc/loadavg;
 /// all cores where it cannot be read), one otherwise. The team meets at barriers several
@@ -116,12 +120,29 @@ pub struct CpuBackend<T: Scalar> {
     pub(super) serial: Serial,
     pub(super) pool: std::sync::Arc<rayon::ThreadPool>,
     pub(super) threads: usize,
+    /// Model slot stored at each index of q, v, f, a (`model` above is renumbered so).
+    pub(super) slot_of_memory: Vec<u32>,
+    /// Where each model slot is stored.
+    pub(super) memory_of_slot: Vec<u32>,
 }
 
 impl<T: Scalar> CpuBackend<T> {
     /// Sets the backend up from the model's initial state; `threads = 0` uses all cores.
-    pub fn new(model: &NetModel, dt: f64, threads: usize) -> Result<Self, String> {
-        let model = model.clone();
+    pub fn new(source: &NetModel, dt: f64, threads: usize) -> Result<Self, String> {
+        Self::with_storage(source, dt, threads, None)
+    }
+
+    /// [`CpuBackend::new`] with the storage order chosen: `Some(true)` the layout's order,
+    /// `Some(false)` the model's, `None` by [`RENUMBER_ABOVE_SHARED`]. Every choice gives
+    /// the same trajectory with lumped mass (each slot's arithmetic is the same; a test
+    /// compares the bits); with consistent mass the factor's fill order may differ.
+    pub fn with_storage(
+        source: &NetModel,
+        dt: f64,
+        threads: usize,
+        layout_order: Option<bool>,
+    ) -> Result<Self, String> {
+        let model = source;
         let threads = if threads == 0 {
             auto_threads(model.elements.len())
         } else {
@@ -143,8 +164,25 @@ impl<T: Scalar> CpuBackend<T> {
             let g = &model.groups[e.group as usize];
             strain_bending(e) + 4 * (g.bending && g.beta_bending != 0.0) as u8
         };
+        // Where the model's numbering lets the blocks share cache lines, the slots are
+        // stored in the layout's order instead (net::renumber says why): the backend then
+        // works on the renumbered model and maps slots at its boundary. Where it does not
+        // (a straight cable), the model order is kept: renumbering such a cable measured
+        // slower with two threads (1024 elements: 1.83x one thread in model order, 1.31-
+        // 1.36x renumbered; the cause is not known).
+        let layout = Layout::new(source, &source.fixed_mask(), kind, WORK_ITEM);
+        let renumber = layout_order.unwrap_or(layout.shared_lines() > RENUMBER_ABOVE_SHARED);
+        let (layout, slot_of_memory) = if renumber {
+            layout.in_memory_order()
+        } else {
+            (layout, (0..source.n_slots as u32).collect())
+        };
+        let mut memory_of_slot = vec![0u32; slot_of_memory.len()];
+        for (k, &s) in slot_of_memory.iter().enumerate() {
+            memory_of_slot[s as usize] = k as u32;
+        }
+        let model = source.with_slots_renumbered(&memory_of_slot);
         let fixed = model.fixed_mask();
-        let layout = Layout::new(&model, &fixed, kind, WORK_ITEM);
         let (item_ranges, slot_ranges) = layout.thread_ranges(threads);
         let Layout {
             order,
@@ -218,7 +256,7 @@ impl<T: Scalar> CpuBackend<T> {
         let mass = MassSolver::new(&model, model.mass_kind, &fixed).map_err(|e| {
             format!(
                 "the mass matrix is not positive definite at slot {} (pivot {:e})",
-                e.slot, e.pivot
+                slot_of_memory[e.slot as usize], e.pivot
             )
         })?;
         let held = crate::net::held_solve::HeldSolve::new(&model, &mass);
@@ -290,7 +328,17 @@ impl<T: Scalar> CpuBackend<T> {
             pool,
             threads,
             model,
+            slot_of_memory,
+            memory_of_slot,
         })
+    }
+
+    /// Whether q, v, f and a are stored in the layout's order (not the model's).
+    pub fn stores_in_layout_order(&self) -> bool {
+        self.slot_of_memory
+            .iter()
+            .enumerate()
+            .any(|(k, &s)| k as u32 != s)
     }
 
     /// The mass solver (for bounds and diagnostics).
@@ -366,23 +414,23 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
         self.serial.dt
     }
     fn positions(&self) -> Vec<[f64; 3]> {
-        self.q[..self.model.n_nodes]
+        self.memory_of_slot[..self.model.n_nodes]
             .iter()
-            .map(|x| x.map(|y| y.to_f64()))
+            .map(|&k| self.q[k as usize].map(|y| y.to_f64()))
             .collect()
     }
     fn slot(&self, slot: usize) -> ([f64; 3], [f64; 3]) {
-        (
-            self.q[slot].map(|y| y.to_f64()),
-            self.v[slot].map(|y| y.to_f64()),
-        )
+        let k = self.memory_of_slot[slot] as usize;
+        (self.q[k].map(|y| y.to_f64()), self.v[k].map(|y| y.to_f64()))
     }
     fn state(&self) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
-        let c = |x: &[T; 3]| x.map(|y| y.to_f64());
-        (
-            self.q.iter().map(c).collect(),
-            self.v.iter().map(c).collect(),
-        )
+        let model_order = |x: &[[T; 3]]| {
+            self.memory_of_slot
+                .iter()
+                .map(|&k| x[k as usize].map(|y| y.to_f64()))
+                .collect()
+        };
+        (model_order(&self.q), model_order(&self.v))
     }
     /// Energies at time t_n. Symplectic Euler's v is the mid-step velocity v_{n-1/2};
     /// the kinetic energy uses the synchronised v_n = v_{n-1/2} + dt/2 a(q_n, v), which
@@ -494,8 +542,14 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
         out
     }
     fn set_state(&mut self, q: &[[f64; 3]], v: &[[f64; 3]], time: f64, steps: u64) {
-        self.q = q.iter().map(|x| x.map(T::splat)).collect();
-        self.v = v.iter().map(|x| x.map(T::splat)).collect();
+        let memory_order = |x: &[[f64; 3]]| {
+            self.slot_of_memory
+                .iter()
+                .map(|&s| x[s as usize].map(T::splat))
+                .collect()
+        };
+        self.q = memory_order(q);
+        self.v = memory_order(v);
         self.serial.t = time;
         self.serial.steps = steps;
         self.serial.anchor_t0 = time;

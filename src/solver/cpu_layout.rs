@@ -19,6 +19,9 @@ use crate::net::mass::rcm_order;
 use crate::net::model::{Element, NetModel};
 use std::ops::Range;
 
+/// Weight of an element in the block cut against 1 for a slot (see `Layout::new`).
+const ELEMENT_WEIGHT: usize = 20;
+
 /// The blocks and what lies in them.
 #[derive(Clone, Debug)]
 pub struct Layout {
@@ -80,9 +83,26 @@ impl Layout {
         let adj = slot_adjacency(model);
         let free: Vec<bool> = fixed.iter().map(|f| !f).collect();
         let rcm = rcm_order(n, &free, &adj);
-        // Cut the RCM order into blocks of about equal weight (elements touching a slot,
-        // plus one for the slot itself).
-        let weight = |s: u32| adj[s as usize].len() / 3 + 1;
+        // Cut the RCM order into blocks of about equal element counts: each element is
+        // evaluated by the block of its owner (its first free slot, see `element_block`).
+        // The phases meet at barriers, so each phase's slowest thread counts; the element
+        // pass is the longest (jiang2020 on one thread: 43 ns per element-step against
+        // 9 ns per slot-step for gather, solve and update), so its balance is kept and
+        // the slots weigh in only as a tie-break (1 against ELEMENT_WEIGHT). Measured on
+        // jiang2020 (idle 2-core machine, deployment, 2 threads against 1, best of 5):
+        // cut by slot degree (before) 0.94x, by total work (5 slots per element) 0.88x,
+        // by elements 1.00x.
+        let mut owned = vec![0usize; n];
+        for e in &model.elements {
+            if let Some(s) = [0, 2, 1, 3]
+                .iter()
+                .map(|&k| e.slots[k] as usize)
+                .find(|&s| free[s])
+            {
+                owned[s] += 1;
+            }
+        }
+        let weight = |s: u32| ELEMENT_WEIGHT * owned[s as usize] + 1;
         let total: usize = rcm.iter().map(|&s| weight(s)).sum();
         let mut block_of = vec![u16::MAX; n];
         let mut acc = 0usize;
@@ -167,6 +187,51 @@ impl Layout {
             item_start,
             slot_start,
         }
+    }
+
+    /// The layout for a model whose slots are renumbered in this layout's slot order
+    /// (net::renumber), and that order: `slot_of_memory[k]` is the model slot stored at
+    /// `k`. In the renumbered model the slot list is 0, 1, 2 ...: each block's slots are
+    /// one run of memory. Elements are unaffected (their indices do not change).
+    pub fn in_memory_order(self) -> (Layout, Vec<u32>) {
+        let n = self.slots.len() as u32;
+        let slot_of_memory = self.slots;
+        (
+            Layout {
+                slots: (0..n).collect(),
+                ..self
+            },
+            slot_of_memory,
+        )
+    }
+
+    /// The fraction of the 64-byte cache lines of a slot array (three f64 a slot, in the
+    /// numbering this layout was made for) that hold slots of more than one block: the
+    /// lines two threads write in the same phase. A straight cable's model numbering has
+    /// one such line per block boundary (0.3 % at 1024 elements); jiang2020's net, whose
+    /// positions are numbered node by node and gradients cable by cable, has most of them.
+    pub fn shared_lines(&self) -> f64 {
+        const LINE: usize = 64;
+        const SLOT: usize = 24;
+        let n = self.slots.len();
+        let lines = (n * SLOT).div_ceil(LINE);
+        if lines == 0 {
+            return 0.0;
+        }
+        let mut block_of = vec![0usize; n];
+        for b in 0..self.blocks() {
+            for &s in &self.slots[self.slot_start[b]..self.slot_start[b + 1]] {
+                block_of[s as usize] = b;
+            }
+        }
+        let shared = (0..lines)
+            .filter(|&l| {
+                let first = l * LINE / SLOT;
+                let last = ((l + 1) * LINE).div_ceil(SLOT).min(n);
+                block_of[first..last].iter().any(|&b| b != block_of[first])
+            })
+            .count();
+        shared as f64 / lines as f64
     }
 
     /// Blocks.

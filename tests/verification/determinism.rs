@@ -193,3 +193,55 @@ fn auto_threads_take_spare_cores_only() {
     assert_eq!(auto(2048, 2, Some(f64::NAN)), 1);
     assert_eq!(auto(2048, 16, None), 16);
 }
+
+/// The CPU backend stores an antenna net's slots in its layout's order (their model
+/// numbering, node by node then cable by cable, puts two threads' slots in the same cache
+/// lines); a straight cable keeps the model's. The storage order changes no bit of the
+/// trajectory (lumped mass: each slot's arithmetic is the same), with 1 and 2 threads,
+/// and the slot-indexed outputs (state, positions, one slot) come back in model order.
+#[test]
+fn storage_in_layout_order_changes_no_bit_of_the_trajectory() {
+    use hoopsim::solver::backend::NetBackend;
+    use hoopsim::solver::cpu::CpuBackend;
+    // jiang2020 runs f64 with lumped mass.
+    let text = hoopsim::solver::prepare::DEFAULT_SCENARIO;
+    let prep = Prepared::from_text(text, &Overrides::default()).unwrap();
+    let model = &prep.model;
+    let auto = CpuBackend::<f64>::new(model, prep.dt, 1).unwrap();
+    assert!(
+        auto.stores_in_layout_order(),
+        "jiang2020's net is renumbered"
+    );
+    let cable = hoopsim::bench::straight_cable_scenario(1024, true, "f64", "lumped", 1);
+    let cable = Prepared::from_text(&cable, &Overrides::default()).unwrap();
+    let kept = CpuBackend::<f64>::new(&cable.model, cable.dt, 1).unwrap();
+    assert!(!kept.stores_in_layout_order(), "a straight cable is not");
+
+    let bits = |b: &dyn hoopsim::solver::backend::NetBackend| {
+        let (q, v) = b.state();
+        let mut out: Vec<u64> = q.iter().chain(&v).flatten().map(|x| x.to_bits()).collect();
+        out.extend(b.positions().iter().flatten().map(|x| x.to_bits()));
+        for s in [0, model.n_nodes - 1, model.n_nodes, model.n_slots - 1] {
+            let (x, xd) = b.slot(s);
+            out.extend(x.iter().chain(&xd).map(|x| x.to_bits()));
+        }
+        out.extend(b.element_tensions().iter().map(|x| x.to_bits()));
+        out
+    };
+    // Start from a moved state (set_state maps in), then 200 substeps.
+    let (mut q, v) = auto.state();
+    for (s, x) in q.iter_mut().enumerate() {
+        x[2] += 1e-3 * ((s % 7) as f64 - 3.0);
+    }
+    let run = |layout_order: bool, threads: usize| {
+        let mut b =
+            CpuBackend::<f64>::with_storage(model, prep.dt, threads, Some(layout_order)).unwrap();
+        b.set_state(&q, &v, 0.0, 0);
+        b.advance(200).unwrap();
+        bits(&b)
+    };
+    let reference = run(false, 1);
+    assert!(reference == run(true, 1), "layout order, 1 thread");
+    assert!(reference == run(true, 2), "layout order, 2 threads");
+    assert!(reference == run(false, 2), "model order, 2 threads");
+}
