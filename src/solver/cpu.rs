@@ -25,11 +25,14 @@ use crate::scenario::MassKind;
 /// Elements per parallel work item (a multiple of every lane count).
 const WORK_ITEM: usize = 256;
 
-/// Below this many elements `threads = 0` (auto) runs on one thread. Measured on the idle
-/// 2-core machine (`hoopsim bench --elements 1024,2048,4096,16384 --threads 1,2`, f64,
-/// bending, README "Speed"): the team's 2 threads beat one from 1024 elements up (1.31x
-/// there, 1.43x at 2048 before the block layout); at 64 elements they lose.
-pub const AUTO_PARALLEL_ELEMENTS: usize = 1024;
+/// Below this many elements `threads = 0` (auto) runs on one thread. Straight cables gain
+/// from 1024 elements up (`hoopsim bench`, idle 2-core machine: 1.81x at 1024), but an
+/// antenna net of jiang2020's size only breaks even (1609 elements: 1.00x, README
+/// "Antenna nets and the team"), and a recorded run's writer thread then takes its core
+/// from the team: jiang2020 recorded, `bench-recording --threads 1|2`, best of 5: the loop
+/// 1.10 s on one thread, 1.44 s on two. At 3553 elements two threads win recorded too
+/// (deployment 0.38 against 0.44 s, fold 1.5 against 2.2 s).
+pub const AUTO_PARALLEL_ELEMENTS: usize = 2048;
 
 /// Shared cache lines (`Layout::shared_lines`) above which the backend stores the slots
 /// in its layout's order rather than the model's.
@@ -124,6 +127,9 @@ pub struct CpuBackend<T: Scalar> {
     pub(super) slot_of_memory: Vec<u32>,
     /// Where each model slot is stored.
     pub(super) memory_of_slot: Vec<u32>,
+    /// With lumped mass, each stored slot's mass (fixed slots too: the kinetic energy
+    /// counts them, as the element sum did) [kg or kg m^2]; None with consistent mass.
+    pub(super) lumped_slot_mass: Option<Vec<f64>>,
 }
 
 impl<T: Scalar> CpuBackend<T> {
@@ -260,6 +266,20 @@ impl<T: Scalar> CpuBackend<T> {
             )
         })?;
         let held = crate::net::held_solve::HeldSolve::new(&model, &mass);
+        let lumped_slot_mass = (model.mass_kind == MassKind::Lumped).then(|| {
+            let mut m = vec![0.0; n];
+            for e in &model.elements {
+                let rho_a = model.groups[e.group as usize].rho_a;
+                for (s, me) in e
+                    .slots
+                    .iter()
+                    .zip(crate::net::element::lumped_mass(rho_a, e.l0))
+                {
+                    m[*s as usize] += me;
+                }
+            }
+            m
+        });
         let zero = [T::splat(0.0); 3];
         let z4 = [T::splat(0.0); 4];
         let cvt = |v: &[f64; 3]| v.map(T::splat);
@@ -330,6 +350,7 @@ impl<T: Scalar> CpuBackend<T> {
             model,
             slot_of_memory,
             memory_of_slot,
+            lumped_slot_mass,
         })
     }
 
@@ -392,7 +413,7 @@ impl<T: Scalar> CpuBackend<T> {
         .map(|(_, d, p)| (d, p))
     }
 
-    /// 1/2 v^T M v in f64 (element by element).
+    /// 1/2 v^T M v in f64 (element by element; consistent mass).
     fn kinetic_energy(&self, vel: &[[T; 3]]) -> f64 {
         (0..self.model.elements.len())
             .map(|me| element_kinetic(&self.model, me, vel))
@@ -437,22 +458,31 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
     /// makes the reported total energy second-order accurate instead of first-order.
     fn energies(&mut self) -> Energies {
         let t = self.serial.t;
-        let synced = match self.compute_acceleration() {
-            Ok(_) => {
-                let h = T::splat(0.5 * self.serial.dt);
-                let alpha = T::splat(self.model.mass_damping);
-                (0..self.v.len())
-                    .map(|s| {
-                        let (v, a) = (self.v[s], self.a[s]);
-                        if self.fixed[s] {
-                            v
-                        } else {
-                            [0, 1, 2].map(|c| v[c] + h * (a[c] - alpha * v[c]))
-                        }
-                    })
-                    .collect::<Vec<_>>()
+        let accelerated = self.compute_acceleration().is_ok();
+        let h = T::splat(0.5 * self.serial.dt);
+        let alpha = T::splat(self.model.mass_damping);
+        let synced = |s: usize| {
+            let (v, a) = (self.v[s], self.a[s]);
+            if self.fixed[s] || !accelerated {
+                v
+            } else {
+                [0, 1, 2].map(|c| v[c] + h * (a[c] - alpha * v[c]))
             }
-            Err(_) => self.v.clone(),
+        };
+        let kinetic = match &self.lumped_slot_mass {
+            // Lumped: 1/2 sum m_s |v_s|^2 over the slots, the same quadratic form as the
+            // element-by-element sum in fewer operations and without a copy of v (a
+            // recorded run evaluates it at both ends of every record's bracket).
+            Some(m) => (0..self.v.len())
+                .map(|s| {
+                    let v = synced(s).map(|x| x.to_f64());
+                    0.5 * m[s] * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+                })
+                .sum(),
+            None => {
+                let v: Vec<[T; 3]> = (0..self.v.len()).map(synced).collect();
+                self.kinetic_energy(&v)
+            }
         };
         let strain: f64 = self.out.iter().map(|o| o.energy.to_f64()).sum();
         let q = &self.q;
@@ -478,7 +508,7 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
             penalty += 0.5 * an.stiffness * d;
         }
         Energies {
-            kinetic: self.kinetic_energy(&synced),
+            kinetic,
             strain,
             gravity,
             penalty,

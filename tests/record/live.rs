@@ -284,7 +284,7 @@ fn a_foxglove_client_subscribes_and_decodes_then_sigterm_closes_both_ends() {
         "--out",
         out.str(),
     ];
-    let (mut child, addr, _stderr) = start_live(&run);
+    let (mut child, addr, stderr) = start_live(&run);
 
     // The crate speaks foxglove.sdk.v1 / v1.1; the older protocol name alone is refused.
     assert!(connect(addr, "foxglove.websocket.v1").is_err());
@@ -310,9 +310,26 @@ fn a_foxglove_client_subscribes_and_decodes_then_sigterm_closes_both_ends() {
             "messages so far: {:?}",
             got.map(|g| g.len())
         );
-        if let Message::Binary(bytes) = ws.read().unwrap() {
-            let (sub, time, payload) = message_data(&bytes);
-            got[sub as usize].push((time, payload));
+        match ws.read() {
+            Ok(Message::Binary(bytes)) => {
+                let (sub, time, payload) = message_data(&bytes);
+                got[sub as usize].push((time, payload));
+            }
+            Ok(Message::Close(frame)) => {
+                std::thread::sleep(Duration::from_secs(2));
+                let status = child.try_wait().unwrap();
+                let lines: Vec<String> = stderr.try_iter().collect();
+                panic!(
+                    "the server closed the connection ({frame:?}) after {:?} messages; the run: {status:?}, its stderr: {lines:#?}",
+                    got.map(|g| g.len())
+                );
+            }
+            Ok(other) => {
+                if let Message::Text(t) = &other {
+                    eprintln!("text: {t}");
+                }
+            }
+            Err(e) => panic!("{e}"),
         }
     }
     // SIGTERM mid-run: exit 143, the file finished, the connection closed.

@@ -185,8 +185,9 @@ fn cpu_layout_covers_everything_once_and_cuts_a_cable_in_halves() {
 #[test]
 fn auto_threads_take_spare_cores_only() {
     use hoopsim::solver::cpu::auto_threads_for as auto;
-    assert_eq!(auto(1023, 2, Some(0.0)), 1);
-    assert_eq!(auto(1024, 2, Some(0.0)), 2);
+    assert_eq!(auto(1609, 2, Some(0.0)), 1, "jiang2020's size: one thread");
+    assert_eq!(auto(2047, 2, Some(0.0)), 1);
+    assert_eq!(auto(2048, 2, Some(0.0)), 2);
     assert_eq!(auto(2048, 2, Some(1.0)), 2);
     assert_eq!(auto(2048, 2, Some(1.5)), 1);
     assert_eq!(auto(2048, 2, Some(14.0)), 1);
