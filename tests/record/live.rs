@@ -145,6 +145,35 @@ fn subscribe(ws: &mut Socket, channels: &BTreeMap<String, Advertised>, topics: &
     ws.send(Message::text(msg)).unwrap();
 }
 
+/// Answers the crate's refusal of a subscription by subscribing again. The `foxglove`
+/// crate (0.30.3) enqueues a channel's advertisement before it records the channel as
+/// advertised to that client, so a client that subscribes the moment the advertisement
+/// arrives can be told `Unknown channel ID` (a status message; the subscription is
+/// dropped). Seen here under load: the test then waited for messages that never came
+/// until the run ended and the server closed the connection. A real client (Foxglove)
+/// subscribes when a panel asks, long after; this one asks again, with the same id.
+fn resubscribe_if_refused(ws: &mut Socket, text: &str, subscribed: &[u64]) {
+    let v: Value = serde_json::from_str(text).unwrap();
+    if v["op"] != "status" {
+        return;
+    }
+    let Some(channel) = v["message"]
+        .as_str()
+        .and_then(|m| m.strip_prefix("Unknown channel ID: "))
+        .and_then(|id| id.trim().parse::<u64>().ok())
+    else {
+        return;
+    };
+    if let Some(sub) = subscribed.iter().position(|&c| c == channel) {
+        eprintln!(
+            "the server refused the subscription to channel {channel} (the crate's race): subscribing again"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+        let msg = json!({"op": "subscribe", "subscriptions": [{"id": sub, "channelId": channel}]});
+        ws.send(Message::text(msg.to_string())).unwrap();
+    }
+}
+
 /// Binary message data (opcode 1): subscription id, log time [ns], payload.
 fn message_data(bytes: &[u8]) -> (u32, u64, Vec<u8>) {
     assert_eq!(bytes[0], 1, "opcode of message data");
@@ -269,18 +298,16 @@ const POSITIONS: &str = "/net/positions";
 const ENERGY: &str = "/energy";
 
 #[test]
-#[ignore = "intermittent: in 1 of 2 clean CI runs on 2026-12-15 the server closed the \
-            connection while the client read its first messages (tungstenite \
-            ConnectionClosed at the read loop); the run itself was still going (600 s of \
-            simulation take 153 s here). Cause not found: run with --ignored"]
 fn a_foxglove_client_subscribes_and_decodes_then_sigterm_closes_both_ends() {
     let out = TempPath::new("live.mcap");
-    // 600 s of simulated swinging: half a minute of wall time, ended by SIGTERM far sooner.
+    // 6000 s of simulated swinging: minutes of wall time, ended by SIGTERM far sooner (600 s
+    // ran out in 15 s on this machine before the test had what it waits for, once the
+    // crate's refusal above had dropped a subscription).
     let run = [
         "run",
         &scenario("swinging_cable.toml"),
         "--until",
-        "600",
+        "6000",
         "--out",
         out.str(),
     ];
@@ -300,6 +327,7 @@ fn a_foxglove_client_subscribes_and_decodes_then_sigterm_closes_both_ends() {
         (energy.encoding.as_str(), energy.schema_encoding.as_str()),
         ("protobuf", "protobuf")
     );
+    let subscribed = [POSITIONS, ENERGY].map(|t| channels[t].id);
     subscribe(&mut ws, &channels, &[POSITIONS, ENERGY]);
 
     let mut got: [Vec<(u64, Vec<u8>)>; 2] = [Vec::new(), Vec::new()];
@@ -324,11 +352,8 @@ fn a_foxglove_client_subscribes_and_decodes_then_sigterm_closes_both_ends() {
                     got.map(|g| g.len())
                 );
             }
-            Ok(other) => {
-                if let Message::Text(t) = &other {
-                    eprintln!("text: {t}");
-                }
-            }
+            Ok(Message::Text(text)) => resubscribe_if_refused(&mut ws, &text, &subscribed),
+            Ok(_) => {}
             Err(e) => panic!("{e}"),
         }
     }
