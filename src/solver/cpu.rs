@@ -27,11 +27,11 @@ const WORK_ITEM: usize = 256;
 
 /// Below this many elements `threads = 0` (auto) runs on one thread. Straight cables gain
 /// from 1024 elements up (`hoopsim bench`, idle 2-core machine: 1.81x at 1024), but an
-/// antenna net of jiang2020's size only breaks even (1609 elements: 1.00x, README
+/// antenna net of jiang2020's size only breaks even (1609 elements: 0.96x, README
 /// "Antenna nets and the team"), and a recorded run's writer thread then takes its core
 /// from the team: jiang2020 recorded, `bench-recording --threads 1|2`, best of 5: the loop
-/// 1.10 s on one thread, 1.44 s on two. At 3553 elements two threads win recorded too
-/// (deployment 0.38 against 0.44 s, fold 1.5 against 2.2 s).
+/// 1.115 s on one thread, 1.314 s on two. At 3553 elements two threads win recorded too
+/// (deployment 0.37-0.42 against 0.45-0.47 s, fold 1.4-1.8 against 2.2 s).
 pub const AUTO_PARALLEL_ELEMENTS: usize = 2048;
 
 /// Shared cache lines (`Layout::shared_lines`) above which the backend stores the slots

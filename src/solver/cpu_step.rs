@@ -156,62 +156,22 @@ impl<T: Scalar> CpuBackend<T> {
 /// One team thread's loop over the substeps.
 fn worker<T: Scalar>(v: &View<T>, barrier: &SpinBarrier, me: usize, steps: u64, accel_only: bool) {
     let rounds = if accel_only { 1 } else { steps };
-    use std::sync::atomic::AtomicU64;
-    static T: [[AtomicU64; 8]; 2] = [const { [const { AtomicU64::new(0) }; 8] }; 2];
-    static CALLS: AtomicU64 = AtomicU64::new(0);
-    let mut clock = std::time::Instant::now();
-    let mut lap = |k: usize| {
-        if me < 2 {
-            let now = std::time::Instant::now();
-            T[me][k].fetch_add((now - clock).as_nanos() as u64, Ordering::Relaxed);
-            clock = now;
-        }
-    };
     for _ in 0..rounds {
         elements(v, me);
-        lap(0);
         barrier.wait();
-        lap(1);
         gather(v, me);
-        lap(2);
         barrier.wait();
-        lap(3);
         if me == 0 {
+            // SAFETY: the other threads wait at the barrier; only this thread touches
+            // the serial state, f, a, q and v until it arrives there.
             unsafe { serial_phase(v, accel_only, barrier) };
         }
-        lap(4);
         barrier.wait();
-        lap(5);
         if barrier.stop.load(Ordering::Acquire) {
             return;
         }
         solve(v, me, barrier, !accel_only);
-        lap(6);
         barrier.wait();
-        lap(7);
-    }
-    if me == 0 && !accel_only {
-        let c = CALLS.fetch_add(1, Ordering::Relaxed);
-        if std::env::var_os("HOOPSIM_PHASES").is_some() {
-            for t in 0..v.team.min(2) {
-                let r: Vec<u64> = (0..8)
-                    .map(|k| T[t][k].swap(0, Ordering::Relaxed) / 1000)
-                    .collect();
-                eprintln!(
-                    "call {c} steps {steps} items {:?} slots {:?} phases[{t}] ms: elem {} w {} gather {} w {} serial {} w {} solve {} w {}",
-                    v.b.item_ranges[t],
-                    v.b.slot_ranges[t],
-                    r[0] / 1000,
-                    r[1] / 1000,
-                    r[2] / 1000,
-                    r[3] / 1000,
-                    r[4] / 1000,
-                    r[5] / 1000,
-                    r[6] / 1000,
-                    r[7] / 1000
-                );
-            }
-        }
     }
 }
 
