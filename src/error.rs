@@ -49,6 +49,22 @@ pub enum HoopError {
         /// Where and why.
         divergence: crate::solver::Divergence,
     },
+    /// A stage that runs before the run loop (the antenna's fold) was stopped by a signal:
+    /// exit 128 + signal, like a run stopped in its loop; nothing of the stage is kept
+    /// (a partial fold is no start state, so nothing is cached).
+    #[error(
+        "interrupted by signal {signal} during the {stage}, {time:.3e} s into its {total:.3e} s; nothing of the {stage} was kept"
+    )]
+    Interrupted {
+        /// "fold".
+        stage: &'static str,
+        /// The signal's number (2 SIGINT, 15 SIGTERM, 1 SIGHUP).
+        signal: i32,
+        /// How far the stage had got [s of its own time].
+        time: f64,
+        /// The stage's whole length [s].
+        total: f64,
+    },
     /// The backend could not be set up.
     #[error("backend: {0}")]
     Backend(String),
@@ -74,6 +90,7 @@ impl HoopError {
             HoopError::Gpu(crate::gpu::GpuError::Unsupported(_)) => EXIT_INVALID_INPUT,
             HoopError::GpuNotBuilt(_) => EXIT_NO_GPU,
             HoopError::Diverged { .. } => EXIT_DIVERGED,
+            HoopError::Interrupted { signal, .. } => 128 + signal,
             _ => EXIT_FAILURE,
         }
     }

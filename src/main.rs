@@ -505,6 +505,11 @@ fn main() {
     let cli = Cli::parse();
     let code = match run(cli) {
         Ok(code) => code,
+        // A signal is no error: said as the run loop says it, without "error:".
+        Err(e @ HoopError::Interrupted { .. }) => {
+            eprintln!("{e}");
+            e.exit_code()
+        }
         Err(e) => {
             eprintln!("error: {}", e.chain());
             e.exit_code()
@@ -814,7 +819,14 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
                 a.theta0
             );
             let start = std::time::Instant::now();
-            let st = hoopsim::antenna::sim::fold_state(&prep, a, prep.dt * k as f64, k, hash)?;
+            let stop = hoopsim::signals::install();
+            let st = hoopsim::antenna::sim::fold_state_stoppable(
+                &prep,
+                a,
+                (prep.dt * k as f64, k),
+                hash,
+                stop,
+            )?;
             st.write(&out).map_err(|source| HoopError::Io {
                 context: format!("cannot write {}", out.display()),
                 source,

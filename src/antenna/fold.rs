@@ -15,8 +15,10 @@
 
 use super::build::AntennaModel;
 use super::schedule::anchor_motion;
-use crate::solver::{Divergence, NetBackend};
+use crate::error::HoopError;
+use crate::solver::NetBackend;
 use crate::truss::dynamics::{TrussModel, TrussState};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Mass centroid of the truss joints of a synchronous state at `theta` with the root at
 /// the origin, and its rate per unit d theta / dt (all cells at rate 1) [m, m/s].
@@ -54,14 +56,18 @@ fn centring(truss: &TrussModel, theta: f64, reference: f64, rate: f64) -> ([f64;
 /// Runs the fold on `net` (whose model should carry the fold damping), macro step h with
 /// `substeps` net substeps each. Returns the folded truss state (at rest, root translated
 /// so that the joints' centroid is where it was deployed).
+///
+/// `stop` is polled before every macro step: a fine net's fold takes minutes, and a
+/// signal (Ctrl-C, a scheduler's SIGTERM) must end it as promptly as it ends the run
+/// loop, with [`HoopError::Interrupted`] (nothing folded, nothing to cache). A divergence
+/// is [`HoopError::Diverged`] with stage "fold".
 pub fn fold(
     m: &AntennaModel,
     net: &mut dyn NetBackend,
-    h: f64,
-    substeps: u64,
-    rate: f64,
-    settle: f64,
-) -> Result<TrussState, Divergence> {
+    (h, substeps): (f64, u64),
+    (rate, settle): (f64, f64),
+    stop: &AtomicBool,
+) -> Result<TrussState, HoopError> {
     let n = m.truss.geom.n;
     let start = m.truss.lock_angle;
     let span = start - m.theta0;
@@ -70,6 +76,14 @@ pub fn fold(
     let mut state = TrussState::synchronous(n, start);
     for i in 0..steps {
         let t = i as f64 * h;
+        if stop.load(Ordering::Relaxed) {
+            return Err(HoopError::Interrupted {
+                stage: "fold",
+                signal: crate::signals::received().unwrap_or(2),
+                time: t,
+                total: steps as f64 * h,
+            });
+        }
         let (theta, rate_now) = if t < fold_time {
             (start - rate * t, rate)
         } else {
@@ -90,7 +104,11 @@ pub fn fold(
                 }
             }
             net.set_anchor_motion(&p, &v);
-            net.advance(substeps)?;
+            net.advance(substeps)
+                .map_err(|divergence| HoopError::Diverged {
+                    stage: "fold",
+                    divergence,
+                })?;
             let _ = net.take_anchor_reactions();
         }
     }

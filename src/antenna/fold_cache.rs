@@ -1,5 +1,6 @@
 //! The fold cache: the folded start state of an antenna scenario kept in a state file
 //! (`out/<scenario>.fold.state`) so the next run of the same scenario skips the fold.
+//! A fold stopped by a signal writes nothing.
 //!
 //! It is an optimisation only: a cache that cannot be read (a corrupt or foreign file, a
 //! directory in its place) or written (a read-only directory, a full disk) is reported as
@@ -56,6 +57,7 @@ pub fn cached_or_fold(
     model: &AntennaModel,
     (h, substeps, hash): (f64, u64, u64),
     cache: Option<&Path>,
+    stop: &std::sync::atomic::AtomicBool,
     progress: bool,
 ) -> Result<(SimState, Option<f64>), HoopError> {
     let _lock = cache.and_then(|p| lock(p, progress));
@@ -69,7 +71,8 @@ pub fn cached_or_fold(
         );
     }
     let clock = std::time::Instant::now();
-    let st = super::sim::fold_state(prep, model, h, substeps, hash)?;
+    // An interrupted fold returns here, before the write: a partial fold is never cached.
+    let st = super::sim::fold_state_stoppable(prep, model, (h, substeps), hash, stop)?;
     let wall = clock.elapsed().as_secs_f64();
     if progress {
         eprintln!("hoopsim: folded in {wall:.2} s wall");

@@ -16,6 +16,7 @@ use crate::solver::sim::Sim;
 use crate::solver::{Divergence, NetBackend};
 use crate::state::{SimState, TrussSnapshot, scenario_hash};
 use std::path::Path;
+use std::sync::atomic::AtomicBool;
 
 /// An antenna deployment on a net backend.
 pub struct AntennaSim<'a> {
@@ -73,16 +74,18 @@ impl<'a> AntennaSim<'a> {
         resume: Option<&SimState>,
         fold_cache: Option<&Path>,
     ) -> Result<AntennaSim<'a>, HoopError> {
-        Self::new_reporting(prep, model, backend, resume, fold_cache, false)
+        static NEVER: AtomicBool = AtomicBool::new(false);
+        Self::new_reporting(prep, model, backend, (resume, fold_cache), &NEVER, false)
     }
 
-    /// [`AntennaSim::new`], saying on stderr (`progress`) when it folds and how long it took.
+    /// [`AntennaSim::new`], saying on stderr (`progress`) when it folds and how long it
+    /// took, and stopping the fold (with [`HoopError::Interrupted`]) once `stop` is set.
     pub fn new_reporting(
         prep: &'a Prepared,
         model: &'a AntennaModel,
         backend: &'a mut dyn NetBackend,
-        resume: Option<&SimState>,
-        fold_cache: Option<&Path>,
+        (resume, fold_cache): (Option<&SimState>, Option<&Path>),
+        stop: &AtomicBool,
         progress: bool,
     ) -> Result<AntennaSim<'a>, HoopError> {
         let substeps = model.substeps as u64;
@@ -95,6 +98,7 @@ impl<'a> AntennaSim<'a> {
                 model,
                 (h, substeps, hash),
                 fold_cache,
+                stop,
                 progress,
             )?,
         };
@@ -520,13 +524,27 @@ impl Sim for AntennaSim<'_> {
 
 /// The folded initial state (t = 0, at rest) of an antenna scenario: the fold runs on a
 /// copy of the net with the fold damping. The energy reference is left NaN so the run
-/// takes its own E0 at the start.
+/// takes its own E0 at the start. Runs to its end whatever signal arrives: use
+/// [`fold_state_stoppable`] where a signal must stop it.
 pub fn fold_state(
     prep: &Prepared,
     model: &AntennaModel,
     h: f64,
     substeps: u64,
     hash: u64,
+) -> Result<SimState, HoopError> {
+    static NEVER: AtomicBool = AtomicBool::new(false);
+    fold_state_stoppable(prep, model, (h, substeps), hash, &NEVER)
+}
+
+/// [`fold_state`] that ends with [`HoopError::Interrupted`] once `stop` is set (polled
+/// every fold macro step).
+pub fn fold_state_stoppable(
+    prep: &Prepared,
+    model: &AntennaModel,
+    (h, substeps): (f64, u64),
+    hash: u64,
+    stop: &AtomicBool,
 ) -> Result<SimState, HoopError> {
     let truss = if model.anchor_joints.is_empty() {
         crate::truss::dynamics::TrussState::synchronous(model.truss.geom.n, model.theta0)
@@ -535,12 +553,7 @@ pub fn fold_state(
         damped.mass_damping = prep.scenario.fold.net_damping;
         let mut fb = prep.cpu_backend_for(&damped)?;
         let f = &prep.scenario.fold;
-        let folded = fold(model, fb.as_mut(), h, substeps, f.rate, f.settle).map_err(|d| {
-            HoopError::Diverged {
-                stage: "fold",
-                divergence: d,
-            }
-        })?;
+        let folded = fold(model, fb.as_mut(), (h, substeps), (f.rate, f.settle), stop)?;
         let (q, v) = fb.state();
         return Ok(start_state(prep, hash, q, v, folded));
     };

@@ -85,8 +85,8 @@ pub fn execute_with(
                 prep,
                 a,
                 backend,
-                opts.resume.as_ref(),
-                opts.fold_cache.as_deref(),
+                (opts.resume.as_ref(), opts.fold_cache.as_deref()),
+                interrupt,
                 progress,
             );
             let mut sim = match sim {
@@ -149,10 +149,11 @@ fn open_recording(
     Ok(Some(r))
 }
 
-/// Finishes the recording of a run that failed before its loop (the fold diverged, the
-/// start state could not be made) and returns the error. A divergence is logged as an
-/// error event and summarised in the summary metadata (outcome "diverged", the stage,
-/// time, step and element), as a divergence in the run is.
+/// Finishes the recording of a run that failed before its loop (the fold diverged or was
+/// interrupted, the start state could not be made) and returns the error. A divergence is
+/// logged as an error event and summarised in the summary metadata (outcome "diverged",
+/// the stage, time, step and element), as a divergence in the run is; an interrupt as a
+/// warning event and outcome "interrupted" with the signal and how far the stage got.
 fn close_before_the_loop(rec: Option<Recorder>, e: HoopError) -> HoopError {
     let Some(mut r) = rec else {
         return e;
@@ -168,6 +169,29 @@ fn close_before_the_loop(rec: Option<Recorder>, e: HoopError) -> HoopError {
             ("divergence_step", d.step.to_string()),
             ("divergence_element", d.element.to_string()),
             ("divergence", d.reason.clone()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        let _ = r.write_metadata(crate::record::SUMMARY_METADATA_NAME, meta);
+    }
+    if let HoopError::Interrupted {
+        stage,
+        signal,
+        time,
+        total,
+    } = &e
+    {
+        // The recording is kept (finished and indexed, like an interrupted run's): it
+        // says why it holds no deployment.
+        let _ = r.log_event(0.0, EventLevel::Warning, &e.to_string());
+        let meta: std::collections::BTreeMap<String, String> = [
+            ("outcome", "interrupted".to_string()),
+            ("completion", "interrupted".to_string()),
+            ("interrupted_in", stage.to_string()),
+            ("signal", signal.to_string()),
+            ("stage_time_s", time.to_string()),
+            ("stage_length_s", total.to_string()),
         ]
         .into_iter()
         .map(|(k, v)| (k.to_string(), v))

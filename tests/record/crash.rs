@@ -165,3 +165,87 @@ fn stop_by_signal(signal: &str, code: i32) {
         .collect::<Vec<_>>();
     assert!(meta.contains(&"hoopsim"), "{meta:?}");
 }
+
+/// Spawns `hoopsim ARGS` in `dir` with a net whose fold takes over a minute (11 029
+/// elements: `net.subdivision = 16`, 78 s on the developer VM), waits until it says it is
+/// folding, lets the fold run a moment and sends `signal`. Returns (exit code, stderr).
+fn signal_mid_fold(dir: &std::path::Path, args: &[&str], signal: i32) -> (Option<i32>, String) {
+    use std::io::{BufRead, BufReader, Read};
+    let mut child = binary()
+        .current_dir(dir)
+        .args(args)
+        .args(["--set", "net.subdivision=16"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn hoopsim");
+    let mut err = BufReader::new(child.stderr.take().unwrap());
+    let mut said = String::new();
+    loop {
+        let mut line = String::new();
+        assert!(
+            err.read_line(&mut line).unwrap() > 0,
+            "hoopsim ended before it folded: {said}"
+        );
+        said.push_str(&line);
+        if line.contains("folding the antenna") {
+            break;
+        }
+    }
+    // Into the fold (its first macro steps), far from its end.
+    std::thread::sleep(Duration::from_millis(500));
+    unsafe { libc::kill(child.id() as i32, signal) };
+    err.read_to_string(&mut said).unwrap();
+    (child.wait().unwrap().code(), said)
+}
+
+/// A fine net's fold takes minutes before the first deployment step: a signal during it
+/// must end the command as promptly as one during the run loop (the fold loop polls the
+/// stop flag every macro step), with exit 128 + signal, the recording finished and
+/// saying why it is empty, and no partial fold cached or written. Both commands that
+/// fold: `run` (SIGINT, recording and fold cache) and `fold` (SIGTERM, state output).
+#[test]
+fn a_signal_during_the_fold_stops_it_and_keeps_nothing_partial() {
+    let dir = TempPath::new("fold-signal");
+    std::fs::create_dir_all(&dir.path).unwrap();
+    let jiang = scenario("jiang2020.toml");
+    let (code, said) = signal_mid_fold(
+        &dir.path,
+        &["run", &jiang, "--until", "1", "--out", "r.mcap"],
+        libc::SIGINT,
+    );
+    assert_eq!(code, Some(130), "{said}");
+    assert!(
+        said.contains("interrupted by signal 2 during the fold") && !said.contains("folded in"),
+        "the fold must stop, not finish: {said}"
+    );
+    assert!(!said.contains("error:"), "a signal is no error: {said}");
+    let cache = dir.path.join("out").join("jiang2020.fold.state");
+    assert!(!cache.exists(), "a partial fold was cached");
+    let rec = dir.path.join("r.mcap");
+    let msgs = crate::common::messages(&rec);
+    assert!(
+        msgs.iter()
+            .any(|m| m.topic == "/events" && m.json().to_string().contains("during the fold")),
+        "the recording says why it holds no deployment"
+    );
+    let summary = crate::common::metadata_record(&rec, "summary");
+    assert_eq!(summary["outcome"], "interrupted", "{summary:?}");
+    assert_eq!(summary["interrupted_in"], "fold", "{summary:?}");
+    assert_eq!(summary["signal"], "2", "{summary:?}");
+
+    let (code, said) = signal_mid_fold(
+        &dir.path,
+        &["fold", &jiang, "--out", "f.state"],
+        libc::SIGTERM,
+    );
+    assert_eq!(code, Some(143), "{said}");
+    assert!(
+        said.contains("interrupted by signal 15 during the fold"),
+        "{said}"
+    );
+    assert!(
+        !dir.path.join("f.state").exists(),
+        "a partial fold was written"
+    );
+}
