@@ -1,7 +1,7 @@
 //! `hoopsim check` on a valid scenario: exit 0 and a report whose counts, mass and steps
 //! agree with values worked out by hand.
 
-use crate::common::{TempFile, hoopsim, report_field, report_number};
+use crate::common::{TempFile, hoopsim, report_field, report_number, shipped_scenario};
 
 /// Two cables sharing node "o":
 /// - "a" (section material, rhoA = 0.02 kg/m) along (0,0,0) -> (3,0,0) -> (3,4,0): two
@@ -281,4 +281,112 @@ fn check_reports_the_front_surface_rms_of_the_deployed_net() {
     // The form finding moves the net off the design (README "Outcome metrics"): a figure
     // far above roundoff, which the print must not round away.
     assert!(acc.rms_design_m > 1e-3, "{acc:?}");
+}
+
+/// The issue's stiff steel wire pendulum (L = 2 m, d = 1 mm, E = 200 GPa, bending on,
+/// 256 elements, implicit h = 5e-5 s; tools/implicit-bench.sh), its cable bilateral or
+/// tension-only, integrator "auto".
+fn stiff_pendulum(tension_only: bool) -> String {
+    format!(
+        r#"[simulation]
+duration = 1.0
+gravity = [0.0, 0.0, -9.81]
+integrator = "auto"
+[simulation.implicit]
+dt = 5e-5
+[[material]]
+name = "steel"
+youngs_modulus = 200e9
+density = 7850.0
+diameter = 1e-3
+[[group]]
+name = "wire"
+material = "steel"
+bending = true
+tension_only = {tension_only}
+[[node]]
+name = "root"
+position = [0.0, 0.0, 0.0]
+[[node]]
+name = "tip"
+position = [2.0, 0.0, 0.0]
+[[cable]]
+name = "wire"
+group = "wire"
+points = ["root", "tip"]
+elements = 256
+[[pin]]
+node = "root"
+"#
+    )
+}
+
+/// The CPU-time estimates `check` prints for auto: (explicit, implicit) [s].
+fn estimates(report: &str) -> (f64, f64) {
+    let est = |label: &str| -> f64 {
+        let line = report
+            .lines()
+            .find(|l| l.trim_start().starts_with(label))
+            .unwrap_or_else(|| panic!("no {label} line:\n{report}"));
+        let after = line.split("est. ").nth(1).expect("est. field");
+        after.split_whitespace().next().unwrap().parse().unwrap()
+    };
+    (est("explicit estimate"), est("implicit estimate"))
+}
+
+/// `integrator = "auto"` takes the cheaper integrator by the cost estimates (the stiff
+/// wire: the implicit, ~25x cheaper), except on tension-only cords at an implicit step
+/// above the explicit one, where the implicit solution gains energy (the Kevlar net's
+/// fold, README "Implicit integrator"): there auto keeps the explicit integrator even
+/// where the estimates favour the implicit, and says so. Same wire made tension-only,
+/// and the Kevlar antenna at subdivision 16 (estimates 2.9e3 s implicit, 8.9e3 s
+/// explicit).
+#[test]
+fn auto_takes_the_cheaper_integrator_but_never_the_implicit_on_tension_only_cords_above_their_explicit_step()
+ {
+    let refused = "implicit not taken by auto: tension-only cords";
+    let bilateral = TempFile::with_text("wire-bilateral", &stiff_pendulum(false));
+    let r = hoopsim(["check", bilateral.path.to_str().unwrap()]).ok();
+    assert_eq!(
+        report_field(&r.stdout, "integrator"),
+        "implicit",
+        "{}",
+        r.stdout
+    );
+    let (e, i) = estimates(&r.stdout);
+    assert!(i < e, "implicit {i} s, explicit {e} s");
+    assert!(!r.stdout.contains(refused), "{}", r.stdout);
+
+    let slack = TempFile::with_text("wire-tension-only", &stiff_pendulum(true));
+    let r = hoopsim(["check", slack.path.to_str().unwrap()]).ok();
+    assert_eq!(
+        report_field(&r.stdout, "integrator"),
+        "explicit",
+        "{}",
+        r.stdout
+    );
+    let (e, i) = estimates(&r.stdout);
+    assert!(
+        i < e,
+        "the estimates still favour the implicit: {i} s vs {e} s"
+    );
+    assert!(r.stdout.contains(refused), "{}", r.stdout);
+
+    let kevlar = shipped_scenario("jiang2020_kevlar.toml");
+    let r = hoopsim([
+        "check",
+        kevlar.to_str().unwrap(),
+        "--set",
+        "net.subdivision=16",
+    ])
+    .ok();
+    assert_eq!(
+        report_field(&r.stdout, "integrator"),
+        "explicit",
+        "{}",
+        r.stdout
+    );
+    let (e, i) = estimates(&r.stdout);
+    assert!(i < e, "{i} s vs {e} s");
+    assert!(r.stdout.contains(refused), "{}", r.stdout);
 }

@@ -71,6 +71,10 @@ pub struct Plan {
     pub implicit_cost: f64,
     /// The explicit step the estimate assumed [s].
     pub explicit_dt: f64,
+    /// The net has tension-only elements and the implicit step exceeds the explicit one:
+    /// `auto` then keeps the explicit integrator whatever the estimates say (see
+    /// [`plan`]).
+    pub tension_only_above: bool,
 }
 
 /// Estimated CPU time of `duration` simulated seconds on the implicit integrator at
@@ -113,6 +117,16 @@ pub fn explicit_cost(model: &NetModel, dt: f64, duration: f64) -> f64 {
 /// the step the user set (`simulation.dt` / `--dt`), which an implicit run takes;
 /// `truss_bound` caps the implicit step of an antenna (the macro step's own bound per
 /// substep).
+///
+/// `auto` never takes the implicit integrator for a net with tension-only elements at a
+/// step above the explicit one, however the costs compare: there the implicit solution
+/// gains energy. Measured on scenarios/jiang2020_kevlar.toml (Kevlar cords, explicit step
+/// 2.44e-5 s): at h = 2e-4 s the largest net velocity of the fold grew from 0.11 m/s
+/// (0.2 ms) to 1.1 (1.2 ms), 16 (3 ms) and 1e4 m/s (10 ms) and the fold diverged at
+/// 8.6 ms (rho_inf 0: the same growth by 30 ms), while at h = 2e-5 s it stayed at the
+/// fold's own 0.5 m/s; the deployments where the implicit net agrees with the explicit
+/// one (jiang2020's 12 MPa cable) run at steps below their explicit bound. An explicit
+/// `integrator = "implicit"` is still run as asked.
 pub fn plan(
     s: &Scenario,
     model: &NetModel,
@@ -147,8 +161,16 @@ pub fn plan(
     } else {
         f64::NAN
     };
+    let tension_only_above = explicit_dt.is_some_and(|dt| {
+        implicit_dt > dt
+            && model
+                .elements
+                .iter()
+                .any(|e| model.groups[e.group as usize].tension_only)
+    });
     let chosen = match sim.integrator {
         Integrator::Auto => match explicit_cost {
+            Some(_) if tension_only_above => Integrator::Explicit,
             Some(e) if e <= implicit_cost => Integrator::Explicit,
             _ => Integrator::Implicit,
         },
@@ -166,6 +188,7 @@ pub fn plan(
         explicit_cost,
         implicit_cost,
         explicit_dt: explicit_dt.unwrap_or(f64::NAN),
+        tension_only_above,
     })
 }
 
@@ -192,6 +215,12 @@ impl Plan {
                 "  implicit estimate h {:.3e} s, est. {:.3e} s CPU ({ITERATIONS_PER_STEP} Newton iterations and {FACTORIZATIONS_PER_STEP} factorizations per step assumed)\n",
                 self.implicit_dt, self.implicit_cost
             ));
+            if self.tension_only_above {
+                s.push_str(&format!(
+                    "  implicit not taken by auto: tension-only cords at h {:.3e} s above the explicit step {:.3e} s, where the implicit solution gains energy (README \"Implicit integrator\")\n",
+                    self.implicit_dt, self.explicit_dt
+                ));
+            }
         }
         s
     }
