@@ -82,6 +82,13 @@ pub(super) struct Serial {
     /// computed by `energies()`: the next substep reuses it instead of evaluating the same
     /// forces again (same bits). Cleared by anything that changes the state or the anchors.
     pub fresh: Option<(u64, f64, f64)>,
+    /// Set (to the step count) when `out` and the item stats hold the element pass of the
+    /// current step's state, made by an acceleration pass (`energies()`). New anchor
+    /// targets clear `fresh` but not this: they enter after the element pass, so the next
+    /// substep skips only its element pass and redoes the rest (same bits). An antenna
+    /// run moves the anchors every macro step, after the records' samples: without this,
+    /// each sample's element pass was done twice. Cleared by a new state.
+    pub elements_at: Option<u64>,
     /// The divergence a team thread met.
     pub error: Option<Divergence>,
 }
@@ -343,6 +350,7 @@ impl<T: Scalar> CpuBackend<T> {
                 anchor_count: 0,
                 anchor_last: vec![[0.0; 3]; model.anchors.len()],
                 fresh: None,
+                elements_at: None,
                 error: None,
             },
             pool,
@@ -584,6 +592,7 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
         self.serial.steps = steps;
         self.serial.anchor_t0 = time;
         self.serial.fresh = None;
+        self.serial.elements_at = None;
     }
     fn accumulators(&self) -> (f64, f64) {
         (self.serial.work_loads, self.serial.dissipated)

@@ -65,6 +65,7 @@ impl<T: Scalar> CpuBackend<T> {
     pub(super) fn run_team(&mut self, steps: u64, accel_only: bool) -> Result<(), Divergence> {
         let mut steps = steps;
         let fresh = self.serial.fresh.take();
+        let mut elements_done = self.serial.elements_at.take() == Some(self.serial.steps);
         if let Some((at, diss, power)) = fresh
             && !accel_only
             && steps > 0
@@ -88,6 +89,7 @@ impl<T: Scalar> CpuBackend<T> {
                 }
             }
             steps -= 1;
+            elements_done = false;
         }
         if steps == 0 && !accel_only {
             return Ok(());
@@ -133,7 +135,7 @@ impl<T: Scalar> CpuBackend<T> {
             team,
         };
         let barrier = SpinBarrier::new(team);
-        let body = |me: usize| worker(&view, &barrier, me, steps, accel_only);
+        let body = |me: usize| worker(&view, &barrier, me, (steps, accel_only), elements_done);
         if team == 1 {
             body(0);
         } else {
@@ -153,11 +155,20 @@ impl<T: Scalar> CpuBackend<T> {
     }
 }
 
-/// One team thread's loop over the substeps.
-fn worker<T: Scalar>(v: &View<T>, barrier: &SpinBarrier, me: usize, steps: u64, accel_only: bool) {
+/// One team thread's loop over the substeps; `elements_done`: the first substep's element
+/// pass is already in `out` and the stats (see `Serial::elements_at`).
+fn worker<T: Scalar>(
+    v: &View<T>,
+    barrier: &SpinBarrier,
+    me: usize,
+    (steps, accel_only): (u64, bool),
+    elements_done: bool,
+) {
     let rounds = if accel_only { 1 } else { steps };
-    for _ in 0..rounds {
-        elements(v, me);
+    for round in 0..rounds {
+        if !(elements_done && round == 0) {
+            elements(v, me);
+        }
         barrier.wait();
         gather(v, me);
         barrier.wait();
@@ -313,6 +324,7 @@ unsafe fn serial_phase<T: Scalar>(v: &View<T>, accel_only: bool, barrier: &SpinB
     }
     if accel_only {
         serial.fresh = Some((serial.steps, diss, power_loads));
+        serial.elements_at = Some(serial.steps);
     } else {
         let kinetic: f64 = stats.iter().map(|s| s.kinetic).sum();
         book_step(model, serial, q, vel, diss, power_loads, kinetic);

@@ -246,3 +246,64 @@ fn storage_in_layout_order_changes_no_bit_of_the_trajectory() {
     assert!(reference == run(true, 2), "layout order, 2 threads");
     assert!(reference == run(false, 2), "model order, 2 threads");
 }
+
+/// A recorded run samples the energies between steps (an acceleration pass at the state,
+/// whose element pass the next substep reuses); an antenna run moves the anchors between
+/// the sample and the next step, so only the element pass may be reused and the rest
+/// must be redone with the new anchors. Either way the trajectory, the tensions and the
+/// anchor reactions keep every bit of a run that never samples, with 1 and 2 threads,
+/// sampling once or twice at a state.
+#[test]
+fn energy_samples_between_steps_change_no_bit_even_when_the_anchors_move() {
+    use hoopsim::solver::backend::NetBackend;
+    use hoopsim::solver::cpu::CpuBackend;
+    let prep = Prepared::from_text(
+        hoopsim::solver::prepare::DEFAULT_SCENARIO,
+        &Overrides::default(),
+    )
+    .unwrap();
+    let model = &prep.model;
+    assert!(
+        !model.anchors.is_empty(),
+        "jiang2020's net hangs from anchors"
+    );
+    let home: Vec<[f64; 3]> = model
+        .anchors
+        .iter()
+        .map(|a| model.q0[a.slot as usize])
+        .collect();
+    let run = |threads: usize, samples: usize| {
+        let mut b = CpuBackend::<f64>::new(model, prep.dt, threads).unwrap();
+        let mut bits: Vec<u64> = Vec::new();
+        for k in 0..12 {
+            for _ in 0..samples {
+                // Sampled at the state before the anchors move, as the run loop does.
+                let e = b.energies();
+                assert!(e.strain.is_finite());
+            }
+            // The anchors drift radially by 0.1 mm a macro step, at 0.01 m/s.
+            let p: Vec<[f64; 3]> = home
+                .iter()
+                .map(|x| [x[0] * (1.0 + 1e-4 * k as f64), x[1], x[2]])
+                .collect();
+            let v: Vec<[f64; 3]> = home.iter().map(|x| [x[0] * 1e-2, 0.0, 0.0]).collect();
+            b.set_anchor_motion(&p, &v);
+            b.advance(10).unwrap();
+            bits.extend(
+                b.take_anchor_reactions()
+                    .iter()
+                    .flatten()
+                    .map(|x| x.to_bits()),
+            );
+        }
+        let (q, v) = b.state();
+        bits.extend(q.iter().chain(&v).flatten().map(|x| x.to_bits()));
+        bits.extend(b.element_tensions().iter().map(|x| x.to_bits()));
+        bits
+    };
+    for threads in [1, 2] {
+        let plain = run(threads, 0);
+        assert!(plain == run(threads, 1), "sampled once, {threads} threads");
+        assert!(plain == run(threads, 2), "sampled twice, {threads} threads");
+    }
+}
