@@ -98,6 +98,9 @@ pub struct CpuBackend<T: Scalar> {
     pub(super) model: NetModel,
     /// internal element index -> model element index.
     pub(super) order: Vec<u32>,
+    /// internal element index -> its group: the group statistics (every chunk end, every
+    /// record sample) read it in `out`'s order instead of looking each element up.
+    group_of: Vec<u32>,
     pub(super) slots: Vec<[u32; 4]>,
     /// Element parameters packed in lanes, one entry per lane batch of each work item.
     pub(super) lane_params: Vec<ElementParams<T::Lanes>>,
@@ -321,6 +324,10 @@ impl<T: Scalar> CpuBackend<T> {
             gravity: model.gravity_load.iter().map(cvt).collect(),
             inc_start: counts,
             inc,
+            group_of: order
+                .iter()
+                .map(|&e| model.elements[e as usize].group)
+                .collect(),
             order,
             slots,
             lane_params,
@@ -527,8 +534,8 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
     fn group_stats(&self) -> Vec<GroupStats> {
         let mut acc =
             vec![(0.0f64, f64::NEG_INFINITY, f64::INFINITY, 0usize); self.model.groups.len()];
-        for (i, o) in self.out.iter().enumerate() {
-            let g = self.model.elements[self.order[i] as usize].group as usize;
+        for (o, &g) in self.out.iter().zip(&self.group_of) {
+            let g = g as usize;
             let t = o.tension.to_f64();
             let a = &mut acc[g];
             a.0 += t;
