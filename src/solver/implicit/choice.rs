@@ -124,9 +124,12 @@ pub fn explicit_cost(model: &NetModel, dt: f64, duration: f64) -> f64 {
 /// 2.44e-5 s): at h = 2e-4 s the largest net velocity of the fold grew from 0.11 m/s
 /// (0.2 ms) to 1.1 (1.2 ms), 16 (3 ms) and 1e4 m/s (10 ms) and the fold diverged at
 /// 8.6 ms (rho_inf 0: the same growth by 30 ms), while at h = 2e-5 s it stayed at the
-/// fold's own 0.5 m/s; the deployments where the implicit net agrees with the explicit
-/// one (jiang2020's 12 MPa cable) run at steps below their explicit bound. An explicit
-/// `integrator = "implicit"` is still run as asked.
+/// fold's own 0.5 m/s. Below the explicit step the implicit costs more per simulated
+/// second than the explicit (an implicit step is ~60-90 explicit element-steps per
+/// element), so auto never picks it for such nets; and there too it is no reliable
+/// alternative: the full jiang2020 at h = 0.8 x its explicit bound gained 1.5e4 J and
+/// jammed (README "Implicit integrator"), only the coarse one agrees with the explicit
+/// run. An explicit `integrator = "implicit"` is still run as asked.
 pub fn plan(
     s: &Scenario,
     model: &NetModel,
