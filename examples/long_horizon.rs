@@ -18,9 +18,11 @@
 //!
 //! Stated bound (argued in tests/gpu/long_horizon.rs, where 10^6 substeps are a CI test):
 //! the distance is set by f32 force rounding (element differences of f32 coordinates,
-//! strain noise ~2e-6), not by accumulation, and the driven ends keep it bounded: 1e-4 m
-//! at any horizon, i.e. no secular drift. The program exits 1 when the GPU's distance
-//! exceeds it at any checkpoint.
+//! strain noise ~2e-6), not by accumulation, and the driven ends keep it bounded: 1e-4 m.
+//! The program exits 1 when the GPU's distance exceeds it at any checkpoint. Measured
+//! (README "GPU backend"): it holds to 10^6 substeps (3.35e-5 m) but not beyond: 2.76e-4 m
+//! at 10^7, growing linearly at ~1.5e-6 m per simulated second, so "at any horizon" was
+//! wrong; the drift's cause is not found.
 
 use hoopsim::solver::NetBackend;
 use hoopsim::solver::run::{Overrides, Prepared};
