@@ -344,49 +344,30 @@ fn estimates(report: &str) -> (f64, f64) {
 #[test]
 fn auto_takes_the_cheaper_integrator_but_never_the_implicit_on_tension_only_cords_above_their_explicit_step()
  {
-    let refused = "implicit not taken by auto: tension-only cords";
+    // (scenario, extra args, integrator auto must take, whether the guard decided).
     let bilateral = TempFile::with_text("wire-bilateral", &stiff_pendulum(false));
-    let r = hoopsim(["check", bilateral.path.to_str().unwrap()]).ok();
-    assert_eq!(
-        report_field(&r.stdout, "integrator"),
-        "implicit",
-        "{}",
-        r.stdout
-    );
-    let (e, i) = estimates(&r.stdout);
-    assert!(i < e, "implicit {i} s, explicit {e} s");
-    assert!(!r.stdout.contains(refused), "{}", r.stdout);
-
     let slack = TempFile::with_text("wire-tension-only", &stiff_pendulum(true));
-    let r = hoopsim(["check", slack.path.to_str().unwrap()]).ok();
-    assert_eq!(
-        report_field(&r.stdout, "integrator"),
-        "explicit",
-        "{}",
-        r.stdout
-    );
-    let (e, i) = estimates(&r.stdout);
-    assert!(
-        i < e,
-        "the estimates still favour the implicit: {i} s vs {e} s"
-    );
-    assert!(r.stdout.contains(refused), "{}", r.stdout);
-
     let kevlar = shipped_scenario("jiang2020_kevlar.toml");
-    let r = hoopsim([
-        "check",
-        kevlar.to_str().unwrap(),
-        "--set",
-        "net.subdivision=16",
-    ])
-    .ok();
-    assert_eq!(
-        report_field(&r.stdout, "integrator"),
-        "explicit",
-        "{}",
-        r.stdout
-    );
-    let (e, i) = estimates(&r.stdout);
-    assert!(i < e, "{i} s vs {e} s");
-    assert!(r.stdout.contains(refused), "{}", r.stdout);
+    let cases = [
+        (bilateral.path.clone(), None, "implicit", false),
+        (slack.path.clone(), None, "explicit", true),
+        (kevlar, Some("net.subdivision=16"), "explicit", true),
+    ];
+    for (path, set, want, guarded) in cases {
+        let mut args = vec!["check".to_string(), path.display().to_string()];
+        if let Some(kv) = set {
+            args.extend(["--set".to_string(), kv.to_string()]);
+        }
+        let r = hoopsim(&args).ok();
+        let what = format!("{}:\n{}", path.display(), r.stdout);
+        assert_eq!(report_field(&r.stdout, "integrator"), want, "{what}");
+        // Every case's estimates favour the implicit: the guard, not the cost, decides
+        // the tension-only ones.
+        let (e, i) = estimates(&r.stdout);
+        assert!(i < e, "implicit {i} s, explicit {e} s: {what}");
+        let said = r
+            .stdout
+            .contains("implicit not taken by auto: tension-only cords");
+        assert_eq!(said, guarded, "{what}");
+    }
 }
