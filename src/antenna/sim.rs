@@ -18,6 +18,9 @@ use crate::state::{SimState, TrussSnapshot, scenario_hash};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
+/// The stop flag of callers that cannot be interrupted (library use, tests).
+static NEVER: AtomicBool = AtomicBool::new(false);
+
 /// An antenna deployment on a net backend.
 pub struct AntennaSim<'a> {
     prep: &'a Prepared,
@@ -74,7 +77,6 @@ impl<'a> AntennaSim<'a> {
         resume: Option<&SimState>,
         fold_cache: Option<&Path>,
     ) -> Result<AntennaSim<'a>, HoopError> {
-        static NEVER: AtomicBool = AtomicBool::new(false);
         Self::new_reporting(prep, model, backend, (resume, fold_cache), &NEVER, false)
     }
 
@@ -533,7 +535,6 @@ pub fn fold_state(
     substeps: u64,
     hash: u64,
 ) -> Result<SimState, HoopError> {
-    static NEVER: AtomicBool = AtomicBool::new(false);
     fold_state_stoppable(prep, model, (h, substeps), hash, &NEVER)
 }
 

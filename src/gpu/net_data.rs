@@ -6,10 +6,9 @@
 
 use super::context::GpuError;
 use super::layout::*;
-use crate::net::element::{StrainMeasure, consistent_mass, lumped_mass};
+use crate::net::element::StrainMeasure;
 pub use crate::net::model::incidence;
 use crate::net::model::{NetModel, PinMode};
-use crate::scenario::MassKind;
 
 /// Static data of one net.
 pub struct NetData {
@@ -90,20 +89,7 @@ impl NetData {
         let (start, inc) = incidence(&elems.iter().map(|e| e.slots).collect::<Vec<_>>(), n);
         // Lumped mass per slot (also at fixed slots: the kinetic energy counts them), or
         // the diagonal of the consistent mass (the Jacobi preconditioner).
-        let consistent = model.mass_kind == MassKind::Consistent;
-        let mut mass = vec![0.0f64; n];
-        for e in &model.elements {
-            let rho_a = model.groups[e.group as usize].rho_a;
-            let m = if consistent {
-                let c = consistent_mass(rho_a, e.l0);
-                [c[0][0], c[1][1], c[2][2], c[3][3]]
-            } else {
-                lumped_mass(rho_a, e.l0)
-            };
-            for a in 0..4 {
-                mass[e.slots[a] as usize] += m[a];
-            }
-        }
+        let mass = crate::net::mass::slot_diagonal(model);
         if let Some(h) = model.held.first() {
             return Err(GpuError::Unsupported(format!(
                 "pin[{}].dofs holds part of a slot (a partial clamp); the GPU backend holds whole slots only (\"position\", \"position+gradient\"): run it with --backend cpu or simulation.integrator = \"implicit\"",

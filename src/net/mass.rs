@@ -215,6 +215,28 @@ impl<T: Scalar> Split<T> {
     }
 }
 
+/// Per-slot diagonal mass of `model` in slot order, fixed slots included (the kinetic
+/// energy counts them): with lumped mass the lumped slot masses, with consistent mass the
+/// diagonal of the consistent matrix (the GPU's Jacobi preconditioner) [kg or kg m^2].
+/// Summed element by element in model order, so every backend gets the same bits.
+pub fn slot_diagonal(model: &NetModel) -> Vec<f64> {
+    let consistent = model.mass_kind == MassKind::Consistent;
+    let mut mass = vec![0.0f64; model.n_slots];
+    for e in &model.elements {
+        let rho_a = model.groups[e.group as usize].rho_a;
+        let m = if consistent {
+            let c = consistent_mass(rho_a, e.l0);
+            [c[0][0], c[1][1], c[2][2], c[3][3]]
+        } else {
+            lumped_mass(rho_a, e.l0)
+        };
+        for (s, me) in e.slots.iter().zip(m) {
+            mass[*s as usize] += me;
+        }
+    }
+    mass
+}
+
 /// The assembled slot-level mass matrix, lower triangle, as an ordered map (setup only).
 pub fn assemble(model: &NetModel, kind: MassKind) -> BTreeMap<(u32, u32), f64> {
     let mut m = BTreeMap::new();

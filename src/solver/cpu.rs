@@ -276,20 +276,8 @@ impl<T: Scalar> CpuBackend<T> {
             )
         })?;
         let held = crate::net::held_solve::HeldSolve::new(&model, &mass);
-        let lumped_slot_mass = (model.mass_kind == MassKind::Lumped).then(|| {
-            let mut m = vec![0.0; n];
-            for e in &model.elements {
-                let rho_a = model.groups[e.group as usize].rho_a;
-                for (s, me) in e
-                    .slots
-                    .iter()
-                    .zip(crate::net::element::lumped_mass(rho_a, e.l0))
-                {
-                    m[*s as usize] += me;
-                }
-            }
-            m
-        });
+        let lumped_slot_mass =
+            (model.mass_kind == MassKind::Lumped).then(|| crate::net::mass::slot_diagonal(&model));
         let zero = [T::splat(0.0); 3];
         let z4 = [T::splat(0.0); 4];
         let cvt = |v: &[f64; 3]| v.map(T::splat);
