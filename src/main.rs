@@ -916,10 +916,11 @@ fn run(cli: Cli) -> Result<i32, HoopError> {
             for c in &cases {
                 let walls: Vec<String> = c.walls.iter().map(|w| format!("{w:.3}")).collect();
                 outln!(
-                    "{:<20} loop best {:.3} s  ratio {:.3}  whole run best {:.3} s  ratio {:.3}  file {:>10} bytes  (loop, all: {} s)",
+                    "{:<20} loop best {:.3} s  ratio {:.3}  median round ratio {:.3}  whole run best {:.3} s  ratio {:.3}  file {:>10} bytes  (loop, all: {} s)",
                     c.name,
                     c.best(),
                     c.best() / base,
+                    c.median_round_ratio(&cases[0]),
                     c.best_total(),
                     c.best_total() / base_total,
                     c.bytes,

@@ -358,25 +358,19 @@ impl Sim for AntennaSim<'_> {
         let diag: Vec<f64> = s.theta.iter().map(|&th| g.diagonal_length(th)).collect();
         rec.write_scalars(tp.diagonal, t, &diag)?;
         let n = g.n;
-        let or_zero = |v: &Vec<f64>, len: usize| {
+        // Before the first drive evaluation the drive fields are empty: zeros (no
+        // attenuation: ones) of the right length, without copying them otherwise.
+        fn or_fill(v: &[f64], len: usize, fill: f64) -> std::borrow::Cow<'_, [f64]> {
             if v.len() == len {
-                v.clone()
+                std::borrow::Cow::Borrowed(v)
             } else {
-                vec![0.0; len]
+                std::borrow::Cow::Owned(vec![fill; len])
             }
-        };
-        rec.write_scalars(tp.spring, t, &or_zero(&d.spring_torque, n))?;
-        rec.write_scalars(tp.equivalent, t, &or_zero(&d.equivalent_force, n))?;
-        rec.write_scalars(tp.cable, t, &or_zero(&d.cable_tension, n))?;
-        rec.write_scalars(
-            tp.attenuation,
-            t,
-            &if d.attenuation.len() == n - 1 {
-                d.attenuation.clone()
-            } else {
-                vec![1.0; n - 1]
-            },
-        )?;
+        }
+        rec.write_scalars(tp.spring, t, &or_fill(&d.spring_torque, n, 0.0))?;
+        rec.write_scalars(tp.equivalent, t, &or_fill(&d.equivalent_force, n, 0.0))?;
+        rec.write_scalars(tp.cable, t, &or_fill(&d.cable_tension, n, 0.0))?;
+        rec.write_scalars(tp.attenuation, t, &or_fill(&d.attenuation, n - 1, 1.0))?;
         let spread = s.theta.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
             - s.theta.iter().cloned().fold(f64::INFINITY, f64::min);
         rec.write_scalars(
@@ -491,11 +485,7 @@ impl Sim for AntennaSim<'_> {
     }
     fn surface(&self) -> Option<SurfaceAccuracy> {
         let f = self.front.as_ref()?;
-        let points: Vec<[f64; 3]> = f
-            .nodes
-            .iter()
-            .map(|&n| self.backend.slot(n as usize).0)
-            .collect();
+        let points = self.backend.slot_values(&f.nodes);
         Some(surface_accuracy(
             &f.design.shifted(self.run.state.base),
             &points,

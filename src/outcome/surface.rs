@@ -79,11 +79,21 @@ pub struct SurfaceAccuracy {
     pub best_fit_focal_length_m: f64,
 }
 
-/// RMS of (normal, half-path) deviations of `points` from `surface`.
+/// RMS of (normal, half-path) deviations of `points` from `surface`: the formulas of
+/// [`Paraboloid::deviation`] with 1/(4F) and 1/(4F^2) taken once per call (a recorded run
+/// evaluates this twice per record sample; one division and one root per point instead of
+/// three divisions and a root).
 fn rms_against(surface: &Paraboloid, points: &[[f64; 3]]) -> (f64, f64) {
+    let f = surface.focal_length;
+    let (inv_4f, inv_4f2) = (1.0 / (4.0 * f), 1.0 / (4.0 * f * f));
+    let [xv, yv, zv] = surface.vertex;
     let (mut sn, mut sh) = (0.0, 0.0);
     for p in points {
-        let (n, h) = surface.deviation(*p);
+        let (dx, dy) = (p[0] - xv, p[1] - yv);
+        let r2 = dx * dx + dy * dy;
+        let dz = p[2] - (zv + r2 * inv_4f);
+        let c2 = 1.0 / (1.0 + r2 * inv_4f2);
+        let (n, h) = (dz * c2.sqrt(), dz * c2);
         sn += n * n;
         sh += h * h;
     }
@@ -99,11 +109,27 @@ fn rms_against(surface: &Paraboloid, points: &[[f64; 3]]) -> (f64, f64) {
 pub fn best_fit(points: &[[f64; 3]], origin: [f64; 2]) -> Option<Paraboloid> {
     let mut ata = Matrix4::<f64>::zeros();
     let mut atz = Vector4::<f64>::zeros();
+    // The normal equations' upper triangle, accumulated entry by entry and mirrored.
+    let mut upper = [0.0f64; 10];
     for p in points {
         let (x, y) = (p[0] - origin[0], p[1] - origin[1]);
-        let row = Vector4::new(x * x + y * y, x, y, 1.0);
-        ata += row * row.transpose();
-        atz += row * p[2];
+        let row = [x * x + y * y, x, y, 1.0];
+        let mut k = 0;
+        for i in 0..4 {
+            for j in i..4 {
+                upper[k] += row[i] * row[j];
+                k += 1;
+            }
+            atz[i] += row[i] * p[2];
+        }
+    }
+    let mut k = 0;
+    for i in 0..4 {
+        for j in i..4 {
+            ata[(i, j)] = upper[k];
+            ata[(j, i)] = upper[k];
+            k += 1;
+        }
     }
     let sol = ata.lu().solve(&atz)?;
     let (a, b, c, d) = (sol[0], sol[1], sol[2], sol[3]);

@@ -233,13 +233,15 @@ struct Batch {
     commands: Vec<Command>,
     nums: Vec<f64>,
     bytes: Vec<u8>,
+    /// Bytes held by the batch's encoder closures, as their callers declared them.
+    held: usize,
 }
 
 impl Batch {
     /// Whether the batch should go now (see [`BATCH_COMMANDS`], [`BATCH_BYTES`]).
     fn full(&self) -> bool {
         self.commands.len() >= BATCH_COMMANDS
-            || self.nums.len() * 8 + self.bytes.len() >= BATCH_BYTES
+            || self.nums.len() * 8 + self.bytes.len() + self.held >= BATCH_BYTES
     }
 }
 
@@ -274,6 +276,8 @@ pub struct Recorder {
     recycled: Receiver<Batch>,
     /// One `()` per completed flush.
     acks: Receiver<()>,
+    /// Flushes asked for and not yet acknowledged ([`Self::flush_behind`]).
+    unacked: usize,
     worker: Option<JoinHandle<()>>,
     shared: Arc<Shared>,
     /// Set by `finish`, so `Drop` does not finish a second time.
@@ -283,7 +287,57 @@ pub struct Recorder {
     /// The live twins of every channel, for [`Self::live_subscribed`].
     twins: Vec<LiveChannel>,
     /// While capturing ([`Recorder::begin_capture`]): the scalar records held back.
-    capture: Option<Vec<(TopicId, Vec<f64>)>>,
+    capture: Option<HeldRecords>,
+}
+
+/// Scalar records held back ([`Recorder::begin_capture`]): each topic with its field
+/// count, in call order, and all their values back to back (two vectors per sample instead
+/// of one per record: a recorded antenna run samples at about every macro step).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct HeldRecords {
+    topics: Vec<(TopicId, usize)>,
+    values: Vec<f64>,
+}
+
+impl HeldRecords {
+    /// Appends one record.
+    pub fn push(&mut self, topic: TopicId, values: &[f64]) {
+        self.topics.push((topic, values.len()));
+        self.values.extend_from_slice(values);
+    }
+
+    /// Appends one record whose values `values` yields.
+    pub fn push_iter(&mut self, topic: TopicId, values: impl Iterator<Item = f64>) {
+        let before = self.values.len();
+        self.values.extend(values);
+        self.topics.push((topic, self.values.len() - before));
+    }
+
+    /// The records in call order.
+    pub fn iter(&self) -> impl Iterator<Item = (TopicId, &[f64])> + '_ {
+        let mut start = 0;
+        self.topics.iter().map(move |&(topic, n)| {
+            let v = &self.values[start..start + n];
+            start += n;
+            (topic, v)
+        })
+    }
+
+    /// Number of records.
+    pub fn len(&self) -> usize {
+        self.topics.len()
+    }
+
+    /// Whether no record is held.
+    pub fn is_empty(&self) -> bool {
+        self.topics.is_empty()
+    }
+
+    /// Drops every record, keeping the allocations.
+    pub fn clear(&mut self) {
+        self.topics.clear();
+        self.values.clear();
+    }
 }
 
 impl Recorder {
@@ -401,6 +455,7 @@ impl Recorder {
             tx: Some(tx),
             recycled,
             acks,
+            unacked: 0,
             worker: Some(worker),
             shared,
             finished: false,
@@ -591,21 +646,24 @@ impl Recorder {
     /// needs into the closure (a scene update: positions and tensions) and the encoding
     /// costs the simulation nothing.
     ///
-    /// The closure's data is not counted by the batch limits, so the batch is sent at once:
-    /// at most one such message per batch keeps the queue's memory bounded.
+    /// `holds` is what the closure's captured data weighs [bytes]: it counts towards the
+    /// batch limits like the numbers of a scalar record, so the queue's memory stays
+    /// bounded while several such messages share one batch (one send, one wake-up of the
+    /// writer, per batch instead of per message).
     pub fn write_with(
         &mut self,
         topic: RawTopicId,
         t_sim: f64,
+        holds: usize,
         encode: impl FnOnce(&mut Vec<u8>) + Send + 'static,
     ) -> Result<(), RecordError> {
         let topic = self.json_index(topic)?;
+        self.batch.held += holds;
         self.push(Command::Encode {
             topic,
             t: t_sim,
             encode: Box::new(encode),
-        })?;
-        self.send()
+        })
     }
 
     /// Writes a metadata record (e.g. the net topology, the run summary). Metadata records
@@ -644,7 +702,7 @@ impl Recorder {
             });
         }
         if let Some(held) = self.capture.as_mut() {
-            held.push((topic, values.to_vec()));
+            held.push(topic, values);
             return Ok(());
         }
         let start = self.batch.nums.len();
@@ -662,12 +720,12 @@ impl Recorder {
     /// the state at the steps around a grid time and writes the interpolated record
     /// (`solver::grid`).
     pub fn begin_capture(&mut self) {
-        self.capture = Some(Vec::new());
+        self.capture = Some(HeldRecords::default());
     }
 
     /// The scalar records held back since [`Recorder::begin_capture`] (topic and values, in
     /// call order); writing goes on as usual.
-    pub fn end_capture(&mut self) -> Vec<(TopicId, Vec<f64>)> {
+    pub fn end_capture(&mut self) -> HeldRecords {
         self.capture.take().unwrap_or_default()
     }
 
@@ -719,14 +777,34 @@ impl Recorder {
     /// recorded before the call (or with the writer's error), so "flushed" means on disk for
     /// a killed process, as with an inline writer. Each flush closes a chunk, so call it at
     /// checkpoints (every few hundred steps or seconds), not every step: tiny chunks compress
-    /// poorly and bloat the index.
+    /// poorly and bloat the index. Where nothing waits on the bytes being written (no
+    /// checkpoint to write after them), [`Self::flush_behind`] does the same without the
+    /// wait.
     pub fn flush(&mut self) -> Result<(), RecordError> {
+        self.flush_behind()?;
+        while self.unacked > 0 {
+            match self.acks.recv() {
+                Ok(()) => self.unacked -= 1,
+                Err(_) => return Err(self.failure()),
+            }
+        }
+        Ok(())
+    }
+
+    /// Asks the writer thread to end the current chunk and hand all bytes to the OS, and
+    /// returns at once: the writer does it as soon as it has written what came before, while
+    /// the simulation goes on (waiting for it cost jiang2020's run about 2 %: the writer
+    /// compresses the chunk first). A killed process loses what the writer had not reached,
+    /// as with [`Self::flush`] called a moment later; a writer error surfaces at the next
+    /// call.
+    pub fn flush_behind(&mut self) -> Result<(), RecordError> {
         self.push(Command::Flush)?;
         self.send()?;
-        match self.acks.recv() {
-            Ok(()) => Ok(()),
-            Err(_) => Err(self.failure()),
+        self.unacked += 1;
+        while self.unacked > 0 && self.acks.try_recv().is_ok() {
+            self.unacked -= 1;
         }
+        Ok(())
     }
 
     /// Writes the summary/index and closes the file, waiting for the writer thread; consuming
@@ -919,6 +997,7 @@ impl Writer {
             batch.commands = commands;
             batch.nums.clear();
             batch.bytes.clear();
+            batch.held = 0;
             let _ = recycle.try_send(batch);
         }
         self.finish()

@@ -57,8 +57,8 @@ pub mod salvage;
 pub mod scene;
 
 pub use mcap_writer::{
-    BATCH_BYTES, BATCH_COMMANDS, MessageEncoder, QUEUE_BATCHES, RawTopicId, Recorder, TopicId,
-    check_topic_name,
+    BATCH_BYTES, BATCH_COMMANDS, HeldRecords, MessageEncoder, QUEUE_BATCHES, RawTopicId, Recorder,
+    TopicId, check_topic_name,
 };
 
 use std::path::PathBuf;
@@ -638,7 +638,7 @@ mod tests {
             if i % 100 == 0 {
                 let nodes: Vec<_> = (0..50).map(|k| node(i, k)).collect();
                 rec.write_positions(t, &nodes, &[]).unwrap();
-                rec.write_with(j, t, move |buf| {
+                rec.write_with(j, t, 8, move |buf| {
                     buf.extend_from_slice(format!("{{\"i\":{i}}}").as_bytes())
                 })
                 .unwrap();
@@ -734,7 +734,7 @@ mod tests {
         let path = temp_path("panic");
         let mut rec = Recorder::create(&path, &meta()).unwrap();
         let j = rec.add_json_topic("/doc", "doc", "{}").unwrap();
-        rec.write_with(j, 0.0, |_| panic!("encoder exploded"))
+        rec.write_with(j, 0.0, 0, |_| panic!("encoder exploded"))
             .unwrap();
         let err = rec.flush().unwrap_err();
         assert!(

@@ -89,6 +89,11 @@ pub trait NetBackend {
     fn positions(&self) -> Vec<[f64; 3]>;
     /// Value and rate of one slot in f64.
     fn slot(&self, slot: usize) -> ([f64; 3], [f64; 3]);
+    /// Values of the given slots in f64 (the surface fit reads its nodes at every record
+    /// sample: one call instead of one per node).
+    fn slot_values(&self, slots: &[u32]) -> Vec<[f64; 3]> {
+        slots.iter().map(|&s| self.slot(s as usize).0).collect()
+    }
     /// Whole state (q, v) in f64.
     fn state(&self) -> (Vec<[f64; 3]>, Vec<[f64; 3]>);
     /// Energies at the current state (may evaluate forces, hence `&mut`).

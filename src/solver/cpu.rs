@@ -140,6 +140,9 @@ pub struct CpuBackend<T: Scalar> {
     /// With lumped mass, each stored slot's mass (fixed slots too: the kinetic energy
     /// counts them, as the element sum did) [kg or kg m^2]; None with consistent mass.
     pub(super) lumped_slot_mass: Option<Vec<f64>>,
+    /// The stored slots with a nonzero gravity load and that load [N], in storage order
+    /// (the gravitational potential energy sums over these alone).
+    gravity_slots: Vec<(u32, [f64; 3])>,
 }
 
 impl<T: Scalar> CpuBackend<T> {
@@ -278,6 +281,10 @@ impl<T: Scalar> CpuBackend<T> {
         let held = crate::net::held_solve::HeldSolve::new(&model, &mass);
         let lumped_slot_mass =
             (model.mass_kind == MassKind::Lumped).then(|| crate::net::mass::slot_diagonal(&model));
+        let gravity_slots = (model.gravity_load.iter().enumerate())
+            .filter(|(_, g)| g.iter().any(|&x| x != 0.0))
+            .map(|(s, &g)| (s as u32, g))
+            .collect();
         let zero = [T::splat(0.0); 3];
         let z4 = [T::splat(0.0); 4];
         let cvt = |v: &[f64; 3]| v.map(T::splat);
@@ -354,6 +361,7 @@ impl<T: Scalar> CpuBackend<T> {
             slot_of_memory,
             memory_of_slot,
             lumped_slot_mass,
+            gravity_slots,
         })
     }
 
@@ -447,6 +455,12 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
         let k = self.memory_of_slot[slot] as usize;
         (self.q[k].map(|y| y.to_f64()), self.v[k].map(|y| y.to_f64()))
     }
+    fn slot_values(&self, slots: &[u32]) -> Vec<[f64; 3]> {
+        slots
+            .iter()
+            .map(|&s| self.q[self.memory_of_slot[s as usize] as usize].map(|y| y.to_f64()))
+            .collect()
+    }
     fn state(&self) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
         let model_order = |x: &[[T; 3]]| {
             self.memory_of_slot
@@ -475,13 +489,21 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
         let kinetic = match &self.lumped_slot_mass {
             // Lumped: 1/2 sum m_s |v_s|^2 over the slots, the same quadratic form as the
             // element-by-element sum in fewer operations and without a copy of v (a
-            // recorded run evaluates it at both ends of every record's bracket).
-            Some(m) => (0..self.v.len())
-                .map(|s| {
-                    let v = synced(s).map(|x| x.to_f64());
-                    0.5 * m[s] * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-                })
-                .sum(),
+            // recorded run evaluates it at both ends of every record's bracket). One pass
+            // over the slot arrays in storage order, summed in that order.
+            Some(m) => {
+                let mut sum = 0.0;
+                for (((v, a), &fixed), &ms) in self.v.iter().zip(&self.a).zip(&self.fixed).zip(m) {
+                    let v = if fixed || !accelerated {
+                        *v
+                    } else {
+                        [0, 1, 2].map(|c| v[c] + h * (a[c] - alpha * v[c]))
+                    };
+                    let v = v.map(|x| x.to_f64());
+                    sum += 0.5 * ms * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+                }
+                sum
+            }
             None => {
                 let v: Vec<[T; 3]> = (0..self.v.len()).map(synced).collect();
                 self.kinetic_energy(&v)
@@ -489,8 +511,10 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
         };
         let strain: f64 = self.out.iter().map(|o| o.energy.to_f64()).sum();
         let q = &self.q;
+        // Only the slots with a load: a zero load adds nothing (zero-g runs skip the pass).
         let mut gravity = 0.0;
-        for (s, g) in self.model.gravity_load.iter().enumerate() {
+        for &(s, g) in &self.gravity_slots {
+            let s = s as usize;
             gravity -= g[0] * q[s][0].to_f64() + g[1] * q[s][1].to_f64() + g[2] * q[s][2].to_f64();
         }
         let mut penalty = 0.0;

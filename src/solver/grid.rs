@@ -26,7 +26,7 @@
 use super::sim::Sim;
 use crate::error::HoopError;
 use crate::record::scene::RodSet;
-use crate::record::{Recorder, TopicId};
+use crate::record::{HeldRecords, Recorder, TopicId};
 
 /// A step end this close to a grid time (in steps) is on it.
 const ON_STEP: f64 = 1e-9;
@@ -150,7 +150,7 @@ pub fn lerp_rods(a: &[RodSet], b: &[RodSet], w: f64) -> Vec<RodSet> {
 #[derive(Clone, Debug, Default)]
 pub struct Scalars {
     /// Topic and values of every scalar record, in the order the simulation wrote them.
-    pub records: Vec<(TopicId, Vec<f64>)>,
+    pub records: HeldRecords,
     /// Energy balance residual [J].
     pub residual: f64,
     /// Energy scale [J].
@@ -179,7 +179,7 @@ pub fn sample_scalars<S: Sim + ?Sized>(
         None => {
             let (residual, scale) = sim.energy_check();
             Scalars {
-                records: Vec::new(),
+                records: HeldRecords::default(),
                 residual,
                 scale,
             }
@@ -188,42 +188,38 @@ pub fn sample_scalars<S: Sim + ?Sized>(
     Ok(Sample { step, t, data })
 }
 
-/// The records at `t` between samples `a` and `b` (`b` alone when `a` is None): each
-/// topic of `b` interpolated with the same topic of `a`, the `held` fields (topic, field
-/// index) taking `a`'s value.
+/// The records at `t` between samples `a` and `b` (`b` alone when `a` is None), into
+/// `out` (cleared first; reused from call to call): each topic of `b` interpolated with
+/// the same topic of `a`, the `held` fields (topic, field index) taking `a`'s value.
 pub fn interpolate_scalars(
     a: Option<&Sample<Scalars>>,
     b: &Sample<Scalars>,
     t: f64,
     held: &[(TopicId, usize)],
-) -> Vec<(TopicId, Vec<f64>)> {
+    out: &mut HeldRecords,
+) {
+    out.clear();
     let Some(a) = a else {
-        return b.data.records.clone();
+        out.clone_from(&b.data.records);
+        return;
     };
     let w = weight(a.t, b.t, t);
-    b.data
-        .records
-        .iter()
-        .map(|(topic, vb)| {
-            let va = a.data.records.iter().find(|(ta, _)| ta == topic);
-            let values = match va {
-                Some((_, va)) if va.len() == vb.len() => va
-                    .iter()
-                    .zip(vb)
-                    .enumerate()
-                    .map(|(i, (xa, xb))| {
-                        if held.contains(&(*topic, i)) {
-                            *xa
-                        } else {
-                            lerp(*xa, *xb, w)
-                        }
-                    })
-                    .collect(),
-                _ => vb.clone(),
-            };
-            (*topic, values)
-        })
-        .collect()
+    for (topic, vb) in b.data.records.iter() {
+        let va = a.data.records.iter().find(|(ta, _)| *ta == topic);
+        match va {
+            Some((_, va)) if va.len() == vb.len() => out.push_iter(
+                topic,
+                va.iter().zip(vb).enumerate().map(|(i, (xa, xb))| {
+                    if held.contains(&(topic, i)) {
+                        *xa
+                    } else {
+                        lerp(*xa, *xb, w)
+                    }
+                }),
+            ),
+            _ => out.push(topic, vb),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -301,30 +297,41 @@ mod tests {
                     .unwrap(),
             );
         }
-        let sample = |t: f64, recs: Vec<(TopicId, Vec<f64>)>| Sample {
-            step: 0,
-            t,
-            data: Scalars {
-                records: recs,
-                residual: 0.0,
-                scale: 0.0,
-            },
+        let sample = |t: f64, recs: &[(TopicId, Vec<f64>)]| {
+            let mut records = HeldRecords::default();
+            for (topic, values) in recs {
+                records.push(*topic, values);
+            }
+            Sample {
+                step: 0,
+                t,
+                data: Scalars {
+                    records,
+                    residual: 0.0,
+                    scale: 0.0,
+                },
+            }
         };
-        let a = sample(1.0, vec![(rec_ids[0], vec![2.0, 3.0])]);
+        let a = sample(1.0, &[(rec_ids[0], vec![2.0, 3.0])]);
         let b = sample(
             3.0,
-            vec![
+            &[
                 (rec_ids[0], vec![6.0, 4.0]),
                 (rec_ids[1], vec![f64::INFINITY, f64::NAN]),
             ],
         );
-        let got = interpolate_scalars(Some(&a), &b, 1.5, &[(rec_ids[0], 1)]);
-        assert_eq!(got[0].1, [3.0, 3.0]);
-        assert_eq!(got[1].1[0], f64::INFINITY);
-        assert!(got[1].1[1].is_nan());
-        assert_eq!(interpolate_scalars(Some(&a), &b, 1.0, &[])[0].1, [2.0, 3.0]);
-        assert_eq!(interpolate_scalars(Some(&a), &b, 3.0, &[])[0].1, [6.0, 4.0]);
-        assert_eq!(interpolate_scalars(None, &b, 2.0, &[])[0].1, [6.0, 4.0]);
+        let mut out = HeldRecords::default();
+        let mut at = |a: Option<&Sample<Scalars>>, t: f64, held: &[(TopicId, usize)]| {
+            interpolate_scalars(a, &b, t, held, &mut out);
+            out.iter().map(|(_, v)| v.to_vec()).collect::<Vec<_>>()
+        };
+        let got = at(Some(&a), 1.5, &[(rec_ids[0], 1)]);
+        assert_eq!(got[0], [3.0, 3.0]);
+        assert_eq!(got[1][0], f64::INFINITY);
+        assert!(got[1][1].is_nan());
+        assert_eq!(at(Some(&a), 1.0, &[])[0], [2.0, 3.0]);
+        assert_eq!(at(Some(&a), 3.0, &[])[0], [6.0, 4.0]);
+        assert_eq!(at(None, 2.0, &[])[0], [6.0, 4.0]);
         assert_eq!(lerp(f64::INFINITY, f64::INFINITY, 0.5), f64::INFINITY);
         rec.finish().unwrap();
         let _ = std::fs::remove_file(path);

@@ -46,7 +46,12 @@ impl Scene {
         rods: Vec<RodSet>,
     ) -> Result<(), HoopError> {
         let probes = std::sync::Arc::clone(&self.probes);
-        rec.write_with(self.topic, t, move |buf| {
+        let holds = std::mem::size_of_val(nodes.as_slice())
+            + rods
+                .iter()
+                .map(|r| std::mem::size_of_val(r.segments.as_slice()))
+                .sum::<usize>();
+        rec.write_with(self.topic, t, holds, move |buf| {
             let frame = crate::record::scene::SceneFrame {
                 t,
                 nodes: &nodes,
@@ -100,6 +105,8 @@ pub struct GridRecords {
     /// End nodes of every element, for the node tension bins.
     edges: Vec<(u32, u32)>,
     scene: Option<Scene>,
+    /// The interpolated records of a grid time (reused from one to the next).
+    interpolated: crate::record::HeldRecords,
     /// Energy balance residual at the last step a grid time fell due at [J].
     pub residual: f64,
     /// Largest energy scale at the steps grid times fell due at and the edges [J].
@@ -141,6 +148,7 @@ impl GridRecords {
                 .map(|e| (e.slots[0], e.slots[2]))
                 .collect(),
             scene,
+            interpolated: Default::default(),
             residual: 0.0,
             scale,
         })
@@ -190,13 +198,14 @@ impl GridRecords {
                 let a = earlier(&self.prev_scalars, s);
                 for &(t, on) in &times {
                     let a = if on { None } else { a };
-                    for (topic, values) in interpolate_scalars(a, &cur, t, &self.held) {
-                        r.write_scalars(topic, t, &values)?;
+                    interpolate_scalars(a, &cur, t, &self.held, &mut self.interpolated);
+                    for (topic, values) in self.interpolated.iter() {
+                        r.write_scalars(topic, t, values)?;
                     }
                 }
                 if edge && !times.iter().any(|d| d.1) {
-                    for (topic, values) in &cur.data.records {
-                        r.write_scalars(*topic, cur.t, values)?;
+                    for (topic, values) in cur.data.records.iter() {
+                        r.write_scalars(topic, cur.t, values)?;
                     }
                 }
             }

@@ -376,6 +376,24 @@ impl OverheadCase {
         self.walls.iter().copied().fold(f64::INFINITY, f64::min)
     }
 
+    /// Median over the rounds of this case's loop wall time over `base`'s in the same
+    /// round: the rounds interleave the cases, so a slow spell of the machine hits both
+    /// sides of a ratio; steadier than the ratio of two bests on a noisy machine.
+    pub fn median_round_ratio(&self, base: &OverheadCase) -> f64 {
+        let mut r: Vec<f64> = self
+            .walls
+            .iter()
+            .zip(&base.walls)
+            .map(|(a, b)| a / b)
+            .collect();
+        r.sort_by(f64::total_cmp);
+        match r.len() {
+            0 => f64::NAN,
+            n if n % 2 == 1 => r[n / 2],
+            n => 0.5 * (r[n / 2 - 1] + r[n / 2]),
+        }
+    }
+
     /// Best wall time of the whole run [s] (see `totals`).
     pub fn best_total(&self) -> f64 {
         self.totals.iter().copied().fold(f64::INFINITY, f64::min)
@@ -427,4 +445,32 @@ pub fn recording_overhead(
     prep.scenario.output.scene_interval = scene;
     let _ = std::fs::remove_file(&path);
     Ok(cases)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::OverheadCase;
+
+    fn case(walls: &[f64]) -> OverheadCase {
+        OverheadCase {
+            name: String::new(),
+            walls: walls.to_vec(),
+            totals: walls.to_vec(),
+            bytes: 0,
+        }
+    }
+
+    /// The median of the per-round ratios: the middle one for an odd count, the mean of
+    /// the middle two for an even one, and one slow round of the base does not move it
+    /// (the ratio of the bests would be 1.0 / 1.0 = 1 here, hiding the 5 % of the other
+    /// rounds).
+    #[test]
+    fn median_round_ratio_takes_the_middle_round() {
+        let base = case(&[1.0, 2.0, 1.0, 1.0, 1.0]);
+        let with = case(&[1.05, 1.0, 1.04, 1.06, 1.05]);
+        assert_eq!(with.median_round_ratio(&base), 1.05);
+        let (b4, w4) = (case(&[1.0; 4]), case(&[1.0, 1.02, 1.04, 1.10]));
+        assert!((w4.median_round_ratio(&b4) - 1.03).abs() < 1e-15);
+        assert!(case(&[]).median_round_ratio(&case(&[])).is_nan());
+    }
 }

@@ -108,7 +108,13 @@ pub fn run_loop<S: Sim + ?Sized>(
             }
             flush_due |= last_flush.elapsed() > Duration::from_secs(2);
             if flush_due && at_output {
-                r.flush()?;
+                // A checkpoint must not get ahead of the recording (a resumed run records
+                // from it on): with one, wait for the bytes; without, let the writer go on.
+                if checkpoint.is_some() {
+                    r.flush()?;
+                } else {
+                    r.flush_behind()?;
+                }
                 last_flush = Instant::now();
                 flush_due = false;
                 if let Some((path, hash)) = checkpoint {

@@ -43,10 +43,17 @@ impl Drop for TempDir {
 fn built_in_scenario_and_fold_default_outside_the_repository() {
     let dir = TempDir::new("elsewhere");
     let builtin = hoopsim_in(dir.path(), &["check"]).ok();
-    let shipped = hoopsim([
-        "check",
-        shipped_scenario("jiang2020.toml").to_str().unwrap(),
-    ])
+    // The shipped file checked from another empty directory: `check` reports the fold
+    // cached under the working directory's out/, which the repository may hold (any `run`
+    // there writes it) and the fresh directory does not.
+    let other = TempDir::new("elsewhere-shipped");
+    let shipped = hoopsim_in(
+        other.path(),
+        &[
+            "check",
+            shipped_scenario("jiang2020.toml").to_str().unwrap(),
+        ],
+    )
     .ok();
     // Identical but for the first line, which names the scenario source, and the
     // wall-time estimate lines, which quote a rate measured on the machine at that moment.
