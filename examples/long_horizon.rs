@@ -16,19 +16,30 @@
 //! per component, and the drift per simulated second (the distance's growth from the
 //! previous checkpoint divided by the simulated time between them).
 //!
-//! Stated bound (argued in tests/gpu/long_horizon.rs, where 10^6 substeps are a CI test):
-//! the distance is set by f32 force rounding (element differences of f32 coordinates,
-//! strain noise ~2e-6), not by accumulation, and the driven ends keep it bounded: 1e-4 m.
-//! The program exits 1 when the GPU's distance exceeds it at any checkpoint. Measured
-//! (README "GPU backend"): it holds to 10^6 substeps (3.35e-5 m) but not beyond: 2.76e-4 m
-//! at 10^7, growing linearly at ~1.5e-6 m per simulated second, so "at any horizon" was
-//! wrong; the drift's cause is not found.
+//! What max |q - q_f64| measures, and the bounds. The GPU's element kernel forms each
+//! chord from the two-float positions (shaders/element_body.wgsl), so its force rounding
+//! does not grow as the string travels; before it did (the chord from the f32 high parts
+//! erred by ulp(x), 4e-6 m at 35 m, a tension noise of ~3 % that pumped the transverse
+//! vibration: 2.76e-4 m at 10^7 substeps, 6.8e-2 m at 10^8). What is left is the f32
+//! strain: eps = |r_x| - 1 ~ 1e-3 from |r_x| ~ 1 to ~ulp(1), a tension bias of up to 1e-4,
+//! so the f32 string vibrates at a frequency off by ~1e-5 and the vibration's phase runs
+//! off linearly in time: the transverse (z) distance grows as A dw t until it saturates
+//! at twice the amplitude A = 1e-4 m, whatever the accuracy. So the program also prints,
+//! at the middle node, the mode-1 envelope sqrt(z^2 + (z'/w)^2) (relative to the f64
+//! run's) and the phase difference, which separate the two: the envelope says whether
+//! the vibration keeps its energy. Bounds for the GPU (exit 1 when exceeded): x and y
+//! within 1e-4 m of f64 (the axis and the plane, untouched by the phase: measured 1.0e-5
+//! m at 10^7 substeps, growing like a random walk), the envelope within 1e-2.
 
 use hoopsim::solver::NetBackend;
 use hoopsim::solver::run::{Overrides, Prepared};
 use std::time::Instant;
 
-const BOUND_M: f64 = 1e-4;
+/// Bound on max |x - x_f64| and |y - y_f64| (the string's plane and axis): see the
+/// module documentation.
+const AXIAL_BOUND_M: f64 = 1e-4;
+/// Bound on the mode-1 envelope's relative difference from the f64 run's.
+const ENVELOPE_BOUND: f64 = 1e-2;
 
 fn scenario(precision: &str) -> String {
     let text = std::fs::read_to_string(concat!(
@@ -87,6 +98,16 @@ fn max_diff(a: &[[f64; 3]], b: &[[f64; 3]]) -> [f64; 3] {
     m
 }
 
+/// Mode-1 envelope and phase at the string's middle node, from its transverse (z) value
+/// and rate: a = sqrt(z^2 + (z'/w)^2), phi = atan2(-z'/w, z). Unlike |q - q_f64|, the
+/// envelope does not grow with a phase difference: it says whether the vibration keeps
+/// its energy, the phase says how far its clock has run off.
+fn envelope(b: &dyn NetBackend, node: usize, omega: f64) -> (f64, f64) {
+    let (q, v) = b.slot(node);
+    let (z, w) = (q[2], v[2] / omega);
+    ((z * z + w * w).sqrt(), (-w).atan2(z))
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let arg = |name: &str| {
@@ -121,9 +142,29 @@ fn main() {
         p64.model.elements.len()
     );
     println!("candidate: {}", c.describe());
+    // The string's fundamental: w = (pi / L) sqrt(T / rhoA) (L = 2 m, T = 100 N,
+    // rhoA = 0.01 kg/m: 157.08 rad/s; the 16-element string's own lies within 1e-3 of it,
+    // which modulates both runs' envelopes alike).
+    let omega = std::f64::consts::PI / 2.0 * (100.0f64 / 0.01).sqrt();
+    let mid = p64
+        .model
+        .probes
+        .iter()
+        .find(|p| p.name == "mid")
+        .expect("taut_string.toml's mid probe")
+        .node as usize;
     println!(
-        "{:>12} {:>10} {:>11} {:>11} {:>11} {:>11} {:>13} {:>9}",
-        "substeps", "sim t [s]", "max |dq| m", "dx", "dy", "dz", "drift m/s", "wall s"
+        "{:>12} {:>10} {:>11} {:>11} {:>11} {:>11} {:>13} {:>11} {:>11} {:>9}",
+        "substeps",
+        "sim t [s]",
+        "max |dq| m",
+        "dx",
+        "dy",
+        "dz",
+        "drift m/s",
+        "env rel",
+        "phase rad",
+        "wall s"
     );
     let mut checkpoints: Vec<u64> = (4..=12)
         .map(|e| 10u64.pow(e))
@@ -131,7 +172,8 @@ fn main() {
         .collect();
     checkpoints.push(steps);
     let (mut done, mut last_d, mut last_t) = (0u64, 0.0f64, 0.0f64);
-    let (mut worst, start) = (0.0f64, Instant::now());
+    let (mut worst, mut worst_env, start) = (0.0f64, 0.0f64, Instant::now());
+    let mut worst_axial = 0.0f64;
     // Chunks bound the GPU's command buffers and let the lines appear as it goes.
     let chunk = 1_000_000u64;
     for &k in &checkpoints {
@@ -146,8 +188,15 @@ fn main() {
         let t = done as f64 * dt;
         let drift = (dmax - last_d) / (t - last_t);
         worst = worst.max(dmax);
+        worst_axial = worst_axial.max(d[0]).max(d[1]);
+        let (ar, pr) = envelope(&*r, mid, omega);
+        let (ac, pc) = envelope(&*c, mid, omega);
+        let env = ac / ar - 1.0;
+        let tau = std::f64::consts::TAU;
+        let phase = (pc - pr + std::f64::consts::PI).rem_euclid(tau) - std::f64::consts::PI;
+        worst_env = worst_env.max(env.abs());
         println!(
-            "{done:>12} {t:>10.3} {dmax:>11.3e} {:>11.3e} {:>11.3e} {:>11.3e} {drift:>13.3e} {:>9.1}",
+            "{done:>12} {t:>10.3} {dmax:>11.3e} {:>11.3e} {:>11.3e} {:>11.3e} {drift:>13.3e} {env:>11.3e} {phase:>11.3e} {:>9.1}",
             d[0],
             d[1],
             d[2],
@@ -157,10 +206,12 @@ fn main() {
     }
     let travel = r.positions()[0][0] - q0[0][0];
     println!(
-        "end: travel {travel:.4} m; worst max |q - q_f64| {worst:.3e} m (bound for the GPU {BOUND_M:.0e} m)"
+        "end: travel {travel:.4} m; worst max |q - q_f64| {worst:.3e} m, worst in x and y {worst_axial:.3e} m (bound for the GPU {AXIAL_BOUND_M:.0e} m), worst mode-1 envelope difference {worst_env:.3e} (bound {ENVELOPE_BOUND:.0e}); z: within twice the amplitude once the phase has run off"
     );
-    if kind == "gpu" && worst > BOUND_M {
-        eprintln!("long horizon: GPU distance {worst:.3e} m exceeds {BOUND_M:.0e} m");
+    if kind == "gpu" && (worst_axial > AXIAL_BOUND_M || worst_env > ENVELOPE_BOUND) {
+        eprintln!(
+            "long horizon: GPU outside its bounds (x, y {worst_axial:.3e} m; envelope {worst_env:.3e})"
+        );
         std::process::exit(1);
     }
 }

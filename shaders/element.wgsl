@@ -15,6 +15,7 @@ override KIND: u32 = 0u;
 @group(0) @binding(4) var<storage, read_write> out: array<ElemOut>;
 @group(0) @binding(5) var<storage, read_write> diss_acc: array<vec2<f32>>;
 @group(0) @binding(6) var<storage, read_write> bad: array<u32>;
+@group(0) @binding(7) var<storage, read> q_lo: array<f32>;
 @group(1) @binding(0) var<uniform> step: StepRec;
 
 @compute @workgroup_size(WG)

@@ -2,7 +2,7 @@
 // operation so the f32 results track the CPU kernel's): the body shared by the
 // element kernel (shaders/element.wgsl, a thread per element) and the persistent
 // small-net kernel (shaders/persistent.wgsl), so both run the very same arithmetic.
-// Uses the module-scope bindings params, elems, q_hi, v, out, diss_acc, bad that each
+// Uses the module-scope bindings params, elems, q_hi, q_lo, v, out, diss_acc, bad that each
 // including shader declares. Twin: src/gpu/element.rs.
 //
 // `kind` selects the switches exactly as the CPU work items do (a constant at every call
@@ -26,6 +26,10 @@ fn load_q(s: u32) -> vec3<f32> {
     return vec3<f32>(q_hi[3u * s], q_hi[3u * s + 1u], q_hi[3u * s + 2u]);
 }
 
+fn load_q_lo(s: u32) -> vec3<f32> {
+    return vec3<f32>(q_lo[3u * s], q_lo[3u * s + 1u], q_lo[3u * s + 2u]);
+}
+
 fn load_v(s: u32) -> vec3<f32> {
     return vec3<f32>(v[3u * s], v[3u * s + 1u], v[3u * s + 2u]);
 }
@@ -34,9 +38,16 @@ fn element_at(i: u32, kind: u32, local: u32, mode: u32) {
     let green = kind < 2u;
     let bending = (kind % 2u) == 0u;
     let p = elems[i];
-    let e0 = load_q(p.slots[0]);
+    // The chord from the two-float positions: the high parts of an element's two nodes
+    // subtract exactly (Sterbenz: they lie within a factor 2 of each other), so the chord
+    // keeps f32's relative precision however far the net has moved from the origin. From
+    // the high parts alone it would err by ulp(x) (4e-6 m at x = 35 m: a strain error of
+    // 3e-5 on a 0.125 m element, a tension noise that pumps the transverse modes of a
+    // translating string; tests/gpu/long_horizon.rs). The kernel reads positions only
+    // through this difference (translation invariance), as src/net/element.rs does.
+    let chord = (load_q(p.slots[0]) - load_q(p.slots[2]))
+        + (load_q_lo(p.slots[0]) - load_q_lo(p.slots[2]));
     let e1 = load_q(p.slots[1]);
-    let e2 = load_q(p.slots[2]);
     let e3 = load_q(p.slots[3]);
     let ed0 = load_v(p.slots[0]);
     let ed1 = load_v(p.slots[1]);
@@ -44,7 +55,7 @@ fn element_at(i: u32, kind: u32, local: u32, mode: u32) {
     let ed3 = load_v(p.slots[3]);
 
     let inv_l0 = 1.0 / p.l0;
-    let delta = inv_l0 * (e0 - e2);
+    let delta = inv_l0 * chord;
     let delta_d = inv_l0 * (ed0 - ed2);
     var g_delta = vec3<f32>(0.0);
     var g_a = vec3<f32>(0.0);

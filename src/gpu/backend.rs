@@ -457,6 +457,7 @@ impl GpuBackend {
                     out: &b.out,
                     diss: &b.ediss,
                     bad: &b.bad,
+                    q_lo: &b.q_lo,
                 },
             ),
             gather: kernels.gather.bind(

@@ -28,6 +28,8 @@ bindings! {
         diss: ReadWrite<[f32; 2]>,
         /// First failing local substep per element.
         bad: ReadWrite<u32>,
+        /// Slot values' low parts (the two-float's), for the chord.
+        q_lo: Read<f32>,
     }
 }
 
@@ -74,14 +76,19 @@ impl ElementKernel {
 
 fn eval<const G: bool, const B: bool>(
     p: &ElemParams,
-    q: &[f32],
+    (q, q_lo): (&[f32], &[f32]),
     v: &[f32],
 ) -> crate::net::element::ElementOutput<f32> {
     let get = |a: &[f32], s: u32| {
         let s = s as usize * 3;
         [a[s], a[s + 1], a[s + 2]]
     };
-    let e = p.slots.map(|s| get(q, s));
+    let mut e = p.slots.map(|s| get(q, s));
+    // The shader's chord, (hi0 - hi2) + (lo0 - lo2), as node 0 with node 2 at the origin:
+    // the kernel reads positions only through e0 - e2, and x - 0 = x.
+    let (lo0, lo2) = (get(q_lo, p.slots[0]), get(q_lo, p.slots[2]));
+    e[0] = [0, 1, 2].map(|c| (e[0][c] - e[2][c]) + (lo0[c] - lo2[c]));
+    e[2] = [0.0; 3];
     let ed = p.slots.map(|s| get(v, s));
     let ep = ElementParams {
         l0: p.l0,
@@ -95,12 +102,13 @@ fn eval<const G: bool, const B: bool>(
     element_forces::<f32, G, B>(&e, &ed, &ep)
 }
 
-/// CPU twin of one dispatch set: the same outputs, accumulators and failure flags.
+/// CPU twin of one dispatch set: the same outputs, accumulators and failure flags (`q`:
+/// the two-float slot values, high and low parts).
 #[allow(clippy::too_many_arguments)]
 pub fn cpu_twin(
     params: &Params,
     elems: &[ElemParams],
-    q: &[f32],
+    q: (&[f32], &[f32]),
     v: &[f32],
     out: &mut [ElemOut],
     diss: &mut [[f32; 2]],

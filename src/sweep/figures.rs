@@ -97,7 +97,8 @@ pub(super) fn completion_colour(c: &Completion) -> RGBColor {
     }
 }
 
-/// Axis range of the values, padded 5 % (a single value gets +-5 % of itself).
+/// Axis range of the values, padded 5 % (a single value gets +-5 % of itself, a single
+/// zero +-0.5: a count of nothing still gets a readable axis).
 pub(super) fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
         (a.min(x), b.max(x))
@@ -107,10 +108,30 @@ pub(super) fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
     }
     let pad = if hi > lo {
         0.05 * (hi - lo)
+    } else if lo == 0.0 {
+        0.5
     } else {
-        0.05 * lo.abs().max(1e-9)
+        0.05 * lo.abs()
     };
     (lo - pad, hi + pad)
+}
+
+/// A tick label on the axis `(lo, hi)`: as many decimals as the span needs to tell ticks
+/// apart (plotters' default prints every tick of a 1e-4 wide axis as "0.0" and a 1e5 one
+/// with a decimal that crowds the labels together), the whole axis in exponent form when
+/// its largest magnitude is below 1e-3 or from 1e5 up, and a tick within 1e-9 of the span
+/// from zero as 0 (the tick arithmetic leaves 5.55e-17 there).
+pub(super) fn tick(x: f64, (lo, hi): (f64, f64)) -> String {
+    let span = (hi - lo).abs().max(1e-300);
+    let m = lo.abs().max(hi.abs());
+    if x.abs() < 1e-9 * span {
+        "0".into()
+    } else if !(1e-3..1e5).contains(&m) {
+        format!("{x:.2e}")
+    } else {
+        let digits = (1 - span.log10().floor() as i32).clamp(0, 6) as usize;
+        format!("{x:.digits$}")
+    }
 }
 
 /// Three significant digits, plain or exponent form.
@@ -147,7 +168,19 @@ pub fn draw(
                 .iter()
                 .map(|r| r.swept.get(k).and_then(|s| scalar(&s.value)))
                 .collect::<Vec<Option<f64>>>();
-            (key.clone(), v)
+            // A vector-valued key (e.g. drive.friction_scatter) is plotted by the mean of
+            // its entries (`scalar`): the axis says so.
+            let list = results.iter().any(|r| {
+                r.swept
+                    .get(k)
+                    .is_some_and(|s| s.value.trim_start().starts_with('['))
+            });
+            let label = if list {
+                format!("mean of {key}")
+            } else {
+                key.clone()
+            };
+            (label, v)
         })
         .filter(|(_, v)| v.iter().any(Option::is_some))
         .collect();
@@ -257,6 +290,10 @@ fn panel(
         .configure_mesh()
         .x_desc(pname)
         .y_desc(out.label.as_str())
+        .x_labels(6)
+        .y_labels(6)
+        .x_label_formatter(&|v| tick(*v, xr))
+        .y_label_formatter(&|v| tick(*v, yr))
         .label_style(("sans-serif", 12))
         .draw()
         .map_err(|x| x.to_string())?;
@@ -405,6 +442,26 @@ pub fn effect(xy: &[(f64, f64)]) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    use super::{range, tick};
+
+    /// Tick labels carry the decimals their axis's span needs, and no more: an axis below
+    /// 1e5 in whole numbers when it spans thousands, a unit axis in tenths, a whole axis
+    /// of tiny or huge values in exponent form, the tick arithmetic's 5.55e-17 as 0; a
+    /// single zero gets a +-0.5 axis, another single value +-5 %.
+    #[test]
+    fn tick_labels_follow_the_axis_span() {
+        assert_eq!(tick(92000.0, (91000.0, 99000.0)), "92000");
+        assert_eq!(tick(95000.0, (91000.0, 107000.0)), "9.50e4");
+        assert_eq!(tick(105.0, (99.0, 125.0)), "105");
+        assert_eq!(tick(0.5, (-0.5, 0.5)), "0.5");
+        assert_eq!(tick(5.55e-17, (-0.5, 0.5)), "0");
+        assert_eq!(tick(-8e-5, (-9e-5, 1e-5)), "-8.00e-5");
+        assert_eq!(tick(0.0, (-9e-5, 1e-5)), "0");
+        assert_eq!(range([0.0, 0.0].into_iter()), (-0.5, 0.5));
+        let (lo, hi) = range([2.0].into_iter());
+        assert!((lo - 1.9).abs() < 1e-15 && (hi - 2.1).abs() < 1e-15);
+    }
+
     #[test]
     fn effect_of_a_line() {
         // y = 3 x on x = 0..=10: slope 3, 10-90% spread 8: effect 24.

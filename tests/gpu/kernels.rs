@@ -30,14 +30,17 @@ use hoopsim::gpu::reduce_slots::{self, ReduceSlotBuffers, ReduceSlotsKernel, Slo
 const BOUND: f64 = 1e-5;
 
 /// Random elements of all four kinds: slots 4i..4i+3 per element, strains of either
-/// sign with |eps| in [0.01, 0.05], curvature, rates; returns (params, q, v).
+/// sign with |eps| in [0.01, 0.05], curvature, rates, positions up to 10 m from the
+/// origin; returns (params, elements, q high parts, q low parts, v): the two-float parts
+/// of the f64 values.
 fn random_elements(
     rng: &mut Rng,
     per_kind: usize,
-) -> (Params, Vec<ElemParams>, Vec<f32>, Vec<f32>) {
+) -> (Params, Vec<ElemParams>, Vec<f32>, Vec<f32>, Vec<f32>) {
     let n = 4 * per_kind;
     let mut elems = Vec::new();
     let mut q = vec![0.0f32; 12 * n];
+    let mut q_lo = vec![0.0f32; 12 * n];
     let mut v = vec![0.0f32; 12 * n];
     for i in 0..n {
         let l0 = rng.range(0.1, 1.0);
@@ -62,6 +65,7 @@ fn random_elements(
             let ed = rng.vec(if k % 2 == 0 { 1.0 } else { 0.5 });
             for c in 0..3 {
                 q[(4 * i + k) * 3 + c] = e[k][c] as f32;
+                q_lo[(4 * i + k) * 3 + c] = (e[k][c] - (e[k][c] as f32) as f64) as f32;
                 v[(4 * i + k) * 3 + c] = ed[c] as f32;
             }
         }
@@ -94,7 +98,7 @@ fn random_elements(
         kind_end: Vec4U([p, 2 * p, 3 * p, 4 * p]),
         ..Default::default()
     };
-    (params, elems, q, v)
+    (params, elems, q, q_lo, v)
 }
 
 #[test]
@@ -103,7 +107,7 @@ fn element_kernel_matches_cpu_twin() {
         return;
     };
     let mut rng = Rng::new(7);
-    let (params, elems, q, v) = random_elements(&mut rng, 256);
+    let (params, elems, q, q_lo, v) = random_elements(&mut rng, 256);
     let n = elems.len();
     let (step, rec) = step_uniform(&ctx, 3, MODE_STEP);
     let kernel = ElementKernel::new(&ctx, &step, [true; 4]).unwrap();
@@ -116,6 +120,7 @@ fn element_kernel_matches_cpu_twin() {
         GpuArray::new(&ctx, "out", &vec![ElemOut::default(); n], false).unwrap(),
         GpuArray::new(&ctx, "diss", &diss0, false).unwrap(),
         GpuArray::new(&ctx, "bad", &vec![NONE; n], false).unwrap(),
+        GpuArray::new(&ctx, "q lo", &q_lo, false).unwrap(),
     );
     let group = kernel.bind(
         &ctx,
@@ -127,6 +132,7 @@ fn element_kernel_matches_cpu_twin() {
             out: &b.4,
             diss: &b.5,
             bad: &b.6,
+            q_lo: &b.7,
         },
     );
     let kinds = [0, 1, 2, 3].map(|k| (params.kind_begin.0[k], params.kind_end.0[k]));
@@ -143,7 +149,7 @@ fn element_kernel_matches_cpu_twin() {
     element::cpu_twin(
         &params,
         &elems,
-        &q,
+        (&q, &q_lo),
         &v,
         &mut c_out,
         &mut c_diss,

@@ -3,12 +3,18 @@
 //!
 //! Two cases, because two f32 effects compete. (1) A taut cable translating along its
 //! axis at 2 cm/s while it vibrates: every node moves by dt v = 3.5e-7 m per substep,
-//! 1.5 to 3 ulp of a coordinate in [0.5, 2] m. Here both GPU and plain f32 are limited by
-//! f32 force rounding, not by accumulation: element differences r_a - r_b are formed from
-//! f32 coordinates (ulp(2 m) = 2.4e-7 m on 0.125 m elements, a strain noise of ~2e-6, i.e.
-//! 0.2 N on the 100 N pretension), which feeds the undamped longitudinal modes; the
-//! elastic coupling to the exactly driven ends keeps any accumulation bias at the 1e-7 m
-//! level. Measured: GPU 3.4e-5 m, plain f32 4.0e-5 m; stated bound 1e-4 m for the GPU.
+//! 1.5 to 3 ulp of a coordinate in [0.5, 2] m. The GPU's element kernel forms each chord
+//! r_a - r_b from the two-float positions ((hi_a - hi_b) + (lo_a - lo_b), the high parts
+//! subtracting exactly), so its force rounding does not grow with the distance travelled;
+//! plain f32 forms it from f32 coordinates (ulp(2 m) = 2.4e-7 m on 0.125 m elements: a
+//! strain noise of ~2e-6, i.e. 0.2 N on the 100 N pretension, and 30 times that at 35 m).
+//! What is left on the GPU is the f32 strain itself: eps = |r_x| - 1 = 1e-3 is formed
+//! from |r_x| ~ 1 with an absolute error of ~ulp(1) = 1.2e-7, a tension bias of up to
+//! 1.2e-4 relative, so the string's transverse frequency (omega = 157 rad/s, amplitude
+//! A = 1e-4 m) may differ from the f64 run's by up to 6e-5 omega and the vibration's phase
+//! drifts: |q_z - q_z,f64| <= A dw t = 1.65e-5 m at t = 17.5 s. Stated bound 2e-5 m.
+//! Measured: GPU 4.3e-6 m (before the chord was compensated: 3.4e-5 m, over the bound),
+//! plain f32 4.0e-5 m.
 //! (2) Free flight of a force-free slack cable isolates the accumulation: plain f32 loses
 //! 8e-2 m over 10^6 substeps, the two-float update 2.5e-8 m (the f32 rounding of dt and v).
 
@@ -84,7 +90,7 @@ fn million_substeps_drift_against_f64() {
         (travel - 0.02 * steps as f64 * p64.dt).abs() < 1e-9,
         "pins follow their motion"
     );
-    assert!(eg < 1e-4, "GPU drift {eg} m");
+    assert!(eg < 2e-5, "GPU drift {eg} m");
     assert!(ec > 0.0, "plain f32 differs from f64");
 }
 
