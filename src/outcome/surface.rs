@@ -35,17 +35,25 @@ impl Paraboloid {
         self.vertex[2] + (dx * dx + dy * dy) / (4.0 * self.focal_length)
     }
 
-    /// cos^2(psi/2) = 1 / (1 + r^2 / (4 F^2)) at (x, y).
-    fn cos2_half_angle(&self, x: f64, y: f64) -> f64 {
-        let (dx, dy) = (x - self.vertex[0], y - self.vertex[1]);
-        let f2 = 4.0 * self.focal_length * self.focal_length;
-        1.0 / (1.0 + (dx * dx + dy * dy) / f2)
+    /// (1/(4F), 1/(4F^2)): the constants of [`Self::deviation`], taken once for many
+    /// points by [`rms_against`] (a recorded run evaluates it twice per record sample).
+    fn reciprocals(&self) -> (f64, f64) {
+        let f = self.focal_length;
+        (1.0 / (4.0 * f), 1.0 / (4.0 * f * f))
     }
 
-    /// (normal distance, half-path-length error) of point p, signed (+: above) [m].
+    /// (normal distance, half-path-length error) of point p, signed (+: above) [m]:
+    /// dz = z - z_p(x, y), cos^2(psi/2) = 1 / (1 + r^2 / (4 F^2)).
     pub fn deviation(&self, p: [f64; 3]) -> (f64, f64) {
-        let dz = p[2] - self.z(p[0], p[1]);
-        let c2 = self.cos2_half_angle(p[0], p[1]);
+        self.deviation_with(self.reciprocals(), p)
+    }
+
+    /// [`Self::deviation`] with its constants given (one division and one root per point).
+    fn deviation_with(&self, (inv_4f, inv_4f2): (f64, f64), p: [f64; 3]) -> (f64, f64) {
+        let (dx, dy) = (p[0] - self.vertex[0], p[1] - self.vertex[1]);
+        let r2 = dx * dx + dy * dy;
+        let dz = p[2] - (self.vertex[2] + r2 * inv_4f);
+        let c2 = 1.0 / (1.0 + r2 * inv_4f2);
         (dz * c2.sqrt(), dz * c2)
     }
 
@@ -79,21 +87,12 @@ pub struct SurfaceAccuracy {
     pub best_fit_focal_length_m: f64,
 }
 
-/// RMS of (normal, half-path) deviations of `points` from `surface`: the formulas of
-/// [`Paraboloid::deviation`] with 1/(4F) and 1/(4F^2) taken once per call (a recorded run
-/// evaluates this twice per record sample; one division and one root per point instead of
-/// three divisions and a root).
+/// RMS of (normal, half-path) deviations of `points` from `surface`.
 fn rms_against(surface: &Paraboloid, points: &[[f64; 3]]) -> (f64, f64) {
-    let f = surface.focal_length;
-    let (inv_4f, inv_4f2) = (1.0 / (4.0 * f), 1.0 / (4.0 * f * f));
-    let [xv, yv, zv] = surface.vertex;
+    let k = surface.reciprocals();
     let (mut sn, mut sh) = (0.0, 0.0);
     for p in points {
-        let (dx, dy) = (p[0] - xv, p[1] - yv);
-        let r2 = dx * dx + dy * dy;
-        let dz = p[2] - (zv + r2 * inv_4f);
-        let c2 = 1.0 / (1.0 + r2 * inv_4f2);
-        let (n, h) = (dz * c2.sqrt(), dz * c2);
+        let (n, h) = surface.deviation_with(k, *p);
         sn += n * n;
         sh += h * h;
     }
@@ -109,27 +108,11 @@ fn rms_against(surface: &Paraboloid, points: &[[f64; 3]]) -> (f64, f64) {
 pub fn best_fit(points: &[[f64; 3]], origin: [f64; 2]) -> Option<Paraboloid> {
     let mut ata = Matrix4::<f64>::zeros();
     let mut atz = Vector4::<f64>::zeros();
-    // The normal equations' upper triangle, accumulated entry by entry and mirrored.
-    let mut upper = [0.0f64; 10];
     for p in points {
         let (x, y) = (p[0] - origin[0], p[1] - origin[1]);
-        let row = [x * x + y * y, x, y, 1.0];
-        let mut k = 0;
-        for i in 0..4 {
-            for j in i..4 {
-                upper[k] += row[i] * row[j];
-                k += 1;
-            }
-            atz[i] += row[i] * p[2];
-        }
-    }
-    let mut k = 0;
-    for i in 0..4 {
-        for j in i..4 {
-            ata[(i, j)] = upper[k];
-            ata[(j, i)] = upper[k];
-            k += 1;
-        }
+        let row = Vector4::new(x * x + y * y, x, y, 1.0);
+        ata += row * row.transpose();
+        atz += row * p[2];
     }
     let sol = ata.lu().solve(&atz)?;
     let (a, b, c, d) = (sol[0], sol[1], sol[2], sol[3]);

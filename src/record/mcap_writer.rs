@@ -323,16 +323,6 @@ impl HeldRecords {
         })
     }
 
-    /// Number of records.
-    pub fn len(&self) -> usize {
-        self.topics.len()
-    }
-
-    /// Whether no record is held.
-    pub fn is_empty(&self) -> bool {
-        self.topics.is_empty()
-    }
-
     /// Drops every record, keeping the allocations.
     pub fn clear(&mut self) {
         self.topics.clear();

@@ -5,7 +5,7 @@
 //! and peak tension are read off this one figure.
 
 use super::exec::VariantResult;
-use super::figures::{Shown, err, range, short};
+use super::figures::{Shown, err, range, short, tick};
 use super::stats::{completion_counts, quantile};
 use crate::error::HoopError;
 use plotters::coord::Shift;
@@ -94,6 +94,7 @@ fn histogram(
         .x_desc(name)
         .y_desc("variants")
         .x_labels(6)
+        .x_label_formatter(&|v| tick(*v, (lo, hi)))
         .label_style(("sans-serif", 12))
         .draw()
         .map_err(|x| x.to_string())?;
@@ -120,6 +121,7 @@ fn ecdf(vals: &[f64], name: &str, area: &DrawingArea<BitMapBackend, Shift>) -> R
         .x_desc(name)
         .y_desc("fraction <= x")
         .x_labels(6)
+        .x_label_formatter(&|v| tick(*v, (lo, hi)))
         .label_style(("sans-serif", 12))
         .draw()
         .map_err(|x| x.to_string())?;

@@ -367,7 +367,8 @@ fn tornado(params: &[Param], outs: &[Shown], path: &Path) -> Result<(), HoopErro
                 e.1 = 0.0;
             }
         }
-        let m = big.max(1e-12) * 1.25;
+        // No effect at all (or none computable): a unit axis, not a 1e-12 one.
+        let m = if big > 0.0 { big * 1.25 } else { 1.0 };
         let n = effects.len();
         let mut chart = ChartBuilder::on(area)
             .caption(format!("on {}", out.label), ("sans-serif", 14))
@@ -381,6 +382,8 @@ fn tornado(params: &[Param], outs: &[Shown], path: &Path) -> Result<(), HoopErro
         let names: Vec<String> = effects.iter().map(|e| e.0.clone()).collect();
         chart
             .configure_mesh()
+            .x_labels(6)
+            .x_label_formatter(&|v| tick(*v, (-m, m)))
             .y_label_formatter(&|v| match v {
                 SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
                 _ => String::new(),
