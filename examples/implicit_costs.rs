@@ -108,7 +108,7 @@ fn main() {
     let (q, v) = (model.q0.clone(), model.v0.clone());
     let mut f = vec![[0.0; 3]; model.n_slots];
     let (c, w) = per_call(|| {
-        sys.forces(&q, &v, 0.0, &anchors, &mut f).unwrap();
+        sys.forces(&q, &v, 0.0, &anchors, &mut f, None).unwrap();
     });
     println!(
         "residual               {:.3e} s CPU ({:.3e} s wall) per element",
@@ -123,7 +123,7 @@ fn main() {
         (1.0 - s.alpha_f) * s.gamma * h,
     );
     let mut m = NewtonMatrix::new(sys.n_dofs(), sys.pattern(), sys.symmetric);
-    let (c, w) = per_call(|| sys.assemble(&q, &v, m_coef, cq, cv, &mut m));
+    let (c, w) = per_call(|| sys.assemble(&q, &v, m_coef, cq, cv, &mut m, None));
     println!(
         "tangent                {:.3e} s CPU ({:.3e} s wall) per element",
         c / elements,
@@ -136,7 +136,7 @@ fn main() {
         None
     };
     let (cf, wf) = per_call(|| {
-        sys.assemble(&q, &v, m_coef, cq, cv, &mut m);
+        sys.assemble(&q, &v, m_coef, cq, cv, &mut m, None);
         m.factor().unwrap();
     });
     let (cf, wf) = (cf - c, wf - w);

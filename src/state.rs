@@ -165,13 +165,14 @@ impl Reader<'_> {
 }
 
 /// The scheme section: tag 0 (none) or 1, then the acceleration, the factor point (tag,
-/// q, v, frozen set tag and flags) and the five counters.
+/// q, v, frozen set tag and flags) and the six counters.
 fn write_scheme(w: &mut Writer, scheme: Option<&SchemeSnapshot>) {
     let Some(sc) = scheme else {
         w.u(0);
         return;
     };
-    w.u(1);
+    // Tag 2: six counters (the split steps added); tag 1 files carry five.
+    w.u(2);
     w.vecs(&sc.a);
     match &sc.tangent {
         None => w.u(0),
@@ -206,9 +207,12 @@ fn read_tag(r: &mut Reader, what: &str) -> Result<bool, String> {
 }
 
 fn read_scheme(r: &mut Reader) -> Result<Option<SchemeSnapshot>, String> {
-    if !read_tag(r, "scheme section")? {
-        return Ok(None);
-    }
+    let n_counters = match r.u()? {
+        0 => return Ok(None),
+        1 => 5,
+        2 => 6,
+        k => return Err(format!("state file: scheme section tag {k}; must be 0, 1 or 2")),
+    };
     let a = r.vecs()?;
     let tangent = if read_tag(r, "factor point")? {
         let q = r.vecs()?;
@@ -231,8 +235,8 @@ fn read_scheme(r: &mut Reader) -> Result<Option<SchemeSnapshot>, String> {
     } else {
         None
     };
-    let mut counters = [0u64; 5];
-    for c in &mut counters {
+    let mut counters = [0u64; 6];
+    for c in &mut counters[..n_counters] {
         *c = r.u()?;
     }
     Ok(Some(SchemeSnapshot {

@@ -98,7 +98,7 @@ pub struct ElementOutput<T> {
 }
 
 #[inline(always)]
-fn dot<T: Real>(a: [T; 3], b: [T; 3]) -> T {
+pub(crate) fn dot<T: Real>(a: [T; 3], b: [T; 3]) -> T {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
@@ -113,7 +113,7 @@ fn cross<T: Real>(a: [T; 3], b: [T; 3]) -> [T; 3] {
 
 /// Linear combination ka a + kb b + kc c of three 3-vectors.
 #[inline(always)]
-fn comb<T: Real>(ka: T, a: [T; 3], kb: T, b: [T; 3], kc: T, c: [T; 3]) -> [T; 3] {
+pub(crate) fn comb<T: Real>(ka: T, a: [T; 3], kb: T, b: [T; 3], kc: T, c: [T; 3]) -> [T; 3] {
     [
         ka * a[0] + kb * b[0] + kc * c[0],
         ka * a[1] + kb * b[1] + kc * c[1],
@@ -130,17 +130,17 @@ fn axpy<T: Real>(acc: &mut [T; 3], k: T, v: [T; 3]) {
 
 /// Shape-function derivative coefficients at a Gauss point. With delta = (r_a - r_b) / L0:
 /// r_x = a delta + b r_a,x + c r_b,x and L0 r_xx = A delta + B r_a,x + C r_b,x.
-struct PointCoefficients {
-    a: f64,
-    b: f64,
-    c: f64,
-    big_a: f64,
-    big_b: f64,
-    big_c: f64,
+pub(crate) struct PointCoefficients {
+    pub(crate) a: f64,
+    pub(crate) b: f64,
+    pub(crate) c: f64,
+    pub(crate) big_a: f64,
+    pub(crate) big_b: f64,
+    pub(crate) big_c: f64,
 }
 
 #[inline(always)]
-fn coefficients(xi: f64) -> PointCoefficients {
+pub(crate) fn coefficients(xi: f64) -> PointCoefficients {
     PointCoefficients {
         a: 6.0 * xi * xi - 6.0 * xi,
         b: 1.0 - 4.0 * xi + 3.0 * xi * xi,

@@ -4,6 +4,7 @@
 pub mod admit;
 pub mod assembly;
 pub mod element;
+pub mod element_dg;
 pub mod envelope;
 pub mod form_finding;
 pub mod generator;

@@ -17,6 +17,18 @@ pub enum Integrator {
     Auto,
 }
 
+/// The implicit integrator's time scheme (`simulation.implicit.scheme`).
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ImplicitScheme {
+    /// Generalized-alpha (Chung & Hulbert), numerical damping set by `rho_inf`.
+    #[default]
+    GeneralizedAlpha,
+    /// Energy-momentum: the midpoint form with the elements' discrete-gradient force
+    /// (exact energy balance of the axial cords at any step; for stiff tension-only nets).
+    EnergyMomentum,
+}
+
 /// `[simulation.implicit]`
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -25,9 +37,13 @@ pub struct ImplicitSpec {
     /// for an implicit run).
     #[serde(default = "default_dt")]
     pub dt: f64,
-    /// Spectral radius at infinity of generalized-alpha, in [0, 1].
-    #[serde(default = "default_rho_inf")]
-    pub rho_inf: f64,
+    /// Time scheme.
+    #[serde(default)]
+    pub scheme: ImplicitScheme,
+    /// Spectral radius at infinity of generalized-alpha, in [0, 1] (0.8 when not given;
+    /// refused with the energy-momentum scheme, which has no such parameter).
+    #[serde(default)]
+    pub rho_inf: Option<f64>,
     /// Newton tolerance on the largest correction of q, relative to max(1 m, |q|).
     #[serde(default = "default_tol")]
     pub newton_tol: f64,
@@ -42,9 +58,8 @@ pub struct ImplicitSpec {
 fn default_dt() -> f64 {
     1e-4
 }
-fn default_rho_inf() -> f64 {
-    0.8
-}
+/// Generalized-alpha's spectral radius at infinity when `rho_inf` is not given.
+pub const DEFAULT_RHO_INF: f64 = 0.8;
 fn default_tol() -> f64 {
     1e-10
 }
@@ -59,7 +74,8 @@ impl Default for ImplicitSpec {
     fn default() -> Self {
         ImplicitSpec {
             dt: default_dt(),
-            rho_inf: default_rho_inf(),
+            scheme: ImplicitScheme::default(),
+            rho_inf: None,
             newton_tol: default_tol(),
             newton_max_iter: default_max_iter(),
             reuse_tangent: default_reuse(),
@@ -68,6 +84,11 @@ impl Default for ImplicitSpec {
 }
 
 impl ImplicitSpec {
+    /// Generalized-alpha's spectral radius at infinity (given or the default).
+    pub fn rho_inf(&self) -> f64 {
+        self.rho_inf.unwrap_or(DEFAULT_RHO_INF)
+    }
+
     /// Every value error, each naming its key.
     pub fn check(&self) -> Vec<ScenarioError> {
         let mut e = Vec::new();
@@ -78,11 +99,20 @@ impl ImplicitSpec {
                 format!("value {}; must be a finite number > 0 s", self.dt),
             ));
         }
-        if !(0.0..=1.0).contains(&self.rho_inf) {
-            e.push(ScenarioError::new(
+        match (self.scheme, self.rho_inf) {
+            (ImplicitScheme::GeneralizedAlpha, Some(r)) if !(0.0..=1.0).contains(&r) => {
+                e.push(ScenarioError::new(
+                    k("rho_inf"),
+                    format!("value {r}; must lie in [0, 1]"),
+                ))
+            }
+            (ImplicitScheme::EnergyMomentum, Some(r)) => e.push(ScenarioError::new(
                 k("rho_inf"),
-                format!("value {}; must lie in [0, 1]", self.rho_inf),
-            ));
+                format!(
+                    "value {r}; the energy-momentum scheme has no numerical damping parameter: remove rho_inf or set scheme = \"generalized_alpha\""
+                ),
+            )),
+            _ => {}
         }
         if !(self.newton_tol.is_finite() && self.newton_tol > 0.0 && self.newton_tol < 1.0) {
             e.push(ScenarioError::new(

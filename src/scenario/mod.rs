@@ -14,7 +14,7 @@ mod schema;
 mod validate;
 mod validate_antenna;
 
-pub use implicit::{ImplicitSpec, Integrator};
+pub use implicit::{ImplicitScheme, ImplicitSpec, Integrator};
 pub use initial_velocity::InitialVelocitySpec;
 pub use overrides::{SetOverride, apply_overrides, overrides_metadata};
 pub use pin_dofs::{COMPONENT_NAMES, HeldDofs, PinDofs};

@@ -60,8 +60,8 @@ pub struct SchemeSnapshot {
     /// Where the current factor was assembled; None when no factor is held.
     pub tangent: Option<TangentPoint>,
     /// Steps, Newton iterations, factorizations, most iterations in a step, steps with a
-    /// frozen active set.
-    pub counters: [u64; 5],
+    /// frozen active set, steps split after a failed Newton solve.
+    pub counters: [u64; 6],
 }
 
 /// The state a Newton matrix was assembled at.

@@ -153,7 +153,7 @@ pub fn solve_static(model: &NetModel, opts: &StaticOptions) -> Result<StaticSolu
         iterations += 1;
         // rhs holds F of the current iterate; J = mu M + K.
         let q_base = q.clone();
-        sys.assemble(&q, &v, mu, 1.0, 0.0, &mut matrix);
+        sys.assemble(&q, &v, mu, 1.0, 0.0, &mut matrix, None);
         factorizations += 1;
         shifted += (mu > 0.0) as u32;
         frozen += sys.frozen.is_some() as u32;
@@ -256,7 +256,7 @@ fn residual(
     f: &mut [[f64; 3]],
     rhs: &mut [f64],
 ) -> Result<Residual, StaticError> {
-    sys.forces(q, v, t, anchors, f)
+    sys.forces(q, v, t, anchors, f, None)
         .map_err(|(_, why)| StaticError::BadElement(why))?;
     let mut scale = sys
         .out

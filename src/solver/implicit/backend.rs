@@ -8,7 +8,7 @@
 //! instant. The scheme's own numerical dissipation (rho_inf < 1) is not in either term,
 //! so it shows up in the energy balance residual; see README "Implicit integrator".
 
-use super::newton::{Newton, NewtonOptions, NewtonStats, SchemeState};
+use super::newton::{Newton, NewtonOptions, NewtonStats, SchemeState, StepFailure};
 use super::scheme::GeneralizedAlpha;
 use super::system::{AnchorTargets, System};
 use crate::net::mass::MassSolver;
@@ -18,8 +18,10 @@ use crate::solver::backend::{Divergence, Energies, GroupStats, NetBackend, Schem
 /// The scheme and Newton controls.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ImplicitOptions {
-    /// Spectral radius at infinity, in [0, 1].
+    /// Spectral radius at infinity, in [0, 1] (generalized-alpha).
     pub rho_inf: f64,
+    /// The energy-momentum scheme instead of generalized-alpha (rho_inf unused).
+    pub energy_momentum: bool,
     /// Newton controls.
     pub newton: NewtonOptions,
 }
@@ -76,7 +78,11 @@ impl ImplicitBackend {
             anchor_count: 0,
             sys,
             newton,
-            scheme: GeneralizedAlpha::new(opts.rho_inf),
+            scheme: if opts.energy_momentum {
+                GeneralizedAlpha::energy_momentum()
+            } else {
+                GeneralizedAlpha::new(opts.rho_inf)
+            },
             opts,
             mass,
             h,
@@ -114,7 +120,7 @@ impl ImplicitBackend {
         let mut f = vec![[0.0; 3]; n];
         if self
             .sys
-            .forces(&self.st.q, &self.st.v, self.t, &self.anchors, &mut f)
+            .forces(&self.st.q, &self.st.v, self.t, &self.anchors, &mut f, None)
             .is_ok()
         {
             self.mass.subtract_coupling(&a, &mut f);
@@ -133,26 +139,59 @@ impl ImplicitBackend {
     }
 
     fn step(&mut self) -> Result<(), Divergence> {
+        let (t, h) = (self.t, self.h);
+        self.solve_span(t, h, 0).map_err(|e| Divergence {
+            time: t + h,
+            step: self.steps,
+            element: e.element,
+            reason: e.reason,
+        })?;
+        for (sum, f) in self.anchor_sum.iter_mut().zip(&self.sys.anchor_last) {
+            for c in 0..3 {
+                sum[c] += f[c];
+            }
+        }
+        self.anchor_count += 1;
+        self.steps += 1;
+        self.t = self.steps as f64 * h;
+        self.fresh_start = false;
+        Ok(())
+    }
+
+    /// Advances the scheme over [t, t + h] with the energy bookkeeping of each solved
+    /// step. A step whose Newton solve fails (no convergence in `newton_max_iter`, an
+    /// iterate past the element energy limit, a singular pivot) is retried as two steps
+    /// of h/2, down to h / 2^MAX_SPLIT, before the failure is reported: the stiff
+    /// tension-only cords' residual is only piecewise smooth, and a shorter step starts
+    /// Newton closer to its solution. The factor of another step size is dropped, so the
+    /// next step at h refactors (deterministically: a resumed run does the same).
+    fn solve_span(&mut self, t: f64, h: f64, depth: u32) -> Result<(), StepFailure> {
         let q_old = self.st.q.clone();
-        let h = self.h;
-        let t_a = self.t + (1.0 - self.scheme.alpha_f) * h;
-        let r = self
-            .newton
-            .step(
-                &mut self.sys,
-                &self.scheme,
-                &self.opts.newton,
-                &mut self.st,
-                self.t,
-                h,
-                &self.anchors,
-            )
-            .map_err(|e| Divergence {
-                time: self.t + h,
-                step: self.steps,
-                element: e.element,
-                reason: e.reason,
-            })?;
+        let r = match self.newton.step(
+            &mut self.sys,
+            &self.scheme,
+            &self.opts.newton,
+            &mut self.st,
+            t,
+            h,
+            &self.anchors,
+        ) {
+            Ok(r) => r,
+            Err(e) if depth >= MAX_SPLIT => return Err(e),
+            Err(_) => {
+                if depth == 0 {
+                    self.newton.stats.split_steps += 1;
+                }
+                self.newton.factor_valid = false;
+                self.newton.factor_point = None;
+                self.solve_span(t, 0.5 * h, depth + 1)?;
+                self.solve_span(t + 0.5 * h, 0.5 * h, depth + 1)?;
+                self.newton.factor_valid = false;
+                self.newton.factor_point = None;
+                return Ok(());
+            }
+        };
+        let t_a = t + (1.0 - self.scheme.alpha_f) * h;
         for l in &self.sys.model.loads {
             if t_a >= l.start && t_a < l.end {
                 let s = l.slot as usize;
@@ -167,18 +206,12 @@ impl ImplicitBackend {
             diss += alpha * 2.0 * self.sys.kinetic_energy(&self.st.v, true);
         }
         self.dissipated += diss * h;
-        for (sum, f) in self.anchor_sum.iter_mut().zip(&self.sys.anchor_last) {
-            for c in 0..3 {
-                sum[c] += f[c];
-            }
-        }
-        self.anchor_count += 1;
-        self.steps += 1;
-        self.t = self.steps as f64 * h;
-        self.fresh_start = false;
         Ok(())
     }
 }
+
+/// Halvings of a failed step before its failure is reported (h / 64 at most).
+const MAX_SPLIT: u32 = 6;
 
 impl NetBackend for ImplicitBackend {
     fn advance(&mut self, steps: u64) -> Result<(), Divergence> {
@@ -210,7 +243,7 @@ impl NetBackend for ImplicitBackend {
         let mut f = vec![[0.0; 3]; self.sys.model.n_slots];
         let _ = self
             .sys
-            .forces(&self.st.q, &self.st.v, t, &self.anchors, &mut f);
+            .forces(&self.st.q, &self.st.v, t, &self.anchors, &mut f, None);
         let strain = self.sys.out.iter().map(|o| o.energy).sum();
         let q = &self.st.q;
         let model = &self.sys.model;
@@ -272,9 +305,13 @@ impl NetBackend for ImplicitBackend {
         self.sys.out.iter().map(|o| o.tension).collect()
     }
     fn describe(&self) -> String {
+        let scheme = if self.scheme.energy_momentum {
+            "energy-momentum".to_string()
+        } else {
+            format!("generalized-alpha, rho_inf {}", self.opts.rho_inf)
+        };
         format!(
-            "cpu f64 implicit (generalized-alpha, rho_inf {}, h = {:e} s, {} mass, {})",
-            self.opts.rho_inf,
+            "cpu f64 implicit ({scheme}, h = {:e} s, {} mass, {})",
             self.h,
             match self.sys.model.mass_kind {
                 crate::scenario::MassKind::Consistent => "consistent",
@@ -286,7 +323,7 @@ impl NetBackend for ImplicitBackend {
     fn solver_report(&self) -> Option<String> {
         let s = self.newton.stats;
         Some(format!(
-            "{} steps, {} Newton iterations ({:.2} per step, at most {}), {} factorizations of {} DOFs ({} entries stored), {} steps with a frozen tension-only set",
+            "{} steps, {} Newton iterations ({:.2} per step, at most {}), {} factorizations of {} DOFs ({} entries stored), {} steps with a frozen tension-only set, {} split",
             s.steps,
             s.iterations,
             s.iterations as f64 / s.steps.max(1) as f64,
@@ -294,7 +331,8 @@ impl NetBackend for ImplicitBackend {
             s.factorizations,
             self.newton.matrix.n(),
             self.newton.matrix.stored(),
-            s.frozen_steps
+            s.frozen_steps,
+            s.split_steps
         ))
     }
     /// New anchor targets. Right after a (re)start the scheme's a_0 is recomputed with
@@ -352,6 +390,7 @@ impl NetBackend for ImplicitBackend {
                 s.factorizations,
                 s.max_iterations as u64,
                 s.frozen_steps,
+                s.split_steps,
             ],
         })
     }
@@ -371,6 +410,7 @@ impl NetBackend for ImplicitBackend {
             factorizations,
             max_iterations,
             frozen_steps,
+            split_steps,
         ] = sc.counters;
         self.newton.stats = NewtonStats {
             steps,
@@ -378,6 +418,7 @@ impl NetBackend for ImplicitBackend {
             factorizations,
             max_iterations: max_iterations.min(u32::MAX as u64) as u32,
             frozen_steps,
+            split_steps,
         };
         match &sc.tangent {
             Some(p) => self

@@ -241,7 +241,8 @@ pub fn backend(
         model,
         h,
         super::ImplicitOptions {
-            rho_inf: i.rho_inf,
+            rho_inf: i.rho_inf(),
+            energy_momentum: i.scheme == crate::scenario::ImplicitScheme::EnergyMomentum,
             newton: super::NewtonOptions {
                 tol: i.newton_tol,
                 max_iter: i.newton_max_iter,

@@ -46,6 +46,8 @@ pub struct NewtonStats {
     pub max_iterations: u32,
     /// Steps whose tension-only active set was frozen (newton.rs).
     pub frozen_steps: u64,
+    /// Steps retried as two halves after their Newton solve failed (backend.rs).
+    pub split_steps: u64,
 }
 
 /// The state the scheme carries: q, v and the algorithmic acceleration a per slot.
@@ -167,6 +169,8 @@ impl Newton {
         let mut base: Option<(Vec<[f64; 3]>, f64, Vec<f64>)> = None;
         let mut lambda = 1.0f64;
         let mut refresh = !self.factor_valid || !opts.reuse_tangent;
+        // Whether the base's direction was solved with a factor assembled at the base.
+        let mut base_fresh = false;
         sys.frozen = None;
         let order = sys.order.clone();
         let set_qv = |an: &[[f64; 3]], qn: &mut [[f64; 3]], vn: &mut [[f64; 3]]| {
@@ -187,7 +191,14 @@ impl Newton {
                     self.va[s][c] = (1.0 - af) * vn[s][c] + af * st.v[s][c];
                 }
             }
-            let powers = match sys.forces(&self.qa, &self.va, t_a, anchors, &mut self.f) {
+            let powers = match sys.forces(
+                &self.qa,
+                &self.va,
+                t_a,
+                anchors,
+                &mut self.f,
+                scheme.element_step(h),
+            ) {
                 Ok(p) => p,
                 // An iterate past the element energy limit after a correction: with a
                 // reused tangent taken where stiff cords were slack, one correction can
@@ -245,11 +256,24 @@ impl Newton {
             // Backtracking on the residual norm: a correction that does not reduce it
             // (near the kink of a tension-only element at eps = 0, where full Newton
             // steps can cycle between two active sets) is halved, down to 1/64.
+            // The energy-momentum scheme's discrete-gradient force has no jump at the
+            // kink (net::element_dg), so it is never frozen: it only backtracks, down to
+            // 1/256, and then goes on from the last trial point.
+            let min_lambda = if scheme.energy_momentum {
+                1.0 / 256.0
+            } else {
+                1.0 / 64.0
+            };
             if let Some((a_base, n_base, d_base)) = &base
                 && norm2 > (1.0 - 1e-4 * lambda) * n_base
-                && (lambda > 1.0 / 64.0 || sys.frozen.is_none())
+                && (lambda > min_lambda || (sys.frozen.is_none() && !scheme.energy_momentum))
             {
-                if sys.frozen.is_none() {
+                if scheme.energy_momentum && !base_fresh {
+                    // The direction came from a reused factor assembled elsewhere and need
+                    // not descend: back to the base iterate, a fresh tangent there.
+                    lambda = 0.0;
+                    refresh = true;
+                } else if sys.frozen.is_none() && !scheme.energy_momentum {
                     // The full step did not reduce the residual: with the exact tangent
                     // that is the active set of tension-only elements switching (the
                     // force has a kink at eps = 0, and with Kelvin-Voigt damping a jump,
@@ -275,13 +299,14 @@ impl Newton {
                 }
                 continue;
             }
+            let fresh_now = refresh;
             if refresh {
                 let point = TangentPoint {
                     q: self.qa.clone(),
                     v: self.va.clone(),
                     frozen: sys.frozen.clone(),
                 };
-                self.factor_at(sys, point, m_coef, cq, cv)?;
+                self.factor_at(sys, point, m_coef, cq, cv, scheme.element_step(h))?;
                 self.stats.factorizations += 1;
                 refresh = false;
             }
@@ -297,6 +322,7 @@ impl Newton {
                 });
             }
             base = Some((an.clone(), norm2, self.rhs.clone()));
+            base_fresh = fresh_now;
             lambda = 1.0;
             for (k, &s) in sys.order.iter().enumerate() {
                 let s = s as usize;
@@ -342,11 +368,12 @@ impl Newton {
         m_coef: f64,
         cq: f64,
         cv: f64,
+        step: Option<f64>,
     ) -> Result<(), StepFailure> {
         self.factor_valid = false;
         self.factor_point = None;
         let step_frozen = std::mem::replace(&mut sys.frozen, point.frozen.clone());
-        sys.assemble(&point.q, &point.v, m_coef, cq, cv, &mut self.matrix);
+        sys.assemble(&point.q, &point.v, m_coef, cq, cv, &mut self.matrix, step);
         sys.frozen = step_frozen;
         if let Err(p) = self.matrix.factor() {
             return Err(StepFailure {
@@ -389,7 +416,7 @@ impl Newton {
             ..
         } = *scheme;
         let (cq, cv) = ((1.0 - af) * beta * h * h, (1.0 - af) * gamma * h);
-        self.factor_at(sys, point, 1.0 - am, cq, cv)
+        self.factor_at(sys, point, 1.0 - am, cq, cv, scheme.element_step(h))
             .map_err(|f| format!("cannot rebuild the state's Newton factor: {}", f.reason))
     }
 }

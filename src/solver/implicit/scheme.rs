@@ -22,6 +22,11 @@ pub struct GeneralizedAlpha {
     pub gamma: f64,
     /// beta = 1/4 (1 - alpha_m + alpha_f)^2.
     pub beta: f64,
+    /// The energy-momentum scheme: the rho_inf = 1 member (alpha_m = alpha_f = 1/2,
+    /// beta = 1/4, gamma = 1/2, i.e. M (v_{n+1} - v_n) / h = F at the midpoint) with the
+    /// elements' force replaced by their discrete gradient over the step
+    /// (net::element_dg), which conserves the axial strain plus kinetic energy exactly.
+    pub energy_momentum: bool,
 }
 
 impl GeneralizedAlpha {
@@ -36,7 +41,21 @@ impl GeneralizedAlpha {
             alpha_f,
             gamma: 0.5 - alpha_m + alpha_f,
             beta: 0.25 * g * g,
+            energy_momentum: false,
         }
+    }
+
+    /// The energy-momentum scheme (see [`GeneralizedAlpha::energy_momentum`]).
+    pub fn energy_momentum() -> GeneralizedAlpha {
+        GeneralizedAlpha {
+            energy_momentum: true,
+            ..GeneralizedAlpha::new(1.0)
+        }
+    }
+
+    /// The element-force mode of [`super::system::System::forces`] for a step of `h`.
+    pub fn element_step(&self, h: f64) -> Option<f64> {
+        self.energy_momentum.then_some(h)
     }
 
     /// Amplification matrix of the undamped oscillator a = -omega^2 q at Omega = omega h,

@@ -10,6 +10,7 @@
 use super::dual::Dual;
 use super::matrix::MatrixTarget;
 use crate::net::element::{ElementOutput, ElementParams, StrainMeasure, element_forces_dyn};
+use crate::net::element_dg::element_forces_dg;
 use crate::net::model::{NetModel, PinMode};
 
 /// Anchor targets set by the host: (position at `t0`, velocity) per anchor.
@@ -234,6 +235,11 @@ impl System {
 
     /// The net force F(q, v, t) on every slot into `f` (elements, gravity, loads, penalty
     /// pins, anchors, mass-proportional damping), element outputs into `self.out`.
+    ///
+    /// `step`: None evaluates the elements at (q, v); Some(h) gives the energy-momentum
+    /// scheme's discrete-gradient element force over a step of h whose midpoint is
+    /// (q, v): the step's ends are q -+ h/2 v (exactly (q_n, q_{n+1}) in exact arithmetic,
+    /// the trapezoidal update making v_mid = (q_{n+1} - q_n) / h).
     pub fn forces(
         &mut self,
         q: &[[f64; 3]],
@@ -241,6 +247,7 @@ impl System {
         t: f64,
         anchors: &AnchorTargets,
         f: &mut [[f64; 3]],
+        step: Option<f64>,
     ) -> Result<Powers, BadElement> {
         f.copy_from_slice(&self.model.gravity_load);
         let mut dissipation = 0.0;
@@ -248,7 +255,13 @@ impl System {
             let eq = e.slots.map(|s| q[s as usize]);
             let ev = e.slots.map(|s| v[s as usize]);
             let (strain, bending) = self.kinds[ie];
-            let o = element_forces_dyn(&eq, &ev, &self.params_of(ie), strain, bending);
+            let o = match step {
+                None => element_forces_dyn(&eq, &ev, &self.params_of(ie), strain, bending),
+                Some(h) => {
+                    let (e0, e1) = step_ends(&eq, &ev, h);
+                    element_forces_dg(&e0, &e1, &ev, &self.params_of(ie), strain, bending, 1.0 / h)
+                }
+            };
             let en = o.energy;
             let f0 = o.force[0][0] + o.force[3][2];
             if !(en.is_finite() && f0.is_finite() && en <= self.energy_limit[ie]) {
@@ -334,7 +347,10 @@ impl System {
     /// Assembles J = m_coef M - dF along the combined directions (dq = cq, dv = cv per
     /// unit DOF), i.e. m_coef M + cq K + cv C with K = -dF/dq, C = -dF/dv, at (q, v):
     /// elements through the kernel on dual numbers (exact), penalty pins and anchors
-    /// (k and c on the diagonal), mass-proportional damping (alpha M in C).
+    /// (k and c on the diagonal), mass-proportional damping (alpha M in C). `step` as in
+    /// [`System::forces`]: Some(h) differentiates the discrete-gradient force, whose
+    /// step end q_{n+1} moves by 2 cq per unit DOF (the midpoint by cq).
+    #[allow(clippy::too_many_arguments)]
     pub fn assemble(
         &self,
         q: &[[f64; 3]],
@@ -343,6 +359,7 @@ impl System {
         cq: f64,
         cv: f64,
         j: &mut impl MatrixTarget,
+        step: Option<f64>,
     ) {
         j.zero();
         let dof = |s: u32, c: usize| -> Option<usize> {
@@ -352,14 +369,14 @@ impl System {
                 .filter(|&i| !self.held_dof[i])
         };
         for (ie, e) in self.model.elements.iter().enumerate() {
-            let jac = element_jacobian(
-                &e.slots.map(|s| q[s as usize]),
-                &e.slots.map(|s| v[s as usize]),
-                &self.params_of(ie),
-                self.kinds[ie],
-                cq,
-                cv,
-            );
+            let (eq, ev) = (e.slots.map(|s| q[s as usize]), e.slots.map(|s| v[s as usize]));
+            let jac = match step {
+                None => element_jacobian(&eq, &ev, &self.params_of(ie), self.kinds[ie], cq, cv),
+                Some(h) => {
+                    let (e0, e1) = step_ends(&eq, &ev, h);
+                    element_jacobian_dg(&e0, &e1, &ev, &self.params_of(ie), self.kinds[ie], h, cq, cv)
+                }
+            };
             for (r, &sr) in e.slots.iter().enumerate() {
                 for cr in 0..3 {
                     let Some(i) = dof(sr, cr) else { continue };
@@ -413,6 +430,71 @@ impl System {
     }
 }
 
+/// The ends (q_n, q_{n+1}) of a step of h with midpoint coordinates `e` and velocity `ed`.
+pub fn step_ends(e: &[[f64; 3]; 4], ed: &[[f64; 3]; 4], h: f64) -> ([[f64; 3]; 4], [[f64; 3]; 4]) {
+    let end = |sign: f64| std::array::from_fn(|k| std::array::from_fn(|c| e[k][c] + sign * 0.5 * h * ed[k][c]));
+    (end(-1.0), end(1.0))
+}
+
+/// Dual-number copy of element parameters (constants).
+fn dual_params(p: &ElementParams<f64>) -> ElementParams<Dual<12>> {
+    type D = Dual<12>;
+    ElementParams {
+        l0: D::constant(p.l0),
+        ea: D::constant(p.ea),
+        ei: D::constant(p.ei),
+        beta_axial: D::constant(p.beta_axial),
+        beta_bending: D::constant(p.beta_bending),
+        tension_only: D::constant(p.tension_only),
+        material_curvature: D::constant(p.material_curvature),
+    }
+}
+
+/// Coordinates as duals, coordinate k,c seeded with `scale` in direction 3 k + c.
+fn seeded(x: &[[f64; 3]; 4], scale: f64) -> [[Dual<12>; 3]; 4] {
+    std::array::from_fn(|k| {
+        std::array::from_fn(|c| {
+            let mut d = [0.0; 12];
+            d[3 * k + c] = scale;
+            Dual { v: x[k][c], d }
+        })
+    })
+}
+
+/// -dF_alg of the discrete-gradient force along the 12 combined directions: the step's
+/// end e1 moves by 2 cq, its start e0 stays, the midpoint velocity moves by cv (for a
+/// Newton unknown a_{n+1} of the trapezoidal update: cq = beta h^2 / 2, cv = gamma h / 2).
+#[allow(clippy::too_many_arguments)]
+pub fn element_jacobian_dg(
+    e0: &[[f64; 3]; 4],
+    e1: &[[f64; 3]; 4],
+    ed_mid: &[[f64; 3]; 4],
+    p: &ElementParams<f64>,
+    kind: (StrainMeasure, bool),
+    h: f64,
+    cq: f64,
+    cv: f64,
+) -> [[f64; 12]; 12] {
+    let o = element_forces_dg(
+        &seeded(e0, 0.0),
+        &seeded(e1, 2.0 * cq),
+        &seeded(ed_mid, cv),
+        &dual_params(p),
+        kind.0,
+        kind.1,
+        Dual::constant(1.0 / h),
+    );
+    let mut jac = [[0.0; 12]; 12];
+    for r in 0..4 {
+        for c in 0..3 {
+            for k in 0..12 {
+                jac[3 * r + c][k] = -o.force[r][c].d[k];
+            }
+        }
+    }
+    jac
+}
+
 /// The element's -dF along the 12 combined directions (coordinate k,c moved by cq with its
 /// rate moved by cv): row 3 r + c_r, column 3 k + c_k. Exact (forward-mode duals through
 /// the same kernel the explicit path runs).
@@ -424,26 +506,7 @@ pub fn element_jacobian(
     cq: f64,
     cv: f64,
 ) -> [[f64; 12]; 12] {
-    type D = Dual<12>;
-    let seed = |x: &[[f64; 3]; 4], scale: f64| -> [[D; 3]; 4] {
-        std::array::from_fn(|k| {
-            std::array::from_fn(|c| {
-                let mut d = [0.0; 12];
-                d[3 * k + c] = scale;
-                Dual { v: x[k][c], d }
-            })
-        })
-    };
-    let pd = ElementParams {
-        l0: D::constant(p.l0),
-        ea: D::constant(p.ea),
-        ei: D::constant(p.ei),
-        beta_axial: D::constant(p.beta_axial),
-        beta_bending: D::constant(p.beta_bending),
-        tension_only: D::constant(p.tension_only),
-        material_curvature: D::constant(p.material_curvature),
-    };
-    let o = element_forces_dyn(&seed(e, cq), &seed(ed, cv), &pd, kind.0, kind.1);
+    let o = element_forces_dyn(&seeded(e, cq), &seeded(ed, cv), &dual_params(p), kind.0, kind.1);
     let mut jac = [[0.0; 12]; 12];
     for r in 0..4 {
         for c in 0..3 {
@@ -516,6 +579,65 @@ mod tests {
                                 jac[r][j]
                             );
                         }
+                    }
+                }
+            }
+        }
+    }
+
+    /// The discrete-gradient force's dual-number Jacobian equals central differences
+    /// moving the step's end by 2 cq and the midpoint velocity by cv, for both strain
+    /// measures, with and without bending, tension-only with damping, at a step that takes
+    /// some Gauss points from taut to slack. Tolerance as above.
+    #[test]
+    fn discrete_gradient_jacobian_matches_finite_differences() {
+        let e0 = [
+            [0.0, 0.0, 0.0],
+            [1.01, 0.05, -0.02],
+            [0.81, 0.03, 0.01],
+            [1.0, -0.04, 0.03],
+        ];
+        let d = [
+            [0.003, -0.006, 0.0015],
+            [0.009, 0.003, -0.006],
+            [-0.0036, 0.006, 0.003],
+            [-0.006, 0.0045, -0.003],
+        ];
+        let e1: [[f64; 3]; 4] = std::array::from_fn(|n| std::array::from_fn(|i| e0[n][i] + d[n][i]));
+        let h = 1e-3;
+        let ed: [[f64; 3]; 4] = std::array::from_fn(|n| std::array::from_fn(|i| d[n][i] / h));
+        let p = ElementParams {
+            l0: 0.8,
+            ea: 1.0e3,
+            ei: 2.0,
+            beta_axial: 1e-3,
+            beta_bending: 0.02,
+            tension_only: 1.0,
+            material_curvature: 0.0,
+        };
+        let (cq, cv) = (0.7, 0.3);
+        for strain in [StrainMeasure::Green, StrainMeasure::Engineering] {
+            for bending in [true, false] {
+                let jac = element_jacobian_dg(&e0, &e1, &ed, &p, (strain, bending), h, cq, cv);
+                let big = jac.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+                let eps = 1e-6;
+                for j in 0..12 {
+                    let (k, c) = (j / 3, j % 3);
+                    let shifted = |s: f64| {
+                        let (mut a, mut b) = (e1, ed);
+                        a[k][c] += s * eps * 2.0 * cq;
+                        b[k][c] += s * eps * cv;
+                        element_forces_dg(&e0, &a, &b, &p, strain, bending, 1.0 / h).force
+                    };
+                    let (fp, fm) = (shifted(1.0), shifted(-1.0));
+                    for r in 0..12 {
+                        let fd = -(fp[r / 3][r % 3] - fm[r / 3][r % 3]) / (2.0 * eps);
+                        let err = (fd - jac[r][j]).abs();
+                        assert!(
+                            err < 1e-7 * big,
+                            "{strain:?} bending {bending}: J[{r}][{j}] = {} vs FD {fd}",
+                            jac[r][j]
+                        );
                     }
                 }
             }
