@@ -211,7 +211,11 @@ fn read_scheme(r: &mut Reader) -> Result<Option<SchemeSnapshot>, String> {
         0 => return Ok(None),
         1 => 5,
         2 => 6,
-        k => return Err(format!("state file: scheme section tag {k}; must be 0, 1 or 2")),
+        k => {
+            return Err(format!(
+                "state file: scheme section tag {k}; must be 0, 1 or 2"
+            ));
+        }
     };
     let a = r.vecs()?;
     let tangent = if read_tag(r, "factor point")? {

@@ -1,5 +1,5 @@
 //! The element's discrete-gradient force over one time step, for the energy-momentum
-//! implicit scheme (Simo & Tarnow 1992; Gonzalez 1996; docs/model.md section 10).
+//! implicit scheme (Simo & Tarnow 1992; Gonzalez 1996; docs/model.md section 4).
 //!
 //! Why: generalized-alpha evaluates the element force at an intermediate configuration.
 //! Its unconditional stability is a linear result; on the stiff tension-only nets (Kevlar,
@@ -83,8 +83,8 @@ pub fn element_forces_dg<T: Real>(
         // 1 when both ends share an active set; the quotient's denominator then gets +1
         // so that the discarded branch stays finite (its weight is exactly 0).
         let same = a0 * a1 + (one - a0) * (one - a1);
-        let quotient = same * a0 * (x0 + x1)
-            + (one - same) * (p1 * p1 - p0 * p0) / (x1 - x0 + same);
+        let quotient =
+            same * a0 * (x0 + x1) + (one - same) * (p1 * p1 - p0 * p0) / (x1 - x0 + same);
         let n_el = half * p.ea * quotient;
         let n_damp = p.ea * p.beta_axial * (p1 - p0) * inv_h;
         let n = n_el + n_damp;
@@ -152,8 +152,17 @@ mod tests {
     }
 
     fn energy(e: &[[f64; 3]; 4], p: &ElementParams<f64>, s: StrainMeasure) -> f64 {
-        element_forces_dyn(e, &[[0.0; 3]; 4], &ElementParams { beta_axial: 0.0, ..*p }, s, false)
-            .energy
+        element_forces_dyn(
+            e,
+            &[[0.0; 3]; 4],
+            &ElementParams {
+                beta_axial: 0.0,
+                ..*p
+            },
+            s,
+            false,
+        )
+        .energy
     }
 
     /// A stretched, bent configuration (strains of order 1e-2 at every Gauss point) and a
@@ -197,9 +206,16 @@ mod tests {
                 crate::net::element::gauss_point_strains(&e0, 0.8, StrainMeasure::Green),
                 crate::net::element::gauss_point_strains(&e1, 0.8, StrainMeasure::Green),
             );
-            g0.iter().zip(&g1).filter(|(a, b)| a.0 > 0.0 && b.0 <= 0.0).count()
+            g0.iter()
+                .zip(&g1)
+                .filter(|(a, b)| a.0 > 0.0 && b.0 <= 0.0)
+                .count()
         };
-        let taut = |k: f64| crate::net::element::gauss_point_strains(&ends(k).1, 0.8, StrainMeasure::Green).iter().all(|g| g.0 > 0.0);
+        let taut = |k: f64| {
+            crate::net::element::gauss_point_strains(&ends(k).1, 0.8, StrainMeasure::Green)
+                .iter()
+                .all(|g| g.0 > 0.0)
+        };
         assert!(taut(0.0) && taut(-0.2) && crossing(0.3) == 2 && crossing(-1.5) == 1);
         for strain in [StrainMeasure::Green, StrainMeasure::Engineering] {
             for tension_only in [0.0, 1.0] {
@@ -230,9 +246,8 @@ mod tests {
             let p = params(1.0, 0.0);
             let diff = |k: f64| {
                 let (e0, e1) = ends(k);
-                let em = std::array::from_fn(|n| {
-                    std::array::from_fn(|i| 0.5 * (e0[n][i] + e1[n][i]))
-                });
+                let em =
+                    std::array::from_fn(|n| std::array::from_fn(|i| 0.5 * (e0[n][i] + e1[n][i])));
                 let c = element_forces_dyn(&em, &[[0.0; 3]; 4], &p, strain, false).force;
                 let o = element_forces_dg(&e0, &e1, &[[0.0; 3]; 4], &p, strain, false, 1.0);
                 let mut m = 0.0f64;
@@ -244,7 +259,10 @@ mod tests {
                 m
             };
             let (a, b) = (diff(1e-2), diff(1e-3));
-            assert!(b < 2e-2 * a.max(1e-300) || b < 1e-9, "{strain:?}: {a:e} -> {b:e}");
+            assert!(
+                b < 2e-2 * a.max(1e-300) || b < 1e-9,
+                "{strain:?}: {a:e} -> {b:e}"
+            );
         }
     }
 
@@ -291,7 +309,10 @@ mod tests {
         for strain in [StrainMeasure::Green, StrainMeasure::Engineering] {
             let o = element_forces_dg(&e0, &e1, &[[0.0; 3]; 4], &p, strain, false, 1e3);
             let w = work(&o.force, &e0, &e1);
-            assert!(w.abs() < 1e-10 * energy(&e0, &p, strain), "{strain:?}: {w:e}");
+            assert!(
+                w.abs() < 1e-10 * energy(&e0, &p, strain),
+                "{strain:?}: {w:e}"
+            );
             assert!(o.dissipation.abs() < 1e-9, "{strain:?}: {}", o.dissipation);
         }
     }

@@ -335,27 +335,31 @@ fn estimates(report: &str) -> (f64, f64) {
 }
 
 /// `integrator = "auto"` takes the cheaper integrator by the cost estimates (the stiff
-/// wire: the implicit, ~25x cheaper), except on tension-only cords at an implicit step
-/// above the explicit one, where the implicit solution gains energy (the Kevlar net's
-/// fold, README "Implicit integrator"): there auto keeps the explicit integrator even
-/// where the estimates favour the implicit, and says so. Same wire made tension-only,
-/// and the Kevlar antenna at subdivision 16 (estimates 2.9e3 s implicit, 8.9e3 s
-/// explicit).
+/// wire: the implicit, ~25x cheaper), except on tension-only cords at a generalized-alpha
+/// step above the explicit one, where that scheme's solution gains energy (the Kevlar
+/// net's fold, README "Implicit integrator"): there auto keeps the explicit integrator
+/// even where the estimates favour the implicit, and says so. Same wire made
+/// tension-only, and the Kevlar antenna at subdivision 16 (estimates 2.9e3 s implicit,
+/// 8.9e3 s explicit). With `simulation.implicit.scheme = "energy_momentum"` (energy-stable
+/// there) the guard does not apply and both go implicit.
 #[test]
 fn auto_takes_the_cheaper_integrator_but_never_the_implicit_on_tension_only_cords_above_their_explicit_step()
  {
-    // (scenario, extra args, integrator auto must take, whether the guard decided).
+    // (scenario, --set arguments, integrator auto must take, whether the guard decided).
     let bilateral = TempFile::with_text("wire-bilateral", &stiff_pendulum(false));
     let slack = TempFile::with_text("wire-tension-only", &stiff_pendulum(true));
     let kevlar = shipped_scenario("jiang2020_kevlar.toml");
-    let cases = [
-        (bilateral.path.clone(), None, "implicit", false),
-        (slack.path.clone(), None, "explicit", true),
-        (kevlar, Some("net.subdivision=16"), "explicit", true),
+    let em = "simulation.implicit.scheme=\"energy_momentum\"";
+    let cases: [(_, &[&str], _, _); 5] = [
+        (bilateral.path.clone(), &[], "implicit", false),
+        (slack.path.clone(), &[], "explicit", true),
+        (slack.path.clone(), &[em], "implicit", false),
+        (kevlar.clone(), &["net.subdivision=16"], "explicit", true),
+        (kevlar, &["net.subdivision=16", em], "implicit", false),
     ];
-    for (path, set, want, guarded) in cases {
+    for (path, sets, want, guarded) in cases {
         let mut args = vec!["check".to_string(), path.display().to_string()];
-        if let Some(kv) = set {
+        for kv in sets {
             args.extend(["--set".to_string(), kv.to_string()]);
         }
         let r = hoopsim(&args).ok();

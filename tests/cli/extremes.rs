@@ -36,6 +36,22 @@ fn extreme_values_are_refused_with_the_responsible_key() {
             "node[1].name",
         ),
         (edit("rhoA = 0.01", "rhoA = 1e-320"), "material[0].rhoA"),
+        // The implicit scheme's keys: rho_inf out of range, and given to the
+        // energy-momentum scheme, which has no such parameter.
+        (
+            edit(
+                "duration = 0.01",
+                "duration = 0.01\nimplicit = { rho_inf = 1.5 }",
+            ),
+            "simulation.implicit.rho_inf",
+        ),
+        (
+            edit(
+                "duration = 0.01",
+                "duration = 0.01\nimplicit = { scheme = \"energy_momentum\", rho_inf = 0.5 }",
+            ),
+            "simulation.implicit.rho_inf",
+        ),
         (edit("rhoA = 0.01", "rhoA = 1e300"), "material[0].rhoA"),
         (edit("EA = 1.0e5", "EA = 1e308"), "material[0].EA"),
         (edit("EA = 1.0e5", "EA = 1e300"), "material[0].EA"),

@@ -1,8 +1,10 @@
 //! The antenna with the implicit net against the explicit one (issue 15): the coarse
 //! jiang2020 (subdivision 2, 193 elements) deployed from one and the same folded state by
 //! the explicit net (dt = 1e-4 s, 10 substeps) and by the implicit net (generalized-alpha,
-//! rho_inf 0.8, h = 2e-4 s, 5 substeps), so that both have the macro step H = 1e-3 s and
-//! differ only in how the net is integrated.
+//! rho_inf 0.8, and the energy-momentum scheme; h = 2e-4 s, 5 substeps), so that all have
+//! the macro step H = 1e-3 s and differ only in how the net is integrated. Measured with
+//! the energy-momentum scheme: lock times within 0.107 s, front / rear peaks 5.14 / 5.69 N
+//! (explicit 5.30 / 5.40 N), residual -0.026 % of the work (explicit -0.022 %).
 //!
 //! The bounds come from the explicit run's own discretization spread, measured with
 //! `hoopsim run scenarios/jiang2020.toml --set net.subdivision=2` at `--dt 1e-4` against
@@ -77,27 +79,39 @@ fn fluctuation(h: &History, g: usize, (a, b): (f64, f64)) -> f64 {
 #[test]
 fn implicit_net_deploys_like_the_explicit_one() {
     let exp = prepared(&["net.subdivision=2"], Some(1e-4));
-    let imp = prepared(
-        &[
-            "net.subdivision=2",
-            "simulation.integrator=\"implicit\"",
-            "simulation.implicit.dt=2e-4",
-            "coupling.substeps=5",
-        ],
-        None,
-    );
-    assert_eq!(imp.plan.chosen, Integrator::Implicit);
-    assert_eq!(exp.plan.chosen, Integrator::Explicit);
     let model = exp.antenna.as_ref().unwrap();
-    let (h_e, h_i) = (exp.dt * 10.0, imp.dt * 5.0);
-    assert!(
-        (h_e - h_i).abs() < 1e-15 && model.substeps == 10,
-        "same macro step"
-    );
-    let start = fold_state(&exp, model, h_e, 10, 0).unwrap();
+    let start = fold_state(&exp, model, exp.dt * 10.0, 10, 0).unwrap();
     let e = deploy_history_from(&exp, Some(&start), 1000, Some(0.05)).unwrap();
-    let i = deploy_history_from(&imp, Some(&start), 1000, Some(0.05)).unwrap();
-    let (te, ti) = (lock_times(&e), lock_times(&i));
+    for scheme in ["generalized_alpha", "energy_momentum"] {
+        let set = format!("simulation.implicit.scheme=\"{scheme}\"");
+        let imp = prepared(
+            &[
+                "net.subdivision=2",
+                "simulation.integrator=\"implicit\"",
+                "simulation.implicit.dt=2e-4",
+                "coupling.substeps=5",
+                &set,
+            ],
+            None,
+        );
+        assert_eq!(imp.plan.chosen, Integrator::Implicit);
+        assert_eq!(exp.plan.chosen, Integrator::Explicit);
+        let model = exp.antenna.as_ref().unwrap();
+        let (h_e, h_i) = (exp.dt * 10.0, imp.dt * 5.0);
+        assert!(
+            (h_e - h_i).abs() < 1e-15 && model.substeps == 10,
+            "same macro step"
+        );
+        let i = deploy_history_from(&imp, Some(&start), 1000, Some(0.05)).unwrap();
+        eprintln!("scheme {scheme}");
+        compare(&e, &i);
+    }
+}
+
+/// The bounds of [`implicit_net_deploys_like_the_explicit_one`] on explicit run `e` and
+/// implicit run `i`.
+fn compare(e: &History, i: &History) {
+    let (te, ti) = (lock_times(e), lock_times(i));
     eprintln!("explicit lock times {te:.3?}\nimplicit lock times {ti:.3?}");
     const BOUND: f64 = 0.15;
     for k in 0..te.len() {
@@ -125,14 +139,14 @@ fn implicit_net_deploys_like_the_explicit_one() {
         two.sort_unstable();
         two
     };
-    assert_eq!(first_two(&e), first_two(&i), "the first two cells to lock");
+    assert_eq!(first_two(e), first_two(i), "the first two cells to lock");
     let last = te.iter().copied().fold(0.0, f64::max);
     for (g, name) in e.groups.iter().enumerate() {
-        let (pe, pi) = (peak(&e, g), peak(&i, g));
+        let (pe, pi) = (peak(e, g), peak(i, g));
         let bound = if name == "tie" || name == "boundary" {
             0.01 * pe
         } else {
-            3.0 * fluctuation(&e, g, (last - 1.2, last))
+            3.0 * fluctuation(e, g, (last - 1.2, last))
         };
         eprintln!("{name}: peak {pe:.4} N explicit, {pi:.4} N implicit, bound {bound:.3} N");
         assert!((pe - pi).abs() <= bound, "{name}: peak {pi} N vs {pe} N");

@@ -77,19 +77,25 @@ fn checkpoint_and_resume_continue_exactly() {
 /// scheme's algorithmic acceleration and the point where the reused Newton factor was
 /// assembled, so the resumed run rebuilds the same factor and repeats the uninterrupted
 /// run bit for bit. Cases: the taut string (envelope factor) and a coarse jiang2020
-/// (sparse LU, tension-only switching, fold + truss); the fold cache is shared so the
-/// coarse antenna folds once.
+/// (sparse LU, tension-only switching, fold + truss), each on generalized-alpha and on the
+/// energy-momentum scheme (whose tangent is assembled from the step's ends rebuilt from
+/// the factor point); the fold cache is shared so the coarse antenna folds once per
+/// scheme.
 #[test]
 fn implicit_checkpoint_and_resume_continue_exactly() {
     let cache = tmp("implicit-fold.state");
     let _ = std::fs::remove_file(&cache);
-    for (scenario, t_end, coarse) in [
-        ("taut_string.toml", 0.02, false),
-        ("jiang2020.toml", 0.4, true),
+    for (scenario, t_end, coarse, scheme_name) in [
+        ("taut_string.toml", 0.02, false, "generalized_alpha"),
+        ("jiang2020.toml", 0.4, true, "generalized_alpha"),
+        ("taut_string.toml", 0.02, false, "energy_momentum"),
+        ("jiang2020.toml", 0.4, true, "energy_momentum"),
     ] {
         let mut text = scenario_text(scenario).replacen(
             "[simulation]",
-            "[simulation]\nintegrator = \"implicit\"",
+            &format!(
+                "[simulation]\nintegrator = \"implicit\"\nimplicit = {{ scheme = \"{scheme_name}\" }}"
+            ),
             1,
         );
         if coarse {
@@ -107,7 +113,7 @@ fn implicit_checkpoint_and_resume_continue_exactly() {
         let resumed = run_to(&text, t_end, Some(half.clone()), fold, "i-resumed");
         assert_eq!(
             resumed, whole,
-            "{scenario} (implicit): resumed run differs from the uninterrupted one"
+            "{scenario} (implicit, {scheme_name}): resumed run differs from the uninterrupted one"
         );
         // Without the scheme section (a version 3 file) the implicit run refuses to go on.
         let mut old = half;

@@ -16,6 +16,24 @@ fn implicit(text: &str, h: f64, rho: f64, mass: &str) -> String {
     )
 }
 
+/// The scenario text on the energy-momentum scheme with step `h`.
+fn energy_momentum(text: &str, h: f64, mass: &str) -> String {
+    text.replace(
+        "[simulation]",
+        &format!(
+            "[simulation]\nmass = \"{mass}\"\nintegrator = \"implicit\"\nimplicit = {{ dt = {h:e}, scheme = \"energy_momentum\" }}"
+        ),
+    )
+}
+
+/// Both schemes' scenario text: generalized-alpha at rho_inf 0.8 and energy-momentum.
+fn both(text: &str, h: f64, mass: &str) -> [(&'static str, String); 2] {
+    [
+        ("generalized-alpha", implicit(text, h, 0.8, mass)),
+        ("energy-momentum", energy_momentum(text, h, mass)),
+    ]
+}
+
 fn series(prep: &hoopsim::solver::run::Prepared, probe: &str, c: usize) -> (Vec<f64>, Vec<f64>) {
     let node = probe_node(prep, probe);
     let s = sample_node(prep, node, 1);
@@ -36,23 +54,29 @@ fn implicit_string_and_bar_frequencies() {
     let mu = rho_a / (1.0 + t / ea);
     for mass in ["consistent", "lumped"] {
         for (mode, probe) in [(1u32, "mid"), (2, "quarter")] {
-            let text = implicit(&scenario_text("taut_string.toml"), 1e-4, 0.8, mass)
-                .replace("mode = 1", &format!("mode = {mode}"));
-            let prep = prepare(&text);
-            let (tt, z) = series(&prep, probe, 2);
-            let (f, n) = frequency_from_crossings(&tt, &z);
-            let exact = mode as f64 / (2.0 * l) * (t / mu).sqrt();
-            eprintln!(
-                "implicit taut string ({mass}) mode {mode}: {f:.5} Hz vs {exact:.5} Hz ({n} crossings)"
-            );
-            assert!(rel(f, exact) < 5e-3, "{mass} mode {mode}: {f} vs {exact}");
+            for (scheme, text) in both(&scenario_text("taut_string.toml"), 1e-4, mass) {
+                let text = text.replace("mode = 1", &format!("mode = {mode}"));
+                let prep = prepare(&text);
+                let (tt, z) = series(&prep, probe, 2);
+                let (f, n) = frequency_from_crossings(&tt, &z);
+                let exact = mode as f64 / (2.0 * l) * (t / mu).sqrt();
+                eprintln!(
+                    "{scheme} taut string ({mass}) mode {mode}: {f:.5} Hz vs {exact:.5} Hz ({n} crossings)"
+                );
+                assert!(
+                    rel(f, exact) < 5e-3,
+                    "{scheme} {mass} mode {mode}: {f} vs {exact}"
+                );
+            }
         }
-        let prep = prepare(&implicit(&scenario_text("axial_bar.toml"), 1e-4, 0.8, mass));
-        let (tt, x) = series(&prep, "mid", 0);
-        let (f, _) = frequency_from_crossings(&tt, &x);
-        let exact = 0.5 * (1.0e4f64 / 1.0).sqrt();
-        eprintln!("implicit axial bar ({mass}): {f:.5} Hz vs {exact:.5} Hz");
-        assert!(rel(f, exact) < 5e-3, "{mass}: {f} vs {exact}");
+        for (scheme, text) in both(&scenario_text("axial_bar.toml"), 1e-4, mass) {
+            let prep = prepare(&text);
+            let (tt, x) = series(&prep, "mid", 0);
+            let (f, _) = frequency_from_crossings(&tt, &x);
+            let exact = 0.5 * (1.0e4f64 / 1.0).sqrt();
+            eprintln!("{scheme} axial bar ({mass}): {f:.5} Hz vs {exact:.5} Hz");
+            assert!(rel(f, exact) < 5e-3, "{scheme} {mass}: {f} vs {exact}");
+        }
     }
 }
 
@@ -62,51 +86,49 @@ fn implicit_string_and_bar_frequencies() {
 /// (closed_forms.rs); the damped transients are resolved (alpha h < 0.01). The catenary
 /// is tension-only with Kelvin-Voigt damping: it exercises the frozen active set of
 /// newton.rs (measured: sag within 2e-8 of Irvine's).
+///
+/// The energy-momentum scheme too: on the catenary it works without the frozen set (its
+/// tension-only force has no jump at the kink), through backtracking and split steps.
 #[test]
 fn implicit_catenary_and_cantilever_statics() {
-    let prep = prepare(&implicit(
-        &scenario_text("catenary.toml"),
-        1e-3,
-        0.8,
-        "consistent",
-    ));
-    let node = probe_node(&prep, "mid");
-    let s = sample_node(&prep, node, 100);
-    let (_, x, v) = *s.last().unwrap();
-    let exact = irvine_mid_sag(10.0, 10.2, 1.0e4, 0.5 * 9.81);
-    let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    eprintln!(
-        "implicit catenary: sag {:.6} m vs {exact:.6} m, speed {speed:.1e}",
-        -x[2]
-    );
-    assert!(speed < 1e-4 && rel(-x[2], exact) < 5e-3);
-
-    let prep = prepare(&implicit(
-        &scenario_text("cantilever.toml"),
-        1e-3,
-        0.8,
-        "consistent",
-    ));
-    let node = probe_node(&prep, "tip");
-    let s = sample_node(&prep, node, 100);
-    let defl = -s.last().unwrap().1[2];
-    let exact = 0.01 / 3.0;
-    eprintln!("implicit cantilever: tip {defl:.6e} m vs {exact:.6e} m");
-    assert!(rel(defl, exact) < 1e-2);
+    for (scheme, text) in both(&scenario_text("catenary.toml"), 1e-3, "consistent") {
+        let prep = prepare(&text);
+        let node = probe_node(&prep, "mid");
+        let s = sample_node(&prep, node, 100);
+        let (_, x, v) = *s.last().unwrap();
+        let exact = irvine_mid_sag(10.0, 10.2, 1.0e4, 0.5 * 9.81);
+        let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        eprintln!(
+            "{scheme} catenary: sag {:.6} m vs {exact:.6} m, speed {speed:.1e}",
+            -x[2]
+        );
+        assert!(speed < 1e-4 && rel(-x[2], exact) < 5e-3, "{scheme}");
+    }
+    for (scheme, text) in both(&scenario_text("cantilever.toml"), 1e-3, "consistent") {
+        let prep = prepare(&text);
+        let node = probe_node(&prep, "tip");
+        let s = sample_node(&prep, node, 100);
+        let defl = -s.last().unwrap().1[2];
+        let exact = 0.01 / 3.0;
+        eprintln!("{scheme} cantilever: tip {defl:.6e} m vs {exact:.6e} m");
+        assert!(rel(defl, exact) < 1e-2, "{scheme}");
+    }
 }
 
 /// Cantilever f1 within the explicit test's 1% (undamped), at h = 1e-3 s: Omega = 0.022.
 #[test]
 fn implicit_cantilever_frequency() {
-    let text = implicit(&scenario_text("cantilever.toml"), 1e-3, 0.8, "consistent")
-        .replace("mass_damping = 7.0", "mass_damping = 0.0")
-        .replace("duration = 5.0", "duration = 36.0");
-    let prep = prepare(&text);
-    let (tt, z) = series(&prep, "tip", 2);
-    let (f, n) = frequency_from_crossings(&tt, &z);
     let exact = 1.875_104_068_7f64.powi(2) / (2.0 * std::f64::consts::PI);
-    eprintln!("implicit cantilever f1 {f:.6} Hz vs {exact:.6} Hz ({n} crossings)");
-    assert!(rel(f, exact) < 1e-2);
+    for (scheme, text) in both(&scenario_text("cantilever.toml"), 1e-3, "consistent") {
+        let text = text
+            .replace("mass_damping = 7.0", "mass_damping = 0.0")
+            .replace("duration = 5.0", "duration = 36.0");
+        let prep = prepare(&text);
+        let (tt, z) = series(&prep, "tip", 2);
+        let (f, n) = frequency_from_crossings(&tt, &z);
+        eprintln!("{scheme} cantilever f1 {f:.6} Hz vs {exact:.6} Hz ({n} crossings)");
+        assert!(rel(f, exact) < 1e-2, "{scheme}");
+    }
 }
 
 /// Numerical damping of a resolved mode: the taut string's mode 1 (25 Hz) at
@@ -169,13 +191,19 @@ fn implicit_numerical_damping_matches_closed_form() {
 /// because the swing itself is resolved (Omega ~ 1e-3).
 #[test]
 fn implicit_energy_behaviour() {
-    for rho in [1.0, 0.8] {
-        let text = implicit(
-            &scenario_text("swinging_cable.toml"),
-            1e-3,
-            rho,
-            "consistent",
-        );
+    for rho in [1.0, 0.8, -1.0] {
+        // rho = -1 marks the energy-momentum scheme: the bending of this cable is taken at
+        // the midpoint (not exactly conservative), so it gets the trapezoidal rule's bound.
+        let text = if rho < 0.0 {
+            energy_momentum(&scenario_text("swinging_cable.toml"), 1e-3, "consistent")
+        } else {
+            implicit(
+                &scenario_text("swinging_cable.toml"),
+                1e-3,
+                rho,
+                "consistent",
+            )
+        };
         let prep = prepare(&text);
         let mut b = prep.cpu_backend().unwrap();
         let e0 = b.energies().mechanical();
@@ -192,7 +220,7 @@ fn implicit_energy_behaviour() {
         );
         assert!(ke > 0.1);
         assert!(up < 1e-2 * ke, "energy grew by {up}");
-        let bound = if rho == 1.0 { 1e-2 } else { 5e-2 };
+        let bound = if rho == 0.8 { 5e-2 } else { 1e-2 };
         assert!(-low < bound * ke, "energy lost {low}");
     }
 }
@@ -208,4 +236,48 @@ fn irvine_mid_sag(l: f64, l0: f64, ea: f64, w: f64) -> f64 {
     }
     let h = 0.5 * (lo + hi);
     w * l0 * l0 / (8.0 * ea) + h / w * ((1.0 + (v / h).powi(2)).sqrt() - 1.0)
+}
+
+/// The stiff tension-only cable (swinging_cable.toml with EA 100x larger, 1e5 N, no
+/// bending, tension-only; released horizontally, unstretched: every Gauss point starts at
+/// the kink) at h = 1e-3 s, 70x its explicit stable bound (`check`: 1.43e-5 s): the case
+/// where generalized-alpha is not stable, because its unconditional stability is a
+/// linear result and this problem is neither linear nor smooth. Measured: generalized-alpha
+/// (rho_inf 0.8) gains energy from the first steps and diverges at t = 0.04 s, and so
+/// does the implicit midpoint rule (rho_inf 1, the force at the midpoint instead of the
+/// discrete gradient: diverged at t = 0.047 s, `hoopsim run` on this case); the
+/// energy-momentum scheme swings for 1 s with E - E0 within 3.8e-10 J of a 0.49 J swing.
+///
+/// Bound for the energy-momentum scheme: its energy balance is exact up to the Newton
+/// tolerance (corrections below 1e-10 m at forces of ~10 N: ~1e-9 J per step at worst,
+/// far less in practice, the last correction being much smaller than the tolerance) over
+/// 1000 steps, so 1e-6 of the largest kinetic energy (~0.5 J) holds with margin, while a
+/// scheme that gains energy fails it by orders of magnitude.
+#[test]
+fn energy_momentum_keeps_the_stiff_tension_only_cable_where_generalized_alpha_diverges() {
+    let stiff = scenario_text("swinging_cable.toml")
+        .replace("EA = 1.0e3", "EA = 1.0e5")
+        .replace("bending = true", "bending = false\ntension_only = true");
+    let run = |text: &str, until: f64| {
+        let prep = prepare(text);
+        let mut b = prep.cpu_backend().unwrap();
+        let e0 = b.energies().mechanical();
+        let (mut drift, mut ke) = (0.0f64, 0.0f64);
+        while b.time() < until - 1e-9 {
+            if let Err(d) = b.advance(10) {
+                return Err((b.time(), d.reason));
+            }
+            let e = b.energies();
+            ke = ke.max(e.kinetic);
+            drift = drift.max((e.mechanical() - e0).abs());
+        }
+        Ok((ke, drift, b.solver_report().unwrap_or_default()))
+    };
+    let ga = run(&implicit(&stiff, 1e-3, 0.8, "consistent"), 1.0);
+    eprintln!("generalized-alpha: {ga:?}");
+    assert!(ga.is_err(), "generalized-alpha did not diverge: {ga:?}");
+    let (ke, drift, report) = run(&energy_momentum(&stiff, 1e-3, "consistent"), 1.0).unwrap();
+    eprintln!("energy-momentum: max KE {ke:.4e} J, |E - E0| <= {drift:.3e} J; {report}");
+    assert!(ke > 0.3, "the cable must swing ({ke} J)");
+    assert!(drift < 1e-6 * ke, "energy drift {drift:e} J of {ke:e} J");
 }

@@ -26,7 +26,7 @@
 use super::profile::ProfileMatrix;
 use super::system::System;
 use crate::net::model::NetModel;
-use crate::scenario::{Integrator, Scenario, ScenarioError};
+use crate::scenario::{ImplicitScheme, Integrator, Scenario, ScenarioError};
 
 /// CPU time of one explicit element-step, f64, one thread, without / with bending [s].
 pub const EXPLICIT_ELEMENT_STEP: [f64; 2] = [55e-9, 80e-9];
@@ -71,9 +71,9 @@ pub struct Plan {
     pub implicit_cost: f64,
     /// The explicit step the estimate assumed [s].
     pub explicit_dt: f64,
-    /// The net has tension-only elements and the implicit step exceeds the explicit one:
-    /// `auto` then keeps the explicit integrator whatever the estimates say (see
-    /// [`plan`]).
+    /// The net has tension-only elements, the implicit step exceeds the explicit one and
+    /// the scheme is generalized-alpha: `auto` then keeps the explicit integrator whatever
+    /// the estimates say (see [`plan`]).
     pub tension_only_above: bool,
 }
 
@@ -118,9 +118,10 @@ pub fn explicit_cost(model: &NetModel, dt: f64, duration: f64) -> f64 {
 /// `truss_bound` caps the implicit step of an antenna (the macro step's own bound per
 /// substep).
 ///
-/// `auto` never takes the implicit integrator for a net with tension-only elements at a
-/// step above the explicit one, however the costs compare: there the implicit solution
-/// gains energy. Measured on scenarios/jiang2020_kevlar.toml (Kevlar cords, explicit step
+/// `auto` never takes generalized-alpha for a net with tension-only elements at a step
+/// above the explicit one, however the costs compare: there its solution gains energy
+/// (the energy-momentum scheme, `simulation.implicit.scheme = "energy_momentum"`, does
+/// not, and is not held back). Measured on scenarios/jiang2020_kevlar.toml (Kevlar cords, explicit step
 /// 2.44e-5 s): at h = 2e-4 s the largest net velocity of the fold grew from 0.11 m/s
 /// (0.2 ms) to 1.1 (1.2 ms), 16 (3 ms) and 1e4 m/s (10 ms) and the fold diverged at
 /// 8.6 ms (rho_inf 0: the same growth by 30 ms), while at h = 2e-5 s it stayed at the
@@ -164,13 +165,14 @@ pub fn plan(
     } else {
         f64::NAN
     };
-    let tension_only_above = explicit_dt.is_some_and(|dt| {
-        implicit_dt > dt
-            && model
-                .elements
-                .iter()
-                .any(|e| model.groups[e.group as usize].tension_only)
-    });
+    let tension_only_above = sim.implicit.scheme == ImplicitScheme::GeneralizedAlpha
+        && explicit_dt.is_some_and(|dt| {
+            implicit_dt > dt
+                && model
+                    .elements
+                    .iter()
+                    .any(|e| model.groups[e.group as usize].tension_only)
+        });
     let chosen = match sim.integrator {
         Integrator::Auto => match explicit_cost {
             Some(_) if tension_only_above => Integrator::Explicit,
@@ -220,7 +222,7 @@ impl Plan {
             ));
             if self.tension_only_above {
                 s.push_str(&format!(
-                    "  implicit not taken by auto: tension-only cords at h {:.3e} s above the explicit step {:.3e} s, where the implicit solution gains energy (README \"Implicit integrator\")\n",
+                    "  implicit not taken by auto: tension-only cords at h {:.3e} s above the explicit step {:.3e} s, where generalized-alpha gains energy (simulation.implicit.scheme = \"energy_momentum\" does not; README \"Implicit integrator\")\n",
                     self.implicit_dt, self.explicit_dt
                 ));
             }

@@ -369,12 +369,24 @@ impl System {
                 .filter(|&i| !self.held_dof[i])
         };
         for (ie, e) in self.model.elements.iter().enumerate() {
-            let (eq, ev) = (e.slots.map(|s| q[s as usize]), e.slots.map(|s| v[s as usize]));
+            let (eq, ev) = (
+                e.slots.map(|s| q[s as usize]),
+                e.slots.map(|s| v[s as usize]),
+            );
             let jac = match step {
                 None => element_jacobian(&eq, &ev, &self.params_of(ie), self.kinds[ie], cq, cv),
                 Some(h) => {
                     let (e0, e1) = step_ends(&eq, &ev, h);
-                    element_jacobian_dg(&e0, &e1, &ev, &self.params_of(ie), self.kinds[ie], h, cq, cv)
+                    element_jacobian_dg(
+                        &e0,
+                        &e1,
+                        &ev,
+                        &self.params_of(ie),
+                        self.kinds[ie],
+                        h,
+                        cq,
+                        cv,
+                    )
                 }
             };
             for (r, &sr) in e.slots.iter().enumerate() {
@@ -432,7 +444,9 @@ impl System {
 
 /// The ends (q_n, q_{n+1}) of a step of h with midpoint coordinates `e` and velocity `ed`.
 pub fn step_ends(e: &[[f64; 3]; 4], ed: &[[f64; 3]; 4], h: f64) -> ([[f64; 3]; 4], [[f64; 3]; 4]) {
-    let end = |sign: f64| std::array::from_fn(|k| std::array::from_fn(|c| e[k][c] + sign * 0.5 * h * ed[k][c]));
+    let end = |sign: f64| {
+        std::array::from_fn(|k| std::array::from_fn(|c| e[k][c] + sign * 0.5 * h * ed[k][c]))
+    };
     (end(-1.0), end(1.0))
 }
 
@@ -506,7 +520,13 @@ pub fn element_jacobian(
     cq: f64,
     cv: f64,
 ) -> [[f64; 12]; 12] {
-    let o = element_forces_dyn(&seeded(e, cq), &seeded(ed, cv), &dual_params(p), kind.0, kind.1);
+    let o = element_forces_dyn(
+        &seeded(e, cq),
+        &seeded(ed, cv),
+        &dual_params(p),
+        kind.0,
+        kind.1,
+    );
     let mut jac = [[0.0; 12]; 12];
     for r in 0..4 {
         for c in 0..3 {
@@ -603,7 +623,8 @@ mod tests {
             [-0.0036, 0.006, 0.003],
             [-0.006, 0.0045, -0.003],
         ];
-        let e1: [[f64; 3]; 4] = std::array::from_fn(|n| std::array::from_fn(|i| e0[n][i] + d[n][i]));
+        let e1: [[f64; 3]; 4] =
+            std::array::from_fn(|n| std::array::from_fn(|i| e0[n][i] + d[n][i]));
         let h = 1e-3;
         let ed: [[f64; 3]; 4] = std::array::from_fn(|n| std::array::from_fn(|i| d[n][i] / h));
         let p = ElementParams {
