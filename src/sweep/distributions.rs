@@ -4,8 +4,8 @@
 //! ([`super::stats`]). A Monte Carlo's jam probability and its spread of deployment time
 //! and peak tension are read off this one figure.
 
+use super::axes::{Shown, err, range, short, tick};
 use super::exec::VariantResult;
-use super::figures::{Shown, err, range, short, tick};
 use super::stats::{completion_counts, quantile};
 use crate::error::HoopError;
 use plotters::coord::Shift;

@@ -12,78 +12,16 @@
 //! across the bulk of the swept range (linear sensitivity; signed), over the variants that
 //! have the outcome (their count is printed on the bar).
 
+use super::axes::{Shown, err, outcomes, range, short, tick};
 use super::exec::VariantResult;
 use super::spec::Sweep;
-use super::table::{group_names, outcome_columns, scalar};
+use super::table::scalar;
 use crate::error::HoopError;
 use crate::outcome::Completion;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::{Path, PathBuf};
-
-/// The outcomes drawn (column name prefix) and why one can be missing.
-pub(super) const SHOWN: [(&str, &str); 5] = [
-    ("deployment_time_s", "not all cells locked"),
-    ("cells_locked", ""),
-    ("theta_spread_at_first_lock_rad", "no cell locked"),
-    ("peak_tension", "no net"),
-    ("motor_peak_force_n", "motor never started"),
-];
-
-pub(super) fn err(path: &Path) -> impl Fn(String) -> HoopError + '_ {
-    move |e| HoopError::Io {
-        context: format!("cannot draw {}", path.display()),
-        source: std::io::Error::other(e),
-    }
-}
-
-/// One drawn outcome: its axis label (from its column name), why a value can be missing,
-/// the value per result.
-pub(super) struct Shown {
-    pub label: String,
-    pub missing_why: &'static str,
-    pub values: Vec<Option<f64>>,
-}
-
-/// The shown outcomes of `results`.
-pub(super) fn outcomes(results: &[VariantResult]) -> Vec<Shown> {
-    let cols = outcome_columns(&group_names(results));
-    SHOWN
-        .iter()
-        .filter_map(|(want, why)| {
-            cols.iter()
-                .find(|c| c.name.starts_with(want))
-                .zip(Some(why))
-        })
-        .map(|(c, why)| Shown {
-            label: label(&c.name),
-            missing_why: why,
-            values: results
-                .iter()
-                .map(|r| r.outcomes.as_ref().and_then(|o| (c.get)(o)))
-                .collect(),
-        })
-        .collect()
-}
-
-/// The axis label of an outcome column: words and its unit in brackets (the column name
-/// stays in the table; the figures are read by people).
-pub(super) fn label(column: &str) -> String {
-    match column {
-        "deployment_time_s" => "deployment time (last lock) [s]".into(),
-        "cells_locked" => "cells locked".into(),
-        "theta_spread_at_first_lock_rad" => "theta spread at the first lock [rad]".into(),
-        "motor_peak_force_n" => "motor peak force [N]".into(),
-        c => match c
-            .strip_prefix("peak_tension_")
-            .and_then(|g| g.strip_suffix("_n"))
-        {
-            Some(g) => format!("peak tension, group {g} [N]"),
-            None => c.into(),
-        },
-    }
-}
 
 /// Point colour of a variant by its completion: blue every cell locked (or a net-only run
 /// finished), orange still moving at the end (incomplete), red jammed, black diverged or
@@ -94,56 +32,6 @@ pub(super) fn completion_colour(c: &Completion) -> RGBColor {
         Completion::Incomplete => RGBColor(240, 140, 0),
         Completion::Jammed => RED,
         _ => BLACK,
-    }
-}
-
-/// Axis range of the values, padded 5 % (a single value gets +-5 % of itself, a single
-/// zero +-0.5: a count of nothing still gets a readable axis).
-pub(super) fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-        (a.min(x), b.max(x))
-    });
-    if !(lo.is_finite() && hi.is_finite()) {
-        return (0.0, 1.0);
-    }
-    let pad = if hi > lo {
-        0.05 * (hi - lo)
-    } else if lo == 0.0 {
-        0.5
-    } else {
-        0.05 * lo.abs()
-    };
-    (lo - pad, hi + pad)
-}
-
-/// A tick label on the axis `(lo, hi)`: as many decimals as the span needs to tell ticks
-/// apart (plotters' default prints every tick of a 1e-4 wide axis as "0.0" and a 1e5 one
-/// with a decimal that crowds the labels together), the whole axis in exponent form when
-/// its largest magnitude is below 1e-3 or from 1e5 up, and a tick within 1e-9 of the span
-/// from zero as 0 (the tick arithmetic leaves 5.55e-17 there).
-pub(super) fn tick(x: f64, (lo, hi): (f64, f64)) -> String {
-    let span = (hi - lo).abs().max(1e-300);
-    let m = lo.abs().max(hi.abs());
-    if x.abs() < 1e-9 * span {
-        "0".into()
-    } else if !(1e-3..1e5).contains(&m) {
-        format!("{x:.2e}")
-    } else {
-        let digits = (1 - span.log10().floor() as i32).clamp(0, 6) as usize;
-        format!("{x:.digits$}")
-    }
-}
-
-/// Three significant digits, plain or exponent form.
-pub(super) fn short(x: f64) -> String {
-    if x == 0.0 {
-        return "0".into();
-    }
-    if (1e-3..1e5).contains(&x.abs()) {
-        let digits = (2 - x.abs().log10().floor() as i32).clamp(0, 6) as usize;
-        format!("{x:.digits$}")
-    } else {
-        format!("{x:.2e}")
     }
 }
 
@@ -445,39 +333,11 @@ pub fn effect(xy: &[(f64, f64)]) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    use super::{range, tick};
-
-    /// Tick labels carry the decimals their axis's span needs, and no more: an axis below
-    /// 1e5 in whole numbers when it spans thousands, a unit axis in tenths, a whole axis
-    /// of tiny or huge values in exponent form, the tick arithmetic's 5.55e-17 as 0; a
-    /// single zero gets a +-0.5 axis, another single value +-5 %.
-    #[test]
-    fn tick_labels_follow_the_axis_span() {
-        assert_eq!(tick(92000.0, (91000.0, 99000.0)), "92000");
-        assert_eq!(tick(95000.0, (91000.0, 107000.0)), "9.50e4");
-        assert_eq!(tick(105.0, (99.0, 125.0)), "105");
-        assert_eq!(tick(0.5, (-0.5, 0.5)), "0.5");
-        assert_eq!(tick(5.55e-17, (-0.5, 0.5)), "0");
-        assert_eq!(tick(-8e-5, (-9e-5, 1e-5)), "-8.00e-5");
-        assert_eq!(tick(0.0, (-9e-5, 1e-5)), "0");
-        assert_eq!(range([0.0, 0.0].into_iter()), (-0.5, 0.5));
-        let (lo, hi) = range([2.0].into_iter());
-        assert!((lo - 1.9).abs() < 1e-15 && (hi - 2.1).abs() < 1e-15);
-    }
-
     #[test]
     fn effect_of_a_line() {
         // y = 3 x on x = 0..=10: slope 3, 10-90% spread 8: effect 24.
         let xy: Vec<(f64, f64)> = (0..=10).map(|i| (i as f64, 3.0 * i as f64)).collect();
         assert!((super::effect(&xy) - 24.0).abs() < 1e-12);
         assert_eq!(super::effect(&[(1.0, 2.0), (1.0, 3.0)]), 0.0);
-    }
-
-    #[test]
-    fn short_numbers() {
-        assert_eq!(super::short(24.0), "24.0");
-        assert_eq!(super::short(-0.1234), "-0.123");
-        assert_eq!(super::short(1.5e-5), "1.50e-5");
-        assert_eq!(super::short(0.0), "0");
     }
 }

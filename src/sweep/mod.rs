@@ -2,10 +2,12 @@
 //! "Sweeps"). [`spec`] expands the sweep file into variants, [`exec`] runs them on worker
 //! threads with resumable per-variant results, [`table`] writes the outcomes CSV,
 //! [`figures`] draws each outcome against each swept parameter and a tornado chart,
-//! [`distributions`] the histograms and ECDFs with the jam probability from [`stats`];
+//! [`distributions`] the histograms and ECDFs with the jam probability from [`stats`],
+//! both on [`axes`] (the outcomes shown, axis ranges and tick formats);
 //! `parquet` (feature `parquet`, on by default) writes the same table as Parquet;
 //! [`slurm`] writes and submits the sweep as a Slurm job array.
 
+pub mod axes;
 pub mod distributions;
 pub mod exec;
 pub mod figures;
