@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Pinned steel-wire pendulum (L = 2 m, d = 1 mm, E = 200 GPa, rho = 7850 kg/m^3, bending on,
+# Pinned steel-wire pendulum (scenarios/steel_pendulum.toml; L = 2 m, d = 1 mm, E = 200 GPa, rho = 7850 kg/m^3, bending on,
 # released horizontally under g): wall time per simulated second of the explicit and the
 # implicit integrator side by side (same machine, same run), and the implicit tip
 # position at t = 1 s against the implicit run at h/4 (the converged reference: the tip
@@ -19,44 +19,10 @@ SPAN_E=${SPAN_E:-}
 FULL=${FULL:-0}
 DIR=$(mktemp -d)
 trap 'rm -rf "$DIR"' EXIT
+# The shipped case with this row's element count, integrator and implicit step.
 scenario() { # elements integrator
-cat <<TOML
-[simulation]
-duration = 1.0
-gravity = [0.0, 0.0, -9.81]
-integrator = "$2"
-[simulation.implicit]
-dt = $H
-[output]
-interval = 0.01
-positions_interval = 0
-scene_interval = 0
-[[material]]
-name = "steel"
-youngs_modulus = 200e9
-density = 7850.0
-diameter = 1e-3
-[[group]]
-name = "wire"
-material = "steel"
-bending = true
-[[node]]
-name = "root"
-position = [0.0, 0.0, 0.0]
-[[node]]
-name = "tip"
-position = [2.0, 0.0, 0.0]
-[[cable]]
-name = "wire"
-group = "wire"
-points = ["root", "tip"]
-elements = $1
-[[pin]]
-node = "root"
-[[probe]]
-name = "tip"
-node = "tip"
-TOML
+  sed -e "s/^elements = .*/elements = $1/" -e "s/^integrator = .*/integrator = \"$2\"/" \
+    -e "s/^dt = .*/dt = $H/" "$(dirname "$0")/../scenarios/steel_pendulum.toml"
 }
 # timed CMD...: runs CMD, prints "wall cpu" in seconds (GNU time), CMD's output dropped.
 timed() {

@@ -283,41 +283,15 @@ fn check_reports_the_front_surface_rms_of_the_deployed_net() {
     assert!(acc.rms_design_m > 1e-3, "{acc:?}");
 }
 
-/// The issue's stiff steel wire pendulum (L = 2 m, d = 1 mm, E = 200 GPa, bending on,
-/// 256 elements, implicit h = 5e-5 s; tools/implicit-bench.sh), its cable bilateral or
-/// tension-only, integrator "auto".
+/// The issue's stiff steel wire pendulum (scenarios/steel_pendulum.toml: L = 2 m, d = 1
+/// mm, E = 200 GPa, bending on, 256 elements, implicit h = 5e-5 s, integrator "auto"; the
+/// case of tools/implicit-bench.sh), its cable bilateral or tension-only.
 fn stiff_pendulum(tension_only: bool) -> String {
-    format!(
-        r#"[simulation]
-duration = 1.0
-gravity = [0.0, 0.0, -9.81]
-integrator = "auto"
-[simulation.implicit]
-dt = 5e-5
-[[material]]
-name = "steel"
-youngs_modulus = 200e9
-density = 7850.0
-diameter = 1e-3
-[[group]]
-name = "wire"
-material = "steel"
-bending = true
-tension_only = {tension_only}
-[[node]]
-name = "root"
-position = [0.0, 0.0, 0.0]
-[[node]]
-name = "tip"
-position = [2.0, 0.0, 0.0]
-[[cable]]
-name = "wire"
-group = "wire"
-points = ["root", "tip"]
-elements = 256
-[[pin]]
-node = "root"
-"#
+    let text = crate::support::scenario_text("steel_pendulum.toml");
+    assert!(text.contains("tension_only = false") && text.contains("integrator = \"auto\""));
+    text.replace(
+        "tension_only = false",
+        &format!("tension_only = {tension_only}"),
     )
 }
 
