@@ -151,6 +151,27 @@ pub(crate) fn coefficients(xi: f64) -> PointCoefficients {
     }
 }
 
+/// The generalized force on [r_a, r_a,x, r_b, r_b,x] from the Gauss-weighted stresses
+/// accumulated against delta = (r_a - r_b) / L0, r_a,x and r_b,x (per unit L0: the
+/// slope coordinates carry the factor L0 of their shape functions, delta's 1/L0 cancels
+/// the integration's L0).
+#[inline(always)]
+pub(crate) fn generalized_force<T: Real>(
+    g_delta: [T; 3],
+    g_a: [T; 3],
+    g_b: [T; 3],
+    l0: T,
+) -> [[T; 3]; 4] {
+    let mut force = [[T::splat(0.0); 3]; 4];
+    for i in 0..3 {
+        force[0][i] = -g_delta[i];
+        force[1][i] = -l0 * g_a[i];
+        force[2][i] = g_delta[i];
+        force[3][i] = -l0 * g_b[i];
+    }
+    force
+}
+
 /// Evaluates one element (or one element per SIMD lane).
 ///
 /// `GREEN` selects the strain measure, `BENDING` whether the curvature energy is included;
@@ -262,15 +283,8 @@ pub fn element_forces_with<
         }
     }
     let l0 = p.l0;
-    let mut force = [[zero; 3]; 4];
-    for i in 0..3 {
-        force[0][i] = -g_delta[i];
-        force[1][i] = -l0 * g_a[i];
-        force[2][i] = g_delta[i];
-        force[3][i] = -l0 * g_b[i];
-    }
     ElementOutput {
-        force,
+        force: generalized_force(g_delta, g_a, g_b, l0),
         tension,
         energy: energy * l0,
         dissipation: dissipation * l0,

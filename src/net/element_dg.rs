@@ -32,6 +32,7 @@
 
 use super::element::{
     ElementOutput, ElementParams, GAUSS_W, GAUSS_XI, StrainMeasure, comb, dot, element_forces_dyn,
+    generalized_force,
 };
 use super::real::Real;
 
@@ -100,15 +101,8 @@ pub fn element_forces_dg<T: Real>(
         }
     }
     let l0 = p.l0;
-    let mut force = [[zero; 3]; 4];
-    for i in 0..3 {
-        force[0][i] = -g_delta[i];
-        force[1][i] = -l0 * g_a[i];
-        force[2][i] = g_delta[i];
-        force[3][i] = -l0 * g_b[i];
-    }
     let mut out = ElementOutput {
-        force,
+        force: generalized_force(g_delta, g_a, g_b, l0),
         tension,
         energy: energy * l0,
         dissipation: dissipation * l0,
@@ -135,7 +129,29 @@ pub fn element_forces_dg<T: Real>(
 }
 
 #[cfg(test)]
+/// A stretched, bent configuration (strains of order 1e-2 at every Gauss point) and a
+/// second one displaced by `k` times a fixed pattern (k = 0.3 takes two of the five Gauss
+/// points from taut to slack): the test configuration here and in the tangent's test.
+pub(crate) fn ends(k: f64) -> ([[f64; 3]; 4], [[f64; 3]; 4]) {
+    let e0 = [
+        [0.0, 0.0, 0.0],
+        [1.01, 0.05, -0.02],
+        [0.81, 0.03, 0.01],
+        [1.0, -0.04, 0.03],
+    ];
+    let d = [
+        [0.01, -0.02, 0.005],
+        [0.03, 0.01, -0.02],
+        [-0.012, 0.02, 0.01],
+        [-0.02, 0.015, -0.01],
+    ];
+    let e1 = std::array::from_fn(|n| std::array::from_fn(|i| e0[n][i] + k * d[n][i]));
+    (e0, e1)
+}
+
+#[cfg(test)]
 mod tests {
+    use super::ends;
     use super::*;
     use crate::net::element::element_forces_dyn;
 
@@ -163,25 +179,6 @@ mod tests {
             false,
         )
         .energy
-    }
-
-    /// A stretched, bent configuration (strains of order 1e-2 at every Gauss point) and a
-    /// second one displaced by `k` times a fixed pattern.
-    fn ends(k: f64) -> ([[f64; 3]; 4], [[f64; 3]; 4]) {
-        let e0 = [
-            [0.0, 0.0, 0.0],
-            [1.01, 0.05, -0.02],
-            [0.81, 0.03, 0.01],
-            [1.0, -0.04, 0.03],
-        ];
-        let d = [
-            [0.01, -0.02, 0.005],
-            [0.03, 0.01, -0.02],
-            [-0.012, 0.02, 0.01],
-            [-0.02, 0.015, -0.01],
-        ];
-        let e1 = std::array::from_fn(|n| std::array::from_fn(|i| e0[n][i] + k * d[n][i]));
-        (e0, e1)
     }
 
     fn work(f: &[[f64; 3]; 4], e0: &[[f64; 3]; 4], e1: &[[f64; 3]; 4]) -> f64 {

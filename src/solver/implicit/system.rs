@@ -498,11 +498,16 @@ pub fn element_jacobian_dg(
         kind.1,
         Dual::constant(1.0 / h),
     );
+    minus_derivatives(&o.force)
+}
+
+/// -dF from a dual-number force: row 3 r + c_r, column the seeded direction.
+fn minus_derivatives(force: &[[Dual<12>; 3]; 4]) -> [[f64; 12]; 12] {
     let mut jac = [[0.0; 12]; 12];
     for r in 0..4 {
         for c in 0..3 {
             for k in 0..12 {
-                jac[3 * r + c][k] = -o.force[r][c].d[k];
+                jac[3 * r + c][k] = -force[r][c].d[k];
             }
         }
     }
@@ -527,20 +532,34 @@ pub fn element_jacobian(
         kind.0,
         kind.1,
     );
-    let mut jac = [[0.0; 12]; 12];
-    for r in 0..4 {
-        for c in 0..3 {
-            for k in 0..12 {
-                jac[3 * r + c][k] = -o.force[r][c].d[k];
-            }
-        }
-    }
-    jac
+    minus_derivatives(&o.force)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Each column j of `jac` against central differences of -`force(j, +-eps)` (the
+    /// force with direction j moved by +-eps), within 1e-7 of the largest entry.
+    fn assert_matches_differences(
+        jac: &[[f64; 12]; 12],
+        force: impl Fn(usize, f64) -> [[f64; 3]; 4],
+        what: &str,
+    ) {
+        let big = jac.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+        let eps = 1e-6;
+        for j in 0..12 {
+            let (fp, fm) = (force(j, eps), force(j, -eps));
+            for r in 0..12 {
+                let fd = -(fp[r / 3][r % 3] - fm[r / 3][r % 3]) / (2.0 * eps);
+                assert!(
+                    (fd - jac[r][j]).abs() < 1e-7 * big,
+                    "{what}: J[{r}][{j}] = {} vs FD {fd}",
+                    jac[r][j]
+                );
+            }
+        }
+    }
 
     /// The dual-number Jacobian equals central finite differences of the element force
     /// for every kernel variant (strain measure x bending), with Kelvin-Voigt damping and
@@ -579,27 +598,15 @@ mod tests {
             for strain in [StrainMeasure::Green, StrainMeasure::Engineering] {
                 for bending in [true, false] {
                     let jac = element_jacobian(&e, &ed, &p, (strain, bending), cq, cv);
-                    let big = jac.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
-                    let eps = 1e-6;
-                    for j in 0..12 {
-                        let (k, c) = (j / 3, j % 3);
-                        let shifted = |s: f64| {
-                            let (mut a, mut b) = (e, ed);
-                            a[k][c] += s * eps * cq;
-                            b[k][c] += s * eps * cv;
-                            element_forces_dyn(&a, &b, &p, strain, bending).force
-                        };
-                        let (fp, fm) = (shifted(1.0), shifted(-1.0));
-                        for r in 0..12 {
-                            let fd = -(fp[r / 3][r % 3] - fm[r / 3][r % 3]) / (2.0 * eps);
-                            let err = (fd - jac[r][j]).abs();
-                            assert!(
-                                err < 1e-7 * big,
-                                "{strain:?} bending {bending} material {material_curvature}: J[{r}][{j}] = {} vs FD {fd}",
-                                jac[r][j]
-                            );
-                        }
-                    }
+                    let force = |j: usize, step: f64| {
+                        let (mut a, mut b) = (e, ed);
+                        a[j / 3][j % 3] += step * cq;
+                        b[j / 3][j % 3] += step * cv;
+                        element_forces_dyn(&a, &b, &p, strain, bending).force
+                    };
+                    let what =
+                        format!("{strain:?} bending {bending} material {material_curvature}");
+                    assert_matches_differences(&jac, force, &what);
                 }
             }
         }
@@ -611,22 +618,10 @@ mod tests {
     /// some Gauss points from taut to slack. Tolerance as above.
     #[test]
     fn discrete_gradient_jacobian_matches_finite_differences() {
-        let e0 = [
-            [0.0, 0.0, 0.0],
-            [1.01, 0.05, -0.02],
-            [0.81, 0.03, 0.01],
-            [1.0, -0.04, 0.03],
-        ];
-        let d = [
-            [0.003, -0.006, 0.0015],
-            [0.009, 0.003, -0.006],
-            [-0.0036, 0.006, 0.003],
-            [-0.006, 0.0045, -0.003],
-        ];
-        let e1: [[f64; 3]; 4] =
-            std::array::from_fn(|n| std::array::from_fn(|i| e0[n][i] + d[n][i]));
+        let (e0, e1) = crate::net::element_dg::ends(0.3);
         let h = 1e-3;
-        let ed: [[f64; 3]; 4] = std::array::from_fn(|n| std::array::from_fn(|i| d[n][i] / h));
+        let ed: [[f64; 3]; 4] =
+            std::array::from_fn(|n| std::array::from_fn(|i| (e1[n][i] - e0[n][i]) / h));
         let p = ElementParams {
             l0: 0.8,
             ea: 1.0e3,
@@ -640,27 +635,13 @@ mod tests {
         for strain in [StrainMeasure::Green, StrainMeasure::Engineering] {
             for bending in [true, false] {
                 let jac = element_jacobian_dg(&e0, &e1, &ed, &p, (strain, bending), h, cq, cv);
-                let big = jac.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
-                let eps = 1e-6;
-                for j in 0..12 {
-                    let (k, c) = (j / 3, j % 3);
-                    let shifted = |s: f64| {
-                        let (mut a, mut b) = (e1, ed);
-                        a[k][c] += s * eps * 2.0 * cq;
-                        b[k][c] += s * eps * cv;
-                        element_forces_dg(&e0, &a, &b, &p, strain, bending, 1.0 / h).force
-                    };
-                    let (fp, fm) = (shifted(1.0), shifted(-1.0));
-                    for r in 0..12 {
-                        let fd = -(fp[r / 3][r % 3] - fm[r / 3][r % 3]) / (2.0 * eps);
-                        let err = (fd - jac[r][j]).abs();
-                        assert!(
-                            err < 1e-7 * big,
-                            "{strain:?} bending {bending}: J[{r}][{j}] = {} vs FD {fd}",
-                            jac[r][j]
-                        );
-                    }
-                }
+                let force = |j: usize, step: f64| {
+                    let (mut a, mut b) = (e1, ed);
+                    a[j / 3][j % 3] += step * 2.0 * cq;
+                    b[j / 3][j % 3] += step * cv;
+                    element_forces_dg(&e0, &a, &b, &p, strain, bending, 1.0 / h).force
+                };
+                assert_matches_differences(&jac, force, &format!("{strain:?} bending {bending}"));
             }
         }
     }
