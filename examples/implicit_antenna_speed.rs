@@ -63,10 +63,15 @@ fn summary(h: &History) -> String {
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let (path, span) = match (args.first(), args.get(1).and_then(|s| s.parse::<f64>().ok())) {
+    let (path, span) = match (
+        args.first(),
+        args.get(1).and_then(|s| s.parse::<f64>().ok()),
+    ) {
         (Some(p), Some(s)) => (p.clone(), s),
         _ => {
-            eprintln!("usage: implicit_antenna_speed SCENARIO SPAN [--set K=V]... [--implicit K=V]...");
+            eprintln!(
+                "usage: implicit_antenna_speed SCENARIO SPAN [--set K=V]... [--implicit K=V]..."
+            );
             std::process::exit(2);
         }
     };
@@ -97,8 +102,8 @@ fn main() {
     );
     let (c0, w0) = (cpu_seconds(), Instant::now());
     let k = model.substeps as u64;
-    let start = fold_state(&exp, model, exp.dt * k as f64, k, 0)
-        .unwrap_or_else(|e| panic!("fold: {e}"));
+    let start =
+        fold_state(&exp, model, exp.dt * k as f64, k, 0).unwrap_or_else(|e| panic!("fold: {e}"));
     println!(
         "fold (explicit): {:.2} s CPU, {:.2} s wall",
         cpu_seconds() - c0,

@@ -314,8 +314,9 @@ fn estimates(report: &str) -> (f64, f64) {
 /// net's fold, README "Implicit integrator"): there auto keeps the explicit integrator
 /// even where the estimates favour the implicit, and says so. Same wire made
 /// tension-only, and the Kevlar antenna at subdivision 16 (estimates 2.9e3 s implicit,
-/// 8.9e3 s explicit). With `simulation.implicit.scheme = "energy_momentum"` (energy-stable
-/// there) the guard does not apply and both go implicit.
+/// 8.9e3 s explicit). With `simulation.implicit.scheme = "energy_momentum"` too: stable
+/// there, but measured slower than the explicit run where the estimate had it cheaper
+/// (README "Energy-momentum scheme"), so the guard holds for it as well.
 #[test]
 fn auto_takes_the_cheaper_integrator_but_never_the_implicit_on_tension_only_cords_above_their_explicit_step()
  {
@@ -327,9 +328,9 @@ fn auto_takes_the_cheaper_integrator_but_never_the_implicit_on_tension_only_cord
     let cases: [(_, &[&str], _, _); 5] = [
         (bilateral.path.clone(), &[], "implicit", false),
         (slack.path.clone(), &[], "explicit", true),
-        (slack.path.clone(), &[em], "implicit", false),
+        (slack.path.clone(), &[em], "explicit", true),
         (kevlar.clone(), &["net.subdivision=16"], "explicit", true),
-        (kevlar, &["net.subdivision=16", em], "implicit", false),
+        (kevlar, &["net.subdivision=16", em], "explicit", true),
     ];
     for (path, sets, want, guarded) in cases {
         let mut args = vec!["check".to_string(), path.display().to_string()];

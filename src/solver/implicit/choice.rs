@@ -71,9 +71,9 @@ pub struct Plan {
     pub implicit_cost: f64,
     /// The explicit step the estimate assumed [s].
     pub explicit_dt: f64,
-    /// The net has tension-only elements, the implicit step exceeds the explicit one and
-    /// the scheme is generalized-alpha: `auto` then keeps the explicit integrator whatever
-    /// the estimates say (see [`plan`]).
+    /// The net has tension-only elements and the implicit step exceeds the explicit one:
+    /// `auto` then keeps the explicit integrator whatever the estimates say (see
+    /// [`plan`]).
     pub tension_only_above: bool,
 }
 
@@ -118,10 +118,15 @@ pub fn explicit_cost(model: &NetModel, dt: f64, duration: f64) -> f64 {
 /// `truss_bound` caps the implicit step of an antenna (the macro step's own bound per
 /// substep).
 ///
-/// `auto` never takes generalized-alpha for a net with tension-only elements at a step
-/// above the explicit one, however the costs compare: there its solution gains energy
-/// (the energy-momentum scheme, `simulation.implicit.scheme = "energy_momentum"`, does
-/// not, and is not held back). Measured on scenarios/jiang2020_kevlar.toml (Kevlar cords, explicit step
+/// `auto` never takes the implicit integrator for a net with tension-only elements at a
+/// step above the explicit one, however the costs compare. On generalized-alpha the
+/// solution gains energy there. The energy-momentum scheme
+/// (`simulation.implicit.scheme = "energy_momentum"`) stays stable, but its Newton
+/// solves stagnate at the kink and split steps, far beyond the estimate's 2.5 iterations
+/// per step: measured on the Kevlar antenna from one fold (examples/implicit_antenna_speed),
+/// 7.4x slower than explicit at subdivision 2 and 30x slower at subdivision 8 with h =
+/// 277 explicit steps, where the estimate had it cheaper; so the estimate is not trusted
+/// there either. Measured on scenarios/jiang2020_kevlar.toml (Kevlar cords, explicit step
 /// 2.44e-5 s): at h = 2e-4 s the largest net velocity of the fold grew from 0.11 m/s
 /// (0.2 ms) to 1.1 (1.2 ms), 16 (3 ms) and 1e4 m/s (10 ms) and the fold diverged at
 /// 8.6 ms (rho_inf 0: the same growth by 30 ms), while at h = 2e-5 s it stayed at the
@@ -165,14 +170,13 @@ pub fn plan(
     } else {
         f64::NAN
     };
-    let tension_only_above = sim.implicit.scheme == ImplicitScheme::GeneralizedAlpha
-        && explicit_dt.is_some_and(|dt| {
-            implicit_dt > dt
-                && model
-                    .elements
-                    .iter()
-                    .any(|e| model.groups[e.group as usize].tension_only)
-        });
+    let tension_only_above = explicit_dt.is_some_and(|dt| {
+        implicit_dt > dt
+            && model
+                .elements
+                .iter()
+                .any(|e| model.groups[e.group as usize].tension_only)
+    });
     let chosen = match sim.integrator {
         Integrator::Auto => match explicit_cost {
             Some(_) if tension_only_above => Integrator::Explicit,
@@ -222,7 +226,7 @@ impl Plan {
             ));
             if self.tension_only_above {
                 s.push_str(&format!(
-                    "  implicit not taken by auto: tension-only cords at h {:.3e} s above the explicit step {:.3e} s, where generalized-alpha gains energy (simulation.implicit.scheme = \"energy_momentum\" does not; README \"Implicit integrator\")\n",
+                    "  implicit not taken by auto: tension-only cords at h {:.3e} s above the explicit step {:.3e} s, where generalized-alpha gains energy and the energy-momentum scheme's Newton needs far more iterations than estimated (README \"Energy-momentum scheme\")\n",
                     self.implicit_dt, self.explicit_dt
                 ));
             }
@@ -244,7 +248,7 @@ pub fn backend(
         h,
         super::ImplicitOptions {
             rho_inf: i.rho_inf(),
-            energy_momentum: i.scheme == crate::scenario::ImplicitScheme::EnergyMomentum,
+            energy_momentum: i.scheme == ImplicitScheme::EnergyMomentum,
             newton: super::NewtonOptions {
                 tol: i.newton_tol,
                 max_iter: i.newton_max_iter,
