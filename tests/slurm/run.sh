@@ -121,7 +121,9 @@ done
 [ -n "$up" ] || { cat "$D"/slurmctld.out "$D"/slurmd.out; show_logs; skip "slurmctld/slurmd did not bring node $NODE up (state '${st:-none}')"; }
 log "Slurm $(sinfo -V) up: node $NODE, $CPUS CPUs, ports $P1/$P2"
 
-# The sweep: 6 variants of a coarse jiang2020 (m = 2, 6 s simulated: ~1 s each, so the cancel lands mid-way).
+# The sweep: 6 variants of a coarse jiang2020 (m = 2, 6 s simulated at dt = 1e-4 s: ~1 s
+# each, so the cancel lands mid-way). At the coarse net's own stable step a variant took
+# 0.1 s and all six could finish between the first result and the cancel (seen in CI).
 cat >"$D/s.toml" <<EOF
 base = "$SCENARIOS/jiang2020.toml"
 samples = 3
@@ -129,6 +131,7 @@ seed = 11
 [set]
 net.subdivision = 2
 simulation.duration = 6.0
+simulation.dt = 1.0e-4
 [[grid]]
 key = "drive.motor.force"
 values = [5.0, 8.0]
