@@ -12,7 +12,7 @@
 //! accumulation loses a large share of each increment, while the two-float update keeps
 //! it. The candidate (`gpu`: the GPU backend, two-float positions; `cpu32`: the CPU backend
 //! in f32, plain accumulation, for contrast) and the f64 reference advance side by side;
-//! at checkpoints 10^4, 10^5, ... and N the program prints max |q - q_f64| over the nodes,
+//! at checkpoints 10^4, 10^5, 10^6, 10^7, every 10^7 after it, and N the program prints max |q - q_f64| over the nodes,
 //! per component, and the drift per simulated second (the distance's growth from the
 //! previous checkpoint divided by the simulated time between them).
 //!
@@ -166,8 +166,11 @@ fn main() {
         "phase rad",
         "wall s"
     );
-    let mut checkpoints: Vec<u64> = (4..=12)
+    // Powers of ten, then every 10^7 substeps past 10^7 (a 10^8 run takes hours on
+    // lavapipe: one that is stopped early still leaves its figures every ~15 minutes).
+    let mut checkpoints: Vec<u64> = (4..=7)
         .map(|e| 10u64.pow(e))
+        .chain((2..).map(|k| k * 10_000_000).take_while(|&k| k < steps))
         .filter(|&k| k < steps)
         .collect();
     checkpoints.push(steps);
