@@ -4,7 +4,10 @@
 //! test: a measurement for the README ("Energy-momentum scheme").
 //!
 //! `cargo run --release --example implicit_antenna_speed -- SCENARIO SPAN [--set K=V]...
-//! [--implicit K=V]...`
+//! [--implicit K=V]... [--after T]`
+//!
+//! `--after T`: both runs start from the explicit deployment at time T (e.g. after the
+//! last lock, to compare the settling of the taut net) instead of from the fold.
 //!
 //! `--set` applies to both runs (e.g. `net.subdivision=16`); `--implicit` only to the
 //! implicit one, on top of `simulation.integrator = "implicit"` (e.g.
@@ -14,8 +17,9 @@
 //! is another matter, README), and both deployments start from it.
 
 use hoopsim::antenna::history::{History, deploy_history_from};
-use hoopsim::antenna::sim::fold_state;
-use hoopsim::solver::run::{Overrides, Prepared};
+use hoopsim::antenna::sim::{AntennaSim, fold_state};
+use hoopsim::solver::run::{Overrides, Prepared, Sim};
+use hoopsim::state::scenario_hash;
 use std::time::Instant;
 
 /// Process CPU time (user + system) [s].
@@ -54,10 +58,11 @@ fn summary(h: &History) -> String {
         })
         .collect();
     format!(
-        "cells locked {locked}, peak tensions [N] {}, energy residual {:.3e} J of work {:.3e} J",
+        "cells locked {locked}, peak tensions [N] {}, energy residual {:.3e} J of work {:.3e} J; net backend: {}",
         peaks.join(" "),
         h.residual,
-        h.work
+        h.work,
+        h.backend
     )
 }
 
@@ -76,12 +81,14 @@ fn main() {
         }
     };
     let (mut both, mut implicit) = (vec![format!("simulation.duration={span}")], Vec::new());
+    let mut after = 0.0f64;
     let mut it = args[2..].iter();
     while let Some(flag) = it.next() {
         let value = it.next().expect("a value after the flag").clone();
         match flag.as_str() {
             "--set" => both.push(value),
             "--implicit" => implicit.push(value),
+            "--after" => after = value.parse().expect("--after SECONDS"),
             f => panic!("unknown flag {f}"),
         }
     }
@@ -102,13 +109,31 @@ fn main() {
     );
     let (c0, w0) = (cpu_seconds(), Instant::now());
     let k = model.substeps as u64;
-    let start =
+    let mut start =
         fold_state(&exp, model, exp.dt * k as f64, k, 0).unwrap_or_else(|e| panic!("fold: {e}"));
     println!(
         "fold (explicit): {:.2} s CPU, {:.2} s wall",
         cpu_seconds() - c0,
         w0.elapsed().as_secs_f64()
     );
+    if after > 0.0 {
+        // The explicit deployment up to `after`: both runs then start from its state.
+        let (c0, w0) = (cpu_seconds(), Instant::now());
+        let mut backend = exp.cpu_backend().expect("explicit backend");
+        let mut sim = AntennaSim::new(&exp, model, backend.as_mut(), Some(&start), None)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let units = (after / sim.unit()).round() as u64;
+        sim.advance(units)
+            .unwrap_or_else(|d| panic!("explicit run to {after} s diverged: {}", d.reason));
+        let locked = sim.truss_run().state.lock_time.iter().flatten().count();
+        start = sim.snapshot(scenario_hash(&exp.text));
+        println!(
+            "explicit deployment to {:.4} s ({locked} cells locked): {:.2} s CPU, {:.2} s wall",
+            sim.time(),
+            cpu_seconds() - c0,
+            w0.elapsed().as_secs_f64()
+        );
+    }
     for (name, prep) in [("explicit", &exp), ("implicit", &imp)] {
         let (c0, w0) = (cpu_seconds(), Instant::now());
         let h = deploy_history_from(prep, Some(&start), 100, None);

@@ -49,6 +49,9 @@ pub struct History {
     pub scale: f64,
     /// Macro step [s].
     pub h: f64,
+    /// The net backend's own summary at the end (e.g. the implicit solver's Newton
+    /// iterations, factorizations and split steps).
+    pub backend: String,
 }
 
 impl History {
@@ -173,18 +176,27 @@ pub fn deploy_history_from(
     let (residual, scale) = sim.energy_check();
     let run = sim.truss_run();
     let work = run.energy.work_springs + run.energy.work_cable;
+    let h = run.h;
+    let motor_started = run.motor_started;
+    let lock_times = run.state.lock_time.clone();
+    let stops_numerical = run.energy.stops_numerical;
+    drop(sim);
     Ok(History {
         samples,
         groups,
         probes,
-        motor_started: run.motor_started,
-        lock_times: run.state.lock_time.clone(),
+        motor_started,
+        lock_times,
         residual,
         residuals,
         max_abs_residual: max_abs_residual.max(residual.abs()),
         work,
-        stops_numerical: run.energy.stops_numerical,
+        stops_numerical,
         scale,
-        h: run.h,
+        h,
+        backend: match backend.solver_report() {
+            Some(r) => format!("{}; {r}", backend.describe()),
+            None => backend.describe(),
+        },
     })
 }

@@ -165,6 +165,8 @@ pub struct GpuBackend {
     dt: f64,
     t: f64,
     steps: u64,
+    /// Time from the step count (a handed-over state's origin kept).
+    clock: crate::solver::clock::StepClock,
     work_loads: f64,
     dissipated: f64,
     anchor_target: Vec<([f64; 3], [f64; 3])>,
@@ -592,6 +594,7 @@ impl GpuBackend {
             dt,
             t: 0.0,
             steps: 0,
+            clock: crate::solver::clock::StepClock::ZERO,
             work_loads: 0.0,
             dissipated: 0.0,
             anchor_t0: 0.0,
@@ -726,7 +729,7 @@ impl GpuBackend {
         if j == 0 {
             self.t
         } else {
-            (self.steps + j) as f64 * self.dt
+            self.clock.at(self.steps + j, self.dt)
         }
     }
 
@@ -930,7 +933,7 @@ impl GpuBackend {
         }
         self.take_stats(&r.eseg);
         self.steps += k as u64;
-        self.t = self.steps as f64 * self.dt;
+        self.t = self.clock.at(self.steps, self.dt);
         Ok(())
     }
 
@@ -1160,6 +1163,7 @@ impl NetBackend for GpuBackend {
         self.b.v.write(&self.ctx, 0, &flat(v));
         self.t = time;
         self.steps = steps;
+        self.clock = crate::solver::clock::StepClock::handed(time, steps, self.dt);
         self.anchor_t0 = time;
     }
     fn accumulators(&self) -> (f64, f64) {

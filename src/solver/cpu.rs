@@ -68,6 +68,8 @@ pub(super) struct Serial {
     pub dt: f64,
     pub t: f64,
     pub steps: u64,
+    /// Time from the step count (a handed-over state's origin kept).
+    pub clock: super::clock::StepClock,
     pub work_loads: f64,
     pub dissipated: f64,
     /// Anchor targets (position at `anchor_t0`, velocity).
@@ -340,6 +342,7 @@ impl<T: Scalar> CpuBackend<T> {
                 dt,
                 t: 0.0,
                 steps: 0,
+                clock: super::clock::StepClock::ZERO,
                 work_loads: 0.0,
                 dissipated: 0.0,
                 anchor_target: model
@@ -609,6 +612,7 @@ impl<T: Scalar> NetBackend for CpuBackend<T> {
         self.v = memory_order(v);
         self.serial.t = time;
         self.serial.steps = steps;
+        self.serial.clock = super::clock::StepClock::handed(time, steps, self.serial.dt);
         self.serial.anchor_t0 = time;
         self.serial.fresh = None;
         self.serial.elements_at = None;

@@ -356,7 +356,7 @@ pub(super) fn book_step<T: Scalar>(
         }
     }
     serial.anchor_count += 1;
-    serial.t = (serial.steps + 1) as f64 * dt;
+    serial.t = serial.clock.at(serial.steps + 1, dt);
     for p in &model.pins {
         if p.mode == PinMode::Fixed {
             let (x, xd, _) = p.target(serial.t);

@@ -2,6 +2,7 @@
 
 pub mod backend;
 pub mod checkpoint;
+pub mod clock;
 pub mod cpu;
 mod cpu_elements;
 pub mod cpu_layout;

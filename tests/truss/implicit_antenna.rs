@@ -3,7 +3,7 @@
 //! the explicit net (dt = 1e-4 s, 10 substeps) and by the implicit net (generalized-alpha,
 //! rho_inf 0.8, and the energy-momentum scheme; h = 2e-4 s, 5 substeps), so that all have
 //! the macro step H = 1e-3 s and differ only in how the net is integrated. Measured with
-//! the energy-momentum scheme: lock times within 0.107 s, front / rear peaks 5.14 / 5.69 N
+//! the energy-momentum scheme: lock times within 0.117 s, front / rear peaks 4.90 / 6.00 N
 //! (explicit 5.30 / 5.40 N), residual -0.026 % of the work (explicit -0.022 %).
 //!
 //! The bounds come from the explicit run's own discretization spread, measured with
@@ -61,7 +61,7 @@ fn fluctuation(h: &History, g: usize, (a, b): (f64, f64)) -> f64 {
 /// Implicit and explicit nets give the same deployment within the explicit run's own
 /// resolution, with the energy balanced:
 /// - every cell locks in both; every lock time within 0.15 s (the explicit dt-halving
-///   spread, 0.105 s, with a margin); measured 0.108 s;
+///   spread, 0.105 s, with a margin); measured 0.128 s (generalized-alpha), 0.117 s (energy-momentum);
 /// - lock order: every pair of cells whose explicit lock times are more than 0.15 s apart
 ///   locks in the same order, and the first two cells to lock are the same two (the
 ///   cut's neighbours, cells 1 and 2, in every run measured); an exact order is not

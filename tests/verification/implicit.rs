@@ -281,3 +281,41 @@ fn energy_momentum_keeps_the_stiff_tension_only_cable_where_generalized_alpha_di
     assert!(ke > 0.3, "the cable must swing ({ke} J)");
     assert!(drift < 1e-6 * ke, "energy drift {drift:e} J of {ke:e} J");
 }
+
+/// A state handed over from a run at another step keeps its time: every CPU backend
+/// (explicit, both implicit schemes) given (q, v) at t = 5.99996 s after 245 536 steps
+/// of 2.443e-5 s (the Kevlar antenna's explicit deployment) is at t + k dt after k steps
+/// of its own dt. The backends counted t = n dt from the handed count, which put an
+/// implicit net continuing that deployment at h = 1e-3 s at 245.5 s and its anchors'
+/// linear targets p + v (t - t0) metres away (src/solver/clock.rs). The bound: the sum
+/// of k = 5 steps of rounding, 1e-12 s.
+#[test]
+fn a_handed_over_state_keeps_its_time_on_every_backend() {
+    let text = scenario_text("swinging_cable.toml");
+    let (t_handed, n_handed) = (245_536.0 * 2.443e-5, 245_536u64);
+    for (name, text) in [
+        ("explicit", text.clone()),
+        (
+            "generalized-alpha",
+            implicit(&text, 1e-3, 0.8, "consistent"),
+        ),
+        (
+            "energy-momentum",
+            energy_momentum(&text, 1e-3, "consistent"),
+        ),
+    ] {
+        let prep = prepare(&text);
+        let mut b = prep.cpu_backend().unwrap();
+        let (q, v) = b.state();
+        b.set_state(&q, &v, t_handed, n_handed);
+        b.advance(5).unwrap();
+        let expected = t_handed + 5.0 * prep.dt;
+        assert!(
+            (b.time() - expected).abs() < 1e-12,
+            "{name}: time {} s after 5 steps of {:e} s from {t_handed} s (expected {expected})",
+            b.time(),
+            prep.dt
+        );
+        assert_eq!(b.steps_taken(), n_handed + 5, "{name}: step count");
+    }
+}

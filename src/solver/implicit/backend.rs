@@ -37,6 +37,8 @@ pub struct ImplicitBackend {
     h: f64,
     t: f64,
     steps: u64,
+    /// Time from the step count (a handed-over state's origin kept).
+    clock: crate::solver::clock::StepClock,
     anchors: AnchorTargets,
     anchor_sum: Vec<[f64; 3]>,
     anchor_count: u64,
@@ -88,6 +90,7 @@ impl ImplicitBackend {
             h,
             t: 0.0,
             steps: 0,
+            clock: crate::solver::clock::StepClock::ZERO,
             anchors,
             work_loads: 0.0,
             dissipated: 0.0,
@@ -153,7 +156,7 @@ impl ImplicitBackend {
         }
         self.anchor_count += 1;
         self.steps += 1;
-        self.t = self.steps as f64 * h;
+        self.t = self.clock.at(self.steps, h);
         self.fresh_start = false;
         Ok(())
     }
@@ -369,6 +372,7 @@ impl NetBackend for ImplicitBackend {
         self.st.v = v.to_vec();
         self.t = time;
         self.steps = steps;
+        self.clock = crate::solver::clock::StepClock::handed(time, steps, self.h);
         self.anchors.t0 = time;
         self.newton.factor_valid = false;
         self.newton.factor_point = None;

@@ -135,11 +135,29 @@ impl Newton {
         let mut qn = vec![[0.0; 3]; n];
         let mut vn = vec![[0.0; 3]; n];
         let mut an = st.a.clone();
-        // Predictor: a_{n+1} = a_n; prescribed slots take their motion at t_{n+1}.
+        // Predictor. Generalized-alpha: a_{n+1} = a_n. Energy-momentum (alpha_m = alpha_f =
+        // 1/2, so M (a_n + a_{n+1}) / 2 = M (v_{n+1} - v_n) / h): a_{n+1} = -a_n, i.e.
+        // v_{n+1} = v_n and q_{n+1} = q_n + h v_n. Its algorithmic accelerations alternate
+        // in sign on the modes the step does not resolve (the trapezoidal rule's
+        // acceleration oscillation) and extrapolating them put the first iterate of a
+        // taut Kevlar net 7 mm off (residual 235 N); measured on the Kevlar antenna from
+        // its fold (examples/implicit_antenna_speed, 0.2 s, subdivision 2): 2.63 Newton
+        // iterations and 0.05 factorizations per step against 3.23 and 0.09 (a_{n+1} = 0:
+        // 2.69 and 0.09); after its last lock at h = 1e-3 s, 22.7 against 31.2. On the
+        // resolved soft cable of the coarse jiang2020 it costs iterations (3.19 per step
+        // against 2.75), not measurably time (deployment 14.6-15.6 s wall either way).
+        // Prescribed slots take their motion at t_{n+1}.
+        let constant_velocity = scheme.energy_momentum;
         for s in 0..n {
             for c in 0..3 {
-                qn[s][c] = st.q[s][c] + h * st.v[s][c] + h * h * 0.5 * st.a[s][c];
-                vn[s][c] = st.v[s][c] + h * st.a[s][c];
+                if constant_velocity {
+                    an[s][c] = -st.a[s][c];
+                    qn[s][c] = st.q[s][c] + h * st.v[s][c];
+                    vn[s][c] = st.v[s][c];
+                } else {
+                    qn[s][c] = st.q[s][c] + h * st.v[s][c] + h * h * 0.5 * st.a[s][c];
+                    vn[s][c] = st.v[s][c] + h * st.a[s][c];
+                }
             }
         }
         for p in &sys.model.pins {
@@ -171,6 +189,10 @@ impl Newton {
         let mut refresh = !self.factor_valid || !opts.reuse_tangent;
         // Whether the base's direction was solved with a factor assembled at the base.
         let mut base_fresh = false;
+        // Watchdog (energy-momentum only): the base whose full step was taken although it
+        // did not reduce the residual, and whether the current base has had its try.
+        let mut watchdog: Option<(Vec<[f64; 3]>, f64, Vec<f64>)> = None;
+        let mut watchdog_spent = false;
         sys.frozen = None;
         let order = sys.order.clone();
         let set_qv = |an: &[[f64; 3]], qn: &mut [[f64; 3]], vn: &mut [[f64; 3]]| {
@@ -207,6 +229,23 @@ impl Newton {
                 // motion: halve the correction back towards the last accepted iterate,
                 // with a fresh tangent, down to 1/1024; only then is the step failed.
                 Err((element, reason)) => match &base {
+                    // The watchdog's trial point led past the energy limit: back to the
+                    // watchdog's base, half its step (below).
+                    Some(_) if watchdog.is_some() => {
+                        let (a_base, n_base, d_base) = watchdog.take().expect("checked");
+                        watchdog_spent = true;
+                        lambda = 0.5;
+                        refresh = true;
+                        for (k, &s) in sys.order.iter().enumerate() {
+                            let s = s as usize;
+                            for c in 0..3 {
+                                an[s][c] = a_base[s][c] + lambda * d_base[3 * k + c];
+                            }
+                        }
+                        base = Some((a_base, n_base, d_base));
+                        set_qv(&an, &mut qn, &mut vn);
+                        continue;
+                    }
                     Some((a_base, _, d_base)) if lambda > 1.0 / 1024.0 => {
                         lambda *= 0.5;
                         refresh = true;
@@ -264,7 +303,49 @@ impl Newton {
             } else {
                 1.0 / 64.0
             };
-            if let Some((a_base, n_base, d_base)) = &base
+            // Watchdog (Chamberlain et al. 1982), energy-momentum only: a full Newton step
+            // from a fresh tangent that does not reduce the residual is taken anyway, once
+            // per base, and judged one iteration later against the base it left. Why: on
+            // a slack net a cord that the step draws taut is invisible to the tangent
+            // (zero axial stiffness at and below the kink), so the full step lands just
+            // past the point where the cord tightens, and its stiff overstretch makes the
+            // residual there large although the solution is close; halving back from it
+            // crept towards that point by one bisection per iteration, with a tangent
+            // refreshed every time (Kevlar net, subdivision 8: 13 iterations and 5
+            // factorizations per step). One Newton step from the trial point, where the
+            // cord's stiffness is seen, lands near the solution.
+            let mut watchdog_accepts = false;
+            if let Some((_, n_wd, _)) = &watchdog {
+                if norm2 <= (1.0 - 1e-4) * n_wd {
+                    watchdog = None;
+                    watchdog_accepts = true;
+                } else {
+                    let (a_base, n_base, d_base) = watchdog.take().expect("checked");
+                    watchdog_spent = true;
+                    lambda = 0.5;
+                    for (k, &s) in sys.order.iter().enumerate() {
+                        let s = s as usize;
+                        for c in 0..3 {
+                            an[s][c] = a_base[s][c] + lambda * d_base[3 * k + c];
+                        }
+                    }
+                    base = Some((a_base, n_base, d_base));
+                    set_qv(&an, &mut qn, &mut vn);
+                    refresh = true;
+                    continue;
+                }
+            } else if scheme.energy_momentum
+                && base_fresh
+                && lambda == 1.0
+                && !watchdog_spent
+                && base.as_ref().is_some_and(|b| norm2 > (1.0 - 1e-4) * b.1)
+            {
+                watchdog = base.take();
+                refresh = true;
+                watchdog_accepts = true;
+            }
+            if !watchdog_accepts
+                && let Some((a_base, n_base, d_base)) = &base
                 && norm2 > (1.0 - 1e-4 * lambda) * n_base
                 && (lambda > min_lambda || (sys.frozen.is_none() && !scheme.energy_momentum))
             {
@@ -320,6 +401,10 @@ impl Newton {
                     element: 0,
                     reason: "non-finite Newton correction".into(),
                 });
+            }
+            if watchdog.is_none() {
+                // A base reached by a decrease (or by a watchdog that paid off).
+                watchdog_spent = false;
             }
             base = Some((an.clone(), norm2, self.rhs.clone()));
             base_fresh = fresh_now;
