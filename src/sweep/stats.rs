@@ -41,6 +41,10 @@ pub struct CompletionCounts {
     pub jammed: usize,
     /// Diverged.
     pub diverged: usize,
+    /// Net-only runs (no truss, so no cells to lock) that reached their end.
+    pub finished: usize,
+    /// Stopped by an interrupt before their end.
+    pub interrupted: usize,
     /// Variants that ran and did not lock every cell (incomplete + jammed + diverged).
     pub not_locked: usize,
     /// 95 % Wilson interval of not_locked / ran.
@@ -56,6 +60,8 @@ pub fn completion_counts(results: &[VariantResult]) -> CompletionCounts {
         incomplete: 0,
         jammed: 0,
         diverged: 0,
+        finished: 0,
+        interrupted: 0,
         not_locked: 0,
         not_locked_ci95: (0.0, 1.0),
     };
@@ -70,7 +76,8 @@ pub fn completion_counts(results: &[VariantResult]) -> CompletionCounts {
             Completion::Incomplete => c.incomplete += 1,
             Completion::Jammed => c.jammed += 1,
             Completion::Diverged => c.diverged += 1,
-            Completion::Finished | Completion::Interrupted => {}
+            Completion::Finished => c.finished += 1,
+            Completion::Interrupted => c.interrupted += 1,
         }
     }
     c.not_locked = c.incomplete + c.jammed + c.diverged;
@@ -79,24 +86,51 @@ pub fn completion_counts(results: &[VariantResult]) -> CompletionCounts {
 }
 
 impl CompletionCounts {
-    /// One line: "P(not all locked) = k/n = p (95 % CI lo-hi); locked a, incomplete b, ...".
+    /// One line: "P(not all locked) = k/n = p (95 % CI lo-hi); all locked a, incomplete b,
+    /// ...". A sweep of net-only runs (some finished, none with cells) has no locks to
+    /// count: its line is "P(diverged) = k/n ...; finished a, diverged b, ...", so the
+    /// header of `distributions.png` and the summary do not report 0 of n "not locked"
+    /// for runs that had nothing to lock. Classes with no variant beyond the antenna's
+    /// (finished, interrupted) are left out.
     pub fn line(&self) -> String {
-        let p = if self.ran > 0 {
-            self.not_locked as f64 / self.ran as f64
-        } else {
-            f64::NAN
+        let share = |k: usize| {
+            let p = if self.ran > 0 {
+                k as f64 / self.ran as f64
+            } else {
+                f64::NAN
+            };
+            let (lo, hi) = wilson(k, self.ran, Z95);
+            format!(
+                "{k}/{} = {p:.3} (95% Wilson CI {lo:.3}-{hi:.3})",
+                self.ran
+            )
         };
+        let extra = |name: &str, k: usize| {
+            if k > 0 {
+                format!(", {name} {k}")
+            } else {
+                String::new()
+            }
+        };
+        if self.finished > 0 && self.all_locked + self.incomplete + self.jammed == 0 {
+            return format!(
+                "P(diverged) = {}; finished {}, diverged {}{}, invalid {}",
+                share(self.diverged),
+                self.finished,
+                self.diverged,
+                extra("interrupted", self.interrupted),
+                self.invalid
+            );
+        }
         format!(
-            "P(not all locked) = {}/{} = {:.3} (95% Wilson CI {:.3}-{:.3}); all locked {}, incomplete {}, jammed {}, diverged {}, invalid {}",
-            self.not_locked,
-            self.ran,
-            p,
-            self.not_locked_ci95.0,
-            self.not_locked_ci95.1,
+            "P(not all locked) = {}; all locked {}, incomplete {}, jammed {}, diverged {}{}{}, invalid {}",
+            share(self.not_locked),
             self.all_locked,
             self.incomplete,
             self.jammed,
             self.diverged,
+            extra("finished", self.finished),
+            extra("interrupted", self.interrupted),
             self.invalid
         )
     }
@@ -145,5 +179,48 @@ mod tests {
         // h = 3 * 0.5 = 1.5: halfway between 2 and 4.
         assert_eq!(quantile(&v, 0.5), Some(3.0));
         assert_eq!(quantile(&[], 0.5), None);
+    }
+
+    fn counts(classes: [usize; 6], invalid: usize) -> CompletionCounts {
+        let [all_locked, incomplete, jammed, diverged, finished, interrupted] = classes;
+        let ran = classes.iter().sum();
+        let not_locked = incomplete + jammed + diverged;
+        CompletionCounts {
+            ran,
+            invalid,
+            all_locked,
+            incomplete,
+            jammed,
+            diverged,
+            finished,
+            interrupted,
+            not_locked,
+            not_locked_ci95: wilson(not_locked, ran, Z95),
+        }
+    }
+
+    #[test]
+    fn the_line_names_every_class_and_counts_net_only_runs_as_finished() {
+        // An antenna sweep: the lock probability, no empty net-only classes.
+        let antenna = counts([30, 5, 3, 2, 0, 0], 1).line();
+        assert!(
+            antenna.starts_with("P(not all locked) = 10/40 = 0.250"),
+            "{antenna}"
+        );
+        assert!(
+            antenna.ends_with("all locked 30, incomplete 5, jammed 3, diverged 2, invalid 1"),
+            "{antenna}"
+        );
+        // Net-only runs (no cells): the divergence probability, the finished counted.
+        let net = counts([0, 0, 0, 1, 6, 1], 0).line();
+        assert!(net.starts_with("P(diverged) = 1/8 = 0.125"), "{net}");
+        assert!(
+            net.ends_with("finished 6, diverged 1, interrupted 1, invalid 0"),
+            "{net}"
+        );
+        assert!(!net.contains("locked"), "{net}");
+        // A mix names the finished beside the antenna classes.
+        let mix = counts([2, 0, 0, 0, 3, 0], 0).line();
+        assert!(mix.contains("diverged 0, finished 3, invalid 0"), "{mix}");
     }
 }
