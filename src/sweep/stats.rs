@@ -100,10 +100,7 @@ impl CompletionCounts {
                 f64::NAN
             };
             let (lo, hi) = wilson(k, self.ran, Z95);
-            format!(
-                "{k}/{} = {p:.3} (95% Wilson CI {lo:.3}-{hi:.3})",
-                self.ran
-            )
+            format!("{k}/{} = {p:.3} (95% Wilson CI {lo:.3}-{hi:.3})", self.ran)
         };
         let extra = |name: &str, k: usize| {
             if k > 0 {
@@ -182,7 +179,14 @@ mod tests {
     }
 
     fn counts(classes: [usize; 6], invalid: usize) -> CompletionCounts {
-        let [all_locked, incomplete, jammed, diverged, finished, interrupted] = classes;
+        let [
+            all_locked,
+            incomplete,
+            jammed,
+            diverged,
+            finished,
+            interrupted,
+        ] = classes;
         let ran = classes.iter().sum();
         let not_locked = incomplete + jammed + diverged;
         CompletionCounts {

@@ -8,12 +8,14 @@
 //! - `profile`: the envelope LDL^T / LU factorization (pattern analysed once);
 //! - `sparse`: faer's sparse LL^T / LU for wide nets; `matrix`: the choice between them;
 //! - `newton`: one step's Newton loop with the factor-reuse policy;
+//! - `line_search`: its globalization (backtracking, watchdog, frozen tension-only set);
 //! - `backend`: the [`crate::solver::NetBackend`] implementation;
 //! - `choice`: `simulation.integrator = "auto"`, the cost estimates of both integrators.
 
 pub mod backend;
 pub mod choice;
 pub mod dual;
+pub mod line_search;
 pub mod matrix;
 pub mod newton;
 pub mod profile;

@@ -12,6 +12,7 @@
 //! way the converged step satisfies the same residual tolerance; the tangent only sets
 //! how fast it gets there.
 
+use super::line_search::{LineSearch, Verdict};
 use super::matrix::NewtonMatrix;
 use super::scheme::GeneralizedAlpha;
 use super::system::{AnchorTargets, Powers, System};
@@ -183,16 +184,8 @@ impl Newton {
         let m_coef = 1.0 - am;
         let (cq, cv) = ((1.0 - af) * beta * h * h, (1.0 - af) * gamma * h);
         let mut prev = f64::INFINITY;
-        // Line search state: the last accepted iterate, its residual norm and correction.
-        let mut base: Option<(Vec<[f64; 3]>, f64, Vec<f64>)> = None;
-        let mut lambda = 1.0f64;
+        let mut search = LineSearch::new(scheme.energy_momentum);
         let mut refresh = !self.factor_valid || !opts.reuse_tangent;
-        // Whether the base's direction was solved with a factor assembled at the base.
-        let mut base_fresh = false;
-        // Watchdog (energy-momentum only): the base whose full step was taken although it
-        // did not reduce the residual, and whether the current base has had its try.
-        let mut watchdog: Option<(Vec<[f64; 3]>, f64, Vec<f64>)> = None;
-        let mut watchdog_spent = false;
         sys.frozen = None;
         let order = sys.order.clone();
         let set_qv = |an: &[[f64; 3]], qn: &mut [[f64; 3]], vn: &mut [[f64; 3]]| {
@@ -203,6 +196,16 @@ impl Newton {
                     let base_v = st.v[s][c] + h * (1.0 - gamma) * st.a[s][c];
                     qn[s][c] = base_q + beta * h * h * an[s][c];
                     vn[s][c] = base_v + gamma * h * an[s][c];
+                }
+            }
+        };
+        // an = base.a + lambda base.d on the free slots (a line-search retreat).
+        let retreat = |search: &LineSearch, lambda: f64, an: &mut [[f64; 3]]| {
+            let b = search.base();
+            for (k, &s) in order.iter().enumerate() {
+                let s = s as usize;
+                for c in 0..3 {
+                    an[s][c] = b.a[s][c] + lambda * b.d[3 * k + c];
                 }
             }
         };
@@ -228,37 +231,14 @@ impl Newton {
                 // net's implicit fold failed so at t = 8 ms). Not a divergence of the
                 // motion: halve the correction back towards the last accepted iterate,
                 // with a fresh tangent, down to 1/1024; only then is the step failed.
-                Err((element, reason)) => match &base {
-                    // The watchdog's trial point led past the energy limit: back to the
-                    // watchdog's base, half its step (below).
-                    Some(_) if watchdog.is_some() => {
-                        let (a_base, n_base, d_base) = watchdog.take().expect("checked");
-                        watchdog_spent = true;
-                        lambda = 0.5;
-                        refresh = true;
-                        for (k, &s) in sys.order.iter().enumerate() {
-                            let s = s as usize;
-                            for c in 0..3 {
-                                an[s][c] = a_base[s][c] + lambda * d_base[3 * k + c];
-                            }
-                        }
-                        base = Some((a_base, n_base, d_base));
+                Err((element, reason)) => match search.energy_limit() {
+                    Some(lambda) => {
+                        retreat(&search, lambda, &mut an);
                         set_qv(&an, &mut qn, &mut vn);
+                        refresh = true;
                         continue;
                     }
-                    Some((a_base, _, d_base)) if lambda > 1.0 / 1024.0 => {
-                        lambda *= 0.5;
-                        refresh = true;
-                        for (k, &s) in sys.order.iter().enumerate() {
-                            let s = s as usize;
-                            for c in 0..3 {
-                                an[s][c] = a_base[s][c] + lambda * d_base[3 * k + c];
-                            }
-                        }
-                        set_qv(&an, &mut qn, &mut vn);
-                        continue;
-                    }
-                    _ => return Err(StepFailure { element, reason }),
+                    None => return Err(StepFailure { element, reason }),
                 },
             };
             // R = M a_{1-am} - F on the free rows (a includes the prescribed slots).
@@ -292,93 +272,24 @@ impl Newton {
                 });
             }
             self.stats.iterations += 1;
-            // Backtracking on the residual norm: a correction that does not reduce it
-            // (near the kink of a tension-only element at eps = 0, where full Newton
-            // steps can cycle between two active sets) is halved, down to 1/64.
-            // The energy-momentum scheme's discrete-gradient force has no jump at the
-            // kink (net::element_dg), so it is never frozen: it only backtracks, down to
-            // 1/256, and then goes on from the last trial point.
-            let min_lambda = if scheme.energy_momentum {
-                1.0 / 256.0
-            } else {
-                1.0 / 64.0
-            };
-            // Watchdog (Chamberlain et al. 1982), energy-momentum only: a full Newton step
-            // from a fresh tangent that does not reduce the residual is taken anyway, once
-            // per base, and judged one iteration later against the base it left. Why: on
-            // a slack net a cord that the step draws taut is invisible to the tangent
-            // (zero axial stiffness at and below the kink), so the full step lands just
-            // past the point where the cord tightens, and its stiff overstretch makes the
-            // residual there large although the solution is close; halving back from it
-            // crept towards that point by one bisection per iteration, with a tangent
-            // refreshed every time (Kevlar net, subdivision 8: 13 iterations and 5
-            // factorizations per step). One Newton step from the trial point, where the
-            // cord's stiffness is seen, lands near the solution.
-            let mut watchdog_accepts = false;
-            if let Some((_, n_wd, _)) = &watchdog {
-                if norm2 <= (1.0 - 1e-4) * n_wd {
-                    watchdog = None;
-                    watchdog_accepts = true;
-                } else {
-                    let (a_base, n_base, d_base) = watchdog.take().expect("checked");
-                    watchdog_spent = true;
-                    lambda = 0.5;
-                    for (k, &s) in sys.order.iter().enumerate() {
-                        let s = s as usize;
-                        for c in 0..3 {
-                            an[s][c] = a_base[s][c] + lambda * d_base[3 * k + c];
+            // Line search (line_search.rs): solve from this iterate, or retreat towards
+            // the last accepted one with a fresh tangent.
+            match search.judge(norm2, sys.frozen.is_some()) {
+                Verdict::Solve { refresh: r } => refresh |= r,
+                verdict => {
+                    let lambda = match verdict {
+                        Verdict::Retreat { lambda } => lambda,
+                        _ => {
+                            sys.freeze_active_set();
+                            self.stats.frozen_steps += 1;
+                            0.0
                         }
-                    }
-                    base = Some((a_base, n_base, d_base));
+                    };
+                    retreat(&search, lambda, &mut an);
                     set_qv(&an, &mut qn, &mut vn);
                     refresh = true;
                     continue;
                 }
-            } else if scheme.energy_momentum
-                && base_fresh
-                && lambda == 1.0
-                && !watchdog_spent
-                && base.as_ref().is_some_and(|b| norm2 > (1.0 - 1e-4) * b.1)
-            {
-                watchdog = base.take();
-                refresh = true;
-                watchdog_accepts = true;
-            }
-            if !watchdog_accepts
-                && let Some((a_base, n_base, d_base)) = &base
-                && norm2 > (1.0 - 1e-4 * lambda) * n_base
-                && (lambda > min_lambda || (sys.frozen.is_none() && !scheme.energy_momentum))
-            {
-                if scheme.energy_momentum && !base_fresh {
-                    // The direction came from a reused factor assembled elsewhere and need
-                    // not descend: back to the base iterate, a fresh tangent there.
-                    lambda = 0.0;
-                    refresh = true;
-                } else if sys.frozen.is_none() && !scheme.energy_momentum {
-                    // The full step did not reduce the residual: with the exact tangent
-                    // that is the active set of tension-only elements switching (the
-                    // force has a kink at eps = 0, and with Kelvin-Voigt damping a jump,
-                    // which has no root between the sets). Freeze the set where the last
-                    // accepted iterate has it and solve that smooth problem from there;
-                    // on it, backtracking halves non-reducing steps down to 1/64.
-                    sys.freeze_active_set();
-                    self.stats.frozen_steps += 1;
-                    lambda = 0.0;
-                    refresh = true;
-                } else {
-                    lambda *= 0.5;
-                }
-                for (k, &s) in sys.order.iter().enumerate() {
-                    let s = s as usize;
-                    for c in 0..3 {
-                        an[s][c] = a_base[s][c] + lambda * d_base[3 * k + c];
-                    }
-                }
-                set_qv(&an, &mut qn, &mut vn);
-                if opts.reuse_tangent {
-                    refresh = true;
-                }
-                continue;
             }
             let fresh_now = refresh;
             if refresh {
@@ -402,13 +313,7 @@ impl Newton {
                     reason: "non-finite Newton correction".into(),
                 });
             }
-            if watchdog.is_none() {
-                // A base reached by a decrease (or by a watchdog that paid off).
-                watchdog_spent = false;
-            }
-            base = Some((an.clone(), norm2, self.rhs.clone()));
-            base_fresh = fresh_now;
-            lambda = 1.0;
+            search.accepted(an.clone(), norm2, self.rhs.clone(), fresh_now);
             for (k, &s) in sys.order.iter().enumerate() {
                 let s = s as usize;
                 for c in 0..3 {
