@@ -124,9 +124,10 @@ pub fn explicit_cost(model: &NetModel, dt: f64, duration: f64) -> f64 {
 /// (`simulation.implicit.scheme = "energy_momentum"`) stays stable, but its Newton
 /// solves stagnate at the kink and split steps, far beyond the estimate's 2.5 iterations
 /// per step: measured on the Kevlar antenna from one fold (examples/implicit_antenna_speed),
-/// 7.4x slower than explicit at subdivision 2 and 30x slower at subdivision 8 with h =
-/// 277 explicit steps, where the estimate had it cheaper; so the estimate is not trusted
-/// there either. Measured on scenarios/jiang2020_kevlar.toml (Kevlar cords, explicit step
+/// 6.0x slower than explicit at subdivision 2 and 13x slower at subdivision 8 with h =
+/// 277 explicit steps (7.4x and 30x before Newton's watchdog step and constant-velocity
+/// predictor), where the estimate had it cheaper; so the estimate is not trusted there
+/// either. Measured on scenarios/jiang2020_kevlar.toml (Kevlar cords, explicit step
 /// 2.44e-5 s): at h = 2e-4 s the largest net velocity of the fold grew from 0.11 m/s
 /// (0.2 ms) to 1.1 (1.2 ms), 16 (3 ms) and 1e4 m/s (10 ms) and the fold diverged at
 /// 8.6 ms (rho_inf 0: the same growth by 30 ms), while at h = 2e-5 s it stayed at the
