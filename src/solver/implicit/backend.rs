@@ -18,10 +18,9 @@ use crate::solver::backend::{Divergence, Energies, GroupStats, NetBackend, Schem
 /// The scheme and Newton controls.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ImplicitOptions {
-    /// Spectral radius at infinity, in [0, 1] (generalized-alpha).
-    pub rho_inf: f64,
-    /// The energy-momentum scheme instead of generalized-alpha (rho_inf unused).
-    pub energy_momentum: bool,
+    /// The time scheme: [`GeneralizedAlpha::new`] (rho_inf) or
+    /// [`GeneralizedAlpha::energy_momentum`].
+    pub scheme: GeneralizedAlpha,
     /// Newton controls.
     pub newton: NewtonOptions,
 }
@@ -80,11 +79,7 @@ impl ImplicitBackend {
             anchor_count: 0,
             sys,
             newton,
-            scheme: if opts.energy_momentum {
-                GeneralizedAlpha::energy_momentum()
-            } else {
-                GeneralizedAlpha::new(opts.rho_inf)
-            },
+            scheme: opts.scheme,
             opts,
             mass,
             h,
@@ -311,7 +306,7 @@ impl NetBackend for ImplicitBackend {
         let scheme = if self.scheme.energy_momentum {
             "energy-momentum".to_string()
         } else {
-            format!("generalized-alpha, rho_inf {}", self.opts.rho_inf)
+            format!("generalized-alpha, rho_inf {}", self.scheme.rho_inf)
         };
         format!(
             "cpu f64 implicit ({scheme}, h = {:e} s, {} mass, {})",

@@ -248,8 +248,10 @@ pub fn backend(
         model,
         h,
         super::ImplicitOptions {
-            rho_inf: i.rho_inf(),
-            energy_momentum: i.scheme == ImplicitScheme::EnergyMomentum,
+            scheme: match i.scheme {
+                ImplicitScheme::EnergyMomentum => super::GeneralizedAlpha::energy_momentum(),
+                ImplicitScheme::GeneralizedAlpha => super::GeneralizedAlpha::new(i.rho_inf()),
+            },
             newton: super::NewtonOptions {
                 tol: i.newton_tol,
                 max_iter: i.newton_max_iter,
