@@ -10,7 +10,10 @@
 //! correction shrinks by less than `REFRESH_RATIO` (a tension-only element switching, a
 //! large rotation). Without reuse it is refreshed every iteration (full Newton). Either
 //! way the converged step satisfies the same residual tolerance; the tangent only sets
-//! how fast it gets there.
+//! how fast it gets there. Each residual is judged by the line search (line_search.rs):
+//! solve from the iterate, or retreat towards the last accepted one with a fresh tangent
+//! (and, for the energy-momentum scheme, its watchdog step). A failed step is split by
+//! the backend (backend.rs `solve_span`).
 
 use super::line_search::{LineSearch, Verdict};
 use super::matrix::NewtonMatrix;
