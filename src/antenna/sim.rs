@@ -542,14 +542,62 @@ pub fn fold_state_stoppable(
     } else {
         let mut damped = prep.model.clone();
         damped.mass_damping = prep.scenario.fold.net_damping;
-        let mut fb = prep.cpu_backend_for(&damped)?;
         let f = &prep.scenario.fold;
-        let folded = fold(model, fb.as_mut(), (h, substeps), (f.rate, f.settle), stop)?;
+        let (mut fb, step) = fold_net(prep, &damped, (h, substeps))?;
+        let folded = fold(model, fb.as_mut(), step, (f.rate, f.settle), stop)?;
         let (q, v) = fb.state();
         return Ok(start_state(prep, hash, q, v, folded));
     };
     let (q, v) = (prep.model.q0.clone(), vec![[0.0; 3]; prep.model.n_slots]);
     Ok(start_state(prep, hash, q, v, truss))
+}
+
+/// A fold's net backend with its (macro step, substeps).
+type FoldNet = (Box<dyn NetBackend>, (f64, u64));
+
+/// The net backend the fold runs on and its (macro step, substeps): the run's own, or,
+/// with `fold.net_integrator = "explicit"` on an implicit run, the explicit CPU net (f64)
+/// at k substeps of the same macro step H, k = ceil(H / (dt_safety x the explicit stable
+/// bound)), so the truss folds exactly as on the run's own net.
+fn fold_net(
+    prep: &Prepared,
+    damped: &crate::net::model::NetModel,
+    (h, substeps): (f64, u64),
+) -> Result<FoldNet, HoopError> {
+    let implicit = prep.plan.chosen == crate::scenario::Integrator::Implicit;
+    let explicit_fold =
+        prep.scenario.fold.net_integrator == crate::scenario::antenna::FoldNetIntegrator::Explicit;
+    if !(implicit && explicit_fold) {
+        return Ok((prep.cpu_backend_for(damped)?, (h, substeps)));
+    }
+    let dt = prep.scenario.simulation.dt_safety * prep.stable.dt_max;
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(crate::scenario::ScenarioError::new(
+            "fold.net_integrator",
+            format!(
+                "value \"explicit\"; this net has no finite explicit stable step ({dt:e} s), so it cannot fold on the explicit integrator: use \"run\""
+            ),
+        )
+        .into());
+    }
+    let k = (h / dt).ceil().max(1.0);
+    if k > 1e9 {
+        return Err(crate::scenario::ScenarioError::new(
+            "fold.net_integrator",
+            format!(
+                "value \"explicit\"; the explicit step {dt:.3e} s would need {k:.3e} substeps per macro step {h:.3e} s (at most 1e9): use \"run\""
+            ),
+        )
+        .into());
+    }
+    let k = k as u64;
+    let backend = crate::solver::cpu::CpuBackend::<f64>::new(
+        damped,
+        h / k as f64,
+        prep.scenario.simulation.threads,
+    )
+    .map_err(HoopError::Backend)?;
+    Ok((Box::new(backend), (h, k)))
 }
 
 /// The state a deployment starts from (time 0, nothing accumulated): the net's (q, v) and

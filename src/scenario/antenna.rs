@@ -231,6 +231,28 @@ pub struct FoldSpec {
     /// Settling time at theta_0 after the fold [s].
     #[serde(default = "default_settle")]
     pub settle: f64,
+    /// The net integrator of the fold (see [`FoldNetIntegrator`]).
+    #[serde(default)]
+    pub net_integrator: FoldNetIntegrator,
+}
+
+/// `fold.net_integrator`: which net integrator folds an implicit run's antenna.
+///
+/// Why a choice: the fold pushes the cords of a stiff tension-only net through slack and
+/// taut all the way to the stowage, which is where the implicit Newton is slowest (the
+/// Kevlar net's energy-momentum fold: 121 s CPU against ~1 s on the explicit net, README
+/// "Energy-momentum scheme"), while the fold's own dynamics (heavily damped,
+/// quasi-static) need no large step. The deployment then runs on the implicit net from
+/// the explicit fold's state.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum FoldNetIntegrator {
+    /// The run's own net integrator (and step).
+    #[default]
+    Run,
+    /// The explicit CPU net (f64) at its stable step, k substeps per macro step of the
+    /// run (k = ceil(H / (dt_safety x stable bound))); on an explicit run, the same as `run`.
+    Explicit,
 }
 
 fn default_fold_rate() -> f64 {
@@ -249,6 +271,7 @@ impl Default for FoldSpec {
             rate: default_fold_rate(),
             net_damping: default_fold_damping(),
             settle: default_settle(),
+            net_integrator: FoldNetIntegrator::Run,
         }
     }
 }

@@ -163,3 +163,63 @@ fn compare(e: &History, i: &History) {
         i.work
     );
 }
+
+/// `fold.net_integrator = "explicit"` folds an implicit run's antenna on the explicit net:
+/// the start state is bit for bit the fold of the explicit integrator prepared at k
+/// substeps of the implicit run's macro step H (dt = H / k, k = ceil(H / (dt_safety x the
+/// explicit stable bound))), and the energy-momentum deployment runs from it with its
+/// energy balanced (|residual| below 1e-3 of the energy scale over 0.05 s: the explicit
+/// run's own residual there is ~1e-6 of it, the 5 Newton-tolerance-limited steps per ms
+/// add ~1e-9 J each). On the Kevlar net this is the difference between a fold of 121 s
+/// CPU on the energy-momentum scheme and 1 s (README "Energy-momentum scheme").
+#[test]
+fn an_implicit_run_folds_on_the_explicit_net_when_asked() {
+    let text = scenario_text("jiang2020_kevlar.toml");
+    let prep = |sets: &[String]| {
+        let ov = Overrides {
+            sets: sets.iter().map(|s| s.parse().unwrap()).collect(),
+            ..Overrides::default()
+        };
+        Prepared::from_text(&text, &ov).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let imp = prep(&[
+        "simulation.integrator=\"implicit\"".into(),
+        "simulation.implicit.scheme=\"energy_momentum\"".into(),
+        "fold.net_integrator=\"explicit\"".into(),
+        "simulation.duration=0.05".into(),
+    ]);
+    assert_eq!(imp.plan.chosen, Integrator::Implicit);
+    let model = imp.antenna.as_ref().unwrap();
+    let h = imp.dt * model.substeps as f64;
+    let start = fold_state(&imp, model, h, model.substeps as u64, 0).unwrap();
+    let dt_e = imp.scenario.simulation.dt_safety * imp.stable.dt_max;
+    let k = (h / dt_e).ceil() as u64;
+    assert!(
+        k > model.substeps as u64,
+        "the explicit fold takes more substeps ({k})"
+    );
+    let exp = prep(&[
+        "simulation.integrator=\"explicit\"".into(),
+        format!("simulation.dt={:e}", h / k as f64),
+        format!("coupling.substeps={k}"),
+    ]);
+    assert_eq!(exp.plan.chosen, Integrator::Explicit);
+    let reference = fold_state(&exp, exp.antenna.as_ref().unwrap(), h, k, 0).unwrap();
+    assert!(
+        start.q == reference.q && start.v == reference.v,
+        "net state"
+    );
+    let (a, b) = (start.truss.as_ref(), reference.truss.as_ref());
+    assert_eq!(
+        a.unwrap().state.theta,
+        b.unwrap().state.theta,
+        "truss state"
+    );
+    // The deployment on the implicit net from the explicit fold.
+    let hist = deploy_history_from(&imp, Some(&start), 10, None).unwrap();
+    eprintln!(
+        "explicit fold (k = {k}), implicit deployment 0.05 s: residual {:.3e} J of scale {:.3e} J; {}",
+        hist.residual, hist.scale, hist.backend
+    );
+    assert!(hist.residual.abs() < 1e-3 * hist.scale, "{}", hist.residual);
+}
