@@ -8,13 +8,14 @@ use super::table::{group_names, outcome_columns};
 use crate::error::HoopError;
 use std::path::Path;
 
-/// The outcomes drawn (column name prefix) and why one can be missing.
-pub(super) const SHOWN: [(&str, &str); 5] = [
-    ("deployment_time_s", "not all cells locked"),
-    ("cells_locked", ""),
-    ("theta_spread_at_first_lock_rad", "no cell locked"),
-    ("peak_tension", "no net"),
-    ("motor_peak_force_n", "motor never started"),
+/// The outcomes drawn (column name prefix), why one can be missing, and whether it
+/// belongs to antennas only (a net-only run has no cells, locks or motor).
+pub(super) const SHOWN: [(&str, &str, bool); 5] = [
+    ("deployment_time_s", "not all cells locked", true),
+    ("cells_locked", "", true),
+    ("theta_spread_at_first_lock_rad", "no cell locked", true),
+    ("peak_tension", "no net", false),
+    ("motor_peak_force_n", "motor never started", true),
 ];
 
 pub(super) fn err(path: &Path) -> impl Fn(String) -> HoopError + '_ {
@@ -32,12 +33,16 @@ pub(super) struct Shown {
     pub values: Vec<Option<f64>>,
 }
 
-/// The shown outcomes of `results`.
+/// The shown outcomes of `results`: the antenna-only ones left out when every variant
+/// that ran is a net-only run (no cells: their panels said "not all cells locked" and
+/// "motor never started" of a taut string).
 pub(super) fn outcomes(results: &[VariantResult]) -> Vec<Shown> {
     let cols = outcome_columns(&group_names(results));
+    let net_only = net_only(results);
     SHOWN
         .iter()
-        .filter_map(|(want, why)| {
+        .filter(|(_, _, antenna_only)| !(net_only && *antenna_only))
+        .filter_map(|(want, why, _)| {
             cols.iter()
                 .find(|c| c.name.starts_with(want))
                 .zip(Some(why))
@@ -51,6 +56,15 @@ pub(super) fn outcomes(results: &[VariantResult]) -> Vec<Shown> {
                 .collect(),
         })
         .collect()
+}
+
+/// Whether every variant that ran (at least one) is a net-only run (no cells).
+pub(super) fn net_only(results: &[VariantResult]) -> bool {
+    let mut ran = results
+        .iter()
+        .filter_map(|r| r.outcomes.as_ref())
+        .peekable();
+    ran.peek().is_some() && ran.all(|o| o.lock_times_s.is_empty())
 }
 
 /// The axis label of an outcome column: words and its unit in brackets (the column name
@@ -141,6 +155,46 @@ mod tests {
         assert_eq!(range([0.0, 0.0].into_iter()), (-0.5, 0.5));
         let (lo, hi) = range([2.0].into_iter());
         assert!((lo - 1.9).abs() < 1e-15 && (hi - 2.1).abs() < 1e-15);
+    }
+
+    /// A ran variant whose cells locked at `lock_times` (JSON; `[]`: a net-only run).
+    fn result(lock_times: &str) -> super::VariantResult {
+        let json = format!(
+            r#"{{"run": "completed", "completion": "finished", "unlocked_cells": [],
+            "divergence": null, "sim_time_s": 0.01, "deployment_time_s": null,
+            "lock_times_s": {lock_times}, "lock_order": [],
+            "theta_spread_at_first_lock_rad": null, "groups": [{{"name": "string",
+            "peak_tension_n": 126.0, "final_mean_tension_n": 100.0, "slack_fraction": 0.0,
+            "breaking_load_n": null, "breaking_margin": null}}], "motor_peak_force_n": null,
+            "motor_work_j": null, "peak_lock_torque_nm": null, "energy_residual_j": 0.0,
+            "energy_scale_j": 0.1, "energy_residual_relative": 0.0, "surface": null,
+            "probes": []}}"#
+        );
+        super::VariantResult {
+            id: 0,
+            swept: vec![],
+            status: "ok".into(),
+            error: None,
+            outcomes: Some(serde_json::from_str(&json).unwrap()),
+            wall_s: 0.0,
+        }
+    }
+
+    /// A sweep of net-only runs draws only what a net has (its groups' peak tensions),
+    /// not panels of deployment time, cells locked, theta spread and motor force that
+    /// no variant can have; one antenna variant among them brings them all back.
+    #[test]
+    fn net_only_sweeps_show_no_antenna_outcomes() {
+        let labels = |rs: &[super::VariantResult]| -> Vec<String> {
+            super::outcomes(rs).into_iter().map(|s| s.label).collect()
+        };
+        assert_eq!(
+            labels(&[result("[]"), result("[]")]),
+            ["peak tension, group string [N]"]
+        );
+        let mixed = labels(&[result("[]"), result("[1.0, null]")]);
+        assert_eq!(mixed.len(), 5, "{mixed:?}");
+        assert_eq!(mixed[0], "deployment time (last lock) [s]");
     }
 
     #[test]

@@ -96,8 +96,13 @@ fn scatter_grid(
     let root = BitMapBackend::new(path, (w.max(780), h)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
     let (head, body) = root.split_vertically(40);
+    let colours = if super::axes::net_only(results) {
+        "blue: ran to its end   black: diverged or interrupted"
+    } else {
+        "blue: every cell locked   orange: still moving at the end   red: jammed   black: diverged"
+    };
     for (k, line) in [
-        "blue: every cell locked   orange: still moving at the end   red: jammed   black: diverged",
+        colours,
         "x on the floor: no value (why: in the panel)   grey lines: same other parameters",
     ]
     .iter()
