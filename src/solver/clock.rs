@@ -38,12 +38,9 @@ impl StepClock {
     }
 
     /// The time after `steps` steps of `dt`.
+    /// At the origin (0, 0) this is exactly n dt (0.0 + x is x).
     pub fn at(&self, steps: u64, dt: f64) -> f64 {
-        if self.origin_n == 0 && self.origin_t == 0.0 {
-            steps as f64 * dt
-        } else {
-            self.origin_t + steps.saturating_sub(self.origin_n) as f64 * dt
-        }
+        self.origin_t + steps.saturating_sub(self.origin_n) as f64 * dt
     }
 }
 
