@@ -4,10 +4,14 @@
 //! test: a measurement for the README ("Energy-momentum scheme").
 //!
 //! `cargo run --release --example implicit_antenna_speed -- SCENARIO SPAN [--set K=V]...
-//! [--implicit K=V]... [--after T]`
+//! [--implicit K=V]... [--after T] [--fold FILE]`
 //!
 //! `--after T`: both runs start from the explicit deployment at time T (e.g. after the
 //! last lock, to compare the settling of the taut net) instead of from the fold.
+//!
+//! `--fold FILE`: the fold's state is read from FILE when it exists (e.g. written by
+//! `hoopsim fold SCENARIO --out FILE`; a fold of a big net is minutes to hours), else
+//! folded here and written there.
 //!
 //! `--set` applies to both runs (e.g. `net.subdivision=16`); `--implicit` only to the
 //! implicit one, on top of `simulation.integrator = "implicit"` (e.g.
@@ -19,7 +23,7 @@
 use hoopsim::antenna::history::{History, deploy_history_from};
 use hoopsim::antenna::sim::{AntennaSim, fold_state};
 use hoopsim::solver::run::{Overrides, Prepared, Sim};
-use hoopsim::state::scenario_hash;
+use hoopsim::state::{SimState, scenario_hash};
 use std::time::Instant;
 
 /// Process CPU time (user + system) [s].
@@ -75,13 +79,14 @@ fn main() {
         (Some(p), Some(s)) => (p.clone(), s),
         _ => {
             eprintln!(
-                "usage: implicit_antenna_speed SCENARIO SPAN [--set K=V]... [--implicit K=V]..."
+                "usage: implicit_antenna_speed SCENARIO SPAN [--set K=V]... [--implicit K=V]... [--after T] [--fold FILE]"
             );
             std::process::exit(2);
         }
     };
     let (mut both, mut implicit) = (vec![format!("simulation.duration={span}")], Vec::new());
     let mut after = 0.0f64;
+    let mut fold_file: Option<std::path::PathBuf> = None;
     let mut it = args[2..].iter();
     while let Some(flag) = it.next() {
         let value = it.next().expect("a value after the flag").clone();
@@ -89,6 +94,7 @@ fn main() {
             "--set" => both.push(value),
             "--implicit" => implicit.push(value),
             "--after" => after = value.parse().expect("--after SECONDS"),
+            "--fold" => fold_file = Some(value.into()),
             f => panic!("unknown flag {f}"),
         }
     }
@@ -109,13 +115,27 @@ fn main() {
     );
     let (c0, w0) = (cpu_seconds(), Instant::now());
     let k = model.substeps as u64;
-    let mut start =
-        fold_state(&exp, model, exp.dt * k as f64, k, 0).unwrap_or_else(|e| panic!("fold: {e}"));
-    println!(
-        "fold (explicit): {:.2} s CPU, {:.2} s wall",
-        cpu_seconds() - c0,
-        w0.elapsed().as_secs_f64()
-    );
+    let mut start = match fold_file.as_deref().filter(|f| f.exists()) {
+        Some(f) => {
+            let st = SimState::read(f).unwrap_or_else(|e| panic!("--fold {}: {e}", f.display()));
+            assert_eq!(st.q.len(), exp.model.n_slots, "--fold {}: another net", f.display());
+            println!("fold: read from {}", f.display());
+            st
+        }
+        None => {
+            let st = fold_state(&exp, model, exp.dt * k as f64, k, 0)
+                .unwrap_or_else(|e| panic!("fold: {e}"));
+            println!(
+                "fold (explicit): {:.2} s CPU, {:.2} s wall",
+                cpu_seconds() - c0,
+                w0.elapsed().as_secs_f64()
+            );
+            if let Some(f) = &fold_file {
+                st.write(f).unwrap_or_else(|e| panic!("--fold {}: {e}", f.display()));
+            }
+            st
+        }
+    };
     if after > 0.0 {
         // The explicit deployment up to `after`: both runs then start from its state.
         let (c0, w0) = (cpu_seconds(), Instant::now());

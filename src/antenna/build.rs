@@ -195,13 +195,14 @@ pub fn attach_anchors(
     Ok(())
 }
 
-/// Largest macro step of the truss alone [s]. The closure penalty and the lock stops are
-/// integrated linearly implicitly (`TrussModel::step`), so the closure stiffness does not
-/// bound the step at all. The lock stop still must be resolved, not just stable: the
-/// step is kept at the explicit bound of the stop, 2 / omega_l with omega_l^2 =
-/// k_l (M^-1)_kk and the damping correction, so that an impact's contact half-period
-/// pi / omega_l spans at least pi/2 steps. Hinge damping (explicit) enters the same
-/// correction. Evaluated over the range of theta.
+/// Largest macro step of the truss alone [s]. The closure penalty, the lock stops and
+/// every damping of the truss (closure, lock, hinge, drive springs) are integrated
+/// linearly implicitly (`TrussModel::step`), so none of them bounds the step for
+/// stability. The lock stop still must be resolved, not just stable: the step is kept at
+/// 2 / omega_l with omega_l^2 = k_l (M^-1)_kk, so that an impact's contact half-period
+/// pi / omega_l spans at least pi/2 steps (damping only lengthens and smooths the
+/// contact, and the implicit damping is monotone for any step). Evaluated over the range
+/// of theta.
 pub fn truss_stable_step(truss: &TrussModel, theta0: f64) -> f64 {
     let n = truss.geom.n;
     let mut best = f64::INFINITY;
@@ -213,15 +214,9 @@ pub fn truss_stable_step(truss: &TrussModel, theta0: f64) -> f64 {
         };
         let diag_max = (0..n).map(|k| minv[(k, k)]).fold(0.0f64, f64::max);
         let omega2 = truss.lock_stiffness * diag_max;
-        let gamma = (truss.lock_damping + truss.joint_damping) * diag_max;
-        let h = if omega2 > 0.0 {
-            (-gamma + (gamma * gamma + 4.0 * omega2).sqrt()) / omega2
-        } else if gamma > 0.0 {
-            2.0 / gamma
-        } else {
-            f64::INFINITY
-        };
-        best = best.min(h);
+        if omega2 > 0.0 {
+            best = best.min(2.0 / omega2.sqrt());
+        }
     }
     best
 }

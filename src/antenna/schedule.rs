@@ -196,7 +196,14 @@ impl AntennaRun {
         let hv = m.truss.velocity_term(&c, &self.state.theta_dot);
         let acc = m
             .truss
-            .step(&c, &mut self.state, &q, self.h, t_new)
+            .step(
+                &c,
+                &mut self.state,
+                &q,
+                &drive.damping_coefficient,
+                self.h,
+                t_new,
+            )
             .map_err(|reason| Divergence {
                 time: t_new,
                 step: self.macro_steps,
@@ -278,14 +285,25 @@ impl AntennaRun {
         let dot = |f: &[f64]| -> f64 { f.iter().zip(&vbar).map(|(a, b)| a * b).sum() };
         self.energy.work_springs += h * dot(&drive.elastic_q);
         self.energy.work_cable += h * dot(&drive.cable_q);
-        let hinge: Vec<f64> = (0..n).map(|k| -m.truss.joint_damping * v0[k]).collect();
-        self.energy.dissipated -= h * (dot(&drive.damping_q) + dot(&hinge));
-        // The stiff force applied: M a + h_v is the total, minus every other force.
+        // The hinge and spring damping are taken implicitly (`TrussModel::step`): the
+        // torque applied is -c v1 at the new rate, while q holds -c v0.
+        let v1: Vec<f64> = (0..dofs).map(|k| v0[k] + h * acc[k]).collect();
+        let damping: Vec<f64> = (0..n)
+            .map(|k| -(m.truss.joint_damping + drive.damping_coefficient[k]) * v1[k])
+            .collect();
+        self.energy.dissipated -= h * dot(&damping);
+        // The stiff force applied: M a + h_v is the total, minus every other force (q
+        // without the internal forces and the springs' start-rate damping, plus the
+        // damping as applied).
         let applied = mass * nalgebra::DVector::from_column_slice(acc);
         let stiff: Vec<f64> = (0..dofs)
             .map(|k| {
-                let hinge_k = if k < n { hinge[k] } else { 0.0 };
-                applied[k] + hv[k] - (q[k] - internal.q[k] + hinge_k)
+                let (damping_k, start_k) = if k < n {
+                    (damping[k], drive.damping_q[k])
+                } else {
+                    (0.0, 0.0)
+                };
+                applied[k] + hv[k] - (q[k] - internal.q[k] - start_k + damping_k)
             })
             .collect();
         let c_new = m.truss.geom.configure(&self.state.theta);
@@ -296,7 +314,6 @@ impl AntennaRun {
         let stops = -h * dot(&stiff) - stored_change;
         self.energy.dissipated += stops;
         // Their physical damping at this pairing: C v1 . v over the step.
-        let v1: Vec<f64> = (0..dofs).map(|k| v0[k] + h * acc[k]).collect();
         let mut physical = 0.0;
         for k in 0..n {
             if engaged[k] {
@@ -344,7 +361,14 @@ impl AntennaRun {
         // A predictor step that cannot be solved leaves the anchors where they were aimed:
         // the macro step that follows solves the same matrix and reports the failure.
         if m.truss
-            .step(&c, &mut predicted, &q, self.h, t + self.h)
+            .step(
+                &c,
+                &mut predicted,
+                &q,
+                &drive.damping_coefficient,
+                self.h,
+                t + self.h,
+            )
             .is_err()
             || m.anchor_joints.is_empty()
         {

@@ -211,7 +211,7 @@ impl Prepared {
             if per_substep < stable.dt_max {
                 stable.dt_max = per_substep;
                 stable.limited_by = format!(
-                    "the truss macro step (lock stop resolution, hinge damping): H <= {h:.3e} s with {} substeps",
+                    "the truss macro step (lock stop resolution): H <= {h:.3e} s with {} substeps",
                     a.substeps
                 );
             }

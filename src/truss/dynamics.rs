@@ -254,8 +254,14 @@ impl TrussModel {
     /// The closure penalty and the engaged lock stops are the stiff internal springs; they
     /// are taken linearly implicitly so that their stiffness does not bound the step: with
     /// the new-time forces -K (x + h v_new) - C v_new linearised about the step start,
-    /// (M + h C + h^2 K) dv = h (q - h_v) - h^2 K v. The other forces stay explicit, and
-    /// with K = C = 0 this is plain symplectic Euler. The lock stops are diagonal (cell k:
+    /// (M + h C + h^2 K) dv = h (q - h_v) - h^2 K v. The hinge damping and the drive
+    /// springs' damping (`spring_damping`, per cell, the coefficient of the damping torque
+    /// already in `q_total` at the start rate) enter C the same way: a damping-dominated
+    /// truss (a slow motor deployment, hinge damping of 1e4-1e5 N m s/rad) would otherwise
+    /// bound the macro step at 2 / (c (M^-1)_kk), tens of microseconds (astromesh12m),
+    /// instead of by the lock stop's resolution. The other forces (the springs' elastic
+    /// torque, the cable, the net) stay explicit, and with K = C = 0 this is plain
+    /// symplectic Euler. The lock stops are diagonal (cell k:
     /// k_l, c_l while engaged); the closure is w J^T J with w = h^2 k_c + h c_c and J = dg/dq
     /// (3 rows). That rank-3 part is applied through the Woodbury identity,
     /// dv = y - Y (I/w + J Y)^-1 J y with A y = r, A Y = J^T, so a near-rigid closure
@@ -267,6 +273,7 @@ impl TrussModel {
         c: &Configuration,
         s: &mut TrussState,
         q_total: &[f64],
+        spring_damping: &[f64],
         h: f64,
         t_new: f64,
     ) -> Result<Vec<f64>, String> {
@@ -286,6 +293,7 @@ impl TrussModel {
         let mut rhs =
             DVector::from_iterator(dofs, q_total.iter().zip(&hv).map(|(q, hh)| h * (q - hh)));
         for k in 0..n {
+            a[(k, k)] += h * (self.joint_damping + spring_damping[k]);
             if s.latched[k] || s.theta[k] > self.lock_angle {
                 a[(k, k)] += h * self.lock_damping + h * h * self.lock_stiffness;
                 rhs[k] -= h * h * self.lock_stiffness * v[k];

@@ -175,7 +175,7 @@ fn an_unfactorable_truss_step_is_an_error_not_a_panic() {
     s.theta[0] = f64::NAN;
     let c = truss.geom.configure(&s.theta);
     let q = vec![0.0; truss.dofs()];
-    let e = truss.step(&c, &mut s, &q, 1e-4, 1e-4).unwrap_err();
+    let e = truss.step(&c, &mut s, &q, &vec![0.0; n], 1e-4, 1e-4).unwrap_err();
     assert!(
         e.contains("not positive definite") && e.contains("NaN"),
         "{e}"
@@ -183,5 +183,5 @@ fn an_unfactorable_truss_step_is_an_error_not_a_panic() {
     // A finite state steps as before.
     let mut s = TrussState::synchronous(n, 0.5);
     let c = truss.geom.configure(&s.theta);
-    assert!(truss.step(&c, &mut s, &q, 1e-4, 1e-4).is_ok());
+    assert!(truss.step(&c, &mut s, &q, &vec![0.0; n], 1e-4, 1e-4).is_ok());
 }
