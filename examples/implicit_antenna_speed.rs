@@ -118,7 +118,12 @@ fn main() {
     let mut start = match fold_file.as_deref().filter(|f| f.exists()) {
         Some(f) => {
             let st = SimState::read(f).unwrap_or_else(|e| panic!("--fold {}: {e}", f.display()));
-            assert_eq!(st.q.len(), exp.model.n_slots, "--fold {}: another net", f.display());
+            assert_eq!(
+                st.q.len(),
+                exp.model.n_slots,
+                "--fold {}: another net",
+                f.display()
+            );
             println!("fold: read from {}", f.display());
             st
         }
@@ -131,7 +136,8 @@ fn main() {
                 w0.elapsed().as_secs_f64()
             );
             if let Some(f) = &fold_file {
-                st.write(f).unwrap_or_else(|e| panic!("--fold {}: {e}", f.display()));
+                st.write(f)
+                    .unwrap_or_else(|e| panic!("--fold {}: {e}", f.display()));
             }
             st
         }

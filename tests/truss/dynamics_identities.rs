@@ -175,7 +175,9 @@ fn an_unfactorable_truss_step_is_an_error_not_a_panic() {
     s.theta[0] = f64::NAN;
     let c = truss.geom.configure(&s.theta);
     let q = vec![0.0; truss.dofs()];
-    let e = truss.step(&c, &mut s, &q, &vec![0.0; n], 1e-4, 1e-4).unwrap_err();
+    let e = truss
+        .step(&c, &mut s, &q, &vec![0.0; n], 1e-4, 1e-4)
+        .unwrap_err();
     assert!(
         e.contains("not positive definite") && e.contains("NaN"),
         "{e}"
@@ -183,5 +185,98 @@ fn an_unfactorable_truss_step_is_an_error_not_a_panic() {
     // A finite state steps as before.
     let mut s = TrussState::synchronous(n, 0.5);
     let c = truss.geom.configure(&s.theta);
-    assert!(truss.step(&c, &mut s, &q, &vec![0.0; n], 1e-4, 1e-4).is_ok());
+    assert!(
+        truss
+            .step(&c, &mut s, &q, &vec![0.0; n], 1e-4, 1e-4)
+            .is_ok()
+    );
+}
+
+/// Hinge damping and the drive springs' damping are backward Euler in the truss step
+/// (issue 15; they were explicit and bounded the macro step at 2 / (c max (M^-1)_kk)):
+/// with only damping acting, the step gives backward Euler's v_new = (M + h C)^-1 (M v -
+/// h h_v), C = c on the cell diagonal and h_v the quadratic velocity term, at a step
+/// 1000 x that old bound. The comparison is to 1e-12 of the step's starting rates: the
+/// closed form is the same Cholesky solve, so only rounding separates them. The rates are
+/// kept ~1e-6 rad/s so that h_v (O(v^2)) is ~1e-9 of the damping torque and cannot mask
+/// the contraction: (M + h C)^-1 M has real eigenvalues in (0, 1] (a generalised
+/// eigenproblem of two SPD matrices), so the kinetic energy falls at every step with no
+/// overshoot, for any h. The two inputs (the model's hinge damping and the per-cell
+/// `spring_damping`) are one term: the same step bit for bit. The root is fixed: a
+/// floating root's total momentum is untouched by the (internal) hinge damping, so its
+/// kinetic energy would stop falling at the centre-of-mass share.
+#[test]
+fn truss_damping_is_backward_euler_and_contracts_at_any_step() {
+    let (mut truss, _) = models(&truss_alone(&[("root = \"floating\"", "root = \"fixed\"")]));
+    assert!(!truss.floating);
+    truss.closure_stiffness = 0.0;
+    truss.closure_damping = 0.0;
+    let n = truss.geom.n;
+    let dofs = truss.dofs();
+    let c_damp = 1.0e4;
+    let mut s = TrussState::synchronous(n, 0.5);
+    assert!(0.5 < truss.lock_angle, "the lock stays out of the test");
+    for k in 0..n {
+        s.theta_dot[k] = 1e-6 * (1.0 + 0.3 * (k % 5) as f64);
+    }
+    let c = truss.geom.configure(&s.theta);
+    let minv = truss
+        .mass_matrix(&c)
+        .try_inverse()
+        .expect("M is invertible");
+    let diag_max = (0..n).map(|k| minv[(k, k)]).fold(0.0f64, f64::max);
+    let h = 1000.0 * 2.0 / (c_damp * diag_max);
+    let mut hinge = truss.clone();
+    hinge.joint_damping = c_damp;
+    let mut spring = truss.clone();
+    spring.joint_damping = 0.0;
+    let mut s_spring = s.clone();
+    let mut energy = hinge.kinetic_energy(&c, &s);
+    for step in 0..20 {
+        let c = hinge.geom.configure(&s.theta);
+        let m = hinge.mass_matrix(&c);
+        let v = nalgebra::DVector::from_vec(s.theta_dot.clone());
+        let mut a = m.clone();
+        for k in 0..n {
+            a[(k, k)] += h * c_damp;
+        }
+        let hv = nalgebra::DVector::from_vec(hinge.velocity_term(&c, &s.theta_dot));
+        let expected = a
+            .cholesky()
+            .expect("M + h C is SPD")
+            .solve(&(&m * &v - hv * h));
+        let mut q = vec![0.0; dofs];
+        for k in 0..n {
+            q[k] = -c_damp * s.theta_dot[k];
+        }
+        hinge
+            .step(&c, &mut s, &q, &vec![0.0; n], h, h * (step + 1) as f64)
+            .expect("the step solves");
+        spring
+            .step(
+                &c,
+                &mut s_spring,
+                &q,
+                &vec![c_damp; n],
+                h,
+                h * (step + 1) as f64,
+            )
+            .expect("the step solves");
+        assert_eq!(s, s_spring, "step {step}: hinge and spring damping differ");
+        let got = &s.theta_dot;
+        let scale = v.amax();
+        for (i, (g, e)) in got.iter().zip(expected.iter()).enumerate() {
+            assert!(
+                (g - e).abs() <= 1e-12 * scale,
+                "step {step}, dof {i}: {g:e} against backward Euler's {e:e}"
+            );
+        }
+        let c_new = hinge.geom.configure(&s.theta);
+        let e_new = hinge.kinetic_energy(&c_new, &s);
+        assert!(
+            e_new < energy,
+            "step {step}: kinetic energy {e_new:e} J did not fall from {energy:e} J"
+        );
+        energy = e_new;
+    }
 }
