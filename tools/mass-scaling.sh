@@ -8,10 +8,11 @@
 #   tools/mass-scaling.sh [--subdivision M] [--substeps K] [--span SECONDS] [--targets "T1 T2 ..."]
 #
 # Defaults: the CI-sized coarse net (subdivision 4, 1465 elements, with the 50 rad/s test
-# fold and 2 ms settling of tests/cli/scale.rs), coupling.substeps 1 (so that the net's
-# own bound, not the truss macro step H <= 4.3e-5 s / K, sets the step: with the shipped
-# K = 10 the coarse net's step is H / 10 whatever its mass), span 0.05 s, targets 3e-5 and
-# 4e-5 s.
+# fold and 2 ms settling of tests/cli/scale.rs), coupling.substeps 1 (kept from when the
+# truss macro step bound, 4.3e-5 s with the hinge damping explicit, capped the step at
+# H / K; it is 2.4 ms now and the net's bound sets the step at any K), span 0.05 s,
+# targets 3e-5 and 4e-5 s. A case that diverges (exit 3) is a row of the table (`run`
+# says so), not the end of the script.
 # One worker thread (bit-identical to any thread count; on a loaded machine a 2-thread
 # team waits a time slice at each barrier). Needs python3. HOOPSIM_BIN=path skips the build.
 set -euo pipefail
@@ -38,8 +39,10 @@ for t in none $targets; do
   if [ "$t" = none ]; then cp "$work/base.toml" "$f"
   else sed "s/^mass = \"lumped\"/mass = \"lumped\"\nmass_scaling_dt = $t/" "$work/base.toml" > "$f"; fi
   "$bin" check "$f" --set simulation.threads=1 > "$work/$t.check" 2>&1
+  rc=0
   "$bin" run "$f" --no-record --no-fold-cache --threads 1 --until "$span" --json \
-    > "$work/$t.json" 2> "$work/$t.err"
+    > "$work/$t.json" 2> "$work/$t.err" || rc=$?
+  if [ "$rc" -ne 0 ] && [ "$rc" -ne 3 ]; then cat "$work/$t.err" >&2; exit "$rc"; fi
 done
 python3 - "$work" "$span" none $targets <<'PY'
 import json, re, sys
