@@ -22,6 +22,7 @@
 
 use hoopsim::antenna::history::{History, deploy_history_from};
 use hoopsim::antenna::sim::{AntennaSim, fold_state};
+use hoopsim::solver::checkpoint::check_resume;
 use hoopsim::solver::run::{Overrides, Prepared, Sim};
 use hoopsim::state::{SimState, scenario_hash};
 use std::time::Instant;
@@ -118,17 +119,14 @@ fn main() {
     let mut start = match fold_file.as_deref().filter(|f| f.exists()) {
         Some(f) => {
             let st = SimState::read(f).unwrap_or_else(|e| panic!("--fold {}: {e}", f.display()));
-            assert_eq!(
-                st.q.len(),
-                exp.model.n_slots,
-                "--fold {}: another net",
-                f.display()
-            );
+            // The same check as `hoopsim run --resume`: scenario text, step, model.
+            check_resume(&exp, &st, scenario_hash(&exp.text))
+                .unwrap_or_else(|e| panic!("--fold {}: {e}", f.display()));
             println!("fold: read from {}", f.display());
             st
         }
         None => {
-            let st = fold_state(&exp, model, exp.dt * k as f64, k, 0)
+            let st = fold_state(&exp, model, exp.dt * k as f64, k, scenario_hash(&exp.text))
                 .unwrap_or_else(|e| panic!("fold: {e}"));
             println!(
                 "fold (explicit): {:.2} s CPU, {:.2} s wall",

@@ -299,7 +299,7 @@ impl AntennaRun {
         let stiff: Vec<f64> = (0..dofs)
             .map(|k| {
                 let (damping_k, start_k) = if k < n {
-                    (damping[k], drive.damping_q[k])
+                    (damping[k], -drive.damping_coefficient[k] * v0[k])
                 } else {
                     (0.0, 0.0)
                 };

@@ -97,11 +97,10 @@ pub struct DriveOutput {
     pub cable_power: f64,
     /// Generalized force of the springs' elastic torque per cell [N m].
     pub elastic_q: Vec<f64>,
-    /// Generalized force of the springs' damping per cell at the step-start rate [N m].
-    pub damping_q: Vec<f64>,
     /// The springs' damping coefficient per cell, 2c while the spring acts, else 0
-    /// [N m s/rad]: `TrussModel::step` takes this damping implicitly (damping_q is
-    /// -coefficient x theta-dot).
+    /// [N m s/rad]. `q` (and `spring_torque`, `equivalent_force`) hold the damping torque
+    /// at the step-start rate, -coefficient x theta-dot; `TrussModel::step` takes the
+    /// damping implicitly, so the torque it applies is that of the new rate.
     pub damping_coefficient: Vec<f64>,
     /// Generalized force of the cable per cell [N m].
     pub cable_q: Vec<f64>,
@@ -194,7 +193,6 @@ impl DriveModel {
             cable_tension: vec![0.0; n],
             attenuation: vec![1.0; n.saturating_sub(1)],
             elastic_q: vec![0.0; n],
-            damping_q: vec![0.0; n],
             damping_coefficient: vec![0.0; n],
             cable_q: vec![0.0; n],
             ..Default::default()
@@ -210,7 +208,6 @@ impl DriveModel {
                     2.0 * tau * g.diagonal_length(th) / (g.l1 * g.l2 * th.sin());
                 out.spring_power += 2.0 * elastic * w;
                 out.elastic_q[k] = 2.0 * elastic;
-                out.damping_q[k] = -2.0 * self.spring_damping * w;
                 out.damping_coefficient[k] = 2.0 * self.spring_damping;
                 out.spring_dissipation += 2.0 * self.spring_damping * w * w;
             }
